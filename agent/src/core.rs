@@ -1,0 +1,491 @@
+//! The sans-IO agent core: one robot's state machine.
+//!
+//! Fed with neighbour poses ([`AgentCore::on_neighbour_pose`]), sensor readings
+//! ([`AgentCore::on_reading`]) and two kinds of tick from its driver:
+//! [`AgentCore::retarget`] (estimate the light, build the cell, pick the centroid; the
+//! paper does this every 0.2 s) and [`AgentCore::step`] (apply the control law to the body
+//! for one time step; 0.05 s in the paper). It never reads a clock or touches a transport:
+//! time is an argument, and the driver (simulator or process loop) decides when to tick.
+//!
+//! Input that cannot be trusted is rejected with a typed error *and counted* in
+//! [`Rejections`], so a driver can log it and a run's summary can show it.
+
+use std::collections::BTreeMap;
+
+use crate::control::{BodyState, ControlGains, control_input, integrate_double_integrator};
+use crate::density::{CellMoments, CellTarget, CentroidMethod, Density, Gaussian, SampleGrid, Uniform, cell_target};
+use crate::estimation::{Estimator, LightEstimate, LightEstimateError, Reading, estimate_light};
+use crate::geometry::{ConvexPolygon, Point, Site, Vector, voronoi_cell_from_nearest};
+
+/// What a robot needs to know about the task, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentConfig {
+    /// This robot's id, unique in the swarm.
+    pub id: u32,
+    /// The region to cover (convex).
+    pub region: ConvexPolygon,
+    /// Control gains and limits.
+    pub gains: ControlGains,
+    /// Drop-off rate of the coverage Gaussian around the estimated light (eq. 4), 1/m^2.
+    pub coverage_sigma: f64,
+    /// How the light is estimated.
+    pub estimator: Estimator,
+    /// How the cell's centroid is computed.
+    pub centroid_method: CentroidMethod,
+}
+
+/// Why an agent cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AgentBuildError {
+    /// The start position is not finite or lies outside the region.
+    #[error("start position ({x}, {y}) is not a finite point of the region")]
+    StartOutsideRegion { x: f64, y: f64 },
+    /// Bad gains.
+    #[error(transparent)]
+    Gains(#[from] crate::control::GainsValidateError),
+    /// The coverage drop-off is negative or not finite.
+    #[error("coverage-sigma must be finite and >= 0, got {0}")]
+    BadCoverageSigma(f64),
+}
+
+/// A neighbour's broadcast pose as the robot holds it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NeighbourPose {
+    /// The neighbour's id.
+    pub id: u32,
+    /// Position, metres.
+    pub position: Point,
+    /// Velocity, m/s.
+    pub velocity: Vector,
+    /// Round (sync) or sequence number (async) stamped by the sender.
+    pub stamp: u64,
+    /// When the sender took the pose, seconds on the swarm clock.
+    pub sent_at_s: f64,
+}
+
+/// A light reading as the robot holds it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorReading {
+    /// The sensor's id.
+    pub sensor_id: u32,
+    /// Where it was taken, metres.
+    pub position: Point,
+    /// Intensity, positive.
+    pub intensity: f64,
+    /// The sensor's sequence number.
+    pub sequence: u64,
+}
+
+/// Why a neighbour pose was refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PoseRejectError {
+    /// The pose carries this robot's own id.
+    #[error("pose claims this robot's own id {0}")]
+    OwnId(u32),
+    /// Position or velocity is NaN or infinite.
+    #[error("pose of robot {0} is not finite")]
+    NonFinite(u32),
+    /// The position lies outside the region.
+    #[error("pose of robot {id} at ({x}, {y}) is outside the region")]
+    OutsideRegion { id: u32, x: f64, y: f64 },
+    /// Older than the pose already held for that robot.
+    #[error("pose of robot {id} with stamp {stamp} is older than the held stamp {held}")]
+    Stale { id: u32, stamp: u64, held: u64 },
+}
+
+/// Why a reading was refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ReadingRejectError {
+    /// Position or intensity is NaN or infinite.
+    #[error("reading of sensor {0} is not finite")]
+    NonFinite(u32),
+    /// Intensity zero or negative.
+    #[error("reading of sensor {id} has non-positive intensity {intensity}")]
+    NonPositive { id: u32, intensity: f64 },
+    /// Older than the reading already held for that sensor.
+    #[error("reading of sensor {id} with sequence {sequence} is older than the held {held}")]
+    Stale { id: u32, sequence: u64, held: u64 },
+}
+
+/// Counts of refused input, by kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct Rejections {
+    /// Poses claiming this robot's id.
+    pub pose_own_id: u64,
+    /// Poses with NaN or infinite values.
+    pub pose_non_finite: u64,
+    /// Poses outside the region.
+    pub pose_outside_region: u64,
+    /// Poses older than the one held.
+    pub pose_stale: u64,
+    /// Readings with NaN or infinite values.
+    pub reading_non_finite: u64,
+    /// Readings with intensity <= 0.
+    pub reading_non_positive: u64,
+    /// Readings older than the one held.
+    pub reading_stale: u64,
+    /// Retargets whose light estimate failed.
+    pub estimate_failed: u64,
+}
+
+/// Where the density of a retarget came from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LightKnowledge {
+    /// Estimated from the readings held now.
+    Fresh(LightEstimate),
+    /// The readings held now do not give an estimate; the last good one is used.
+    Previous(LightEstimate, LightEstimateError),
+    /// No estimate yet: the robot covers the region with the uniform density (spreads
+    /// out) until readings arrive.
+    Unknown(LightEstimateError),
+}
+
+impl LightKnowledge {
+    /// The estimate in use, if any.
+    pub fn estimate(&self) -> Option<&LightEstimate> {
+        match self {
+            Self::Fresh(e) | Self::Previous(e, _) => Some(e),
+            Self::Unknown(_) => None,
+        }
+    }
+}
+
+/// The outcome of one retarget.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Retarget {
+    /// Where the robot now heads.
+    pub target: CellTarget,
+    /// The robot's Voronoi cell (eq. 1).
+    pub cell: ConvexPolygon,
+    /// The cell's moments under the density in use.
+    pub moments: CellMoments,
+    /// This cell's term of the coverage cost H (eq. 3) at the robot's position.
+    pub cost: f64,
+    /// The light estimate in use.
+    pub light: LightKnowledge,
+}
+
+/// One robot's pure state machine.
+#[derive(Debug, Clone)]
+pub struct AgentCore {
+    config: AgentConfig,
+    samples: Option<SampleGrid>,
+    body: BodyState,
+    target: Point,
+    neighbours: BTreeMap<u32, NeighbourPose>,
+    readings: BTreeMap<u32, SensorReading>,
+    readings_changed: bool,
+    estimate: Option<LightEstimate>,
+    rejections: Rejections,
+    retargets: u64,
+}
+
+impl AgentCore {
+    /// A robot at rest at `start`.
+    ///
+    /// # Errors
+    /// [`AgentBuildError`] if `start` is not a finite point of the region, the gains are
+    /// invalid or the coverage drop-off is negative.
+    pub fn new(config: AgentConfig, start: Point) -> Result<Self, AgentBuildError> {
+        if !(start.x.is_finite() && start.y.is_finite() && config.region.contains(start)) {
+            return Err(AgentBuildError::StartOutsideRegion { x: start.x, y: start.y });
+        }
+        config.gains.validate()?;
+        if !(config.coverage_sigma.is_finite() && config.coverage_sigma >= 0.0) {
+            return Err(AgentBuildError::BadCoverageSigma(config.coverage_sigma));
+        }
+        let samples = match config.centroid_method {
+            CentroidMethod::Sampled { points_per_side } => Some(SampleGrid::new(&config.region, points_per_side)),
+            CentroidMethod::Exact => None,
+        };
+        Ok(Self {
+            config,
+            samples,
+            body: BodyState::at_rest(start),
+            target: start,
+            neighbours: BTreeMap::new(),
+            readings: BTreeMap::new(),
+            readings_changed: false,
+            estimate: None,
+            rejections: Rejections::default(),
+            retargets: 0,
+        })
+    }
+
+    /// This robot's id.
+    pub fn id(&self) -> u32 {
+        self.config.id
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &AgentConfig {
+        &self.config
+    }
+
+    /// Current position and velocity.
+    pub fn body(&self) -> BodyState {
+        self.body
+    }
+
+    /// Replaces the body state (a hardware driver reporting the measured pose).
+    pub fn set_body(&mut self, body: BodyState) {
+        self.body = body;
+    }
+
+    /// The current target point.
+    pub fn target(&self) -> Point {
+        self.target
+    }
+
+    /// Number of retargets so far.
+    pub fn retargets(&self) -> u64 {
+        self.retargets
+    }
+
+    /// The refused-input counters.
+    pub fn rejections(&self) -> Rejections {
+        self.rejections
+    }
+
+    /// The neighbour poses held, by id.
+    pub fn neighbours(&self) -> &BTreeMap<u32, NeighbourPose> {
+        &self.neighbours
+    }
+
+    /// The last light estimate.
+    pub fn light_estimate(&self) -> Option<&LightEstimate> {
+        self.estimate.as_ref()
+    }
+
+    /// Takes in a neighbour's pose (replacing the one held for that id).
+    ///
+    /// # Errors
+    /// [`PoseRejectError`] (also counted) for this robot's own id, non-finite values, a
+    /// position outside the region, or a stamp older than the one held.
+    pub fn on_neighbour_pose(&mut self, pose: NeighbourPose) -> Result<(), PoseRejectError> {
+        let result = self.check_pose(&pose);
+        match result {
+            Ok(()) => {
+                self.neighbours.insert(pose.id, pose);
+            }
+            Err(PoseRejectError::OwnId(_)) => self.rejections.pose_own_id += 1,
+            Err(PoseRejectError::NonFinite(_)) => self.rejections.pose_non_finite += 1,
+            Err(PoseRejectError::OutsideRegion { .. }) => self.rejections.pose_outside_region += 1,
+            Err(PoseRejectError::Stale { .. }) => self.rejections.pose_stale += 1,
+        }
+        result
+    }
+
+    fn check_pose(&self, pose: &NeighbourPose) -> Result<(), PoseRejectError> {
+        if pose.id == self.config.id {
+            return Err(PoseRejectError::OwnId(pose.id));
+        }
+        let finite = [pose.position.x, pose.position.y, pose.velocity.x, pose.velocity.y, pose.sent_at_s].iter().all(|v| v.is_finite());
+        if !finite {
+            return Err(PoseRejectError::NonFinite(pose.id));
+        }
+        if !self.config.region.contains(pose.position) {
+            return Err(PoseRejectError::OutsideRegion { id: pose.id, x: pose.position.x, y: pose.position.y });
+        }
+        if let Some(held) = self.neighbours.get(&pose.id)
+            && pose.stamp < held.stamp
+        {
+            return Err(PoseRejectError::Stale { id: pose.id, stamp: pose.stamp, held: held.stamp });
+        }
+        Ok(())
+    }
+
+    /// Forgets a neighbour (it left, or its pose is too old to trust).
+    pub fn forget_neighbour(&mut self, id: u32) -> Option<NeighbourPose> {
+        self.neighbours.remove(&id)
+    }
+
+    /// Forgets every neighbour whose pose was sent before `oldest_s`; returns their ids.
+    pub fn forget_neighbours_older_than(&mut self, oldest_s: f64) -> Vec<u32> {
+        let old: Vec<u32> = self.neighbours.values().filter(|p| p.sent_at_s < oldest_s).map(|p| p.id).collect();
+        for id in &old {
+            self.neighbours.remove(id);
+        }
+        old
+    }
+
+    /// Takes in a sensor reading (replacing the one held for that sensor).
+    ///
+    /// # Errors
+    /// [`ReadingRejectError`] (also counted) for non-finite values, intensity <= 0, or a
+    /// sequence older than the one held.
+    pub fn on_reading(&mut self, reading: SensorReading) -> Result<(), ReadingRejectError> {
+        let id = reading.sensor_id;
+        let result = if !(reading.position.x.is_finite() && reading.position.y.is_finite() && reading.intensity.is_finite()) {
+            Err(ReadingRejectError::NonFinite(id))
+        } else if reading.intensity <= 0.0 {
+            Err(ReadingRejectError::NonPositive { id, intensity: reading.intensity })
+        } else if let Some(held) = self.readings.get(&id)
+            && reading.sequence < held.sequence
+        {
+            Err(ReadingRejectError::Stale { id, sequence: reading.sequence, held: held.sequence })
+        } else {
+            Ok(())
+        };
+        match result {
+            Ok(()) => {
+                let changed = self.readings.get(&id).is_none_or(|h| h.intensity != reading.intensity || h.position != reading.position);
+                self.readings_changed |= changed;
+                self.readings.insert(id, reading);
+            }
+            Err(ReadingRejectError::NonFinite(_)) => self.rejections.reading_non_finite += 1,
+            Err(ReadingRejectError::NonPositive { .. }) => self.rejections.reading_non_positive += 1,
+            Err(ReadingRejectError::Stale { .. }) => self.rejections.reading_stale += 1,
+        }
+        result
+    }
+
+    /// Drops a sensor's reading (the sensor went silent).
+    pub fn forget_reading(&mut self, sensor_id: u32) {
+        if self.readings.remove(&sensor_id).is_some() {
+            self.readings_changed = true;
+        }
+    }
+
+    /// Retargets against the neighbour poses held: estimate the light (only if the
+    /// readings changed), build the Voronoi cell, take its centroid as the new target.
+    pub fn retarget(&mut self) -> Retarget {
+        let me = self.site();
+        let mut sorted: Vec<Site> = self.neighbours.values().map(|p| Site { id: p.id, position: p.position }).collect();
+        sorted.sort_by(|a, b| (a.position - me.position).norm_squared().total_cmp(&(b.position - me.position).norm_squared()));
+        self.retarget_with(sorted)
+    }
+
+    /// Retargets against neighbours given nearest first (for example by a spatial index
+    /// in the simulator), reading only as many as the cell needs.
+    pub fn retarget_with<I: IntoIterator<Item = Site>>(&mut self, nearest: I) -> Retarget {
+        let light = self.update_estimate();
+        let cell = voronoi_cell_from_nearest(&self.site(), nearest, &self.config.region);
+        let position = self.body.position;
+        let (target, moments) = match light.estimate() {
+            Some(est) => {
+                let density = Gaussian::new(est.position, self.config.coverage_sigma);
+                cell_target(&density as &dyn Density, &cell, position, self.config.centroid_method, self.samples.as_ref())
+            }
+            None => cell_target(&Uniform as &dyn Density, &cell, position, self.config.centroid_method, self.samples.as_ref()),
+        };
+        self.target = target.point();
+        self.retargets += 1;
+        Retarget { target, cost: moments.cost_about(position), moments, cell, light }
+    }
+
+    fn site(&self) -> Site {
+        Site { id: self.config.id, position: self.body.position }
+    }
+
+    fn update_estimate(&mut self) -> LightKnowledge {
+        if !self.readings_changed
+            && let Some(est) = self.estimate
+        {
+            return LightKnowledge::Fresh(est);
+        }
+        let readings: Vec<Reading> = self.readings.values().map(|r| Reading { position: r.position, intensity: r.intensity }).collect();
+        match estimate_light(&readings, &self.config.region, &self.config.estimator) {
+            Ok(est) => {
+                self.readings_changed = false;
+                self.estimate = Some(est);
+                LightKnowledge::Fresh(est)
+            }
+            Err(err) => {
+                self.rejections.estimate_failed += 1;
+                match self.estimate {
+                    Some(est) => LightKnowledge::Previous(est, err),
+                    None => LightKnowledge::Unknown(err),
+                }
+            }
+        }
+    }
+
+    /// Applies the control law toward the current target for `dt_s` seconds and returns
+    /// the new body state.
+    pub fn step(&mut self, dt_s: f64) -> BodyState {
+        let u = control_input(&self.body, self.target, &self.config.gains);
+        self.body = integrate_double_integrator(&self.body, u, dt_s, self.config.gains.max_speed_m_per_s, &self.config.region);
+        self.body
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(id: u32) -> AgentConfig {
+        AgentConfig {
+            id,
+            region: ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap(),
+            gains: ControlGains::default(),
+            coverage_sigma: 100.0,
+            estimator: Estimator::global(),
+            centroid_method: CentroidMethod::Exact,
+        }
+    }
+
+    fn pose(id: u32, x: f64, y: f64, stamp: u64) -> NeighbourPose {
+        NeighbourPose { id, position: Point::new(x, y), velocity: Vector::zeros(), stamp, sent_at_s: 0.0 }
+    }
+
+    #[test]
+    fn bad_poses_are_rejected_and_counted() {
+        let mut a = AgentCore::new(config(0), Point::new(0.25, 0.25)).unwrap();
+        assert_eq!(a.on_neighbour_pose(pose(0, 0.5, 0.5, 1)), Err(PoseRejectError::OwnId(0)));
+        assert_eq!(a.on_neighbour_pose(pose(1, f64::NAN, 0.5, 1)), Err(PoseRejectError::NonFinite(1)));
+        assert!(matches!(a.on_neighbour_pose(pose(1, 1.5, 0.5, 1)), Err(PoseRejectError::OutsideRegion { .. })));
+        a.on_neighbour_pose(pose(1, 0.75, 0.75, 5)).unwrap();
+        assert!(matches!(a.on_neighbour_pose(pose(1, 0.7, 0.7, 4)), Err(PoseRejectError::Stale { .. })));
+        let r = a.rejections();
+        assert_eq!((r.pose_own_id, r.pose_non_finite, r.pose_outside_region, r.pose_stale), (1, 1, 1, 1));
+        assert_eq!(a.neighbours().len(), 1);
+    }
+
+    #[test]
+    fn bad_readings_are_rejected_and_counted() {
+        let mut a = AgentCore::new(config(0), Point::new(0.25, 0.25)).unwrap();
+        let r = |i: f64| SensorReading { sensor_id: 3, position: Point::new(0.5, 0.5), intensity: i, sequence: 1 };
+        assert!(a.on_reading(r(0.0)).is_err());
+        assert!(a.on_reading(r(-1.0)).is_err());
+        assert!(a.on_reading(r(f64::INFINITY)).is_err());
+        assert_eq!(a.rejections().reading_non_positive, 2);
+        assert_eq!(a.rejections().reading_non_finite, 1);
+    }
+
+    #[test]
+    fn start_outside_the_region_is_refused() {
+        assert!(matches!(AgentCore::new(config(0), Point::new(2.0, 0.0)), Err(AgentBuildError::StartOutsideRegion { .. })));
+    }
+
+    #[test]
+    fn without_readings_a_robot_spreads_out_uniformly() {
+        // Alone with no readings: uniform density, the target is the region's centre.
+        let mut a = AgentCore::new(config(0), Point::new(0.1, 0.1)).unwrap();
+        let r = a.retarget();
+        assert!(matches!(r.light, LightKnowledge::Unknown(LightEstimateError::TooFewReadings { got: 0 })));
+        assert!((r.target.point() - Point::new(0.5, 0.5)).norm() < 1e-12);
+        assert_eq!(a.rejections().estimate_failed, 1);
+    }
+
+    #[test]
+    fn with_readings_a_lone_robot_heads_for_the_light() {
+        // Light at (0.8, 0.2), i = 1 / r^0.3; sigma = 100 Gaussian well inside the square:
+        // the centroid of the whole square is within ~1e-3 of the light.
+        let mut a = AgentCore::new(config(0), Point::new(0.1, 0.9)).unwrap();
+        let light = Point::new(0.8, 0.2);
+        for (k, &(x, y)) in [(0.2, 0.2), (0.5, 0.5), (0.8, 0.8), (0.2, 0.8), (0.5, 0.1)].iter().enumerate() {
+            let q = Point::new(x, y);
+            a.on_reading(SensorReading { sensor_id: k as u32, position: q, intensity: (q - light).norm().powf(-0.3), sequence: 0 }).unwrap();
+        }
+        let r = a.retarget();
+        assert!((r.light.estimate().unwrap().position - light).norm() < 1e-4);
+        assert!((r.target.point() - light).norm() < 1e-3);
+        // Then the body moves toward it.
+        let before = (a.body().position - light).norm();
+        for _ in 0..4 {
+            a.step(0.05);
+        }
+        assert!((a.body().position - light).norm() < before);
+    }
+}

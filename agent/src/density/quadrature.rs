@@ -1,0 +1,163 @@
+//! Numerical quadrature: adaptive Gauss-Kronrod (7/15) on an interval for a vector
+//! integrand, and a collapsed Gauss-Legendre product rule on a triangle.
+
+use crate::geometry::Point;
+
+/// Number of integrand components the adaptive rule carries.
+pub(crate) const COMPONENTS: usize = 4;
+pub(crate) type Values = [f64; COMPONENTS];
+
+// Gauss-Kronrod 15-point nodes on [-1, 1] (positive half, descending) and weights;
+// the 7-point Gauss rule uses the odd-indexed nodes. Values from QUADPACK (qk15).
+const XGK: [f64; 8] = [
+    0.991_455_371_120_812_6,
+    0.949_107_912_342_758_5,
+    0.864_864_423_359_769_1,
+    0.741_531_185_599_394_4,
+    0.586_087_235_467_691_1,
+    0.405_845_151_377_397_2,
+    0.207_784_955_007_898_5,
+    0.0,
+];
+const WGK: [f64; 8] = [
+    0.022_935_322_010_529_22,
+    0.063_092_092_629_978_55,
+    0.104_790_010_322_250_2,
+    0.140_653_259_715_525_9,
+    0.169_004_726_639_267_9,
+    0.190_350_578_064_785_4,
+    0.204_432_940_075_298_9,
+    0.209_482_141_084_727_8,
+];
+const WG: [f64; 4] = [0.129_484_966_168_869_7, 0.279_705_391_489_276_7, 0.381_830_050_505_118_9, 0.417_959_183_673_469_4];
+
+/// Gauss-Kronrod 15 estimate on `[a, b]` and the difference to the embedded Gauss 7 rule.
+fn gk15<F: FnMut(f64) -> Values>(f: &mut F, a: f64, b: f64) -> (Values, Values) {
+    let mid = 0.5 * (a + b);
+    let half = 0.5 * (b - a);
+    let centre = f(mid);
+    let mut kronrod = centre.map(|v| v * WGK[7]);
+    let mut gauss = centre.map(|v| v * WG[3]);
+    for (j, (&x, &wk)) in XGK.iter().zip(WGK.iter()).take(7).enumerate() {
+        let lo = f(mid - half * x);
+        let hi = f(mid + half * x);
+        for k in 0..COMPONENTS {
+            kronrod[k] += wk * (lo[k] + hi[k]);
+            if j % 2 == 1 {
+                gauss[k] += WG[j / 2] * (lo[k] + hi[k]);
+            }
+        }
+    }
+    let estimate = kronrod.map(|v| v * half);
+    let mut error = [0.0; COMPONENTS];
+    for k in 0..COMPONENTS {
+        error[k] = (kronrod[k] - gauss[k]) * half;
+    }
+    (estimate, error)
+}
+
+/// Most pieces the adaptive rule splits an interval into.
+const MAX_PIECES: usize = 256;
+
+/// Globally adaptive Gauss-Kronrod integral of a vector function on `[a, b]`.
+///
+/// Keeps bisecting the piece with the largest error estimate until, for every
+/// component, the summed error estimate is below `rel_tol * scale[k]` (the magnitude the
+/// caller measures errors against), or [`MAX_PIECES`] pieces exist.
+pub(crate) fn integrate_adaptive<F: FnMut(f64) -> Values>(mut f: F, a: f64, b: f64, rel_tol: f64, scale: Values) -> Values {
+    // Each piece: (lo, hi, estimate, error estimate).
+    let (est, err) = gk15(&mut f, a, b);
+    let mut pieces: Vec<(f64, f64, Values, Values)> = vec![(a, b, est, err)];
+    // An error measure comparable across components: error over its allowed share.
+    let badness = |err: &Values| (0..COMPONENTS).map(|k| err[k].abs() / (rel_tol * scale[k])).fold(0.0, f64::max);
+    loop {
+        let mut total_err = [0.0; COMPONENTS];
+        for p in &pieces {
+            for k in 0..COMPONENTS {
+                total_err[k] += p.3[k].abs();
+            }
+        }
+        let converged = (0..COMPONENTS).all(|k| total_err[k] <= rel_tol * scale[k] || !total_err[k].is_finite());
+        if converged || pieces.len() >= MAX_PIECES {
+            break;
+        }
+        let worst = (0..pieces.len()).max_by(|&i, &j| badness(&pieces[i].3).total_cmp(&badness(&pieces[j].3))).unwrap_or(0);
+        let (lo, hi, _, _) = pieces.swap_remove(worst);
+        let mid = 0.5 * (lo + hi);
+        let (e1, r1) = gk15(&mut f, lo, mid);
+        let (e2, r2) = gk15(&mut f, mid, hi);
+        pieces.push((lo, mid, e1, r1));
+        pieces.push((mid, hi, e2, r2));
+    }
+    let mut sum = [0.0; COMPONENTS];
+    for p in &pieces {
+        for k in 0..COMPONENTS {
+            sum[k] += p.2[k];
+        }
+    }
+    sum
+}
+
+// 8-point Gauss-Legendre on [0, 1]: nodes and weights.
+const GL8_X: [f64; 8] = [
+    0.019_855_071_751_231_88,
+    0.101_666_761_293_186_6,
+    0.237_233_795_041_835_5,
+    0.408_282_678_752_175_1,
+    0.591_717_321_247_824_9,
+    0.762_766_204_958_164_5,
+    0.898_333_238_706_813_4,
+    0.980_144_928_248_768_1,
+];
+const GL8_W: [f64; 8] = [
+    0.050_614_268_145_188_13,
+    0.111_190_517_226_687_2,
+    0.156_853_322_938_943_6,
+    0.181_341_891_689_180_9,
+    0.181_341_891_689_180_9,
+    0.156_853_322_938_943_6,
+    0.111_190_517_226_687_2,
+    0.050_614_268_145_188_13,
+];
+
+/// Integral of `f` over the triangle `(a, b, c)` (any orientation; the result carries the
+/// sign of its orientation) with the 8 x 8 collapsed Gauss-Legendre rule: exact for
+/// polynomials of degree 14, for smooth integrands very accurate.
+pub(crate) fn integrate_triangle<F: FnMut(Point) -> Values + ?Sized>(f: &mut F, a: Point, b: Point, c: Point) -> Values {
+    let twice_area = crate::geometry::cross(b - a, c - a);
+    let mut sum = [0.0; COMPONENTS];
+    for (&u, &wu) in GL8_X.iter().zip(GL8_W.iter()) {
+        for (&v, &wv) in GL8_X.iter().zip(GL8_W.iter()) {
+            // (u, v) in the unit square -> a + u (b - a) + u v (c - b); Jacobian 2|T| u.
+            let q = a + (b - a) * u + (c - b) * (u * v);
+            let w = wu * wv * u * twice_area;
+            let val = f(q);
+            for k in 0..COMPONENTS {
+                sum[k] += w * val[k];
+            }
+        }
+    }
+    sum
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn adaptive_rule_integrates_a_sharp_peak() {
+        // integral_{-1}^{1} exp(-1e4 x^2) dx = sqrt(pi)/100 * erf(100) = sqrt(pi)/100.
+        let exact = 1.772_453_850_905_516 / 100.0;
+        let got = integrate_adaptive(|x| [(-1e4 * x * x).exp(), 0.0, 0.0, 0.0], -1.0, 1.0, 1e-12, [exact, 1.0, 1.0, 1.0]);
+        assert!((got[0] / exact - 1.0).abs() < 1e-12, "{}", got[0]);
+    }
+
+    #[test]
+    fn triangle_rule_is_exact_for_a_quadratic() {
+        // integral over (0,0),(1,0),(0,1) of x^2 = 1/12, of 1 = 1/2.
+        let mut f = |q: Point| [q.x * q.x, 1.0, 0.0, 0.0];
+        let got = integrate_triangle(&mut f, Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(0.0, 1.0));
+        assert!((got[0] - 1.0 / 12.0).abs() < 1e-15);
+        assert!((got[1] - 0.5).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,96 @@
+//! Multi-start search for the global minimum of `E` over the region.
+
+use super::{LightEstimate, LightEstimateError, PreparedReadings};
+use crate::geometry::{ConvexPolygon, Point, Vector};
+
+/// Dense grid plus probes around each sensor; the best `starts` local minima of the grid
+/// are refined by a compass (pattern) search; the smallest residual wins.
+pub(super) fn search(
+    readings: &PreparedReadings,
+    region: &ConvexPolygon,
+    grid_per_side: u32,
+    starts: u32,
+    min_step_fraction: f64,
+) -> Result<LightEstimate, LightEstimateError> {
+    let (lo, hi) = region.bounding_box();
+    let side = (hi.x - lo.x).max(hi.y - lo.y);
+    let n = grid_per_side.max(3) as usize;
+    let (dx, dy) = ((hi.x - lo.x) / (n - 1) as f64, (hi.y - lo.y) / (n - 1) as f64);
+    let mut evaluations = 0_u32;
+    let eval = |q: Point, evaluations: &mut u32| -> f64 {
+        if !region.contains(q) {
+            return f64::INFINITY;
+        }
+        *evaluations += 1;
+        readings.fit_at(q).map_or(f64::INFINITY, |f| f.residual)
+    };
+    // Coarse grid, row-major.
+    let mut grid = vec![f64::INFINITY; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            grid[i * n + j] = eval(Point::new(lo.x + j as f64 * dx, lo.y + i as f64 * dy), &mut evaluations);
+        }
+    }
+    let mut candidates: Vec<(f64, Point, f64)> = Vec::new(); // (E, point, initial step)
+    for i in 0..n {
+        for j in 0..n {
+            let e = grid[i * n + j];
+            if !e.is_finite() {
+                continue;
+            }
+            let is_local_min = (i.saturating_sub(1)..=(i + 1).min(n - 1))
+                .flat_map(|a| (j.saturating_sub(1)..=(j + 1).min(n - 1)).map(move |b| (a, b)))
+                .all(|(a, b)| grid[a * n + b] >= e);
+            if is_local_min {
+                candidates.push((e, Point::new(lo.x + j as f64 * dx, lo.y + i as f64 * dy), dx.max(dy)));
+            }
+        }
+    }
+    // E changes fastest next to a sensor: probe a small ring around each.
+    let probe = 0.25 * dx.min(dy);
+    for &s in readings.positions() {
+        for k in 0..4 {
+            let angle = std::f64::consts::FRAC_PI_4 + k as f64 * std::f64::consts::FRAC_PI_2;
+            let q = s + Vector::new(angle.cos(), angle.sin()) * probe;
+            let e = eval(q, &mut evaluations);
+            if e.is_finite() {
+                candidates.push((e, q, probe));
+            }
+        }
+    }
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+    candidates.truncate(starts.max(1) as usize);
+    let min_step = min_step_fraction.clamp(1e-12, 1.0) * side;
+    let mut best: Option<(Point, f64)> = None;
+    for (e, q, step) in candidates {
+        let (q, e) = compass_search(q, e, step, min_step, |p| eval(p, &mut evaluations));
+        if best.is_none_or(|(_, b)| e < b) {
+            best = Some((q, e));
+        }
+    }
+    let (q, _) = best.ok_or(LightEstimateError::NoFiniteResidual)?;
+    readings.estimate_at(q, evaluations).ok_or(LightEstimateError::NoFiniteResidual)
+}
+
+/// Compass search: try the four axis moves of the current step (and the four diagonal
+/// ones), take the best improvement, halve the step when none improves.
+fn compass_search(mut q: Point, mut e: f64, mut step: f64, min_step: f64, mut eval: impl FnMut(Point) -> f64) -> (Point, f64) {
+    const DIRS: [(f64, f64); 8] = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)];
+    let mut budget = 2000;
+    while step >= min_step && budget > 0 {
+        let mut improved = false;
+        for &(ux, uy) in &DIRS {
+            budget -= 1;
+            let p = q + Vector::new(ux, uy) * step;
+            let ep = eval(p);
+            if ep < e {
+                (q, e, improved) = (p, ep, true);
+                break;
+            }
+        }
+        if !improved {
+            step *= 0.5;
+        }
+    }
+    (q, e)
+}

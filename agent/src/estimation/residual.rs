@@ -1,0 +1,202 @@
+//! Validated readings and the reduced residual `E(q)` of eq. 6.
+
+use super::{LightEstimate, LightEstimateError};
+use crate::geometry::{Point, cross};
+
+/// One light reading: where it was taken and the intensity measured there.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Reading {
+    /// Sensor position, metres.
+    pub position: Point,
+    /// Measured intensity, positive, in the sensor's units.
+    pub intensity: f64,
+}
+
+/// Readings checked once and reduced to `(q_j, lambda_j = log i_j)`.
+#[derive(Debug, Clone)]
+pub struct PreparedReadings {
+    positions: Vec<Point>,
+    log_intensity: Vec<f64>,
+    centred_log_intensity: Vec<f64>,
+    total_square: f64,
+}
+
+/// The least-squares fit of eq. 7 at one candidate position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightFit {
+    /// `E(q)`: squared residual of the best `(log c, sigma)` at `q`.
+    pub residual: f64,
+    /// `log c`.
+    pub log_c: f64,
+    /// `sigma`.
+    pub sigma: f64,
+}
+
+impl PreparedReadings {
+    /// Validates readings (see [`super::estimate_light`] for the rules).
+    ///
+    /// # Errors
+    /// [`LightEstimateError`] naming the first offending reading or the degenerate layout.
+    pub fn new(readings: &[Reading]) -> Result<Self, LightEstimateError> {
+        if readings.len() < 3 {
+            return Err(LightEstimateError::TooFewReadings { got: readings.len() });
+        }
+        for (index, r) in readings.iter().enumerate() {
+            if !(r.position.x.is_finite() && r.position.y.is_finite()) {
+                return Err(LightEstimateError::NonFinitePosition { index });
+            }
+            if !r.intensity.is_finite() {
+                return Err(LightEstimateError::NonFiniteIntensity { index, intensity: r.intensity });
+            }
+            if r.intensity <= 0.0 {
+                return Err(LightEstimateError::NonPositiveIntensity { index, intensity: r.intensity });
+            }
+        }
+        let positions: Vec<Point> = readings.iter().map(|r| r.position).collect();
+        check_layout(&positions)?;
+        let log_intensity: Vec<f64> = readings.iter().map(|r| r.intensity.ln()).collect();
+        let mean = log_intensity.iter().sum::<f64>() / log_intensity.len() as f64;
+        let centred_log_intensity: Vec<f64> = log_intensity.iter().map(|l| l - mean).collect();
+        let total_square = centred_log_intensity.iter().map(|l| l * l).sum();
+        Ok(Self { positions, log_intensity, centred_log_intensity, total_square })
+    }
+
+    /// Sensor positions.
+    pub fn positions(&self) -> &[Point] {
+        &self.positions
+    }
+
+    /// The fit at candidate light position `q`, or `None` where `q` is a sensor position
+    /// (the model is singular there).
+    ///
+    /// With `u_j = -log|q_j - q|^2 / 2`, `lambda = log c + sigma u` is a line fit; its
+    /// squared residual is `S_ll - S_ul^2 / S_uu` (centred sums), which equals
+    /// `lambda^T P lambda` of eq. 6. If every `u_j` is equal, `sigma` is not
+    /// identifiable; the pseudo-inverse solution `sigma = 0` is returned.
+    pub fn fit_at(&self, q: Point) -> Option<LightFit> {
+        let n = self.positions.len() as f64;
+        let mut u_sum = 0.0;
+        let mut u = [0.0_f64; 64];
+        let mut heap: Vec<f64>;
+        let us: &mut [f64] = if self.positions.len() <= 64 {
+            &mut u[..self.positions.len()]
+        } else {
+            heap = vec![0.0; self.positions.len()];
+            &mut heap
+        };
+        for (slot, p) in us.iter_mut().zip(&self.positions) {
+            let d2 = (p - q).norm_squared();
+            if d2 <= 0.0 {
+                return None;
+            }
+            *slot = -0.5 * d2.ln();
+            u_sum += *slot;
+        }
+        let u_mean = u_sum / n;
+        let (mut suu, mut sul) = (0.0, 0.0);
+        for (&uj, &lj) in us.iter().zip(&self.centred_log_intensity) {
+            let du = uj - u_mean;
+            suu += du * du;
+            sul += du * lj;
+        }
+        let l_mean = self.log_intensity.iter().sum::<f64>() / n;
+        let (sigma, residual) = if suu > 1e-300 { (sul / suu, (self.total_square - sul * sul / suu).max(0.0)) } else { (0.0, self.total_square) };
+        Some(LightFit { residual, log_c: l_mean - sigma * u_mean, sigma })
+    }
+
+    /// A [`LightEstimate`] from the fit at `q`.
+    pub(crate) fn estimate_at(&self, q: Point, evaluations: u32) -> Option<LightEstimate> {
+        self.fit_at(q).map(|f| LightEstimate { position: q, c: f.log_c.exp(), sigma: f.sigma, residual: f.residual, evaluations })
+    }
+}
+
+/// At least three distinct, non-collinear positions.
+fn check_layout(positions: &[Point]) -> Result<(), LightEstimateError> {
+    let scale = positions.iter().map(|p| p.coords.norm()).fold(1e-300_f64, f64::max);
+    let mut distinct: Vec<Point> = Vec::new();
+    for p in positions {
+        if distinct.iter().all(|d| (d - p).norm() > 1e-12 * scale) {
+            distinct.push(*p);
+        }
+    }
+    if distinct.len() < 3 {
+        return Err(LightEstimateError::CoincidentSensors { distinct: distinct.len() });
+    }
+    // Collinear iff every point is on the line through the two farthest-apart ones.
+    let (mut a, mut b, mut best) = (distinct[0], distinct[1], 0.0);
+    for (i, p) in distinct.iter().enumerate() {
+        for q in &distinct[i + 1..] {
+            let d = (p - q).norm();
+            if d > best {
+                (a, b, best) = (*p, *q, d);
+            }
+        }
+    }
+    let off_line = distinct.iter().map(|p| cross(b - a, p - a).abs() / best).fold(0.0, f64::max);
+    if off_line <= 1e-9 * best {
+        return Err(LightEstimateError::CollinearSensors);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reading(x: f64, y: f64, intensity: f64) -> Reading {
+        Reading { position: Point::new(x, y), intensity }
+    }
+
+    #[test]
+    fn two_readings_are_too_few() {
+        let r = [reading(0.0, 0.0, 1.0), reading(1.0, 0.0, 1.0)];
+        assert_eq!(PreparedReadings::new(&r).err(), Some(LightEstimateError::TooFewReadings { got: 2 }));
+    }
+
+    #[test]
+    fn a_reading_of_zero_is_rejected() {
+        let r = [reading(0.0, 0.0, 1.0), reading(1.0, 0.0, 0.0), reading(0.0, 1.0, 1.0)];
+        assert_eq!(PreparedReadings::new(&r).err(), Some(LightEstimateError::NonPositiveIntensity { index: 1, intensity: 0.0 }));
+    }
+
+    #[test]
+    fn negative_and_nan_readings_are_rejected() {
+        let r = [reading(0.0, 0.0, -2.0), reading(1.0, 0.0, 1.0), reading(0.0, 1.0, 1.0)];
+        assert!(matches!(PreparedReadings::new(&r), Err(LightEstimateError::NonPositiveIntensity { index: 0, .. })));
+        let r = [reading(0.0, 0.0, 1.0), reading(1.0, 0.0, f64::NAN), reading(0.0, 1.0, 1.0)];
+        assert!(matches!(PreparedReadings::new(&r), Err(LightEstimateError::NonFiniteIntensity { index: 1, .. })));
+        let r = [reading(0.0, f64::INFINITY, 1.0), reading(1.0, 0.0, 1.0), reading(0.0, 1.0, 1.0)];
+        assert_eq!(PreparedReadings::new(&r).err(), Some(LightEstimateError::NonFinitePosition { index: 0 }));
+    }
+
+    #[test]
+    fn collinear_sensors_are_rejected() {
+        let r = [reading(0.0, 0.0, 1.0), reading(0.5, 0.5, 2.0), reading(1.0, 1.0, 3.0), reading(0.25, 0.25, 1.0)];
+        assert_eq!(PreparedReadings::new(&r).err(), Some(LightEstimateError::CollinearSensors));
+    }
+
+    #[test]
+    fn readings_all_at_one_point_are_rejected() {
+        let r = [reading(0.2, 0.2, 1.0), reading(0.2, 0.2, 2.0), reading(0.2, 0.2, 3.0)];
+        assert_eq!(PreparedReadings::new(&r).err(), Some(LightEstimateError::CoincidentSensors { distinct: 1 }));
+    }
+
+    #[test]
+    fn residual_vanishes_at_the_true_light() {
+        // Noise-free readings i = 5 / r^2 fit exactly at the light: E = 0, sigma = 2, c = 5.
+        let light = Point::new(0.4, 0.7);
+        let r: Vec<Reading> = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+            .iter()
+            .map(|&(x, y)| reading(x, y, 5.0 / (Point::new(x, y) - light).norm_squared()))
+            .collect();
+        let fit = PreparedReadings::new(&r).unwrap().fit_at(light).unwrap();
+        assert!(fit.residual < 1e-24);
+        assert!((fit.sigma - 2.0).abs() < 1e-12 && (fit.log_c.exp() - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_residual_is_undefined_on_a_sensor() {
+        let r = [reading(0.0, 0.0, 1.0), reading(1.0, 0.0, 2.0), reading(0.0, 1.0, 3.0)];
+        assert!(PreparedReadings::new(&r).unwrap().fit_at(Point::new(1.0, 0.0)).is_none());
+    }
+}

@@ -1,0 +1,220 @@
+//! The Voronoi cell of one generator (eq. 1), exact, clipped to a convex region.
+
+use super::{ConvexPolygon, HalfPlane, Point, Vector, clip_half_plane};
+
+/// A generator of the tessellation: a robot's id and position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Site {
+    /// Robot id, unique within the swarm; breaks ties between coincident robots.
+    pub id: u32,
+    /// Position, metres.
+    pub position: Point,
+}
+
+/// Relative distance under which two generators count as coincident.
+const COINCIDENT_RELATIVE: f64 = 1e-12;
+
+/// The half-plane that `site` keeps against `other`.
+///
+/// For distinct positions it is the side of the perpendicular bisector that holds `site`.
+/// Coincident robots have no bisector; the tie is broken by id with a vertical line
+/// through the shared point: the lower id keeps the half `x <= p.x`, the higher id the
+/// half `x >= p.x`. Two coincident robots thus split their common cell in two, and the
+/// cells still tile the region (a third coincident robot gets a cell of zero area).
+fn kept_half_plane(site: &Site, other: &Site, scale: f64) -> HalfPlane {
+    let d = other.position - site.position;
+    if d.norm() > COINCIDENT_RELATIVE * scale {
+        return HalfPlane::closer_to(site.position, other.position);
+    }
+    let sign = if site.id < other.id { 1.0 } else { -1.0 };
+    let normal = Vector::new(sign, 0.0);
+    HalfPlane { normal, offset: normal.dot(&site.position.coords) }
+}
+
+/// The Voronoi cell of `site` within `region`, given neighbours in order of
+/// non-decreasing distance from `site`.
+///
+/// Stops reading neighbours at the first one farther than twice the current cell's
+/// radius around the site: no farther generator can cut the cell, so the result equals the
+/// cell against *all* neighbours while reading only the nearby ones (an iterator over a
+/// spatial index makes a round of N cells O(N log N)). Neighbours with the site's own id
+/// are skipped.
+///
+/// The cell is `{ q in region : |q - p| <= |q - p_j| for all j }` (closed, so shared
+/// edges belong to both neighbours). It is degenerate when the site lies outside the
+/// region far enough that a neighbour owns all of it, or is the middle of three
+/// coincident robots.
+pub fn voronoi_cell_from_nearest<I>(site: &Site, nearest: I, region: &ConvexPolygon) -> ConvexPolygon
+where
+    I: IntoIterator<Item = Site>,
+{
+    let scale = region.diameter_bound().max((site.position.coords).norm()).max(f64::MIN_POSITIVE);
+    let mut cell = region.clone();
+    let mut radius = cell.max_vertex_distance(site.position);
+    for other in nearest {
+        if other.id == site.id {
+            continue;
+        }
+        let distance = (other.position - site.position).norm();
+        if cell.is_degenerate() || distance > 2.0 * radius {
+            break;
+        }
+        cell = clip_half_plane(&cell, &kept_half_plane(site, &other, scale));
+        radius = cell.max_vertex_distance(site.position);
+    }
+    cell
+}
+
+/// The Voronoi cell of `site` within `region` against `neighbours` in any order.
+///
+/// Sorts a copy of the neighbours by distance and calls [`voronoi_cell_from_nearest`].
+///
+/// ```
+/// use agent::geometry::{ConvexPolygon, Point, Site, voronoi_cell};
+/// let unit = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+/// let me = Site { id: 0, position: Point::new(0.25, 0.5) };
+/// let other = Site { id: 1, position: Point::new(0.75, 0.5) };
+/// // The bisector x = 0.5 halves the square: area 0.5, centroid (0.25, 0.5).
+/// let cell = voronoi_cell(&me, &[other], &unit);
+/// assert!((cell.area() - 0.5).abs() < 1e-15);
+/// let c = cell.centroid().unwrap();
+/// assert!((c.x - 0.25).abs() < 1e-15 && (c.y - 0.5).abs() < 1e-15);
+/// ```
+pub fn voronoi_cell(site: &Site, neighbours: &[Site], region: &ConvexPolygon) -> ConvexPolygon {
+    let mut sorted: Vec<Site> = neighbours.to_vec();
+    sorted.sort_by(|a, b| {
+        let da = (a.position - site.position).norm_squared();
+        let db = (b.position - site.position).norm_squared();
+        da.total_cmp(&db).then(a.id.cmp(&b.id))
+    });
+    voronoi_cell_from_nearest(site, sorted, region)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit() -> ConvexPolygon {
+        ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap()
+    }
+
+    fn site(id: u32, x: f64, y: f64) -> Site {
+        Site { id, position: Point::new(x, y) }
+    }
+
+    #[test]
+    fn one_robot_alone_owns_the_whole_region() {
+        let cell = voronoi_cell(&site(0, 0.3, 0.3), &[], &unit());
+        assert_eq!(cell.area(), 1.0);
+    }
+
+    #[test]
+    fn zero_robots_means_no_neighbours_to_clip_by() {
+        // An empty neighbour list is the "alone" case; the region is returned as is.
+        let cell = voronoi_cell_from_nearest(&site(0, 0.9, 0.1), std::iter::empty(), &unit());
+        assert_eq!(cell.vertices(), unit().vertices());
+    }
+
+    #[test]
+    fn two_robots_split_along_the_bisector() {
+        // Robots at (0.2, 0.2) and (0.8, 0.8): the bisector x + y = 1 halves the square.
+        let a = site(0, 0.2, 0.2);
+        let b = site(1, 0.8, 0.8);
+        let ca = voronoi_cell(&a, &[b], &unit());
+        let cb = voronoi_cell(&b, &[a], &unit());
+        assert!((ca.area() - 0.5).abs() < 1e-15);
+        assert!((cb.area() - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn coincident_robots_split_their_cell_by_id() {
+        let a = site(3, 0.5, 0.5);
+        let b = site(7, 0.5, 0.5);
+        let ca = voronoi_cell(&a, &[b], &unit());
+        let cb = voronoi_cell(&b, &[a], &unit());
+        // Lower id keeps x <= 0.5, higher id x >= 0.5: halves of area 0.5.
+        assert!((ca.area() - 0.5).abs() < 1e-15);
+        assert!((cb.area() - 0.5).abs() < 1e-15);
+        assert!(ca.centroid().unwrap().x < 0.5 && cb.centroid().unwrap().x > 0.5);
+    }
+
+    #[test]
+    fn three_coincident_robots_still_tile_the_region() {
+        let s = [site(0, 0.4, 0.4), site(1, 0.4, 0.4), site(2, 0.4, 0.4)];
+        let total: f64 = s
+            .iter()
+            .map(|me| {
+                let others: Vec<Site> = s.iter().filter(|o| o.id != me.id).copied().collect();
+                voronoi_cell(me, &others, &unit()).area()
+            })
+            .sum();
+        assert!((total - 1.0).abs() < 1e-12, "total area {total}");
+    }
+
+    #[test]
+    fn robot_on_the_boundary_has_a_proper_cell() {
+        // (0, 0.5) and (1, 0.5) on opposite edges: each owns a half.
+        let a = site(0, 0.0, 0.5);
+        let b = site(1, 1.0, 0.5);
+        let ca = voronoi_cell(&a, &[b], &unit());
+        assert!((ca.area() - 0.5).abs() < 1e-15);
+        assert!(ca.contains(a.position));
+    }
+
+    #[test]
+    fn robot_in_a_corner_has_a_proper_cell() {
+        let a = site(0, 0.0, 0.0);
+        let b = site(1, 1.0, 1.0);
+        let ca = voronoi_cell(&a, &[b], &unit());
+        assert!((ca.area() - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn collinear_robots_get_strips() {
+        // Robots at x = 0.1, 0.3, 0.5 on y = 0.5: the middle one owns 0.2 <= x <= 0.4.
+        let s = [site(0, 0.1, 0.5), site(1, 0.3, 0.5), site(2, 0.5, 0.5)];
+        let middle = voronoi_cell(&s[1], &[s[0], s[2]], &unit());
+        assert!((middle.area() - 0.2).abs() < 1e-14);
+        let c = middle.centroid().unwrap();
+        assert!((c.x - 0.3).abs() < 1e-14 && (c.y - 0.5).abs() < 1e-14);
+        let last = voronoi_cell(&s[2], &[s[0], s[1]], &unit());
+        assert!((last.area() - 0.6).abs() < 1e-14);
+    }
+
+    #[test]
+    fn distant_neighbours_are_not_read() {
+        // Four neighbours at distance 0.02 box the site into the square 0.49..0.51
+        // (radius ~0.0141). The next one, at distance ~0.57 > 2 * 0.0141, is read and
+        // ends the scan; the item after it must never be pulled.
+        let me = site(0, 0.5, 0.5);
+        let mut items = vec![
+            site(1, 0.52, 0.5),
+            site(2, 0.48, 0.5),
+            site(3, 0.5, 0.52),
+            site(4, 0.5, 0.48),
+            site(5, 0.9, 0.9),
+        ]
+        .into_iter();
+        let mut reads = 0;
+        let counted = std::iter::from_fn(|| {
+            reads += 1;
+            assert!(reads <= 5, "read past the security radius");
+            items.next().or(Some(site(6, 0.1, 0.1)))
+        });
+        let cell = voronoi_cell_from_nearest(&me, counted, &unit());
+        assert!((cell.area() - 0.0004).abs() < 1e-15);
+        assert_eq!(reads, 5);
+    }
+
+    #[test]
+    fn cell_against_sorted_iterator_equals_cell_against_slice() {
+        let me = site(0, 0.3, 0.6);
+        let others = [site(1, 0.9, 0.1), site(2, 0.35, 0.65), site(3, 0.1, 0.1), site(4, 0.6, 0.6)];
+        let a = voronoi_cell(&me, &others, &unit());
+        let mut brute = unit();
+        for o in &others {
+            brute = clip_half_plane(&brute, &HalfPlane::closer_to(me.position, o.position));
+        }
+        assert!((a.area() - brute.area()).abs() < 1e-15);
+    }
+}

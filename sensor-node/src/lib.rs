@@ -1,0 +1,1 @@
+//! One static light sensor (in progress: issue 4).
