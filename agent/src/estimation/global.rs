@@ -46,24 +46,32 @@ pub(super) fn search(
             }
         }
     }
-    // E changes fastest next to a sensor: probe a small ring around each.
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+    candidates.truncate(starts.max(1) as usize);
+    // E changes fastest next to a sensor: probe a small ring around each, and refine the
+    // best probes too (in their own pool, so they cannot crowd out the grid's minima).
+    let mut probes: Vec<(f64, Point, f64)> = Vec::new();
     let probe = 0.25 * dx.min(dy);
     for &s in readings.positions() {
-        for k in 0..4 {
-            let angle = std::f64::consts::FRAC_PI_4 + k as f64 * std::f64::consts::FRAC_PI_2;
-            let q = s + Vector::new(angle.cos(), angle.sin()) * probe;
-            let e = eval(q, &mut evaluations);
-            if e.is_finite() {
-                candidates.push((e, q, probe));
+        for radius in [probe, 2.0 * probe] {
+            for k in 0..8 {
+                let angle = k as f64 * std::f64::consts::FRAC_PI_4;
+                let q = s + Vector::new(angle.cos(), angle.sin()) * radius;
+                let e = eval(q, &mut evaluations);
+                if e.is_finite() {
+                    probes.push((e, q, radius));
+                }
             }
         }
     }
-    candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-    candidates.truncate(starts.max(1) as usize);
+    probes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    probes.truncate(starts.max(1) as usize);
+    candidates.extend(probes);
     let min_step = min_step_fraction.clamp(1e-12, 1.0) * side;
     let mut best: Option<(Point, f64)> = None;
     for (e, q, step) in candidates {
         let (q, e) = compass_search(q, e, step, min_step, |p| eval(p, &mut evaluations));
+        let (q, e) = levenberg_marquardt(readings, region, q, e, min_step, &mut evaluations);
         if best.is_none_or(|(_, b)| e < b) {
             best = Some((q, e));
         }
@@ -90,6 +98,71 @@ fn compass_search(mut q: Point, mut e: f64, mut step: f64, min_step: f64, mut ev
         }
         if !improved {
             step *= 0.5;
+        }
+    }
+    (q, e)
+}
+
+/// Levenberg-Marquardt polish of the variable-projection problem `min |r(q)|^2`, with a
+/// forward-difference Jacobian. Converges fast where the compass search crawls along a
+/// narrow valley of `E`. Steps are projected onto the region; those that do not lower
+/// `E` are refused.
+fn levenberg_marquardt(
+    readings: &PreparedReadings,
+    region: &ConvexPolygon,
+    mut q: Point,
+    mut e: f64,
+    min_step: f64,
+    evaluations: &mut u32,
+) -> (Point, f64) {
+    let h = (min_step * 1e-2).max(1e-10);
+    let (mut r, mut rx, mut ry) = (Vec::new(), Vec::new(), Vec::new());
+    let mut mu = 1e-3;
+    for _ in 0..40 {
+        *evaluations += 3;
+        if !(readings.residual_vector(q, &mut r)
+            && readings.residual_vector(q + Vector::new(h, 0.0), &mut rx)
+            && readings.residual_vector(q + Vector::new(0.0, h), &mut ry))
+        {
+            break;
+        }
+        // J^T J and J^T r from the forward differences.
+        let (mut a, mut b, mut c, mut gx, mut gy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for i in 0..r.len() {
+            let (jx, jy) = ((rx[i] - r[i]) / h, (ry[i] - r[i]) / h);
+            a += jx * jx;
+            b += jx * jy;
+            c += jy * jy;
+            gx += jx * r[i];
+            gy += jy * r[i];
+        }
+        let mut improved = false;
+        for _ in 0..8 {
+            let (da, dc) = (a * (1.0 + mu), c * (1.0 + mu));
+            let det = da * dc - b * b;
+            if !(det.is_finite() && det > 0.0) {
+                mu *= 10.0;
+                continue;
+            }
+            let step = Vector::new(-(dc * gx - b * gy) / det, -(da * gy - b * gx) / det);
+            // A step out of the region is projected back onto it (the light may sit on
+            // the boundary).
+            let candidate = region.closest_point(q + step);
+            *evaluations += 1;
+            let ec = readings.fit_at(candidate).map_or(f64::INFINITY, |f| f.residual);
+            if ec < e {
+                let tiny = step.norm() < 1e-3 * h;
+                (q, e, improved) = (candidate, ec, true);
+                mu = (mu * 0.3).max(1e-12);
+                if tiny {
+                    return (q, e);
+                }
+                break;
+            }
+            mu *= 10.0;
+        }
+        if !improved {
+            break;
         }
     }
     (q, e)

@@ -104,6 +104,18 @@ impl PreparedReadings {
         Some(LightFit { residual, log_c: l_mean - sigma * u_mean, sigma })
     }
 
+    /// The residual vector `lambda - A(q) b(q)` of the fit at `q` (its squared norm is
+    /// `E(q)`), written into `out`; `false` where `q` is a sensor position.
+    pub fn residual_vector(&self, q: Point, out: &mut Vec<f64>) -> bool {
+        let Some(fit) = self.fit_at(q) else { return false };
+        out.clear();
+        for (p, &l) in self.positions.iter().zip(&self.log_intensity) {
+            let u = -0.5 * (p - q).norm_squared().ln();
+            out.push(l - fit.log_c - fit.sigma * u);
+        }
+        true
+    }
+
     /// A [`LightEstimate`] from the fit at `q`.
     pub(crate) fn estimate_at(&self, q: Point, evaluations: u32) -> Option<LightEstimate> {
         self.fit_at(q).map(|f| LightEstimate { position: q, c: f.log_c.exp(), sigma: f.sigma, residual: f.residual, evaluations })
