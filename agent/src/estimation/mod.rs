@@ -14,14 +14,17 @@
 //!   of the best local minima; the smallest result wins.
 //!
 //! # Layout
+//! - `light_model`: the light of eq. 5 (for simulated sensors and scoring).
 //! - `residual`: validated readings and the reduced residual `E(q)`.
 //! - `zooming_grid`: the paper's search.
 //! - `global`: the multi-start search.
 
 mod global;
+mod light_model;
 mod residual;
 mod zooming_grid;
 
+pub use light_model::LightSource;
 pub use residual::{LightFit, PreparedReadings, Reading};
 
 use crate::geometry::{ConvexPolygon, Point};
