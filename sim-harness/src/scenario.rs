@@ -1,0 +1,374 @@
+//! Scenarios: what a run simulates, as TOML with documented defaults.
+//!
+//! A scenario names a region, a light (possibly moving), robots and static sensors, the
+//! controller's parameters and how long to run. [`Scenario::from_str`] parses and
+//! validates a TOML literal (every error names the field); [`Scenario::load`] reads a
+//! file or a shipped preset by name.
+//!
+//! ```toml
+//! name = "example"
+//! region = [0.0, 0.0, 1.0, 1.0]      # [x0, y0, x1, y1], metres
+//! duration-s = 10.0                  # default 10
+//! dt-s = 0.05                        # body integration step, default 0.05
+//! retarget-period-s = 0.2            # new targets every 0.2 s (a multiple of dt-s)
+//! coverage-sigma = 100.0             # drop-off of the coverage Gaussian, 1/m^2
+//! convergence-tolerance = 0.01       # metres between a robot and its centroid
+//! seed = 0                           # RNG seed (noise, random placements)
+//! estimator = { kind = "global" }    # or { kind = "zooming-grid" }
+//! centroid-method = { kind = "exact" } # or { kind = "sampled", points-per-side = 100 }
+//! [gains]                            # kp = kd = 3 by default
+//! [light]                            # position, c = 1, sigma = 0.3; motion = static
+//! position = [0.0, 0.0]
+//! motion = { kind = "circle", center = [0.5, 0.5], radius = 0.3, period-s = 20.0 }
+//! [robots]                           # grid = [nx, ny], or positions = [[x, y], ...], or random = n
+//! grid = [2, 2]
+//! [sensors]                          # the same three forms; noise-std, ambient
+//! grid = [3, 3]
+//! noise-std = 0.0                    # multiplicative log-normal noise, std of log(i)
+//! ```
+
+use std::path::Path;
+
+use agent::control::ControlGains;
+use agent::density::CentroidMethod;
+use agent::estimation::{Estimator, LightSource};
+use agent::geometry::{ConvexPolygon, Point};
+use rand::{Rng, SeedableRng};
+use serde::Deserialize;
+
+use crate::light::LightMotion;
+
+/// Shipped presets: name and TOML text.
+pub const PRESETS: &[(&str, &str)] = &[("paper", include_str!("../scenarios/paper.toml"))];
+
+/// Why a scenario is unusable. Every variant names the field.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioLoadError {
+    /// The TOML does not parse or has unknown or mistyped keys.
+    #[error("scenario TOML: {0}")]
+    Toml(#[from] toml::de::Error),
+    /// Neither a readable file nor a preset name.
+    #[error("scenario {name:?} is neither a readable file ({io}) nor a preset ({presets})")]
+    NotFound { name: String, io: std::io::Error, presets: String },
+    /// A field has a value out of range.
+    #[error("scenario field `{field}`: {problem}")]
+    Invalid { field: &'static str, problem: String },
+}
+
+fn invalid(field: &'static str, problem: impl Into<String>) -> ScenarioLoadError {
+    ScenarioLoadError::Invalid { field, problem: problem.into() }
+}
+
+/// Placement of robots or sensors.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Placement {
+    /// `[nx, ny]`: cell-centred grid over the region's bounding box ((i + 1/2) / n).
+    #[serde(default)]
+    pub grid: Option<[u32; 2]>,
+    /// Explicit positions.
+    #[serde(default)]
+    pub positions: Option<Vec<[f64; 2]>>,
+    /// That many uniformly random positions in the region (drawn from the scenario seed).
+    #[serde(default)]
+    pub random: Option<u32>,
+    /// Sensors only: standard deviation of log-intensity noise (multiplicative,
+    /// log-normal), default 0.
+    #[serde(default)]
+    pub noise_std: f64,
+    /// Sensors only: constant ambient light added to every reading, default 0.
+    #[serde(default)]
+    pub ambient: f64,
+}
+
+/// The light: eq. 5's source and how it moves.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct LightSpec {
+    /// Position at t = 0 (or the start of the motion), metres.
+    pub position: [f64; 2],
+    /// Intensity `c`, default 1.
+    #[serde(default = "one")]
+    pub c: f64,
+    /// Drop-off exponent, default 0.3 (the paper's).
+    #[serde(default = "paper_drop_off")]
+    pub sigma: f64,
+    /// Motion, default static.
+    #[serde(default)]
+    pub motion: LightMotion,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn paper_drop_off() -> f64 {
+    0.3
+}
+fn default_duration() -> f64 {
+    10.0
+}
+fn default_dt() -> f64 {
+    0.05
+}
+fn default_retarget() -> f64 {
+    0.2
+}
+fn default_coverage_sigma() -> f64 {
+    100.0
+}
+fn default_tolerance() -> f64 {
+    0.01
+}
+
+/// The scenario as written in TOML.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Short name, used in reports.
+    pub name: String,
+    /// One line on what the scenario shows.
+    #[serde(default)]
+    pub description: String,
+    /// `[x0, y0, x1, y1]`, metres.
+    pub region: [f64; 4],
+    /// Simulated time, seconds (default 10).
+    #[serde(default = "default_duration")]
+    pub duration_s: f64,
+    /// Body integration step, seconds (default 0.05).
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    /// Time between retargets, seconds (default 0.2; a whole number of steps).
+    #[serde(default = "default_retarget")]
+    pub retarget_period_s: f64,
+    /// Coverage Gaussian drop-off rate, 1/m^2 (default 100).
+    #[serde(default = "default_coverage_sigma")]
+    pub coverage_sigma: f64,
+    /// Convergence tolerance, metres (default 0.01).
+    #[serde(default = "default_tolerance")]
+    pub convergence_tolerance: f64,
+    /// RNG seed (default 0).
+    #[serde(default)]
+    pub seed: u64,
+    /// Light estimator (default: global).
+    #[serde(default)]
+    pub estimator: Estimator,
+    /// Centroid method (default: exact).
+    #[serde(default)]
+    pub centroid_method: CentroidMethod,
+    /// Control gains (default kp = kd = 3).
+    #[serde(default)]
+    pub gains: ControlGains,
+    /// The light.
+    pub light: LightSpec,
+    /// Robot placement.
+    pub robots: Placement,
+    /// Sensor placement and noise.
+    pub sensors: Placement,
+}
+
+/// A validated scenario, ready to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// The file it came from, as parsed.
+    pub file: ScenarioFile,
+    /// The region.
+    pub region: ConvexPolygon,
+    /// Robot start positions, by id.
+    pub robots: Vec<Point>,
+    /// Sensor positions, by id.
+    pub sensors: Vec<Point>,
+    /// The light at t = 0.
+    pub light: LightSource,
+    /// Steps of `dt-s` between retargets.
+    pub steps_per_retarget: u32,
+    /// Total steps.
+    pub steps: u32,
+}
+
+impl Scenario {
+    /// Parses and validates a TOML scenario.
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError`] naming the field for unknown keys, bad types or bad values.
+    #[allow(clippy::should_implement_trait)]
+    pub fn from_str(toml_text: &str) -> Result<Self, ScenarioLoadError> {
+        let file: ScenarioFile = toml::from_str(toml_text)?;
+        Self::validate(file)
+    }
+
+    /// Loads a scenario file, or a preset by name when no such file exists.
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError::NotFound`] if it is neither; parse and validation errors.
+    pub fn load(name_or_path: &str) -> Result<Self, ScenarioLoadError> {
+        Self::validate(Self::load_file(name_or_path)?)
+    }
+
+    /// Reads and parses (without validating) a scenario file or preset, so that a caller
+    /// can override fields (the seed, say) before [`Scenario::from_file`].
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError::NotFound`] or a TOML error.
+    pub fn load_file(name_or_path: &str) -> Result<ScenarioFile, ScenarioLoadError> {
+        match std::fs::read_to_string(Path::new(name_or_path)) {
+            Ok(text) => Ok(toml::from_str(&text)?),
+            Err(io) => match PRESETS.iter().find(|(n, _)| *n == name_or_path) {
+                Some((_, text)) => Ok(toml::from_str(text)?),
+                None => Err(ScenarioLoadError::NotFound {
+                    name: name_or_path.to_string(),
+                    io,
+                    presets: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+                }),
+            },
+        }
+    }
+
+    /// Validates a parsed scenario.
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError::Invalid`] naming the field.
+    pub fn from_file(file: ScenarioFile) -> Result<Self, ScenarioLoadError> {
+        Self::validate(file)
+    }
+
+    fn validate(file: ScenarioFile) -> Result<Self, ScenarioLoadError> {
+        let [x0, y0, x1, y1] = file.region;
+        let region = ConvexPolygon::rectangle(x0, y0, x1, y1).map_err(|e| invalid("region", e.to_string()))?;
+        let positive = |field: &'static str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(invalid(field, format!("must be positive and finite, got {v}"))) };
+        positive("duration-s", file.duration_s)?;
+        positive("dt-s", file.dt_s)?;
+        positive("retarget-period-s", file.retarget_period_s)?;
+        positive("convergence-tolerance", file.convergence_tolerance)?;
+        positive("light.c", file.light.c)?;
+        if !(file.coverage_sigma.is_finite() && file.coverage_sigma >= 0.0) {
+            return Err(invalid("coverage-sigma", format!("must be finite and >= 0, got {}", file.coverage_sigma)));
+        }
+        if !file.light.sigma.is_finite() {
+            return Err(invalid("light.sigma", "must be finite"));
+        }
+        file.gains.validate().map_err(|e| invalid("gains", e.to_string()))?;
+        let ratio = file.retarget_period_s / file.dt_s;
+        let steps_per_retarget = ratio.round();
+        if (ratio - steps_per_retarget).abs() > 1e-9 * ratio || steps_per_retarget < 1.0 {
+            return Err(invalid("retarget-period-s", format!("must be a whole multiple of dt-s ({}), got {}", file.dt_s, file.retarget_period_s)));
+        }
+        let steps = (file.duration_s / file.dt_s).round();
+        if steps > 1e8 {
+            return Err(invalid("duration-s", "more than 1e8 steps"));
+        }
+        let light_position = Point::new(file.light.position[0], file.light.position[1]);
+        if !region.contains(light_position) {
+            return Err(invalid("light.position", "must lie in the region"));
+        }
+        file.light.motion.validate().map_err(|p| invalid("light.motion", p))?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(file.seed);
+        let robots = place("robots", &file.robots, &region, &mut rng)?;
+        let sensors = place("sensors", &file.sensors, &region, &mut rng)?;
+        if robots.is_empty() {
+            return Err(invalid("robots", "no robots"));
+        }
+        if !(file.sensors.noise_std.is_finite() && file.sensors.noise_std >= 0.0) {
+            return Err(invalid("sensors.noise-std", "must be finite and >= 0"));
+        }
+        if !(file.sensors.ambient.is_finite() && file.sensors.ambient >= 0.0) {
+            return Err(invalid("sensors.ambient", "must be finite and >= 0"));
+        }
+        let light = LightSource { position: light_position, c: file.light.c, sigma: file.light.sigma };
+        Ok(Self { region, robots, sensors, light, steps_per_retarget: steps_per_retarget as u32, steps: steps as u32, file })
+    }
+
+    /// The agent configuration robot `id` runs with.
+    pub fn agent_config(&self, id: u32) -> agent::core::AgentConfig {
+        agent::core::AgentConfig {
+            id,
+            region: self.region.clone(),
+            gains: self.file.gains,
+            coverage_sigma: self.file.coverage_sigma,
+            estimator: self.file.estimator,
+            centroid_method: self.file.centroid_method,
+        }
+    }
+}
+
+fn place(field: &'static str, p: &Placement, region: &ConvexPolygon, rng: &mut impl Rng) -> Result<Vec<Point>, ScenarioLoadError> {
+    let given = [p.grid.is_some(), p.positions.is_some(), p.random.is_some()].iter().filter(|&&b| b).count();
+    if given != 1 {
+        return Err(invalid(field, "give exactly one of `grid`, `positions`, `random`"));
+    }
+    let (lo, hi) = region.bounding_box();
+    let points: Vec<Point> = if let Some([nx, ny]) = p.grid {
+        if nx == 0 || ny == 0 {
+            return Err(invalid(field, "grid sizes must be >= 1"));
+        }
+        (0..ny)
+            .flat_map(|j| {
+                (0..nx).map(move |i| {
+                    Point::new(
+                        lo.x + (hi.x - lo.x) * (f64::from(i) + 0.5) / f64::from(nx),
+                        lo.y + (hi.y - lo.y) * (f64::from(j) + 0.5) / f64::from(ny),
+                    )
+                })
+            })
+            .collect()
+    } else if let Some(list) = &p.positions {
+        list.iter().map(|&[x, y]| Point::new(x, y)).collect()
+    } else {
+        let n = p.random.unwrap_or(0);
+        (0..n).map(|_| Point::new(rng.random_range(lo.x..=hi.x), rng.random_range(lo.y..=hi.y))).collect()
+    };
+    if let Some(i) = points.iter().position(|q| !(q.x.is_finite() && q.y.is_finite() && region.contains(*q))) {
+        return Err(invalid(field, format!("position {i} ({}, {}) is not in the region", points[i].x, points[i].y)));
+    }
+    Ok(points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_preset_is_section_v() {
+        let s = Scenario::load("paper").unwrap();
+        assert_eq!(s.robots, vec![Point::new(0.25, 0.25), Point::new(0.75, 0.25), Point::new(0.25, 0.75), Point::new(0.75, 0.75)]);
+        assert_eq!(s.sensors.len(), 9);
+        assert!((s.sensors[0] - Point::new(1.0 / 6.0, 1.0 / 6.0)).norm() < 1e-15);
+        assert!((s.sensors[4] - Point::new(0.5, 0.5)).norm() < 1e-15);
+        assert_eq!((s.steps_per_retarget, s.steps), (4, 200));
+        assert_eq!((s.file.gains.kp, s.file.gains.kd, s.file.coverage_sigma), (3.0, 3.0, 100.0));
+        assert_eq!(s.light, LightSource { position: Point::new(0.0, 0.0), c: 1.0, sigma: 0.3 });
+    }
+
+    const MINIMAL: &str = "name = \"m\"\nregion = [0.0, 0.0, 1.0, 1.0]\n[light]\nposition = [0.5, 0.5]\n[robots]\ngrid = [1, 1]\n[sensors]\ngrid = [2, 2]\n";
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let s = Scenario::from_str(MINIMAL).unwrap();
+        assert_eq!((s.file.dt_s, s.file.retarget_period_s, s.file.duration_s), (0.05, 0.2, 10.0));
+        assert_eq!(s.light.sigma, 0.3);
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_by_name() {
+        let err = Scenario::from_str(&format!("{MINIMAL}\n[gains]\nkp = 1.0\nkq = 2.0\n")).unwrap_err();
+        assert!(err.to_string().contains("kq"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        let zero_dt = MINIMAL.replace("region", "dt-s = 0.0\nregion");
+        assert!(Scenario::from_str(&zero_dt).unwrap_err().to_string().contains("dt-s"));
+        let negative_gain = format!("{MINIMAL}\n[gains]\nkp = -3.0\nkd = 3.0\n");
+        assert!(Scenario::from_str(&negative_gain).unwrap_err().to_string().contains("gains"));
+        let odd_period = MINIMAL.replace("region", "retarget-period-s = 0.07\nregion");
+        assert!(Scenario::from_str(&odd_period).unwrap_err().to_string().contains("retarget-period-s"));
+        let outside = MINIMAL.replace("grid = [1, 1]", "positions = [[2.0, 0.5]]");
+        assert!(Scenario::from_str(&outside).unwrap_err().to_string().contains("robots"));
+    }
+
+    #[test]
+    fn a_missing_file_that_is_no_preset_is_reported() {
+        let err = Scenario::load("/no/such/scenario.toml").unwrap_err();
+        assert!(matches!(err, ScenarioLoadError::NotFound { .. }));
+        assert!(err.to_string().contains("paper"));
+    }
+}

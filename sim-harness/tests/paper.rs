@@ -1,0 +1,44 @@
+//! The paper's Section V scenario, reproduced in-process.
+
+use sim_harness::scenario::Scenario;
+use sim_harness::simulate::{Mode, simulate};
+
+#[test]
+fn paper_scenario_finds_the_corner_light_and_converges_in_formation() {
+    let scenario = Scenario::load("paper").unwrap();
+    let sim = simulate(&scenario, Mode::Sync).unwrap();
+
+    // The light estimate lands within 1e-3 of the true light at (0, 0).
+    let est = sim.light_estimate_final.expect("an estimate");
+    assert!(est.coords.norm() < 1e-3, "estimate {est:?}");
+
+    // Every robot reaches its centroid within the tolerance before the end.
+    let t = sim.converged_at_s.expect("converged");
+    assert!(t < scenario.file.duration_s, "converged at {t}");
+
+    // H never increases under the sync run with a static light.
+    for w in sim.rounds.windows(2) {
+        assert!(w[1].cost_h <= w[0].cost_h * (1.0 + 1e-9), "H rose at t = {}: {} -> {}", w[1].t_s, w[0].cost_h, w[1].cost_h);
+    }
+
+    // They gather at the corner keeping their square: robot 0 (start 0.25, 0.25) nearest
+    // the corner on the diagonal, 1 and 2 mirror images across it, 3 on the diagonal.
+    let p = &sim.final_positions;
+    assert!(p.iter().all(|q| q.coords.norm() < 0.2), "{p:?}");
+    assert!((p[0].x - p[0].y).abs() < 1e-9 && (p[3].x - p[3].y).abs() < 1e-9);
+    assert!((p[1].x - p[2].y).abs() < 1e-9 && (p[1].y - p[2].x).abs() < 1e-9);
+    let side_a = (p[1] - p[0]).norm();
+    let side_b = (p[3] - p[1]).norm();
+    assert!((side_a - side_b).abs() < 1e-9, "square sides {side_a} and {side_b}");
+    assert!(sim.min_pair_distance > 0.05, "no two robots come close: {}", sim.min_pair_distance);
+}
+
+#[test]
+fn the_simulation_is_deterministic_for_a_seed() {
+    let text = sim_harness::scenario::PRESETS[0].1.replace("[sensors]\ngrid = [3, 3]", "[sensors]\ngrid = [3, 3]\nnoise-std = 0.05");
+    let scenario = Scenario::from_str(&text).unwrap();
+    let a = simulate(&scenario, Mode::Sync).unwrap();
+    let b = simulate(&scenario, Mode::Sync).unwrap();
+    assert_eq!(a.final_positions, b.final_positions);
+    assert_eq!(a.steps, b.steps);
+}
