@@ -7,11 +7,11 @@ use crate::geometry::{ConvexPolygon, Point, Vector};
 
 /// Gains and limits of the control law.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct ControlGains {
-    /// Proportional gain, 1/s^2 (paper: 3).
+    /// Proportional gain, 1/s^2 (paper and default: 3).
     pub kp: f64,
-    /// Damping gain, 1/s (paper: 3).
+    /// Damping gain, 1/s (paper and default: 3).
     pub kd: f64,
     /// Optional speed limit, m/s.
     #[serde(default)]
@@ -50,7 +50,9 @@ impl ControlGains {
                 return Err(GainsValidateError::NonPositiveGain { name, value });
             }
         }
-        for (name, value) in [("max-speed-m-per-s", self.max_speed_m_per_s), ("max-accel-m-per-s2", self.max_accel_m_per_s2)] {
+        for (name, value) in
+            [("max-speed-m-per-s", self.max_speed_m_per_s), ("max-accel-m-per-s2", self.max_accel_m_per_s2)]
+        {
             if let Some(value) = value
                 && !(value.is_finite() && value > 0.0)
             {
@@ -151,7 +153,13 @@ mod tests {
 
     #[test]
     fn speed_limit_caps_velocity() {
-        let s = integrate_double_integrator(&BodyState::at_rest(Point::new(0.5, 0.5)), Vector::new(100.0, 0.0), 0.05, Some(0.1), &unit());
+        let s = integrate_double_integrator(
+            &BodyState::at_rest(Point::new(0.5, 0.5)),
+            Vector::new(100.0, 0.0),
+            0.05,
+            Some(0.1),
+            &unit(),
+        );
         assert!((s.velocity.norm() - 0.1).abs() < 1e-15);
     }
 

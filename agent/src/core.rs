@@ -280,7 +280,9 @@ impl AgentCore {
         if pose.id == self.config.id {
             return Err(PoseRejectError::OwnId(pose.id));
         }
-        let finite = [pose.position.x, pose.position.y, pose.velocity.x, pose.velocity.y, pose.sent_at_s].iter().all(|v| v.is_finite());
+        let finite = [pose.position.x, pose.position.y, pose.velocity.x, pose.velocity.y, pose.sent_at_s]
+            .iter()
+            .all(|v| v.is_finite());
         if !finite {
             return Err(PoseRejectError::NonFinite(pose.id));
         }
@@ -316,20 +318,24 @@ impl AgentCore {
     /// sequence older than the one held.
     pub fn on_reading(&mut self, reading: SensorReading) -> Result<(), ReadingRejectError> {
         let id = reading.sensor_id;
-        let result = if !(reading.position.x.is_finite() && reading.position.y.is_finite() && reading.intensity.is_finite()) {
-            Err(ReadingRejectError::NonFinite(id))
-        } else if reading.intensity <= 0.0 {
-            Err(ReadingRejectError::NonPositive { id, intensity: reading.intensity })
-        } else if let Some(held) = self.readings.get(&id)
-            && reading.sequence < held.sequence
-        {
-            Err(ReadingRejectError::Stale { id, sequence: reading.sequence, held: held.sequence })
-        } else {
-            Ok(())
-        };
+        let result =
+            if !(reading.position.x.is_finite() && reading.position.y.is_finite() && reading.intensity.is_finite()) {
+                Err(ReadingRejectError::NonFinite(id))
+            } else if reading.intensity <= 0.0 {
+                Err(ReadingRejectError::NonPositive { id, intensity: reading.intensity })
+            } else if let Some(held) = self.readings.get(&id)
+                && reading.sequence < held.sequence
+            {
+                Err(ReadingRejectError::Stale { id, sequence: reading.sequence, held: held.sequence })
+            } else {
+                Ok(())
+            };
         match result {
             Ok(()) => {
-                let changed = self.readings.get(&id).is_none_or(|h| h.intensity != reading.intensity || h.position != reading.position);
+                let changed = self
+                    .readings
+                    .get(&id)
+                    .is_none_or(|h| h.intensity != reading.intensity || h.position != reading.position);
                 self.readings_changed |= changed;
                 self.readings.insert(id, reading);
             }
@@ -352,7 +358,9 @@ impl AgentCore {
     pub fn retarget(&mut self) -> Retarget {
         let me = self.site();
         let mut sorted: Vec<Site> = self.neighbours.values().map(|p| Site { id: p.id, position: p.position }).collect();
-        sorted.sort_by(|a, b| (a.position - me.position).norm_squared().total_cmp(&(b.position - me.position).norm_squared()));
+        sorted.sort_by(|a, b| {
+            (a.position - me.position).norm_squared().total_cmp(&(b.position - me.position).norm_squared())
+        });
         self.retarget_with(sorted)
     }
 
@@ -365,9 +373,21 @@ impl AgentCore {
         let (target, moments) = match light.estimate() {
             Some(est) => {
                 let density = Gaussian::new(est.position, self.config.coverage_sigma);
-                cell_target(&density as &dyn Density, &cell, position, self.config.centroid_method, self.samples.as_ref())
+                cell_target(
+                    &density as &dyn Density,
+                    &cell,
+                    position,
+                    self.config.centroid_method,
+                    self.samples.as_ref(),
+                )
             }
-            None => cell_target(&Uniform as &dyn Density, &cell, position, self.config.centroid_method, self.samples.as_ref()),
+            None => cell_target(
+                &Uniform as &dyn Density,
+                &cell,
+                position,
+                self.config.centroid_method,
+                self.samples.as_ref(),
+            ),
         };
         self.target = target.point();
         self.retargets += 1;
@@ -384,7 +404,8 @@ impl AgentCore {
         {
             return LightKnowledge::Fresh(est);
         }
-        let readings: Vec<Reading> = self.readings.values().map(|r| Reading { position: r.position, intensity: r.intensity }).collect();
+        let readings: Vec<Reading> =
+            self.readings.values().map(|r| Reading { position: r.position, intensity: r.intensity }).collect();
         match estimate_light(&readings, &self.config.region, &self.config.estimator) {
             Ok(est) => {
                 self.readings_changed = false;
@@ -405,7 +426,8 @@ impl AgentCore {
     /// the new body state.
     pub fn step(&mut self, dt_s: f64) -> BodyState {
         let u = control_input(&self.body, self.target, &self.config.gains);
-        self.body = integrate_double_integrator(&self.body, u, dt_s, self.config.gains.max_speed_m_per_s, &self.config.region);
+        self.body =
+            integrate_double_integrator(&self.body, u, dt_s, self.config.gains.max_speed_m_per_s, &self.config.region);
         self.body
     }
 }
@@ -455,7 +477,10 @@ mod tests {
 
     #[test]
     fn start_outside_the_region_is_refused() {
-        assert!(matches!(AgentCore::new(config(0), Point::new(2.0, 0.0)), Err(AgentBuildError::StartOutsideRegion { .. })));
+        assert!(matches!(
+            AgentCore::new(config(0), Point::new(2.0, 0.0)),
+            Err(AgentBuildError::StartOutsideRegion { .. })
+        ));
     }
 
     #[test]
@@ -476,7 +501,13 @@ mod tests {
         let light = Point::new(0.8, 0.2);
         for (k, &(x, y)) in [(0.2, 0.2), (0.5, 0.5), (0.8, 0.8), (0.2, 0.8), (0.5, 0.1)].iter().enumerate() {
             let q = Point::new(x, y);
-            a.on_reading(SensorReading { sensor_id: k as u32, position: q, intensity: (q - light).norm().powf(-0.3), sequence: 0 }).unwrap();
+            a.on_reading(SensorReading {
+                sensor_id: k as u32,
+                position: q,
+                intensity: (q - light).norm().powf(-0.3),
+                sequence: 0,
+            })
+            .unwrap();
         }
         let r = a.retarget();
         assert!((r.light.estimate().unwrap().position - light).norm() < 1e-4);

@@ -14,9 +14,20 @@
 //! - [`estimation`]: light position, intensity and drop-off from readings (zooming grid and global).
 //! - [`control`]: the damped second-order law and the double-integrator body.
 //! - [`core`]: the sans-IO agent state machine.
+//! - [`membership`]: the sync-mode barrier and membership (pure: time is an argument).
+//! - [`schedule`]: the async-mode update clock (pure: time and a seeded RNG are arguments).
+//! - [`config`]: the `agent` process configuration: TOML and flags in, validated parameters out.
+//! - `runtime` (feature `runtime`, default): the real process loop on the wall clock and a transport.
+//!
+//! The binary `agent` (feature `runtime`) is a thin shell over [`config`] and `runtime`.
 
+pub mod config;
 pub mod control;
 pub mod core;
 pub mod density;
 pub mod estimation;
 pub mod geometry;
+pub mod membership;
+#[cfg(feature = "runtime")]
+pub mod runtime;
+pub mod schedule;

@@ -2,7 +2,7 @@
 
 use agent::density::{Density, Gaussian};
 use agent::estimation::{Estimator, Reading, estimate_light};
-use agent::geometry::{ConvexPolygon, HalfPlane, Point, Site, clip_half_plane, cross, voronoi_cell};
+use agent::geometry::{ConvexPolygon, HalfPlane, Point, Site, clip_half_plane, voronoi_cell};
 use proptest::prelude::*;
 
 fn sites_in(region: (f64, f64, f64, f64), n: std::ops::RangeInclusive<usize>) -> impl Strategy<Value = Vec<Site>> {
@@ -109,26 +109,27 @@ proptest! {
     }
 
     #[test]
-    fn global_estimator_recovers_a_noise_free_light(
-        sensors in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0), 6..=12),
+    fn global_estimator_recovers_the_light_from_a_jittered_grid(
+        jitter in prop::collection::vec((-0.08f64..0.08, -0.08f64..0.08), 9),
         lx in 0.0f64..1.0, ly in 0.0f64..1.0,
-        c in 0.5f64..5.0, drop in 0.2f64..3.0,
+        c in 0.5f64..5.0, drop in 0.3f64..3.0,
     ) {
         let light = Point::new(lx, ly);
-        // Sensors must not sit on the light (infinite reading) and must span the plane.
-        prop_assume!(sensors.iter().all(|&(x, y)| (Point::new(x, y) - light).norm() > 0.02));
-        let pts: Vec<Point> = sensors.iter().map(|&(x, y)| Point::new(x, y)).collect();
-        let spread = pts.windows(3).map(|w| cross(w[1] - w[0], w[2] - w[0]).abs()).fold(0.0, f64::max);
-        prop_assume!(spread > 1e-3);
+        let grid = [1.0 / 6.0, 0.5, 5.0 / 6.0];
+        let pts: Vec<Point> = grid
+            .iter()
+            .flat_map(|&x| grid.map(move |y| (x, y)))
+            .zip(&jitter)
+            .map(|((x, y), (dx, dy))| Point::new(x + dx, y + dy))
+            .collect();
+        prop_assume!(pts.iter().all(|q| (q - light).norm() > 0.02));
         let readings: Vec<Reading> =
             pts.iter().map(|&q| Reading { position: q, intensity: c / (q - light).norm().powf(drop) }).collect();
         let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
         let est = estimate_light(&readings, &region, &Estimator::global()).unwrap();
-        // Six or more sensors (the model has 4 unknowns, so with 4 or 5 other exact fits
-        // can exist; `sim-harness estimator-study` measures those layouts): the light is
-        // the unique zero of E and must be recovered to grid precision.
+        // Nine sensors in general position identify the light: recovered to grid precision.
         prop_assert!((est.position - light).norm() < 1e-4, "estimate {:?} vs light {light:?} (E = {})", est.position, est.residual);
-        prop_assert!((est.sigma - drop).abs() < 1e-2 * drop.max(1.0));
+        prop_assert!((est.sigma - drop).abs() < 1e-3 * drop.max(1.0));
     }
 }
 

@@ -134,11 +134,7 @@ impl TransportArgs {
                     listen: self.listen.clone(),
                     connect: self.connect.clone(),
                     config_file: self.zenoh_config.clone(),
-                    scouting: if self.zenoh_multicast {
-                        Scouting::Multicast
-                    } else {
-                        Scouting::Off
-                    },
+                    scouting: if self.zenoh_multicast { Scouting::Multicast } else { Scouting::Off },
                     ..ZenohConfig::default()
                 }))
             }
@@ -157,7 +153,5 @@ impl TransportArgs {
 /// # Errors
 /// The OS error if no port can be bound.
 pub fn free_loopback_port() -> std::io::Result<u16> {
-    Ok(std::net::TcpListener::bind("127.0.0.1:0")?
-        .local_addr()?
-        .port())
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
 }

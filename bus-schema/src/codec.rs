@@ -109,10 +109,7 @@ struct EnvelopeRef<'a> {
 /// ```
 #[must_use]
 pub fn encode(message: &Message) -> Vec<u8> {
-    let envelope = EnvelopeRef {
-        version: SCHEMA_VERSION,
-        body: message,
-    };
+    let envelope = EnvelopeRef { version: SCHEMA_VERSION, body: message };
     // Cannot fail: the schema holds only integers, floats, fixed arrays and enums, which
     // postcard serialises into a growable Vec without any error path.
     postcard::to_allocvec(&envelope).expect("postcard cannot fail on fixed-shape messages")
@@ -129,10 +126,7 @@ pub fn decode(frame: &[u8]) -> Result<Message, FrameDecodeError> {
     }
     let (version, rest) = postcard::take_from_bytes::<u16>(frame).map_err(map_postcard)?;
     if version != SCHEMA_VERSION {
-        return Err(FrameDecodeError::UnsupportedVersion {
-            found: version,
-            expected: SCHEMA_VERSION,
-        });
+        return Err(FrameDecodeError::UnsupportedVersion { found: version, expected: SCHEMA_VERSION });
     }
     let (body, rest) = postcard::take_from_bytes::<Message>(rest).map_err(map_postcard)?;
     if !rest.is_empty() {
@@ -179,14 +173,7 @@ mod tests {
     #[test]
     fn pose_golden_bytes_are_pinned() {
         // version 1 | variant Pose 0 | robot 7 | Stamp::Round 0 | 42 = 0x2A | 4 x f64 LE | varint 1e6
-        let expected = cat(&[
-            &[0x01, 0x00, 0x07, 0x00, 0x2A],
-            &F_0_25,
-            &F_0_75,
-            &F_M1,
-            &F_0_5,
-            &V_1E6,
-        ]);
+        let expected = cat(&[&[0x01, 0x00, 0x07, 0x00, 0x2A], &F_0_25, &F_0_75, &F_M1, &F_0_5, &V_1E6]);
         assert_eq!(encode(&pose()), expected);
         assert_eq!(expected.len(), 40);
         assert_eq!(decode(&expected), Ok(pose()));
@@ -203,14 +190,7 @@ mod tests {
         });
         // robot 300 = 2*128 + 44 -> 0xAC (44|0x80), 0x02; Stamp::Sequence = 1, value 1.
         let zero = [0u8; 8];
-        let expected = cat(&[
-            &[0x01, 0x00, 0xAC, 0x02, 0x01, 0x01],
-            &F_1,
-            &F_2,
-            &zero,
-            &zero,
-            &[0x00],
-        ]);
+        let expected = cat(&[&[0x01, 0x00, 0xAC, 0x02, 0x01, 0x01], &F_1, &F_2, &zero, &zero, &[0x00]]);
         assert_eq!(encode(&m), expected);
     }
 
@@ -240,16 +220,7 @@ mod tests {
         });
         let zero = [0u8; 8];
         // version 1 | variant 2 | x y vx vy c sigma | time 100 = 0x64 (< 128, one byte)
-        let expected = cat(&[
-            &[0x01, 0x02],
-            &zero,
-            &F_1,
-            &F_0_5,
-            &F_M1,
-            &F_1,
-            &F_0_3,
-            &[0x64],
-        ]);
+        let expected = cat(&[&[0x01, 0x02], &zero, &F_1, &F_0_5, &F_M1, &F_1, &F_0_3, &[0x64]]);
         assert_eq!(encode(&m), expected);
         assert_eq!(decode(&expected), Ok(m));
         let _ = F_100;
@@ -257,18 +228,10 @@ mod tests {
 
     #[test]
     fn join_and_leave_golden_bytes_are_pinned() {
-        let j = Message::Join(JoinMsg {
-            robot_id: 1,
-            round: 128,
-            timestamp_ns: 9,
-        });
+        let j = Message::Join(JoinMsg { robot_id: 1, round: 128, timestamp_ns: 9 });
         // round 128 = 0x80 0x01 (low group 0 with continuation, then 1)
         assert_eq!(encode(&j), vec![0x01, 0x03, 0x01, 0x80, 0x01, 0x09]);
-        let l = Message::Leave(LeaveMsg {
-            robot_id: 1,
-            round: 127,
-            timestamp_ns: 9,
-        });
+        let l = Message::Leave(LeaveMsg { robot_id: 1, round: 127, timestamp_ns: 9 });
         assert_eq!(encode(&l), vec![0x01, 0x04, 0x01, 0x7F, 0x09]);
     }
 
@@ -297,58 +260,36 @@ mod tests {
     fn unknown_version_is_rejected_before_the_body() {
         let mut f = encode(&pose());
         f[0] = 2;
-        assert_eq!(
-            decode(&f),
-            Err(FrameDecodeError::UnsupportedVersion {
-                found: 2,
-                expected: 1
-            })
-        );
+        assert_eq!(decode(&f), Err(FrameDecodeError::UnsupportedVersion { found: 2, expected: 1 }));
     }
 
     #[test]
     fn trailing_bytes_are_rejected() {
         let mut f = encode(&pose());
         f.extend_from_slice(&[0, 0]);
-        assert_eq!(
-            decode(&f),
-            Err(FrameDecodeError::TrailingBytes { count: 2 })
-        );
+        assert_eq!(decode(&f), Err(FrameDecodeError::TrailingBytes { count: 2 }));
     }
 
     #[test]
     fn every_truncation_of_a_pose_is_typed_truncated() {
         let f = encode(&pose());
         for n in 1..f.len() {
-            assert_eq!(
-                decode(&f[..n]),
-                Err(FrameDecodeError::Truncated),
-                "prefix of {n} bytes"
-            );
+            assert_eq!(decode(&f[..n]), Err(FrameDecodeError::Truncated), "prefix of {n} bytes");
         }
     }
 
     #[test]
     fn unknown_variant_is_malformed() {
         let f = [0x01, 0x09, 0x00];
-        assert_eq!(
-            decode(&f).map_err(|e| e.kind()),
-            Err(FrameDecodeErrorKind::Malformed)
-        );
+        assert_eq!(decode(&f).map_err(|e| e.kind()), Err(FrameDecodeErrorKind::Malformed));
     }
 
     fn arb_f64() -> impl Strategy<Value = f64> {
-        prop_oneof![
-            any::<f64>().prop_filter("NaN != NaN", |x| !x.is_nan()),
-            -10.0..10.0f64
-        ]
+        prop_oneof![any::<f64>().prop_filter("NaN != NaN", |x| !x.is_nan()), -10.0..10.0f64]
     }
 
     fn arb_stamp() -> impl Strategy<Value = Stamp> {
-        prop_oneof![
-            any::<u64>().prop_map(Stamp::Round),
-            any::<u64>().prop_map(Stamp::Sequence)
-        ]
+        prop_oneof![any::<u64>().prop_map(Stamp::Round), any::<u64>().prop_map(Stamp::Sequence)]
     }
 
     pub(crate) fn arb_message() -> impl Strategy<Value = Message> {
@@ -356,51 +297,23 @@ mod tests {
         prop_oneof![
             (any::<u32>(), arb_stamp(), xy(), xy(), any::<u64>()).prop_map(
                 |(robot_id, stamp, position, velocity, timestamp_ns)| {
-                    Message::Pose(PoseMsg {
-                        robot_id,
-                        stamp,
-                        position,
-                        velocity,
-                        timestamp_ns,
-                    })
+                    Message::Pose(PoseMsg { robot_id, stamp, position, velocity, timestamp_ns })
                 }
             ),
             (any::<u32>(), xy(), arb_f64(), any::<u64>(), any::<u64>()).prop_map(
                 |(sensor_id, position, intensity, sequence, timestamp_ns)| {
-                    Message::Reading(ReadingMsg {
-                        sensor_id,
-                        position,
-                        intensity,
-                        sequence,
-                        timestamp_ns,
-                    })
+                    Message::Reading(ReadingMsg { sensor_id, position, intensity, sequence, timestamp_ns })
                 }
             ),
             (xy(), xy(), arb_f64(), arb_f64(), any::<u64>()).prop_map(
                 |(position, velocity, c, sigma, timestamp_ns)| {
-                    Message::LightTruth(LightTruthMsg {
-                        position,
-                        velocity,
-                        c,
-                        sigma,
-                        timestamp_ns,
-                    })
+                    Message::LightTruth(LightTruthMsg { position, velocity, c, sigma, timestamp_ns })
                 }
             ),
-            (any::<u32>(), any::<u64>(), any::<u64>()).prop_map(
-                |(robot_id, round, timestamp_ns)| Message::Join(JoinMsg {
-                    robot_id,
-                    round,
-                    timestamp_ns
-                })
-            ),
-            (any::<u32>(), any::<u64>(), any::<u64>()).prop_map(
-                |(robot_id, round, timestamp_ns)| Message::Leave(LeaveMsg {
-                    robot_id,
-                    round,
-                    timestamp_ns
-                })
-            ),
+            (any::<u32>(), any::<u64>(), any::<u64>())
+                .prop_map(|(robot_id, round, timestamp_ns)| Message::Join(JoinMsg { robot_id, round, timestamp_ns })),
+            (any::<u32>(), any::<u64>(), any::<u64>())
+                .prop_map(|(robot_id, round, timestamp_ns)| Message::Leave(LeaveMsg { robot_id, round, timestamp_ns })),
         ]
     }
 

@@ -27,10 +27,7 @@ impl Inbox {
     pub(crate) fn new(capacity: usize) -> Self {
         Inbox {
             capacity: capacity.max(1),
-            state: Mutex::new(InboxState {
-                frames: VecDeque::new(),
-                overflowed: 0,
-            }),
+            state: Mutex::new(InboxState { frames: VecDeque::new(), overflowed: 0 }),
             ready: Condvar::new(),
         }
     }
@@ -72,11 +69,7 @@ impl Inbox {
                 // A timeout too large to represent: wait in long slices.
                 None => Duration::from_secs(3600),
             };
-            st = self
-                .ready
-                .wait_timeout(st, left)
-                .unwrap_or_else(PoisonError::into_inner)
-                .0;
+            st = self.ready.wait_timeout(st, left).unwrap_or_else(PoisonError::into_inner).0;
         }
         let n = st.frames.len();
         out.extend(st.frames.drain(..));

@@ -114,26 +114,15 @@ pub struct IpcTransport {
 }
 
 fn start_err(reason: impl std::fmt::Debug) -> TransportError {
-    TransportError::Start {
-        backend: BACKEND,
-        reason: format!("{reason:?}"),
-    }
+    TransportError::Start { backend: BACKEND, reason: format!("{reason:?}") }
 }
 
 fn open_err(topic: &Topic, reason: impl std::fmt::Debug) -> TransportError {
-    TransportError::Open {
-        backend: BACKEND,
-        topic: topic.to_string(),
-        reason: format!("{reason:?}"),
-    }
+    TransportError::Open { backend: BACKEND, topic: topic.to_string(), reason: format!("{reason:?}") }
 }
 
 fn io_err(op: &'static str, reason: impl std::fmt::Debug) -> TransportError {
-    TransportError::Io {
-        backend: BACKEND,
-        op,
-        reason: format!("{reason:?}"),
-    }
+    TransportError::Io { backend: BACKEND, op, reason: format!("{reason:?}") }
 }
 
 /// The iceoryx2 config for `prefix` (the global config, prefix replaced).
@@ -180,9 +169,7 @@ pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
     }
     let mut removed = 0;
     for entry in std::fs::read_dir("/dev/shm")?.flatten() {
-        if entry.file_name().to_string_lossy().starts_with(prefix)
-            && std::fs::remove_file(entry.path()).is_ok()
-        {
+        if entry.file_name().to_string_lossy().starts_with(prefix) && std::fs::remove_file(entry.path()).is_ok() {
             removed += 1;
         }
     }
@@ -232,10 +219,7 @@ impl IpcTransport {
         ServiceName::new(topic.as_str()).map_err(|e| open_err(topic, e))
     }
 
-    fn open_pubsub(
-        &self,
-        topic: &Topic,
-    ) -> Result<PubSubFactory<ipc::Service, [u8], ()>, TransportError> {
+    fn open_pubsub(&self, topic: &Topic) -> Result<PubSubFactory<ipc::Service, [u8], ()>, TransportError> {
         let n = self.config.ports();
         self.node
             .service_builder(&Self::service_name(topic)?)
@@ -254,8 +238,7 @@ impl IpcTransport {
     fn open_event(
         &self,
         topic: &Topic,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, TransportError>
-    {
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, TransportError> {
         let n = self.config.ports();
         self.node
             .service_builder(&Self::service_name(topic)?)
@@ -270,9 +253,7 @@ impl IpcTransport {
     /// Lets every publisher connect to new subscribers (delivering history) and wakes them.
     fn update_publishers(&mut self) -> Result<(), TransportError> {
         for p in self.publishers.values_mut() {
-            p.publisher
-                .update_connections()
-                .map_err(|e| io_err("update_connections", e))?;
+            p.publisher.update_connections().map_err(|e| io_err("update_connections", e))?;
             let now = p.pubsub.dynamic_config().number_of_subscribers();
             if now > p.subscribers_seen {
                 p.notifier.notify().map_err(|e| io_err("notify", e))?;
@@ -285,16 +266,11 @@ impl IpcTransport {
     fn drain(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let mut n = 0;
         for (topic, s) in &self.subscribers {
-            s.listener
-                .try_wait(|_| {})
-                .map_err(|e| io_err("receive", e))?;
+            s.listener.try_wait(|_| {}).map_err(|e| io_err("receive", e))?;
             while let Some(sample) = s.subscriber.receive().map_err(|e| io_err("receive", e))? {
                 let payload = sample.payload().to_vec();
                 self.stats.bytes_received += payload.len() as u64;
-                out.push(ReceivedFrame {
-                    topic: topic.clone(),
-                    payload,
-                });
+                out.push(ReceivedFrame { topic: topic.clone(), payload });
                 n += 1;
             }
         }
@@ -323,14 +299,7 @@ impl IpcTransport {
         };
         // SAFETY: `fds` points to `fds.len()` initialised pollfd entries, `ts` is a valid
         // timespec, and a null signal mask keeps the current one.
-        let rc = unsafe {
-            libc::ppoll(
-                fds.as_mut_ptr(),
-                fds.len() as libc::nfds_t,
-                &ts,
-                std::ptr::null(),
-            )
-        };
+        let rc = unsafe { libc::ppoll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, &ts, std::ptr::null()) };
         if rc < 0 {
             let e = std::io::Error::last_os_error();
             if e.kind() != std::io::ErrorKind::Interrupted {
@@ -355,43 +324,19 @@ impl Transport for IpcTransport {
             .max_loaned_samples(1)
             .create()
             .map_err(|e| open_err(topic, e))?;
-        let notifier = event
-            .notifier_builder()
-            .create()
-            .map_err(|e| open_err(topic, e))?;
-        self.publishers.insert(
-            topic.clone(),
-            IpcPublisher {
-                pubsub,
-                publisher,
-                notifier,
-                subscribers_seen: 0,
-            },
-        );
+        let notifier = event.notifier_builder().create().map_err(|e| open_err(topic, e))?;
+        self.publishers.insert(topic.clone(), IpcPublisher { pubsub, publisher, notifier, subscribers_seen: 0 });
         Ok(())
     }
 
     fn publish(&mut self, topic: &Topic, frame: &[u8]) -> Result<(), TransportError> {
         if frame.len() > self.config.max_frame_len {
-            return Err(TransportError::FrameTooLarge {
-                len: frame.len(),
-                max: self.config.max_frame_len,
-            });
+            return Err(TransportError::FrameTooLarge { len: frame.len(), max: self.config.max_frame_len });
         }
-        let p = self
-            .publishers
-            .get_mut(topic)
-            .ok_or_else(|| TransportError::NotAdvertised {
-                topic: topic.to_string(),
-            })?;
-        let sample = p
-            .publisher
-            .loan_slice_uninit(frame.len())
-            .map_err(|e| io_err("publish", e))?;
-        sample
-            .write_from_slice(frame)
-            .send()
-            .map_err(|e| io_err("publish", e))?;
+        let p =
+            self.publishers.get_mut(topic).ok_or_else(|| TransportError::NotAdvertised { topic: topic.to_string() })?;
+        let sample = p.publisher.loan_slice_uninit(frame.len()).map_err(|e| io_err("publish", e))?;
+        sample.write_from_slice(frame).send().map_err(|e| io_err("publish", e))?;
         p.notifier.notify().map_err(|e| io_err("publish", e))?;
         p.subscribers_seen = p.pubsub.dynamic_config().number_of_subscribers();
         self.stats.frames_sent += 1;
@@ -411,17 +356,8 @@ impl Transport for IpcTransport {
             .history_request(1)
             .create()
             .map_err(|e| open_err(topic, e))?;
-        let listener = event
-            .listener_builder()
-            .create()
-            .map_err(|e| open_err(topic, e))?;
-        self.subscribers.insert(
-            topic.clone(),
-            IpcSubscriber {
-                subscriber,
-                listener,
-            },
-        );
+        let listener = event.listener_builder().create().map_err(|e| open_err(topic, e))?;
+        self.subscribers.insert(topic.clone(), IpcSubscriber { subscriber, listener });
         Ok(())
     }
 
@@ -432,20 +368,13 @@ impl Transport for IpcTransport {
 
     fn has_subscribers(&mut self, topic: &Topic) -> Result<bool, TransportError> {
         self.update_publishers()?;
-        Ok(self
-            .publishers
-            .get(topic)
-            .is_some_and(|p| p.pubsub.dynamic_config().number_of_subscribers() > 0))
+        Ok(self.publishers.get(topic).is_some_and(|p| p.pubsub.dynamic_config().number_of_subscribers() > 0))
     }
 
     // Runtime module: the receive deadline needs the monotonic clock, and with no
     // subscription there is nothing to block on but time.
     #[allow(clippy::disallowed_methods)]
-    fn receive(
-        &mut self,
-        timeout: Duration,
-        out: &mut Vec<ReceivedFrame>,
-    ) -> Result<usize, TransportError> {
+    fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let deadline = Instant::now().checked_add(timeout);
         self.update_publishers()?;
         let mut n = self.drain(out)?;
@@ -477,16 +406,12 @@ mod tests {
 
     #[test]
     fn ipc_config_reads_kebab_case_and_defaults_the_rest() {
-        let c: IpcConfig =
-            serde_json::from_str(r#"{"swarm-size": 200, "prefix": "run7_"}"#).unwrap();
+        let c: IpcConfig = serde_json::from_str(r#"{"swarm-size": 200, "prefix": "run7_"}"#).unwrap();
         assert_eq!(c.swarm_size, 200);
         assert_eq!(c.prefix.as_deref(), Some("run7_"));
         assert_eq!(c.buffer_depth, 4);
         assert_eq!(c.max_frame_len, MAX_FRAME_LEN);
-        assert!(
-            serde_json::from_str::<IpcConfig>(r#"{"swarm_size": 1}"#).is_err(),
-            "unknown key refused"
-        );
+        assert!(serde_json::from_str::<IpcConfig>(r#"{"swarm_size": 1}"#).is_err(), "unknown key refused");
     }
 
     #[test]

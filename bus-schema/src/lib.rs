@@ -75,6 +75,4 @@ pub mod zenoh_transport;
 pub use codec::{FrameDecodeError, MAX_FRAME_LEN, SCHEMA_VERSION, decode, encode};
 pub use message::{JoinMsg, LeaveMsg, LightTruthMsg, Message, PoseMsg, ReadingMsg, Stamp};
 pub use topic::{SwarmName, Topic, TopicKind};
-pub use transport::{
-    Bus, BusStats, Received, ReceivedFrame, Transport, TransportError, TransportStats,
-};
+pub use transport::{Bus, BusStats, Received, ReceivedFrame, Transport, TransportError, TransportStats};

@@ -87,17 +87,12 @@ impl Transport for MemoryTransport {
 
     fn publish(&mut self, topic: &Topic, frame: &[u8]) -> Result<(), TransportError> {
         if !self.advertised.contains(topic) {
-            return Err(TransportError::NotAdvertised {
-                topic: topic.to_string(),
-            });
+            return Err(TransportError::NotAdvertised { topic: topic.to_string() });
         }
         let mut st = self.hub.lock();
         let ts = st.topics.entry(topic.clone()).or_default();
         for inbox in ts.subscribers.values() {
-            inbox.push(ReceivedFrame {
-                topic: topic.clone(),
-                payload: frame.to_vec(),
-            });
+            inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.to_vec() });
         }
         ts.latest.insert(self.id, frame.to_vec());
         self.stats.frames_sent += 1;
@@ -112,10 +107,7 @@ impl Transport for MemoryTransport {
         let mut st = self.hub.lock();
         let ts = st.topics.entry(topic.clone()).or_default();
         for frame in ts.latest.values() {
-            self.inbox.push(ReceivedFrame {
-                topic: topic.clone(),
-                payload: frame.clone(),
-            });
+            self.inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.clone() });
         }
         ts.subscribers.insert(self.id, Arc::clone(&self.inbox));
         Ok(())
@@ -134,34 +126,19 @@ impl Transport for MemoryTransport {
         if !self.advertised.contains(topic) {
             return Ok(false);
         }
-        Ok(self
-            .hub
-            .lock()
-            .topics
-            .get(topic)
-            .is_some_and(|ts| !ts.subscribers.is_empty()))
+        Ok(self.hub.lock().topics.get(topic).is_some_and(|ts| !ts.subscribers.is_empty()))
     }
 
-    fn receive(
-        &mut self,
-        timeout: Duration,
-        out: &mut Vec<ReceivedFrame>,
-    ) -> Result<usize, TransportError> {
+    fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let before = out.len();
         let n = self.inbox.wait_drain(timeout, out);
         self.stats.frames_received += n as u64;
-        self.stats.bytes_received += out[before..]
-            .iter()
-            .map(|f| f.payload.len() as u64)
-            .sum::<u64>();
+        self.stats.bytes_received += out[before..].iter().map(|f| f.payload.len() as u64).sum::<u64>();
         Ok(n)
     }
 
     fn stats(&self) -> TransportStats {
-        TransportStats {
-            frames_overflowed: self.inbox.overflowed(),
-            ..self.stats
-        }
+        TransportStats { frames_overflowed: self.inbox.overflowed(), ..self.stats }
     }
 }
 

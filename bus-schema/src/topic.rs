@@ -65,10 +65,7 @@ impl SwarmName {
         if name.len() > MAX_SWARM_NAME_LEN {
             return Err(SwarmNameParseError::TooLong { len: name.len() });
         }
-        if let Some(found) = name
-            .chars()
-            .find(|c| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-'))
-        {
+        if let Some(found) = name.chars().find(|c| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-')) {
             return Err(SwarmNameParseError::BadCharacter { found });
         }
         Ok(SwarmName(name.to_owned()))
@@ -168,12 +165,8 @@ impl Topic {
     #[must_use]
     pub fn for_message(swarm: &SwarmName, message: &Message) -> Self {
         let kind = match message {
-            Message::Pose(p) => TopicKind::Pose {
-                robot_id: p.robot_id,
-            },
-            Message::Reading(r) => TopicKind::Reading {
-                sensor_id: r.sensor_id,
-            },
+            Message::Pose(p) => TopicKind::Pose { robot_id: p.robot_id },
+            Message::Reading(r) => TopicKind::Reading { sensor_id: r.sensor_id },
             Message::LightTruth(_) => TopicKind::Light,
             Message::Join(_) | Message::Leave(_) => TopicKind::Membership,
         };
@@ -187,9 +180,7 @@ impl Topic {
     /// [`SwarmNameParseError`] if `node` is not a valid name (same rules as a swarm name).
     pub fn alive(swarm: &SwarmName, node: &str) -> Result<Self, SwarmNameParseError> {
         let node = SwarmName::new(node)?;
-        Ok(Topic {
-            name: format!("{TOPIC_ROOT}/{swarm}/alive/{node}"),
-        })
+        Ok(Topic { name: format!("{TOPIC_ROOT}/{swarm}/alive/{node}") })
     }
 
     /// The full name, e.g. `cvt/lab/pose/3`.
@@ -217,26 +208,14 @@ mod tests {
 
     #[test]
     fn slash_and_wildcard_in_swarm_name_are_rejected() {
-        assert_eq!(
-            SwarmName::new("a/b"),
-            Err(SwarmNameParseError::BadCharacter { found: '/' })
-        );
-        assert_eq!(
-            SwarmName::new("*"),
-            Err(SwarmNameParseError::BadCharacter { found: '*' })
-        );
-        assert_eq!(
-            SwarmName::new("é"),
-            Err(SwarmNameParseError::BadCharacter { found: 'é' })
-        );
+        assert_eq!(SwarmName::new("a/b"), Err(SwarmNameParseError::BadCharacter { found: '/' }));
+        assert_eq!(SwarmName::new("*"), Err(SwarmNameParseError::BadCharacter { found: '*' }));
+        assert_eq!(SwarmName::new("é"), Err(SwarmNameParseError::BadCharacter { found: 'é' }));
     }
 
     #[test]
     fn swarm_name_of_65_bytes_is_too_long_and_64_is_fine() {
-        assert_eq!(
-            SwarmName::new(&"a".repeat(65)),
-            Err(SwarmNameParseError::TooLong { len: 65 })
-        );
+        assert_eq!(SwarmName::new(&"a".repeat(65)), Err(SwarmNameParseError::TooLong { len: 65 }));
         assert!(SwarmName::new(&"a".repeat(64)).is_ok());
     }
 
@@ -251,16 +230,8 @@ mod tests {
     #[test]
     fn join_and_leave_go_to_membership() {
         let s = SwarmName::new("s").unwrap();
-        let j = Message::Join(JoinMsg {
-            robot_id: 1,
-            round: 0,
-            timestamp_ns: 0,
-        });
-        let l = Message::Leave(LeaveMsg {
-            robot_id: 1,
-            round: 0,
-            timestamp_ns: 0,
-        });
+        let j = Message::Join(JoinMsg { robot_id: 1, round: 0, timestamp_ns: 0 });
+        let l = Message::Leave(LeaveMsg { robot_id: 1, round: 0, timestamp_ns: 0 });
         assert_eq!(Topic::for_message(&s, &j).as_str(), "cvt/s/membership");
         assert_eq!(Topic::for_message(&s, &l), Topic::membership(&s));
         assert_eq!(Topic::reading(&s, 4).as_str(), "cvt/s/reading/4");

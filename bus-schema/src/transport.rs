@@ -136,11 +136,7 @@ pub trait Transport {
     ///
     /// # Errors
     /// [`TransportError::Io`] if the backend fails.
-    fn receive(
-        &mut self,
-        timeout: Duration,
-        out: &mut Vec<ReceivedFrame>,
-    ) -> Result<usize, TransportError>;
+    fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError>;
 
     /// Counters since creation.
     fn stats(&self) -> TransportStats;
@@ -162,11 +158,7 @@ impl<T: Transport + ?Sized> Transport for Box<T> {
     fn has_subscribers(&mut self, topic: &Topic) -> Result<bool, TransportError> {
         (**self).has_subscribers(topic)
     }
-    fn receive(
-        &mut self,
-        timeout: Duration,
-        out: &mut Vec<ReceivedFrame>,
-    ) -> Result<usize, TransportError> {
+    fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         (**self).receive(timeout, out)
     }
     fn stats(&self) -> TransportStats {
@@ -193,11 +185,7 @@ impl MalformedCounts {
     /// Total malformed frames.
     #[must_use]
     pub fn total(&self) -> u64 {
-        self.empty
-            + self.truncated
-            + self.unsupported_version
-            + self.trailing_bytes
-            + self.malformed
+        self.empty + self.truncated + self.unsupported_version + self.trailing_bytes + self.malformed
     }
 
     fn count(&mut self, kind: FrameDecodeErrorKind) {
@@ -261,13 +249,7 @@ pub struct Bus<T> {
 impl<T: Transport> Bus<T> {
     /// Wraps `transport` for the swarm `swarm`.
     pub fn new(swarm: SwarmName, transport: T) -> Self {
-        Bus {
-            swarm,
-            transport,
-            advertised: HashSet::new(),
-            frames: Vec::new(),
-            malformed: MalformedCounts::default(),
-        }
+        Bus { swarm, transport, advertised: HashSet::new(), frames: Vec::new(), malformed: MalformedCounts::default() }
     }
 
     /// The swarm this bus speaks for.
@@ -330,20 +312,13 @@ impl<T: Transport> Bus<T> {
     ///
     /// # Errors
     /// See [`Transport::receive`].
-    pub fn receive(
-        &mut self,
-        timeout: Duration,
-        out: &mut Vec<Received>,
-    ) -> Result<usize, TransportError> {
+    pub fn receive(&mut self, timeout: Duration, out: &mut Vec<Received>) -> Result<usize, TransportError> {
         self.frames.clear();
         self.transport.receive(timeout, &mut self.frames)?;
         let before = out.len();
         for frame in self.frames.drain(..) {
             match codec::decode(&frame.payload) {
-                Ok(message) => out.push(Received {
-                    topic: frame.topic,
-                    message,
-                }),
+                Ok(message) => out.push(Received { topic: frame.topic, message }),
                 Err(e) => {
                     tracing::debug!(topic = %frame.topic, error = %e, "dropping malformed frame");
                     self.malformed.count(e.kind());
@@ -355,10 +330,7 @@ impl<T: Transport> Bus<T> {
 
     /// Counters of this bus and its transport.
     pub fn stats(&self) -> BusStats {
-        BusStats {
-            transport: self.transport.stats(),
-            malformed: self.malformed,
-        }
+        BusStats { transport: self.transport.stats(), malformed: self.malformed }
     }
 
     /// The transport, e.g. for [`Transport::has_subscribers`] or raw frames.

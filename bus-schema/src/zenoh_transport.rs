@@ -97,26 +97,15 @@ pub struct ZenohConfig {
 }
 
 fn start_err(reason: impl std::fmt::Display) -> TransportError {
-    TransportError::Start {
-        backend: BACKEND,
-        reason: reason.to_string(),
-    }
+    TransportError::Start { backend: BACKEND, reason: reason.to_string() }
 }
 
 fn open_err(topic: &Topic, reason: impl std::fmt::Display) -> TransportError {
-    TransportError::Open {
-        backend: BACKEND,
-        topic: topic.to_string(),
-        reason: reason.to_string(),
-    }
+    TransportError::Open { backend: BACKEND, topic: topic.to_string(), reason: reason.to_string() }
 }
 
 fn io_err(op: &'static str, reason: impl std::fmt::Display) -> TransportError {
-    TransportError::Io {
-        backend: BACKEND,
-        op,
-        reason: reason.to_string(),
-    }
+    TransportError::Io { backend: BACKEND, op, reason: reason.to_string() }
 }
 
 fn json_list(items: &[String]) -> String {
@@ -134,22 +123,15 @@ impl ZenohConfig {
             Some(path) => zenoh::Config::from_file(path).map_err(start_err)?,
             None => zenoh::Config::default(),
         };
-        cfg.insert_json5("mode", &format!("{:?}", self.mode.as_str()))
-            .map_err(start_err)?;
+        cfg.insert_json5("mode", &format!("{:?}", self.mode.as_str())).map_err(start_err)?;
         if !self.listen.is_empty() {
-            cfg.insert_json5("listen/endpoints", &json_list(&self.listen))
-                .map_err(start_err)?;
+            cfg.insert_json5("listen/endpoints", &json_list(&self.listen)).map_err(start_err)?;
         }
         if !self.connect.is_empty() {
-            cfg.insert_json5("connect/endpoints", &json_list(&self.connect))
-                .map_err(start_err)?;
+            cfg.insert_json5("connect/endpoints", &json_list(&self.connect)).map_err(start_err)?;
         }
         let multicast = matches!(self.scouting, Scouting::Multicast);
-        cfg.insert_json5(
-            "scouting/multicast/enabled",
-            if multicast { "true" } else { "false" },
-        )
-        .map_err(start_err)?;
+        cfg.insert_json5("scouting/multicast/enabled", if multicast { "true" } else { "false" }).map_err(start_err)?;
         Ok(cfg)
     }
 }
@@ -175,13 +157,7 @@ fn parse_attachment(bytes: &[u8]) -> Option<(u64, u64)> {
 type SeenSequences = Arc<Mutex<HashMap<u64, u64>>>;
 
 /// Pushes a frame unless it is a duplicate or older than one already taken.
-fn accept(
-    inbox: &Inbox,
-    seen: &SeenSequences,
-    topic: &Topic,
-    payload: &[u8],
-    att: Option<Vec<u8>>,
-) {
+fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], att: Option<Vec<u8>>) {
     if let Some((id, seq)) = att.as_deref().and_then(parse_attachment) {
         // Poisoning can only come from a panic in this function, which has none.
         let mut seen = seen.lock().unwrap_or_else(PoisonError::into_inner);
@@ -192,10 +168,7 @@ fn accept(
             }
         }
     }
-    inbox.push(ReceivedFrame {
-        topic: topic.clone(),
-        payload: payload.to_vec(),
-    });
+    inbox.push(ReceivedFrame { topic: topic.clone(), payload: payload.to_vec() });
 }
 
 /// Latest frame of one publisher and its sequence.
@@ -231,20 +204,10 @@ impl ZenohTransport {
     pub fn new(config: &ZenohConfig) -> Result<Self, TransportError> {
         let session = zenoh::open(config.to_zenoh()?).wait().map_err(start_err)?;
         let token = match &config.liveliness_token {
-            Some(key) => Some(
-                session
-                    .liveliness()
-                    .declare_token(key.as_str().to_owned())
-                    .wait()
-                    .map_err(start_err)?,
-            ),
+            Some(key) => Some(session.liveliness().declare_token(key.as_str().to_owned()).wait().map_err(start_err)?),
             None => None,
         };
-        let capacity = if config.inbox_capacity == 0 {
-            DEFAULT_INBOX_CAPACITY
-        } else {
-            config.inbox_capacity
-        };
+        let capacity = if config.inbox_capacity == 0 { DEFAULT_INBOX_CAPACITY } else { config.inbox_capacity };
         Ok(ZenohTransport {
             session,
             inbox: Arc::new(Inbox::new(capacity)),
@@ -265,9 +228,7 @@ impl ZenohTransport {
         self.session.zid().to_string().hash(&mut h);
         topic.hash(&mut h);
         std::process::id().hash(&mut h);
-        PUBLISHER_COUNTER
-            .fetch_add(1, Ordering::Relaxed)
-            .hash(&mut h);
+        PUBLISHER_COUNTER.fetch_add(1, Ordering::Relaxed).hash(&mut h);
         h.finish()
     }
 }
@@ -277,11 +238,8 @@ impl Transport for ZenohTransport {
         if self.publishers.contains_key(topic) {
             return Ok(());
         }
-        let publisher = self
-            .session
-            .declare_publisher(topic.as_str().to_owned())
-            .wait()
-            .map_err(|e| open_err(topic, e))?;
+        let publisher =
+            self.session.declare_publisher(topic.as_str().to_owned()).wait().map_err(|e| open_err(topic, e))?;
         let latest: Latest = Arc::new(Mutex::new(None));
         let served = Arc::clone(&latest);
         let id = self.publisher_id(topic);
@@ -290,44 +248,25 @@ impl Transport for ZenohTransport {
             .declare_queryable(topic.as_str().to_owned())
             .callback(move |query| {
                 // Poisoning needs a panic while the lock is held; `publish` has none.
-                let last = served
-                    .lock()
-                    .unwrap_or_else(PoisonError::into_inner)
-                    .clone();
+                let last = served.lock().unwrap_or_else(PoisonError::into_inner).clone();
                 if let Some((frame, seq)) = last
-                    && let Err(e) = query
-                        .reply(query.key_expr().clone(), frame)
-                        .attachment(attachment(id, seq))
-                        .wait()
+                    && let Err(e) = query.reply(query.key_expr().clone(), frame).attachment(attachment(id, seq)).wait()
                 {
                     tracing::debug!(error = %e, "latest-value reply failed");
                 }
             })
             .wait()
             .map_err(|e| open_err(topic, e))?;
-        self.publishers.insert(
-            topic.clone(),
-            ZenohPublisher {
-                publisher,
-                _queryable: queryable,
-                latest,
-                id,
-                sequence: 0,
-            },
-        );
+        self.publishers
+            .insert(topic.clone(), ZenohPublisher { publisher, _queryable: queryable, latest, id, sequence: 0 });
         Ok(())
     }
 
     fn publish(&mut self, topic: &Topic, frame: &[u8]) -> Result<(), TransportError> {
-        let p = self
-            .publishers
-            .get_mut(topic)
-            .ok_or_else(|| TransportError::NotAdvertised {
-                topic: topic.to_string(),
-            })?;
+        let p =
+            self.publishers.get_mut(topic).ok_or_else(|| TransportError::NotAdvertised { topic: topic.to_string() })?;
         p.sequence += 1;
-        *p.latest.lock().unwrap_or_else(PoisonError::into_inner) =
-            Some((frame.to_vec(), p.sequence));
+        *p.latest.lock().unwrap_or_else(PoisonError::into_inner) = Some((frame.to_vec(), p.sequence));
         p.publisher
             .put(frame.to_vec())
             .attachment(attachment(p.id, p.sequence))
@@ -381,36 +320,21 @@ impl Transport for ZenohTransport {
 
     fn has_subscribers(&mut self, topic: &Topic) -> Result<bool, TransportError> {
         match self.publishers.get(topic) {
-            Some(p) => Ok(p
-                .publisher
-                .matching_status()
-                .wait()
-                .map_err(|e| io_err("matching_status", e))?
-                .matching()),
+            Some(p) => Ok(p.publisher.matching_status().wait().map_err(|e| io_err("matching_status", e))?.matching()),
             None => Ok(false),
         }
     }
 
-    fn receive(
-        &mut self,
-        timeout: Duration,
-        out: &mut Vec<ReceivedFrame>,
-    ) -> Result<usize, TransportError> {
+    fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let before = out.len();
         let n = self.inbox.wait_drain(timeout, out);
         self.stats.frames_received += n as u64;
-        self.stats.bytes_received += out[before..]
-            .iter()
-            .map(|f| f.payload.len() as u64)
-            .sum::<u64>();
+        self.stats.bytes_received += out[before..].iter().map(|f| f.payload.len() as u64).sum::<u64>();
         Ok(n)
     }
 
     fn stats(&self) -> TransportStats {
-        TransportStats {
-            frames_overflowed: self.inbox.overflowed(),
-            ..self.stats
-        }
+        TransportStats { frames_overflowed: self.inbox.overflowed(), ..self.stats }
     }
 }
 
@@ -423,11 +347,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("zcfg{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join("z.json5");
-        std::fs::write(
-            &file,
-            r#"{ mode: "router", scouting: { multicast: { enabled: true } } }"#,
-        )
-        .unwrap();
+        std::fs::write(&file, r#"{ mode: "router", scouting: { multicast: { enabled: true } } }"#).unwrap();
         let c = ZenohConfig {
             mode: ZenohMode::Client,
             connect: vec!["tcp/127.0.0.1:7447".into()],
@@ -437,10 +357,7 @@ mod tests {
         let z = c.to_zenoh().unwrap();
         assert_eq!(z.get_json("scouting/multicast/enabled").unwrap(), "false");
         assert_eq!(z.get_json("mode").unwrap(), "\"client\"");
-        assert_eq!(
-            z.get_json("connect/endpoints").unwrap(),
-            r#"["tcp/127.0.0.1:7447"]"#
-        );
+        assert_eq!(z.get_json("connect/endpoints").unwrap(), r#"["tcp/127.0.0.1:7447"]"#);
         std::fs::remove_dir_all(dir).unwrap();
     }
 

@@ -24,11 +24,7 @@ static COUNTER: AtomicUsize = AtomicUsize::new(0);
 
 /// A name unique to this test in this process and across processes (nextest).
 fn unique(tag: &str) -> String {
-    format!(
-        "{tag}{}x{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    )
+    format!("{tag}{}x{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed))
 }
 
 /// Makes connected endpoints of one backend.
@@ -40,11 +36,7 @@ pub trait Backend {
 
 /// A frame whose content identifies its publisher and sequence number.
 fn frame(publisher: u32, seq: u64) -> Vec<u8> {
-    encode(&Message::Join(JoinMsg {
-        robot_id: publisher,
-        round: seq,
-        timestamp_ns: 0,
-    }))
+    encode(&Message::Join(JoinMsg { robot_id: publisher, round: seq, timestamp_ns: 0 }))
 }
 
 fn parse(f: &ReceivedFrame) -> (u32, u64) {
@@ -58,28 +50,18 @@ fn parse(f: &ReceivedFrame) -> (u32, u64) {
 fn wait_for_subscriber(publisher: &mut impl Transport, topic: &Topic) {
     let end = Instant::now() + DEADLINE;
     while !publisher.has_subscribers(topic).expect("has_subscribers") {
-        assert!(
-            Instant::now() < end,
-            "no subscriber of {topic} seen within {DEADLINE:?}"
-        );
+        assert!(Instant::now() < end, "no subscriber of {topic} seen within {DEADLINE:?}");
         std::thread::sleep(Duration::from_millis(1));
     }
 }
 
 /// Receives until `done` holds for everything received so far, or panics at the deadline.
-fn collect_until(
-    sub: &mut impl Transport,
-    mut done: impl FnMut(&[ReceivedFrame]) -> bool,
-) -> Vec<ReceivedFrame> {
+fn collect_until(sub: &mut impl Transport, mut done: impl FnMut(&[ReceivedFrame]) -> bool) -> Vec<ReceivedFrame> {
     let end = Instant::now() + DEADLINE;
     let mut got = Vec::new();
     while !done(&got) {
         let now = Instant::now();
-        assert!(
-            now < end,
-            "condition not met within {DEADLINE:?}; got {} frames",
-            got.len()
-        );
+        assert!(now < end, "condition not met within {DEADLINE:?}; got {} frames", got.len());
         sub.receive(end - now, &mut got).expect("receive");
     }
     got
@@ -116,10 +98,7 @@ pub fn frames_of_one_publisher_arrive_in_order_without_duplicates<B: Backend>(mu
     // Bounded buffers may drop the oldest frames of a burst, never the newest.
     let got = collect_until(&mut s, |g| g.last().is_some_and(|f| parse(f).1 == N));
     let seqs: Vec<u64> = got.iter().map(|f| parse(f).1).collect();
-    assert!(
-        seqs.windows(2).all(|w| w[0] < w[1]),
-        "out of order or duplicated: {seqs:?}"
-    );
+    assert!(seqs.windows(2).all(|w| w[0] < w[1]), "out of order or duplicated: {seqs:?}");
 }
 
 pub fn late_joiner_gets_the_latest_frame_of_each_publisher<B: Backend>(mut b: B) {
@@ -140,11 +119,7 @@ pub fn late_joiner_gets_the_latest_frame_of_each_publisher<B: Backend>(mut b: B)
     let got = collect_until(&mut s, |g| g.len() >= 2);
     let mut ids: Vec<(u32, u64)> = got.iter().map(parse).collect();
     ids.sort_unstable();
-    assert_eq!(
-        ids,
-        vec![(0, 3), (1, 3)],
-        "only the latest of each publisher"
-    );
+    assert_eq!(ids, vec![(0, 3), (1, 3)], "only the latest of each publisher");
 }
 
 pub fn many_publishers_reach_one_subscriber<B: Backend>(mut b: B) {
@@ -170,28 +145,13 @@ pub fn many_publishers_reach_one_subscriber<B: Backend>(mut b: B) {
         }
     }
     let got = collect_until(&mut s, |g| g.len() >= (P as usize) * 6);
-    assert_eq!(
-        got.len(),
-        P as usize * 6,
-        "nothing lost, nothing duplicated"
-    );
+    assert_eq!(got.len(), P as usize * 6, "nothing lost, nothing duplicated");
     for i in 0..P {
-        let own: Vec<u64> = got
-            .iter()
-            .filter(|f| f.topic == Topic::pose(b.swarm(), i))
-            .map(|f| parse(f).1)
-            .collect();
+        let own: Vec<u64> = got.iter().filter(|f| f.topic == Topic::pose(b.swarm(), i)).map(|f| parse(f).1).collect();
         assert_eq!(own, vec![1, 2, 3], "publisher {i} on its own topic");
-        let on_shared: Vec<u64> = got
-            .iter()
-            .filter(|f| f.topic == shared && parse(f).0 == i)
-            .map(|f| parse(f).1)
-            .collect();
-        assert_eq!(
-            on_shared,
-            vec![101, 102, 103],
-            "publisher {i} on the shared topic"
-        );
+        let on_shared: Vec<u64> =
+            got.iter().filter(|f| f.topic == shared && parse(f).0 == i).map(|f| parse(f).1).collect();
+        assert_eq!(on_shared, vec![101, 102, 103], "publisher {i} on the shared topic");
     }
 }
 
@@ -208,8 +168,7 @@ pub fn malformed_frames_are_counted_and_dropped<B: Backend>(mut b: B) {
     future[0] = 2; // schema version 2
     raw.publish(&topic, &good[..good.len() - 1]).unwrap(); // truncated
     raw.publish(&topic, &future).unwrap();
-    raw.publish(&topic, &[good.as_slice(), &[0]].concat())
-        .unwrap(); // trailing byte
+    raw.publish(&topic, &[good.as_slice(), &[0]].concat()).unwrap(); // trailing byte
     raw.publish(&topic, &good).unwrap();
     let end = Instant::now() + DEADLINE;
     let mut got = Vec::new();
@@ -218,24 +177,9 @@ pub fn malformed_frames_are_counted_and_dropped<B: Backend>(mut b: B) {
         bus.receive(Duration::from_millis(100), &mut got).unwrap();
     }
     assert_eq!(got.len(), 1);
-    assert_eq!(
-        got[0].message,
-        Message::Join(JoinMsg {
-            robot_id: 5,
-            round: 1,
-            timestamp_ns: 0
-        })
-    );
+    assert_eq!(got[0].message, Message::Join(JoinMsg { robot_id: 5, round: 1, timestamp_ns: 0 }));
     let m = bus.stats().malformed;
-    assert_eq!(
-        (
-            m.truncated,
-            m.unsupported_version,
-            m.trailing_bytes,
-            m.total()
-        ),
-        (1, 1, 1, 3)
-    );
+    assert_eq!((m.truncated, m.unsupported_version, m.trailing_bytes, m.total()), (1, 1, 1, 3));
     let _ = FrameDecodeErrorKind::Malformed;
 }
 
@@ -257,10 +201,7 @@ pub fn unsubscribed_topic_delivers_nothing_more<B: Backend>(mut b: B) {
     a.publish(&x, &frame(1, 2)).unwrap();
     a.publish(&y, &frame(2, 1)).unwrap();
     let got = collect_until(&mut s, |g| g.iter().any(|f| f.topic == y));
-    assert!(
-        got.iter().all(|f| f.topic != x),
-        "frame of an unsubscribed topic: {got:?}"
-    );
+    assert!(got.iter().all(|f| f.topic != x), "frame of an unsubscribed topic: {got:?}");
 }
 
 macro_rules! conformance {
@@ -304,10 +245,7 @@ pub struct MemoryBackend {
 
 impl MemoryBackend {
     fn new() -> Self {
-        MemoryBackend {
-            hub: bus_schema::memory::MemoryHub::new(),
-            swarm: SwarmName::new(&unique("m")).unwrap(),
-        }
+        MemoryBackend { hub: bus_schema::memory::MemoryHub::new(), swarm: SwarmName::new(&unique("m")).unwrap() }
     }
 }
 
@@ -336,11 +274,7 @@ pub struct IpcBackend {
 impl IpcBackend {
     fn new() -> Self {
         let name = unique("bt");
-        IpcBackend {
-            prefix: format!("{name}_"),
-            swarm: SwarmName::new(&name).unwrap(),
-            count: 0,
-        }
+        IpcBackend { prefix: format!("{name}_"), swarm: SwarmName::new(&name).unwrap(), count: 0 }
     }
 }
 
@@ -383,9 +317,7 @@ pub struct ZenohBackend {
 #[cfg(feature = "zenoh")]
 impl ZenohBackend {
     fn new() -> Self {
-        use bus_schema::zenoh_transport::{
-            ZenohConfig, ZenohMode, ZenohTransport, free_loopback_port,
-        };
+        use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport, free_loopback_port};
         let endpoint = format!("tcp/127.0.0.1:{}", free_loopback_port().expect("free port"));
         let router = ZenohTransport::new(&ZenohConfig {
             mode: ZenohMode::Router,
@@ -393,11 +325,7 @@ impl ZenohBackend {
             ..ZenohConfig::default()
         })
         .expect("zenoh router");
-        ZenohBackend {
-            _router: router,
-            endpoint,
-            swarm: SwarmName::new(&unique("z")).unwrap(),
-        }
+        ZenohBackend { _router: router, endpoint, swarm: SwarmName::new(&unique("z")).unwrap() }
     }
 }
 

@@ -30,9 +30,7 @@ fn python_zenoh_available() -> bool {
 }
 
 fn script() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("python")
-        .join("subscribe_poses.py")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join("subscribe_poses.py")
 }
 
 fn read_ready(child: &mut Guard) -> BufReader<std::process::ChildStdout> {
@@ -45,10 +43,7 @@ fn read_ready(child: &mut Guard) -> BufReader<std::process::ChildStdout> {
 
 #[test]
 fn python_decoder_accepts_the_golden_pose() {
-    let status = Command::new("python3")
-        .arg(script())
-        .arg("--self-test")
-        .status();
+    let status = Command::new("python3").arg(script()).arg("--self-test").status();
     match status {
         Ok(s) => assert!(s.success(), "python self-test failed"),
         Err(e) => eprintln!("SKIPPED: python3 not runnable ({e})"),
@@ -58,9 +53,7 @@ fn python_decoder_accepts_the_golden_pose() {
 #[test]
 fn python_subscriber_prints_poses_from_a_rust_publisher() {
     if !python_zenoh_available() {
-        eprintln!(
-            "SKIPPED: python3 with the `zenoh` module (pip install \"eclipse-zenoh==1.10.*\") is not available"
-        );
+        eprintln!("SKIPPED: python3 with the `zenoh` module (pip install \"eclipse-zenoh==1.10.*\") is not available");
         return;
     }
     let port = bus_schema::zenoh_transport::free_loopback_port().expect("port");
@@ -78,65 +71,30 @@ fn python_subscriber_prints_poses_from_a_rust_publisher() {
     let mut py = Guard(
         Command::new("python3")
             .arg(script())
-            .args([
-                "--connect",
-                &ep,
-                "--swarm",
-                &swarm,
-                "--count",
-                "5",
-                "--timeout",
-                "20",
-            ])
+            .args(["--connect", &ep, "--swarm", &swarm, "--count", "5", "--timeout", "20"])
             .stdout(Stdio::piped())
             .spawn()
             .expect("python"),
     );
     let mut out = read_ready(&mut py);
     let status = Command::new(PROBE)
-        .args([
-            "--transport",
-            "zenoh",
-            "--zenoh-mode",
-            "client",
-            "--connect",
-            &ep,
-            "--swarm",
-            &swarm,
-        ])
-        .args([
-            "publish",
-            "--robot-id",
-            "3",
-            "--count",
-            "5",
-            "--rate-hz",
-            "100",
-        ])
+        .args(["--transport", "zenoh", "--zenoh-mode", "client", "--connect", &ep, "--swarm", &swarm])
+        .args(["publish", "--robot-id", "3", "--count", "5", "--rate-hz", "100"])
         .stdout(Stdio::null())
         .status()
         .expect("publisher");
     assert!(status.success());
     let mut text = String::new();
     out.read_to_string(&mut text).expect("read python");
-    assert!(
-        py.0.wait().expect("wait").success(),
-        "python failed:\n{text}"
-    );
+    assert!(py.0.wait().expect("wait").success(), "python failed:\n{text}");
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 5, "{text}");
     // Pose k of `bus-probe publish` sits at x = 0.25 + 0.001 k, y = 0.75, v = (0.1, 0).
     assert!(
-        lines[0].starts_with(
-            "pose robot_id=3 seq=1 x=0.251000 y=0.750000 vx=0.100000 vy=0.000000 t_ns="
-        ),
+        lines[0].starts_with("pose robot_id=3 seq=1 x=0.251000 y=0.750000 vx=0.100000 vy=0.000000 t_ns="),
         "{}",
         lines[0]
     );
-    assert!(
-        lines[4].starts_with("pose robot_id=3 seq=5 x=0.255000"),
-        "{}",
-        lines[4]
-    );
+    assert!(lines[4].starts_with("pose robot_id=3 seq=5 x=0.255000"), "{}", lines[4]);
     drop(router.0.stdin.take());
 }

@@ -11,13 +11,7 @@ use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport, free_l
 use zenoh::Wait;
 
 fn alive_tokens(watcher: &ZenohTransport, key: &str) -> usize {
-    let replies = watcher
-        .session()
-        .liveliness()
-        .get(key)
-        .timeout(Duration::from_secs(2))
-        .wait()
-        .expect("get");
+    let replies = watcher.session().liveliness().get(key).timeout(Duration::from_secs(2)).wait().expect("get");
     let mut n = 0;
     while let Ok(r) = replies.recv() {
         if r.result().is_ok() {

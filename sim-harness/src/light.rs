@@ -36,7 +36,9 @@ impl LightMotion {
     pub fn validate(&self) -> Result<(), String> {
         match *self {
             Self::Static => Ok(()),
-            Self::Circle { radius, period_s, .. } if !(radius > 0.0 && period_s > 0.0) => Err("radius and period-s must be positive".into()),
+            Self::Circle { radius, period_s, .. } if !(radius > 0.0 && period_s > 0.0) => {
+                Err("radius and period-s must be positive".into())
+            }
             Self::Line { period_s, .. } if period_s <= 0.0 => Err("period-s must be positive".into()),
             _ => Ok(()),
         }

@@ -67,7 +67,10 @@ enum Command {
 }
 
 fn main() -> anyhow::Result<()> {
-    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .with_writer(std::io::stderr)
+        .init();
     match Cli::parse().command {
         Command::Run { scenario, mode, transport, out, seed } => run(&scenario, mode, transport, &out, seed),
         Command::Scenarios => {
@@ -99,7 +102,13 @@ fn stdin() -> anyhow::Result<String> {
     Ok(s)
 }
 
-fn run(name: &str, mode: Mode, transport: TransportKind, out: &std::path::Path, seed: Option<u64>) -> anyhow::Result<()> {
+fn run(
+    name: &str,
+    mode: Mode,
+    transport: TransportKind,
+    out: &std::path::Path,
+    seed: Option<u64>,
+) -> anyhow::Result<()> {
     let mut file = Scenario::load_file(name).with_context(|| format!("loading scenario {name:?}"))?;
     if let Some(seed) = seed {
         file.seed = seed;
@@ -118,4 +127,3 @@ fn run(name: &str, mode: Mode, transport: TransportKind, out: &std::path::Path, 
     println!("records in {}", out.display());
     Ok(())
 }
-

@@ -63,7 +63,8 @@ impl Summary {
     /// The summary of an in-process simulation.
     pub fn of(scenario: &Scenario, mode: Mode, sim: &Simulation, wall_time_s: f64) -> Self {
         let last = sim.rounds.last();
-        let cost_h_increases = sim.rounds.windows(2).filter(|w| w[1].cost_h > w[0].cost_h * (1.0 + 1e-9)).count() as u32;
+        let cost_h_increases =
+            sim.rounds.windows(2).filter(|w| w[1].cost_h > w[0].cost_h * (1.0 + 1e-9)).count() as u32;
         Self {
             scenario: scenario.file.name.clone(),
             mode,
@@ -103,17 +104,29 @@ impl Summary {
             self.light_estimate_final.as_ref().map_or("none".into(), fmt_pt)
         );
         s += &match self.converged_at_s {
-            Some(t) => format!("converged (every robot within {} m of its centroid) at {t:.2} s\n", self.convergence_tolerance),
-            None => format!("not converged within {} s (tolerance {} m)\n", self.duration_s, self.convergence_tolerance),
+            Some(t) => {
+                format!("converged (every robot within {} m of its centroid) at {t:.2} s\n", self.convergence_tolerance)
+            }
+            None => {
+                format!("not converged within {} s (tolerance {} m)\n", self.duration_s, self.convergence_tolerance)
+            }
         };
         s += &format!(
             "final H {:.6e} ({} increases) | final max centroid residual {:.2e} m | min pair distance {:.4} m | mean tracking error {:.4} m\n",
-            self.final_cost_h, self.cost_h_increases, self.final_max_centroid_residual, self.min_pair_distance, self.mean_tracking_error
+            self.final_cost_h,
+            self.cost_h_increases,
+            self.final_max_centroid_residual,
+            self.min_pair_distance,
+            self.mean_tracking_error
         );
         if self.robots <= 16 {
-            s += &format!("final positions {}\n", self.final_positions.iter().map(fmt_pt).collect::<Vec<_>>().join(" "));
+            s +=
+                &format!("final positions {}\n", self.final_positions.iter().map(fmt_pt).collect::<Vec<_>>().join(" "));
         }
-        s += &format!("{} messages, {} bytes | wall time {:.3} s", self.messages_sent, self.bytes_sent, self.wall_time_s);
+        s += &format!(
+            "{} messages, {} bytes | wall time {:.3} s",
+            self.messages_sent, self.bytes_sent, self.wall_time_s
+        );
         s
     }
 }
@@ -124,7 +137,8 @@ impl Summary {
 /// I/O errors with the path in their context.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).with_context(|| format!("creating a temporary file in {}", dir.display()))?;
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
     tmp.write_all(bytes).with_context(|| format!("writing {}", path.display()))?;
     tmp.as_file().sync_all().with_context(|| format!("syncing {}", path.display()))?;
     tmp.persist(path).with_context(|| format!("renaming into {}", path.display()))?;

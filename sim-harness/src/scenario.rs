@@ -234,7 +234,13 @@ impl Scenario {
     fn validate(file: ScenarioFile) -> Result<Self, ScenarioLoadError> {
         let [x0, y0, x1, y1] = file.region;
         let region = ConvexPolygon::rectangle(x0, y0, x1, y1).map_err(|e| invalid("region", e.to_string()))?;
-        let positive = |field: &'static str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(invalid(field, format!("must be positive and finite, got {v}"))) };
+        let positive = |field: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(field, format!("must be positive and finite, got {v}")))
+            }
+        };
         positive("duration-s", file.duration_s)?;
         positive("dt-s", file.dt_s)?;
         positive("retarget-period-s", file.retarget_period_s)?;
@@ -250,7 +256,10 @@ impl Scenario {
         let ratio = file.retarget_period_s / file.dt_s;
         let steps_per_retarget = ratio.round();
         if (ratio - steps_per_retarget).abs() > 1e-9 * ratio || steps_per_retarget < 1.0 {
-            return Err(invalid("retarget-period-s", format!("must be a whole multiple of dt-s ({}), got {}", file.dt_s, file.retarget_period_s)));
+            return Err(invalid(
+                "retarget-period-s",
+                format!("must be a whole multiple of dt-s ({}), got {}", file.dt_s, file.retarget_period_s),
+            ));
         }
         let steps = (file.duration_s / file.dt_s).round();
         if steps > 1e8 {
@@ -274,7 +283,15 @@ impl Scenario {
             return Err(invalid("sensors.ambient", "must be finite and >= 0"));
         }
         let light = LightSource { position: light_position, c: file.light.c, sigma: file.light.sigma };
-        Ok(Self { region, robots, sensors, light, steps_per_retarget: steps_per_retarget as u32, steps: steps as u32, file })
+        Ok(Self {
+            region,
+            robots,
+            sensors,
+            light,
+            steps_per_retarget: steps_per_retarget as u32,
+            steps: steps as u32,
+            file,
+        })
     }
 
     /// The agent configuration robot `id` runs with.
@@ -290,7 +307,12 @@ impl Scenario {
     }
 }
 
-fn place(field: &'static str, p: &Placement, region: &ConvexPolygon, rng: &mut impl Rng) -> Result<Vec<Point>, ScenarioLoadError> {
+fn place(
+    field: &'static str,
+    p: &Placement,
+    region: &ConvexPolygon,
+    rng: &mut impl Rng,
+) -> Result<Vec<Point>, ScenarioLoadError> {
     let given = [p.grid.is_some(), p.positions.is_some(), p.random.is_some()].iter().filter(|&&b| b).count();
     if given != 1 {
         return Err(invalid(field, "give exactly one of `grid`, `positions`, `random`"));
@@ -329,7 +351,10 @@ mod tests {
     #[test]
     fn the_paper_preset_is_section_v() {
         let s = Scenario::load("paper").unwrap();
-        assert_eq!(s.robots, vec![Point::new(0.25, 0.25), Point::new(0.75, 0.25), Point::new(0.25, 0.75), Point::new(0.75, 0.75)]);
+        assert_eq!(
+            s.robots,
+            vec![Point::new(0.25, 0.25), Point::new(0.75, 0.25), Point::new(0.25, 0.75), Point::new(0.75, 0.75)]
+        );
         assert_eq!(s.sensors.len(), 9);
         assert!((s.sensors[0] - Point::new(1.0 / 6.0, 1.0 / 6.0)).norm() < 1e-15);
         assert!((s.sensors[4] - Point::new(0.5, 0.5)).norm() < 1e-15);
@@ -363,6 +388,20 @@ mod tests {
         assert!(Scenario::from_str(&odd_period).unwrap_err().to_string().contains("retarget-period-s"));
         let outside = MINIMAL.replace("grid = [1, 1]", "positions = [[2.0, 0.5]]");
         assert!(Scenario::from_str(&outside).unwrap_err().to_string().contains("robots"));
+    }
+
+    #[test]
+    fn nested_options_are_kebab_case_and_partial_gains_keep_defaults() {
+        let text = MINIMAL.replace(
+            "[light]",
+            "centroid-method = { kind = \"sampled\", points-per-side = 50 }\nestimator = { kind = \"zooming-grid\", min-step-fraction = 1e-4 }\n[gains]\nkd = 2.0\n[light]",
+        );
+        let s = Scenario::from_str(&text).unwrap();
+        assert_eq!(s.file.centroid_method, CentroidMethod::Sampled { points_per_side: 50 });
+        assert!(
+            matches!(s.file.estimator, Estimator::ZoomingGrid { min_step_fraction, .. } if min_step_fraction == 1e-4)
+        );
+        assert_eq!((s.file.gains.kp, s.file.gains.kd), (3.0, 2.0));
     }
 
     #[test]

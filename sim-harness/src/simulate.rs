@@ -124,7 +124,10 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
         .robots
         .iter()
         .enumerate()
-        .map(|(i, &p)| AgentCore::new(scenario.agent_config(i as u32), p).map_err(|source| SimulateError::Agent { id: i as u32, source }))
+        .map(|(i, &p)| {
+            AgentCore::new(scenario.agent_config(i as u32), p)
+                .map_err(|source| SimulateError::Agent { id: i as u32, source })
+        })
         .collect::<Result<_, _>>()?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.file.seed);
     let dt = scenario.file.dt_s;
@@ -158,7 +161,13 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
                 let noise: f64 = StandardNormal.sample(&mut rng);
                 let intensity = light.intensity_at(q) * (noise_std * noise).exp() + ambient;
                 let reading = SensorReading { sensor_id: id as u32, position: q, intensity, sequence: round };
-                let frame = Message::Reading(ReadingMsg { sensor_id: id as u32, position: [q.x, q.y], intensity, sequence: round, timestamp_ns: 0 });
+                let frame = Message::Reading(ReadingMsg {
+                    sensor_id: id as u32,
+                    position: [q.x, q.y],
+                    intensity,
+                    sequence: round,
+                    timestamp_ns: 0,
+                });
                 out.messages_sent += 1;
                 out.bytes_sent += bus_schema::encode(&frame).len() as u64;
                 for robot in &mut robots {
@@ -173,7 +182,8 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
             out.rounds.push(record);
             round += 1;
         }
-        let mean = robots.iter().map(|r| r.body().position.coords).sum::<agent::geometry::Vector>() / robots.len() as f64;
+        let mean =
+            robots.iter().map(|r| r.body().position.coords).sum::<agent::geometry::Vector>() / robots.len() as f64;
         tracking_sum += (mean - light_position.coords).norm();
         tracking_samples += 1;
         for r in &robots {
@@ -231,7 +241,9 @@ fn retarget_all(robots: &mut [AgentCore], t: f64, light: Point, round: u64, out:
     let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
     for r in robots.iter_mut() {
         let p = r.body().position;
-        let nearest = tree.nearest_neighbor_iter(&[p.x, p.y]).map(|g| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
+        let nearest = tree
+            .nearest_neighbor_iter(&[p.x, p.y])
+            .map(|g| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
         let result = r.retarget_with(nearest);
         cost_h += result.cost;
         max_residual = max_residual.max((result.target.point() - p).norm());
@@ -239,7 +251,8 @@ fn retarget_all(robots: &mut [AgentCore], t: f64, light: Point, round: u64, out:
             fallbacks += 1;
         }
     }
-    let estimate = robots.first().and_then(|r| r.light_estimate()).map_or(Point::new(f64::NAN, f64::NAN), |e| e.position);
+    let estimate =
+        robots.first().and_then(|r| r.light_estimate()).map_or(Point::new(f64::NAN, f64::NAN), |e| e.position);
     RoundRecord {
         t_s: t,
         cost_h,
@@ -269,7 +282,11 @@ fn min_pair_distance(robots: &[AgentCore]) -> f64 {
     }
     let tree = RTree::bulk_load(pts.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>());
     pts.iter()
-        .map(|p| tree.nearest_neighbor_iter(&[p.x, p.y]).nth(1).map_or(f64::INFINITY, |q| (Point::new(q[0], q[1]) - p).norm()))
+        .map(|p| {
+            tree.nearest_neighbor_iter(&[p.x, p.y])
+                .nth(1)
+                .map_or(f64::INFINITY, |q| (Point::new(q[0], q[1]) - p).norm())
+        })
         .fold(f64::INFINITY, f64::min)
 }
 

@@ -13,7 +13,8 @@ pub struct EstimatorStudy {
     pub trials: u32,
     /// Sensors per layout.
     pub sensors: u32,
-    /// Trials where the zooming grid's residual exceeds the global search's by > 1e-9.
+    /// Trials where the zooming grid stopped in a worse basin: its residual exceeds the
+    /// global search's and its estimate is more than 1e-3 (100 final grid steps) off.
     pub zooming_grid_local_minima: u32,
     /// Trials where the zooming grid's estimate is more than 0.01 from the light.
     pub zooming_grid_misses: u32,
@@ -28,7 +29,8 @@ pub struct EstimatorStudy {
 /// Runs the study on the unit square with noise-free readings `c / r^sigma`, sensors
 /// uniformly random, lights uniformly random at least 0.02 from every sensor.
 pub fn run(trials: u32, sensors: u32, seed: u64) -> EstimatorStudy {
-    let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap_or_else(|_| unreachable!("the unit square is a valid rectangle"));
+    let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0)
+        .unwrap_or_else(|_| unreachable!("the unit square is a valid rectangle"));
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let (mut local, mut zmiss, mut gmiss) = (0, 0, 0);
     let (mut zerr, mut gerr) = (Vec::new(), Vec::new());
@@ -41,15 +43,19 @@ pub fn run(trials: u32, sensors: u32, seed: u64) -> EstimatorStudy {
         }
         let c: f64 = rng.random_range(0.5..5.0);
         let drop: f64 = rng.random_range(0.2..3.0);
-        let readings: Vec<Reading> = pts.iter().map(|&q| Reading { position: q, intensity: c / (q - light).norm().powf(drop) }).collect();
-        let (Ok(z), Ok(g)) = (estimate_light(&readings, &region, &Estimator::zooming_grid()), estimate_light(&readings, &region, &Estimator::global())) else {
+        let readings: Vec<Reading> =
+            pts.iter().map(|&q| Reading { position: q, intensity: c / (q - light).norm().powf(drop) }).collect();
+        let (Ok(z), Ok(g)) = (
+            estimate_light(&readings, &region, &Estimator::zooming_grid()),
+            estimate_light(&readings, &region, &Estimator::global()),
+        ) else {
             continue;
         };
         done += 1;
-        if z.residual > g.residual + 1e-9 {
+        let (ez, eg) = ((z.position - light).norm(), (g.position - light).norm());
+        if z.residual > g.residual + 1e-12 && ez > 1e-3 {
             local += 1;
         }
-        let (ez, eg) = ((z.position - light).norm(), (g.position - light).norm());
         zmiss += u32::from(ez > 0.01);
         gmiss += u32::from(eg > 0.01);
         zerr.push(ez);

@@ -1,7 +1,7 @@
 //! The JSON tools of the command line: `cells` and `estimate`, as pure functions from
 //! the input text to the output text.
 
-use agent::density::{CellTarget, Density, Gaussian, Uniform, cell_target, CentroidMethod};
+use agent::density::{CellTarget, CentroidMethod, Density, Gaussian, Uniform, cell_target};
 use agent::estimation::{Estimator, Reading, estimate_light};
 use agent::geometry::{ConvexPolygon, Point, Site, voronoi_cell};
 use serde::{Deserialize, Serialize};
@@ -70,7 +70,13 @@ pub fn cells_json(input: &str) -> Result<String, ToolInputError> {
         .points
         .iter()
         .enumerate()
-        .map(|(i, &[x, y])| if x.is_finite() && y.is_finite() { Ok(Site { id: i as u32, position: Point::new(x, y) }) } else { Err(ToolInputError::NonFinitePoint(i)) })
+        .map(|(i, &[x, y])| {
+            if x.is_finite() && y.is_finite() {
+                Ok(Site { id: i as u32, position: Point::new(x, y) })
+            } else {
+                Err(ToolInputError::NonFinitePoint(i))
+            }
+        })
         .collect::<Result<_, _>>()?;
     let density: Box<dyn Density> = match input.density {
         DensityInput::Uniform => Box::new(Uniform),
@@ -136,7 +142,11 @@ pub fn estimate_json(input: &str) -> Result<String, ToolInputError> {
     let input: EstimateInput = serde_json::from_str(input)?;
     let [x0, y0, x1, y1] = input.region;
     let region = ConvexPolygon::rectangle(x0, y0, x1, y1)?;
-    let readings: Vec<Reading> = input.readings.iter().map(|r| Reading { position: Point::new(r.position[0], r.position[1]), intensity: r.intensity }).collect();
+    let readings: Vec<Reading> = input
+        .readings
+        .iter()
+        .map(|r| Reading { position: Point::new(r.position[0], r.position[1]), intensity: r.intensity })
+        .collect();
     let est = estimate_light(&readings, &region, &input.estimator.unwrap_or_default())?;
     Ok(serde_json::to_string(&serde_json::json!({
         "position": [est.position.x, est.position.y],

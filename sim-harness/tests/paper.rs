@@ -18,7 +18,13 @@ fn paper_scenario_finds_the_corner_light_and_converges_in_formation() {
 
     // H never increases under the sync run with a static light.
     for w in sim.rounds.windows(2) {
-        assert!(w[1].cost_h <= w[0].cost_h * (1.0 + 1e-9), "H rose at t = {}: {} -> {}", w[1].t_s, w[0].cost_h, w[1].cost_h);
+        assert!(
+            w[1].cost_h <= w[0].cost_h * (1.0 + 1e-9),
+            "H rose at t = {}: {} -> {}",
+            w[1].t_s,
+            w[0].cost_h,
+            w[1].cost_h
+        );
     }
 
     // They gather at the corner keeping their square: robot 0 (start 0.25, 0.25) nearest
@@ -35,7 +41,9 @@ fn paper_scenario_finds_the_corner_light_and_converges_in_formation() {
 
 #[test]
 fn the_simulation_is_deterministic_for_a_seed() {
-    let text = sim_harness::scenario::PRESETS[0].1.replace("[sensors]\ngrid = [3, 3]", "[sensors]\ngrid = [3, 3]\nnoise-std = 0.05");
+    let text = sim_harness::scenario::PRESETS[0]
+        .1
+        .replace("[sensors]\ngrid = [3, 3]", "[sensors]\ngrid = [3, 3]\nnoise-std = 0.05");
     let scenario = Scenario::from_str(&text).unwrap();
     let a = simulate(&scenario, Mode::Sync).unwrap();
     let b = simulate(&scenario, Mode::Sync).unwrap();

@@ -1,11 +1,13 @@
 //! The Gaussian density of eq. 4 and its exact cell moments.
 //!
 //! # Method
-//! In polar coordinates about the centre `c`, a convex cell is a signed fan of one
-//! triangle per edge. Along a ray at angle theta an edge at distance `h` from `c` sits at
-//! `R(theta) = h / cos(theta - phi)`, and the radial integrals of
-//! `r^k exp(-sigma r^2) r dr` have closed forms. What remains is a smooth integral over
-//! theta per edge, done by adaptive Gauss-Kronrod to 1e-12 relative. Two forms avoid
+//! The first and second moments follow from the mass by the divergence theorem as sums
+//! of closed-form line integrals along the edges (see `with_boundary_moments`). The mass
+//! is computed in polar coordinates about the centre `c`, where a convex cell is a signed
+//! fan of one triangle per edge. Along a ray at angle theta an edge at distance `h` from
+//! `c` sits at `R(theta) = h / cos(theta - phi)`, and the radial integral of
+//! `exp(-sigma r^2) r dr` has a closed form. What remains is a smooth integral over theta
+//! per edge, done by adaptive Gauss-Kronrod to 1e-11 relative. Two forms avoid
 //! cancellation:
 //! - `c` in the cell (or on its boundary): radial integrals from 0 to `R` ("head" form),
 //!   all positive, with series where the closed forms cancel;
@@ -18,8 +20,8 @@
 //! covers `sigma -> 0`), an 8 x 8 Gauss-Legendre rule on a fan of triangles is more
 //! accurate than either form and is used instead.
 
-use super::quadrature::{COMPONENTS, Values, integrate_adaptive, integrate_triangle};
-use super::special::{SQRT_PI, erfcx, head_moment_2, head_moment_3};
+use super::quadrature::{COMPONENTS, integrate_adaptive, integrate_triangle};
+use super::special::{SQRT_PI, erfcx};
 use super::uniform::polygon_moments;
 use super::{CellMoments, Density};
 use crate::geometry::{ConvexPolygon, Point, Vector, cross};
@@ -38,7 +40,7 @@ pub struct Gaussian {
 }
 
 /// Relative accuracy the angular quadrature aims at.
-const ANGULAR_REL_TOL: f64 = 1e-12;
+const ANGULAR_REL_TOL: f64 = 1e-11;
 /// Below this variation of the exponent over the cell the product rule is used.
 const SMOOTH_EXPONENT_SPAN: f64 = 2.0;
 
@@ -130,86 +132,89 @@ impl FanEdge {
 }
 
 impl Gaussian {
-    /// Head form: `c` in the cell; moments about `c`, scale 1.
+    /// Head form: `c` in the cell (or on its boundary); scale 1.
     fn head_moments(&self, cell: &ConvexPolygon) -> CellMoments {
         let c = self.center;
-        let s = self.sigma;
-        let root = s.sqrt();
-        let mut total = [0.0; COMPONENTS];
+        let root = self.sigma.sqrt();
+        // integral_0^R e^{-s r^2} r dr = -expm1(-x^2) / (2 s), x = sqrt(s) R; the 1/s is applied below.
         let radial = |r: f64| {
             let x = root * r;
-            // integral_0^R r^{k+1} e^{-s r^2} dr for k = 0, 1, 2, in units fixed below.
-            [-(-x * x).exp_m1() * 0.5, head_moment_2(x), head_moment_3(x)]
+            -(-x * x).exp_m1() * 0.5
         };
+        let mut mass = 0.0;
         for (a, b) in cell.edges() {
             let Some(edge) = FanEdge::new(a - c, b - c) else { continue };
-            let mut f = |t: f64| {
-                let (theta, r) = edge.ray(t);
-                let [m0, m1, m2] = radial(r);
-                [m0, m1 * theta.cos(), m1 * theta.sin(), m2]
-            };
-            // The radial terms grow with r: their values at the far end bound the edge's terms.
+            // The radial term grows with r: its value at the far end bounds the edge's.
             let far = edge.ray(0.0).1.max(edge.ray(1.0).1);
-            let part = integrate_adaptive(&mut f, 0.0, 1.0, ANGULAR_REL_TOL, component_scale(radial(far)));
-            for k in 0..COMPONENTS {
-                total[k] += edge.sweep * part[k];
-            }
+            let [part] = integrate_adaptive(
+                |t| [radial(edge.ray(t).1)],
+                0.0,
+                1.0,
+                ANGULAR_REL_TOL,
+                [radial(far).max(f64::MIN_POSITIVE)],
+            );
+            mass += edge.sweep * part;
         }
-        // Undo the substitution x = sqrt(s) r: factors s^-1, s^-3/2, s^-2.
-        CellMoments {
-            log_scale: 0.0,
-            scaled_mass: total[0] / s,
-            scaled_first: Vector::new(total[1], total[2]) / (s * root),
-            scaled_second: total[3] / (s * s),
-            origin: c,
-        }
+        self.with_boundary_moments(cell, mass / self.sigma, 0.0)
     }
 
-    /// Tail form: `c` outside the cell; moments about `c` scaled by `exp(-s d0^2)`.
+    /// Tail form: `c` outside the cell; scaled by `exp(-s d0^2)`.
     fn tail_moments(&self, cell: &ConvexPolygon, d0_sq: f64) -> CellMoments {
         let c = self.center;
-        let s = self.sigma;
-        let root = s.sqrt();
-        let x0_sq = s * d0_sq;
+        let root = self.sigma.sqrt();
+        let x0_sq = self.sigma * d0_sq;
+        // integral_R^inf e^{-s r^2} r dr / e^{-s d0^2} = e^{-(x^2 - x0^2)} / (2 s); 1/s below.
         let radial = |r: f64| {
             let x = root * r;
-            let decay = (-(x * x - x0_sq)).exp();
-            // integral_R^inf r^{k+1} e^{-s r^2} dr / e^{-s d0^2}, k = 0, 1, 2 (units below).
-            [0.5 * decay, decay * (0.25 * SQRT_PI * erfcx(x) + 0.5 * x), 0.5 * decay * (1.0 + x * x)]
+            0.5 * (-(x * x - x0_sq)).exp()
         };
-        let mut total = [0.0; COMPONENTS];
-        let mut edges = Vec::with_capacity(cell.vertices().len());
-        for (a, b) in cell.edges() {
-            if let Some(edge) = FanEdge::new(a - c, b - c) {
-                edges.push(edge);
-            }
-        }
-        // The tail terms fall with r: their values at an edge's nearest point bound its terms. The cell
-        // integral is a signed sum over edges, so every edge is held to the largest of them.
-        let mut scale = [f64::MIN_POSITIVE; COMPONENTS];
+        let edges: Vec<FanEdge> = cell.edges().filter_map(|(a, b)| FanEdge::new(a - c, b - c)).collect();
+        // The tail falls with r: its value at an edge's nearest point bounds the edge's
+        // term. The cell integral is a signed sum over edges, so every edge is held to the
+        // largest of them.
+        let scale = edges.iter().map(|e| e.sweep.abs() * radial(e.min_distance)).fold(f64::MIN_POSITIVE, f64::max);
+        let mut mass = 0.0;
         for edge in &edges {
-            let bound = component_scale(radial(edge.min_distance));
-            for k in 0..COMPONENTS {
-                scale[k] = scale[k].max(edge.sweep.abs() * bound[k]);
+            // An edge whose whole term is below the tolerance changes nothing: skip it.
+            if edge.sweep.abs() * radial(edge.min_distance) < ANGULAR_REL_TOL * scale * 1e-3 {
+                continue;
             }
-        }
-        for edge in &edges {
-            let mut f = |t: f64| {
-                let (theta, r) = edge.ray(t);
-                let [m0, m1, m2] = radial(r);
-                [m0, m1 * theta.cos(), m1 * theta.sin(), m2]
-            };
             let sweep = edge.sweep.abs().max(f64::MIN_POSITIVE);
-            let part = integrate_adaptive(&mut f, 0.0, 1.0, ANGULAR_REL_TOL, scale.map(|v| v / sweep));
-            for k in 0..COMPONENTS {
-                total[k] -= edge.sweep * part[k];
+            let [part] = integrate_adaptive(|t| [radial(edge.ray(t).1)], 0.0, 1.0, ANGULAR_REL_TOL, [scale / sweep]);
+            mass -= edge.sweep * part;
+        }
+        self.with_boundary_moments(cell, mass.max(0.0) / self.sigma, d0_sq)
+    }
+
+    /// Completes the moments from the (scaled) mass with two boundary identities, each a
+    /// sum of closed-form line integrals of `rho` along the edges:
+    /// - `integral (q - c) rho = -(1 / 2 sigma) oint rho n ds` (divergence of `rho`),
+    /// - `integral |q - c|^2 rho = (mass - (1/2) oint rho (q - c).n ds) / sigma`
+    ///   (divergence of `(q - c) rho`), where `(q - c).n` is constant on an edge.
+    fn with_boundary_moments(&self, cell: &ConvexPolygon, scaled_mass: f64, d0_sq: f64) -> CellMoments {
+        let c = self.center;
+        let s = self.sigma;
+        let mut normal_flux = Vector::zeros();
+        let mut radial_flux = 0.0;
+        for (a, b) in cell.edges() {
+            let (a, b) = (a - c, b - c);
+            let e = b - a;
+            let len = e.norm();
+            if len == 0.0 {
+                continue;
             }
+            let tangent = e / len;
+            let normal = Vector::new(tangent.y, -tangent.x); // outward for a CCW polygon
+            let h = a.dot(&normal);
+            let line = gaussian_line_integral(s, h, a.dot(&tangent), b.dot(&tangent), d0_sq);
+            normal_flux += normal * line;
+            radial_flux += h * line;
         }
         CellMoments {
-            log_scale: -x0_sq,
-            scaled_mass: total[0].max(0.0) / s,
-            scaled_first: Vector::new(total[1], total[2]) / (s * root),
-            scaled_second: total[3].max(0.0) / (s * s),
+            log_scale: -s * d0_sq,
+            scaled_mass,
+            scaled_first: normal_flux * (-0.5 / s),
+            scaled_second: ((scaled_mass - 0.5 * radial_flux) / s).max(0.0),
             origin: c,
         }
     }
@@ -242,14 +247,34 @@ impl Gaussian {
     }
 }
 
-/// Error scales of the four integrand components from the three radial terms.
-fn component_scale([m0, m1, m2]: [f64; 3]) -> Values {
-    [m0, m1, m1, m2].map(|v| v.max(f64::MIN_POSITIVE))
+/// `integral_{t0}^{t1} exp(-s (h^2 + t^2)) dt / exp(-s d0^2)`: the Gaussian along a line
+/// at distance `|h|` from its centre, in closed form with `erf`, or with `erfcx` where
+/// both ends lie on one side of the foot (no cancellation, no underflow). Requires
+/// `h^2 + t^2 >= d0^2` on the segment.
+fn gaussian_line_integral(s: f64, h: f64, t0: f64, t1: f64, d0_sq: f64) -> f64 {
+    let (lo, hi, sign) = if t0 <= t1 { (t0, t1, 1.0) } else { (t1, t0, -1.0) };
+    let root = s.sqrt();
+    let factor = 0.5 * SQRT_PI / root;
+    let one_sided = |near: f64, far: f64| {
+        // 0 <= near <= far (distances along the line from the foot).
+        let (a, b) = (root * near, root * far);
+        let base = s * (h * h - d0_sq);
+        (-(base + a * a)).exp() * erfcx(a) - (-(base + b * b)).exp() * erfcx(b)
+    };
+    let value = if lo >= 0.0 {
+        one_sided(lo, hi)
+    } else if hi <= 0.0 {
+        one_sided(-hi, -lo)
+    } else {
+        (-s * (h * h - d0_sq)).exp() * (libm::erf(root * hi) + libm::erf(-root * lo))
+    };
+    sign * factor * value
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::density::quadrature::Values;
 
     /// High-accuracy reference: adaptive subdivision of triangles with the 8 x 8 rule
     /// (each triangle split in four until the four halves agree with the parent to 1e-14
@@ -263,7 +288,15 @@ mod tests {
             let w = (-s * (d.norm_squared() - d0_sq)).exp();
             [w, w * d.x, w * d.y, w * d.norm_squared()]
         };
-        fn split(f: &mut dyn FnMut(Point) -> Values, a: Point, b: Point, c: Point, whole: Values, depth: u32, tol: f64) -> Values {
+        fn split(
+            f: &mut dyn FnMut(Point) -> Values,
+            a: Point,
+            b: Point,
+            c: Point,
+            whole: Values,
+            depth: u32,
+            tol: f64,
+        ) -> Values {
             let (ab, bc, ca) = (nalgebra::center(&a, &b), nalgebra::center(&b, &c), nalgebra::center(&c, &a));
             let parts = [(a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca)];
             let vals: Vec<Values> = parts.iter().map(|&(p, q, r)| integrate_triangle(&mut *f, p, q, r)).collect();

@@ -92,7 +92,7 @@ pub trait Density {
 
 /// How a cell's moments are computed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case", tag = "kind")]
+#[serde(rename_all = "kebab-case", rename_all_fields = "kebab-case", tag = "kind")]
 pub enum CentroidMethod {
     /// The integrals over the exact cell polygon.
     #[default]

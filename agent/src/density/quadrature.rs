@@ -1,9 +1,12 @@
 //! Numerical quadrature: adaptive Gauss-Kronrod (7/15) on an interval for a vector
 //! integrand, and a collapsed Gauss-Legendre product rule on a triangle.
 
+// Component loops index several arrays at once; indices read better than zips here.
+#![allow(clippy::needless_range_loop)]
+
 use crate::geometry::Point;
 
-/// Number of integrand components the adaptive rule carries.
+/// Number of integrand components the triangle rule carries.
 pub(crate) const COMPONENTS: usize = 4;
 pub(crate) type Values = [f64; COMPONENTS];
 
@@ -29,10 +32,11 @@ const WGK: [f64; 8] = [
     0.204_432_940_075_298_9,
     0.209_482_141_084_727_8,
 ];
-const WG: [f64; 4] = [0.129_484_966_168_869_7, 0.279_705_391_489_276_7, 0.381_830_050_505_118_9, 0.417_959_183_673_469_4];
+const WG: [f64; 4] =
+    [0.129_484_966_168_869_7, 0.279_705_391_489_276_7, 0.381_830_050_505_118_9, 0.417_959_183_673_469_4];
 
 /// Gauss-Kronrod 15 estimate on `[a, b]` and the difference to the embedded Gauss 7 rule.
-fn gk15<F: FnMut(f64) -> Values>(f: &mut F, a: f64, b: f64) -> (Values, Values) {
+fn gk15<const N: usize, F: FnMut(f64) -> [f64; N]>(f: &mut F, a: f64, b: f64) -> ([f64; N], [f64; N]) {
     let mid = 0.5 * (a + b);
     let half = 0.5 * (b - a);
     let centre = f(mid);
@@ -41,7 +45,7 @@ fn gk15<F: FnMut(f64) -> Values>(f: &mut F, a: f64, b: f64) -> (Values, Values) 
     for (j, (&x, &wk)) in XGK.iter().zip(WGK.iter()).take(7).enumerate() {
         let lo = f(mid - half * x);
         let hi = f(mid + half * x);
-        for k in 0..COMPONENTS {
+        for k in 0..N {
             kronrod[k] += wk * (lo[k] + hi[k]);
             if j % 2 == 1 {
                 gauss[k] += WG[j / 2] * (lo[k] + hi[k]);
@@ -49,8 +53,8 @@ fn gk15<F: FnMut(f64) -> Values>(f: &mut F, a: f64, b: f64) -> (Values, Values) 
         }
     }
     let estimate = kronrod.map(|v| v * half);
-    let mut error = [0.0; COMPONENTS];
-    for k in 0..COMPONENTS {
+    let mut error = [0.0; N];
+    for k in 0..N {
         error[k] = (kronrod[k] - gauss[k]) * half;
     }
     (estimate, error)
@@ -64,24 +68,31 @@ const MAX_PIECES: usize = 256;
 /// Keeps bisecting the piece with the largest error estimate until, for every
 /// component, the summed error estimate is below `rel_tol * scale[k]` (the magnitude the
 /// caller measures errors against), or [`MAX_PIECES`] pieces exist.
-pub(crate) fn integrate_adaptive<F: FnMut(f64) -> Values>(mut f: F, a: f64, b: f64, rel_tol: f64, scale: Values) -> Values {
+pub(crate) fn integrate_adaptive<const N: usize, F: FnMut(f64) -> [f64; N]>(
+    mut f: F,
+    a: f64,
+    b: f64,
+    rel_tol: f64,
+    scale: [f64; N],
+) -> [f64; N] {
     // Each piece: (lo, hi, estimate, error estimate).
     let (est, err) = gk15(&mut f, a, b);
-    let mut pieces: Vec<(f64, f64, Values, Values)> = vec![(a, b, est, err)];
+    let mut pieces: Vec<(f64, f64, [f64; N], [f64; N])> = vec![(a, b, est, err)];
     // An error measure comparable across components: error over its allowed share.
-    let badness = |err: &Values| (0..COMPONENTS).map(|k| err[k].abs() / (rel_tol * scale[k])).fold(0.0, f64::max);
+    let badness = |err: &[f64; N]| (0..N).map(|k| err[k].abs() / (rel_tol * scale[k])).fold(0.0, f64::max);
     loop {
-        let mut total_err = [0.0; COMPONENTS];
+        let mut total_err = [0.0; N];
         for p in &pieces {
-            for k in 0..COMPONENTS {
+            for k in 0..N {
                 total_err[k] += p.3[k].abs();
             }
         }
-        let converged = (0..COMPONENTS).all(|k| total_err[k] <= rel_tol * scale[k] || !total_err[k].is_finite());
+        let converged = (0..N).all(|k| total_err[k] <= rel_tol * scale[k] || !total_err[k].is_finite());
         if converged || pieces.len() >= MAX_PIECES {
             break;
         }
-        let worst = (0..pieces.len()).max_by(|&i, &j| badness(&pieces[i].3).total_cmp(&badness(&pieces[j].3))).unwrap_or(0);
+        let worst =
+            (0..pieces.len()).max_by(|&i, &j| badness(&pieces[i].3).total_cmp(&badness(&pieces[j].3))).unwrap_or(0);
         let (lo, hi, _, _) = pieces.swap_remove(worst);
         let mid = 0.5 * (lo + hi);
         let (e1, r1) = gk15(&mut f, lo, mid);
@@ -89,9 +100,9 @@ pub(crate) fn integrate_adaptive<F: FnMut(f64) -> Values>(mut f: F, a: f64, b: f
         pieces.push((lo, mid, e1, r1));
         pieces.push((mid, hi, e2, r2));
     }
-    let mut sum = [0.0; COMPONENTS];
+    let mut sum = [0.0; N];
     for p in &pieces {
-        for k in 0..COMPONENTS {
+        for k in 0..N {
             sum[k] += p.2[k];
         }
     }
@@ -104,7 +115,7 @@ const GL8_X: [f64; 8] = [
     0.101_666_761_293_186_6,
     0.237_233_795_041_835_5,
     0.408_282_678_752_175_1,
-    0.591_717_321_247_824_9,
+    0.591_717_321_247_825,
     0.762_766_204_958_164_5,
     0.898_333_238_706_813_4,
     0.980_144_928_248_768_1,
@@ -123,7 +134,12 @@ const GL8_W: [f64; 8] = [
 /// Integral of `f` over the triangle `(a, b, c)` (any orientation; the result carries the
 /// sign of its orientation) with the 8 x 8 collapsed Gauss-Legendre rule: exact for
 /// polynomials of degree 14, for smooth integrands very accurate.
-pub(crate) fn integrate_triangle<F: FnMut(Point) -> Values + ?Sized>(f: &mut F, a: Point, b: Point, c: Point) -> Values {
+pub(crate) fn integrate_triangle<F: FnMut(Point) -> Values + ?Sized>(
+    f: &mut F,
+    a: Point,
+    b: Point,
+    c: Point,
+) -> Values {
     let twice_area = crate::geometry::cross(b - a, c - a);
     let mut sum = [0.0; COMPONENTS];
     for (&u, &wu) in GL8_X.iter().zip(GL8_W.iter()) {
@@ -148,7 +164,7 @@ mod tests {
     fn adaptive_rule_integrates_a_sharp_peak() {
         // integral_{-1}^{1} exp(-1e4 x^2) dx = sqrt(pi)/100 * erf(100) = sqrt(pi)/100.
         let exact = 1.772_453_850_905_516 / 100.0;
-        let got = integrate_adaptive(|x| [(-1e4 * x * x).exp(), 0.0, 0.0, 0.0], -1.0, 1.0, 1e-12, [exact, 1.0, 1.0, 1.0]);
+        let got = integrate_adaptive(|x| [(-1e4 * x * x).exp()], -1.0, 1.0, 1e-12, [exact]);
         assert!((got[0] / exact - 1.0).abs() < 1e-12, "{}", got[0]);
     }
 

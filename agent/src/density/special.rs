@@ -24,40 +24,6 @@ pub(crate) fn erfcx(x: f64) -> f64 {
     }
 }
 
-/// `integral_0^x t^2 exp(-t^2) dt`, without the cancellation of the closed form near 0.
-pub(crate) fn head_moment_2(x: f64) -> f64 {
-    if x < 0.6 {
-        // sum_n (-1)^n x^(2n+3) / (n! (2n+3)); terms fall by x^2/n, 14 terms reach 1e-17.
-        let x2 = x * x;
-        let mut term = x2 * x; // x^(2n+3) / n! with n = 0
-        let mut sum = 0.0;
-        for n in 0..16 {
-            sum += term / (2 * n + 3) as f64;
-            term *= -x2 / (n + 1) as f64;
-        }
-        sum
-    } else {
-        0.25 * SQRT_PI * libm::erf(x) - 0.5 * x * (-x * x).exp()
-    }
-}
-
-/// `integral_0^x t^3 exp(-t^2) dt = (1 - exp(-x^2)(1 + x^2)) / 2`, stable near 0.
-pub(crate) fn head_moment_3(x: f64) -> f64 {
-    let x2 = x * x;
-    if x2 < 0.5 {
-        // (1/2) sum_n (-1)^n x^(2n+4) / (n! (n+2)).
-        let mut term = x2 * x2;
-        let mut sum = 0.0;
-        for n in 0..20 {
-            sum += term / (n + 2) as f64;
-            term *= -x2 / (n + 1) as f64;
-        }
-        0.5 * sum
-    } else {
-        0.5 * (-(-x2).exp_m1() - x2 * (-x2).exp())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,23 +42,5 @@ mod tests {
     #[test]
     fn erfcx_at_zero_is_one() {
         assert_eq!(erfcx(0.0), 1.0);
-    }
-
-    #[test]
-    fn head_moments_are_continuous_at_their_switches() {
-        for (f, x) in [(head_moment_2 as fn(f64) -> f64, 0.6), (head_moment_3, 0.5_f64.sqrt())] {
-            let (a, b) = (f(x - 1e-12), f(x + 1e-12));
-            assert!(((a - b) / b).abs() < 1e-11, "{a} vs {b}");
-        }
-    }
-
-    #[test]
-    fn head_moments_reach_their_limits() {
-        // integral_0^inf t^2 e^{-t^2} = sqrt(pi)/4 and integral_0^inf t^3 e^{-t^2} = 1/2.
-        assert!((head_moment_2(40.0) - 0.25 * SQRT_PI).abs() < 1e-15);
-        assert!((head_moment_3(40.0) - 0.5).abs() < 1e-15);
-        // Small x: t^2 -> x^3/3, t^3 -> x^4/4.
-        assert!((head_moment_2(1e-3) / (1e-9 / 3.0) - 1.0).abs() < 1e-6);
-        assert!((head_moment_3(1e-3) / (1e-12 / 4.0) - 1.0).abs() < 1e-6);
     }
 }

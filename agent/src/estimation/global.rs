@@ -48,6 +48,17 @@ pub(super) fn search(
     }
     candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
     candidates.truncate(starts.max(1) as usize);
+    // A narrow valley of E can pass between grid points without making any of them a
+    // local minimum: the lowest grid points start descents too.
+    let mut lowest: Vec<(f64, usize)> =
+        grid.iter().copied().enumerate().filter(|(_, e)| e.is_finite()).map(|(k, e)| (e, k)).collect();
+    lowest.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for &(e, k) in lowest.iter().take((starts as usize).div_ceil(4)) {
+        let q = Point::new(lo.x + (k % n) as f64 * dx, lo.y + (k / n) as f64 * dy);
+        if candidates.iter().all(|c| c.1 != q) {
+            candidates.push((e, q, dx.max(dy)));
+        }
+    }
     // E changes fastest next to a sensor: probe a small ring around each, and refine the
     // best probes too (in their own pool, so they cannot crowd out the grid's minima).
     let mut probes: Vec<(f64, Point, f64)> = Vec::new();
@@ -65,13 +76,17 @@ pub(super) fn search(
         }
     }
     probes.sort_by(|a, b| a.0.total_cmp(&b.0));
-    probes.truncate(starts.max(1) as usize);
+    probes.truncate((starts as usize).div_ceil(2));
     candidates.extend(probes);
     let min_step = min_step_fraction.clamp(1e-12, 1.0) * side;
+    // Every candidate descends into its basin with Levenberg-Marquardt (a Gauss-Newton
+    // method follows the narrow curved valleys of E that defeat pattern searches), then a
+    // compass search frees descents that stalled on the region's boundary; the deepest
+    // basin wins.
     let mut best: Option<(Point, f64)> = None;
     for (e, q, step) in candidates {
-        let (q, e) = compass_search(q, e, step, min_step, |p| eval(p, &mut evaluations));
         let (q, e) = levenberg_marquardt(readings, region, q, e, min_step, &mut evaluations);
+        let (q, e) = compass_search(q, e, (step / 16.0).max(min_step), min_step, |p| eval(p, &mut evaluations));
         if best.is_none_or(|(_, b)| e < b) {
             best = Some((q, e));
         }
@@ -82,8 +97,15 @@ pub(super) fn search(
 
 /// Compass search: try the four axis moves of the current step (and the four diagonal
 /// ones), take the best improvement, halve the step when none improves.
-fn compass_search(mut q: Point, mut e: f64, mut step: f64, min_step: f64, mut eval: impl FnMut(Point) -> f64) -> (Point, f64) {
-    const DIRS: [(f64, f64); 8] = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)];
+fn compass_search(
+    mut q: Point,
+    mut e: f64,
+    mut step: f64,
+    min_step: f64,
+    mut eval: impl FnMut(Point) -> f64,
+) -> (Point, f64) {
+    const DIRS: [(f64, f64); 8] =
+        [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)];
     let mut budget = 2000;
     while step >= min_step && budget > 0 {
         let mut improved = false;
@@ -118,7 +140,7 @@ fn levenberg_marquardt(
     let h = (min_step * 1e-2).max(1e-10);
     let (mut r, mut rx, mut ry) = (Vec::new(), Vec::new(), Vec::new());
     let mut mu = 1e-3;
-    for _ in 0..40 {
+    for _ in 0..25 {
         *evaluations += 3;
         if !(readings.residual_vector(q, &mut r)
             && readings.residual_vector(q + Vector::new(h, 0.0), &mut rx)
@@ -151,7 +173,8 @@ fn levenberg_marquardt(
             *evaluations += 1;
             let ec = readings.fit_at(candidate).map_or(f64::INFINITY, |f| f.residual);
             if ec < e {
-                let tiny = step.norm() < 1e-3 * h;
+                // Converged when the move (after projection) or the gain is negligible.
+                let tiny = (candidate - q).norm() < 1e-3 * h || e - ec <= 1e-12 * e;
                 (q, e, improved) = (candidate, ec, true);
                 mu = (mu * 0.3).max(1e-12);
                 if tiny {

@@ -72,7 +72,7 @@ pub struct LightEstimate {
 
 /// Which search finds the minimum of `E`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case", tag = "kind", deny_unknown_fields)]
+#[serde(rename_all = "kebab-case", rename_all_fields = "kebab-case", tag = "kind", deny_unknown_fields)]
 pub enum Estimator {
     /// The paper's zooming grid: start with step `initial_step_fraction` of the region's
     /// larger side over the whole region, keep the best grid point, divide the step by 10
@@ -110,7 +110,7 @@ fn default_grid() -> u32 {
     16
 }
 fn default_starts() -> u32 {
-    4
+    16
 }
 
 impl Estimator {
@@ -119,7 +119,7 @@ impl Estimator {
         Self::ZoomingGrid { initial_step_fraction: default_initial_step(), min_step_fraction: default_min_step() }
     }
 
-    /// The global search with default settings (16 x 16 grid, 4 starts, 1e-5 of the side).
+    /// The global search with default settings (16 x 16 grid, 8 starts, 1e-5 of the side).
     pub fn global() -> Self {
         Self::Global { grid_per_side: default_grid(), starts: default_starts(), min_step_fraction: default_min_step() }
     }
@@ -153,7 +153,11 @@ impl Default for Estimator {
 /// assert!((est.position - light).norm() < 1e-4);
 /// assert!((est.sigma - 1.5).abs() < 1e-2 && (est.c - 2.0).abs() < 1e-2);
 /// ```
-pub fn estimate_light(readings: &[Reading], region: &ConvexPolygon, estimator: &Estimator) -> Result<LightEstimate, LightEstimateError> {
+pub fn estimate_light(
+    readings: &[Reading],
+    region: &ConvexPolygon,
+    estimator: &Estimator,
+) -> Result<LightEstimate, LightEstimateError> {
     let prepared = PreparedReadings::new(readings)?;
     match *estimator {
         Estimator::ZoomingGrid { initial_step_fraction, min_step_fraction } => {

@@ -100,7 +100,11 @@ impl PreparedReadings {
             sul += du * lj;
         }
         let l_mean = self.log_intensity.iter().sum::<f64>() / n;
-        let (sigma, residual) = if suu > 1e-300 { (sul / suu, (self.total_square - sul * sul / suu).max(0.0)) } else { (0.0, self.total_square) };
+        let (sigma, residual) = if suu > 1e-300 {
+            (sul / suu, (self.total_square - sul * sul / suu).max(0.0))
+        } else {
+            (0.0, self.total_square)
+        };
         Some(LightFit { residual, log_c: l_mean - sigma * u_mean, sigma })
     }
 
@@ -118,7 +122,13 @@ impl PreparedReadings {
 
     /// A [`LightEstimate`] from the fit at `q`.
     pub(crate) fn estimate_at(&self, q: Point, evaluations: u32) -> Option<LightEstimate> {
-        self.fit_at(q).map(|f| LightEstimate { position: q, c: f.log_c.exp(), sigma: f.sigma, residual: f.residual, evaluations })
+        self.fit_at(q).map(|f| LightEstimate {
+            position: q,
+            c: f.log_c.exp(),
+            sigma: f.sigma,
+            residual: f.residual,
+            evaluations,
+        })
     }
 }
 
@@ -168,7 +178,10 @@ mod tests {
     #[test]
     fn a_reading_of_zero_is_rejected() {
         let r = [reading(0.0, 0.0, 1.0), reading(1.0, 0.0, 0.0), reading(0.0, 1.0, 1.0)];
-        assert_eq!(PreparedReadings::new(&r).err(), Some(LightEstimateError::NonPositiveIntensity { index: 1, intensity: 0.0 }));
+        assert_eq!(
+            PreparedReadings::new(&r).err(),
+            Some(LightEstimateError::NonPositiveIntensity { index: 1, intensity: 0.0 })
+        );
     }
 
     #[test]

@@ -87,14 +87,7 @@ impl ConvexPolygon {
         if !(finite && x0 < x1 && y0 < y1) {
             return Err(PolygonBuildError::EmptyRectangle { x0, y0, x1, y1 });
         }
-        Ok(Self {
-            vertices: vec![
-                Point::new(x0, y0),
-                Point::new(x1, y0),
-                Point::new(x1, y1),
-                Point::new(x0, y1),
-            ],
-        })
+        Ok(Self { vertices: vec![Point::new(x0, y0), Point::new(x1, y0), Point::new(x1, y1), Point::new(x0, y1)] })
     }
 
     /// Wraps vertices known to be convex and counter-clockwise (the output of clipping a

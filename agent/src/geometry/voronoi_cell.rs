@@ -187,14 +187,9 @@ mod tests {
         // (radius ~0.0141). The next one, at distance ~0.57 > 2 * 0.0141, is read and
         // ends the scan; the item after it must never be pulled.
         let me = site(0, 0.5, 0.5);
-        let mut items = vec![
-            site(1, 0.52, 0.5),
-            site(2, 0.48, 0.5),
-            site(3, 0.5, 0.52),
-            site(4, 0.5, 0.48),
-            site(5, 0.9, 0.9),
-        ]
-        .into_iter();
+        let mut items =
+            vec![site(1, 0.52, 0.5), site(2, 0.48, 0.5), site(3, 0.5, 0.52), site(4, 0.5, 0.48), site(5, 0.9, 0.9)]
+                .into_iter();
         let mut reads = 0;
         let counted = std::iter::from_fn(|| {
             reads += 1;

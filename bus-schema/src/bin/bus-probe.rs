@@ -27,10 +27,7 @@ use bus_schema::transport::{Bus, Received, Transport};
 use clap::{Parser, Subcommand, ValueEnum};
 
 #[derive(Parser)]
-#[command(
-    name = "bus-probe",
-    about = "Publish, echo and benchmark CVT poses over iceoryx2 or zenoh"
-)]
+#[command(name = "bus-probe", about = "Publish, echo and benchmark CVT poses over iceoryx2 or zenoh")]
 struct Cli {
     #[command(flatten)]
     transport: TransportArgs,
@@ -118,9 +115,7 @@ enum Cmd {
 }
 
 fn now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
+    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
 }
 
 fn open_bus(args: &TransportArgs, node: &str) -> Result<Bus<Box<dyn Transport>>> {
@@ -131,9 +126,7 @@ fn open_bus(args: &TransportArgs, node: &str) -> Result<Bus<Box<dyn Transport>>>
 
 fn main() -> Result<()> {
     tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
-        )
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
         .with_writer(std::io::stderr)
         .init();
     // iceoryx2 logs through its own logger; keep it to errors unless IOX2_LOG_LEVEL says otherwise
@@ -142,60 +135,23 @@ fn main() -> Result<()> {
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let cli = Cli::parse();
     match cli.command {
-        Cmd::Publish {
-            robot_id,
-            count,
-            rate_hz,
-            wait_subscriber_s,
-            start_on_stdin,
-            x,
-            y,
-        } => {
+        Cmd::Publish { robot_id, count, rate_hz, wait_subscriber_s, start_on_stdin, x, y } => {
             if start_on_stdin {
                 std::io::stdin().lock().read_line(&mut String::new())?;
             }
-            publish(
-                &cli.transport,
-                robot_id,
-                count,
-                rate_hz,
-                wait_subscriber_s,
-                [x, y],
-            )
+            publish(&cli.transport, robot_id, count, rate_hz, wait_subscriber_s, [x, y])
         }
-        Cmd::Echo {
-            robots,
-            count,
-            timeout_s,
-        } => echo(&cli.transport, &robots, count, timeout_s),
+        Cmd::Echo { robots, count, timeout_s } => echo(&cli.transport, &robots, count, timeout_s),
         Cmd::Router => router(&cli.transport),
-        Cmd::Bench {
-            publishers,
-            count,
-            rate_hz,
-        } => bench(&cli.transport, publishers, count, rate_hz),
-        Cmd::Member {
-            robot_id,
-            robots,
-            neighbours,
-            layout,
-        } => member(&cli.transport, robot_id, robots, neighbours, layout),
-        Cmd::Layout {
-            robots,
-            neighbours,
-            layout,
-        } => measure_layout(&cli.transport, robots, neighbours, layout),
+        Cmd::Bench { publishers, count, rate_hz } => bench(&cli.transport, publishers, count, rate_hz),
+        Cmd::Member { robot_id, robots, neighbours, layout } => {
+            member(&cli.transport, robot_id, robots, neighbours, layout)
+        }
+        Cmd::Layout { robots, neighbours, layout } => measure_layout(&cli.transport, robots, neighbours, layout),
     }
 }
 
-fn publish(
-    args: &TransportArgs,
-    id: u32,
-    count: u64,
-    rate_hz: f64,
-    wait_s: f64,
-    start: [f64; 2],
-) -> Result<()> {
+fn publish(args: &TransportArgs, id: u32, count: u64, rate_hz: f64, wait_s: f64, start: [f64; 2]) -> Result<()> {
     let mut bus = open_bus(args, &format!("probe-pub-{id}"))?;
     let topic = Topic::pose(bus.swarm(), id);
     bus.advertise(bus_schema::TopicKind::Pose { robot_id: id })?;
@@ -209,11 +165,7 @@ fn publish(
             std::thread::sleep(Duration::from_millis(1));
         }
     }
-    let period = if rate_hz > 0.0 {
-        Some(Duration::from_secs_f64(1.0 / rate_hz))
-    } else {
-        None
-    };
+    let period = if rate_hz > 0.0 { Some(Duration::from_secs_f64(1.0 / rate_hz)) } else { None };
     let mut due = Instant::now();
     for k in 1..=count {
         if let Some(p) = period {
@@ -349,10 +301,7 @@ fn child_args(args: &TransportArgs) -> Vec<String> {
     for c in &args.connect {
         v.extend(["--connect".into(), c.clone()]);
     }
-    v.extend([
-        "--zenoh-mode".into(),
-        format!("{:?}", args.zenoh_mode).to_lowercase(),
-    ]);
+    v.extend(["--zenoh-mode".into(), format!("{:?}", args.zenoh_mode).to_lowercase()]);
     v
 }
 
@@ -402,20 +351,8 @@ fn bench(args: &TransportArgs, publishers: u32, count: u64, rate_hz: f64) -> Res
     for id in 0..publishers {
         let c = Command::new(&exe)
             .args(child_args(&child))
-            .args([
-                "publish",
-                "--robot-id",
-                &id.to_string(),
-                "--count",
-                &count.to_string(),
-            ])
-            .args([
-                "--rate-hz",
-                &rate_hz.to_string(),
-                "--wait-subscriber-s",
-                "30",
-                "--start-on-stdin",
-            ])
+            .args(["publish", "--robot-id", &id.to_string(), "--count", &count.to_string()])
+            .args(["--rate-hz", &rate_hz.to_string(), "--wait-subscriber-s", "30", "--start-on-stdin"])
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .spawn()
@@ -450,22 +387,12 @@ fn bench(args: &TransportArgs, publishers: u32, count: u64, rate_hz: f64) -> Res
                 let prev = last_seq.insert(p.robot_id, p.stamp.value()).unwrap_or(0);
                 let gap = p.stamp.value().saturating_sub(prev + 1);
                 if gap > 0 {
-                    tracing::info!(
-                        robot = p.robot_id,
-                        after = prev,
-                        missing = gap,
-                        "sequence gap"
-                    );
+                    tracing::info!(robot = p.robot_id, after = prev, missing = gap, "sequence gap");
                 }
                 gaps += gap;
             }
         }
-        if exited_at.is_none()
-            && children
-                .0
-                .iter_mut()
-                .all(|c| matches!(c.try_wait(), Ok(Some(_))))
-        {
+        if exited_at.is_none() && children.0.iter_mut().all(|c| matches!(c.try_wait(), Ok(Some(_)))) {
             exited_at = Some(Instant::now());
         }
         // All publishers have exited: whatever has not arrived 1 s later is lost.
@@ -496,19 +423,13 @@ fn bench(args: &TransportArgs, publishers: u32, count: u64, rate_hz: f64) -> Res
         percentile(&latencies_ns, 0.90) as f64 / 1e3,
         percentile(&latencies_ns, 0.99) as f64 / 1e3,
         latencies_ns.last().copied().unwrap_or(0) as f64 / 1e3,
-        if span > 0.0 {
-            received as f64 / span
-        } else {
-            0.0
-        },
+        if span > 0.0 { received as f64 / span } else { 0.0 },
     );
     Ok(())
 }
 
 fn neighbours_of(id: u32, robots: u32, k: u32) -> Vec<u32> {
-    (1..=k.min(robots.saturating_sub(1)))
-        .map(|d| (id + d) % robots)
-        .collect()
+    (1..=k.min(robots.saturating_sub(1))).map(|d| (id + d) % robots).collect()
 }
 
 fn member(args: &TransportArgs, id: u32, robots: u32, k: u32, layout: Layout) -> Result<()> {
@@ -517,10 +438,7 @@ fn member(args: &TransportArgs, id: u32, robots: u32, k: u32, layout: Layout) ->
     let (pub_topic, subs): (Topic, Vec<Topic>) = match layout {
         Layout::PerRobot => (
             Topic::pose(&swarm, id),
-            neighbours_of(id, robots, k)
-                .into_iter()
-                .map(|j| Topic::pose(&swarm, j))
-                .collect(),
+            neighbours_of(id, robots, k).into_iter().map(|j| Topic::pose(&swarm, j)).collect(),
         ),
         Layout::Shared => (Topic::membership(&swarm), vec![Topic::membership(&swarm)]),
     };
@@ -547,8 +465,7 @@ fn member(args: &TransportArgs, id: u32, robots: u32, k: u32, layout: Layout) ->
             velocity: [0.0, 0.0],
             timestamp_ns: now_ns(),
         };
-        bus.transport_mut()
-            .publish(&pub_topic, &bus_schema::encode(&Message::Pose(pose)))?;
+        bus.transport_mut().publish(&pub_topic, &bus_schema::encode(&Message::Pose(pose)))?;
         let end = Instant::now() + Duration::from_millis(20);
         loop {
             let now = Instant::now();
@@ -608,22 +525,12 @@ fn measure_layout(args: &TransportArgs, robots: u32, k: u32, layout: Layout) -> 
     for id in 0..robots {
         let c = Command::new(&exe)
             .args(child_args(&child))
-            .args([
-                "member",
-                "--robot-id",
-                &id.to_string(),
-                "--robots",
-                &robots.to_string(),
-            ])
+            .args(["member", "--robot-id", &id.to_string(), "--robots", &robots.to_string()])
             .args([
                 "--neighbours",
                 &k.to_string(),
                 "--layout",
-                if layout == Layout::Shared {
-                    "shared"
-                } else {
-                    "per-robot"
-                },
+                if layout == Layout::Shared { "shared" } else { "per-robot" },
             ])
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -642,28 +549,18 @@ fn measure_layout(args: &TransportArgs, robots: u32, k: u32, layout: Layout) -> 
     let setup = t0.elapsed();
     let (shm_files, shm_bytes) = dir_usage("/dev/shm", &prefix);
     let (tmp_files, _) = dir_usage("/tmp/iceoryx2", &prefix);
-    let fds: Vec<usize> = children
-        .0
-        .iter()
-        .map(|c| std::fs::read_dir(format!("/proc/{}/fd", c.id())).map_or(0, |d| d.count()))
-        .collect();
+    let fds: Vec<usize> =
+        children.0.iter().map(|c| std::fs::read_dir(format!("/proc/{}/fd", c.id())).map_or(0, |d| d.count())).collect();
     let maps: Vec<usize> = children
         .0
         .iter()
-        .map(|c| {
-            std::fs::read_to_string(format!("/proc/{}/maps", c.id()))
-                .map_or(0, |m| m.lines().count())
-        })
+        .map(|c| std::fs::read_to_string(format!("/proc/{}/maps", c.id())).map_or(0, |m| m.lines().count()))
         .collect();
     let mean = |v: &[usize]| v.iter().sum::<usize>() as f64 / v.len().max(1) as f64;
     println!(
         "layout={layout:?} robots={robots} neighbours={} setup_s={:.2} shm_files={shm_files} shm_resident_mb={:.2} \
          tmp_iceoryx2_files={tmp_files} fds_per_proc mean={:.0} max={} maps_per_proc mean={:.0}",
-        if layout == Layout::Shared {
-            robots - 1
-        } else {
-            k.min(robots - 1)
-        },
+        if layout == Layout::Shared { robots - 1 } else { k.min(robots - 1) },
         setup.as_secs_f64(),
         shm_bytes as f64 / 1e6,
         mean(&fds),

@@ -1,0 +1,849 @@
+//! The `agent` process configuration: TOML (or command-line flags) in, validated
+//! [`AgentParams`] out, once, at the edge.
+//!
+//! Parsing ([`RawConfig::from_str`], [`AgentParams::from_toml_str`]) is pure and tested on
+//! literals; [`load`] only reads the file. Every key is kebab-case, unknown keys are
+//! refused, and every key but `id` and `start` has a default:
+//!
+//! ```toml
+//! id = 0                          # required, unique in the swarm
+//! start = [0.25, 0.25]            # required, metres, inside the region
+//! swarm = "cvt"                   # topics live under cvt/<swarm>/
+//! swarm-size = 64                 # processes on the bus (iceoryx2 QoS, same in every process)
+//! max-robots = 64                 # pose topics 0..max-robots are subscribed (default swarm-size)
+//! max-sensors = 16                # reading topics 0..max-sensors are subscribed
+//! mode = "sync"                   # "sync" (barrier rounds) or "async" (own clock)
+//! region = [0.0, 0.0, 1.0, 1.0]   # rectangle [x0, y0, x1, y1], metres
+//! coverage-sigma = 100.0          # drop-off of the coverage Gaussian (eq. 4), 1/m^2
+//! dt-s = 0.05                     # body integration step, seconds (> 0)
+//! retarget-period-s = 0.2         # body time per round / update, a multiple of dt-s
+//! pacing = "real-time"            # or "as-fast-as-possible" (sync only)
+//! # duration-s = 10.0             # stop after this much wall time (optional)
+//! # max-rounds = 50               # stop after this many rounds / updates (optional)
+//! # seed = 0                      # async jitter RNG seed (default: the id)
+//! start-readings = 0              # sensors to hear from before the first round / update
+//! start-timeout-s = 10.0          # longest wait for start-readings and sync.start-quorum
+//! estimator = { kind = "global" } # or { kind = "zooming-grid" }, see agent::estimation
+//! centroid-method = { kind = "exact" }  # or { kind = "sampled", points_per_side = 100 }
+//!
+//! [gains]                         # see agent::control::ControlGains
+//! kp = 3.0
+//! kd = 3.0
+//!
+//! [sync]
+//! peer-timeout-s = 1.0            # a silent member is dropped after this long
+//! start-quorum = 1                # robots (self included) to know before round 1
+//!
+//! [async]
+//! # period-s = 0.2                # default retarget-period-s
+//! jitter-s = 0.0                  # uniform in [-jitter, +jitter], < period
+//! phase-s = 0.0                   # first update this long after the start
+//! # max-pose-age-s = 1.0          # forget older poses (optional)
+//! ```
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::control::ControlGains;
+use crate::core::AgentConfig;
+use crate::density::CentroidMethod;
+use crate::estimation::Estimator;
+use crate::geometry::{ConvexPolygon, Point};
+use crate::membership::BarrierParams;
+use crate::schedule::AsyncParams;
+
+/// Coordination mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[cfg_attr(feature = "runtime", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Rounds behind a decentralised barrier.
+    #[default]
+    Sync,
+    /// Every robot on its own clock, with the latest poses it holds.
+    Async,
+}
+
+/// How rounds or updates are paced against the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[cfg_attr(feature = "runtime", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum Pacing {
+    /// One round (sync) or one update period (async) per retarget period of wall time.
+    #[default]
+    RealTime,
+    /// Sync only: the next round as soon as the barrier opens. Body time still advances
+    /// by `retarget-period-s` per round.
+    AsFastAsPossible,
+}
+
+/// The `[sync]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct RawSync {
+    /// Default 1.0 s.
+    pub peer_timeout_s: f64,
+    /// Default 1.
+    pub start_quorum: usize,
+}
+
+impl Default for RawSync {
+    fn default() -> Self {
+        let b = BarrierParams::default();
+        Self { peer_timeout_s: b.peer_timeout_s, start_quorum: b.start_quorum }
+    }
+}
+
+/// The `[async]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct RawAsync {
+    /// Default: `retarget-period-s`.
+    pub period_s: Option<f64>,
+    /// Default 0.
+    pub jitter_s: f64,
+    /// Default 0.
+    pub phase_s: f64,
+    /// Default: none (poses are never forgotten for age).
+    pub max_pose_age_s: Option<f64>,
+}
+
+/// The configuration as written (TOML keys, or command-line flags laid over them).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct RawConfig {
+    /// Robot id (required).
+    pub id: Option<u32>,
+    /// Start position `[x, y]`, metres (required).
+    pub start: Option<[f64; 2]>,
+    /// Swarm name. Default `cvt`.
+    #[serde(default = "default_swarm")]
+    pub swarm: String,
+    /// Processes expected on the bus. Default 64.
+    #[serde(default = "default_swarm_size")]
+    pub swarm_size: usize,
+    /// Pose topics `0..max-robots` are subscribed. Default: `swarm-size`.
+    #[serde(default)]
+    pub max_robots: Option<u32>,
+    /// Reading topics `0..max-sensors` are subscribed. Default 16.
+    #[serde(default = "default_max_sensors")]
+    pub max_sensors: u32,
+    /// Default sync.
+    #[serde(default)]
+    pub mode: Mode,
+    /// `[x0, y0, x1, y1]`. Default the unit square.
+    #[serde(default = "default_region")]
+    pub region: [f64; 4],
+    /// Default 100.
+    #[serde(default = "default_coverage_sigma")]
+    pub coverage_sigma: f64,
+    /// Default kp = kd = 3.
+    #[serde(default)]
+    pub gains: ControlGains,
+    /// Default [`Estimator::global`].
+    #[serde(default)]
+    pub estimator: Estimator,
+    /// Default exact.
+    #[serde(default)]
+    pub centroid_method: CentroidMethod,
+    /// Default 0.05 s.
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    /// Default 0.2 s.
+    #[serde(default = "default_retarget_period")]
+    pub retarget_period_s: f64,
+    /// Default real-time.
+    #[serde(default)]
+    pub pacing: Pacing,
+    /// Default none.
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// Default none.
+    #[serde(default)]
+    pub max_rounds: Option<u64>,
+    /// Default: the id.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// Sensors to hear from before the first round / update. Default 0.
+    #[serde(default)]
+    pub start_readings: u32,
+    /// Longest wait for `start-readings` and `sync.start-quorum`, seconds. Default 10.
+    #[serde(default = "default_start_timeout")]
+    pub start_timeout_s: f64,
+    /// The `[sync]` table.
+    #[serde(default)]
+    pub sync: RawSync,
+    /// The `[async]` table.
+    #[serde(default, rename = "async")]
+    pub async_: RawAsync,
+}
+
+fn default_swarm() -> String {
+    "cvt".to_owned()
+}
+fn default_swarm_size() -> usize {
+    64
+}
+fn default_max_sensors() -> u32 {
+    16
+}
+fn default_region() -> [f64; 4] {
+    [0.0, 0.0, 1.0, 1.0]
+}
+fn default_coverage_sigma() -> f64 {
+    100.0
+}
+fn default_start_timeout() -> f64 {
+    10.0
+}
+fn default_dt() -> f64 {
+    0.05
+}
+fn default_retarget_period() -> f64 {
+    0.2
+}
+
+impl Default for RawConfig {
+    /// Every default; `id` and `start` unset.
+    fn default() -> Self {
+        // An empty document parses: every field has a default or is optional.
+        toml::from_str("").unwrap_or_else(|e| unreachable!("the empty config parses: {e}"))
+    }
+}
+
+/// Why a configuration is unusable; names the offending field (kebab-case, as in TOML).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct ConfigValidateError {
+    /// The field, e.g. `dt-s` or `gains.kp`.
+    pub field: &'static str,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+fn invalid(field: &'static str, reason: impl Into<String>) -> ConfigValidateError {
+    ConfigValidateError { field, reason: reason.into() }
+}
+
+/// Why a configuration could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigLoadError {
+    /// The file could not be read.
+    #[error("cannot read {path}")]
+    Read {
+        /// The path.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, or a key is unknown or has the wrong type (the message names it).
+    #[error(transparent)]
+    Parse(#[from] toml::de::Error),
+    /// A value is out of range.
+    #[error(transparent)]
+    Invalid(#[from] ConfigValidateError),
+}
+
+/// Validated parameters of one `agent` process.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentParams {
+    /// What the core needs (id, region, gains, sigma, estimator, centroid method).
+    pub core: AgentConfig,
+    /// Start position, metres.
+    pub start: Point,
+    /// Swarm name.
+    pub swarm: String,
+    /// Processes expected on the bus.
+    pub swarm_size: usize,
+    /// Pose topics of robots `0..max_robots` are subscribed.
+    pub max_robots: u32,
+    /// Reading topics of sensors `0..max_sensors` are subscribed.
+    pub max_sensors: u32,
+    /// Coordination mode.
+    pub mode: Mode,
+    /// Body integration step, seconds.
+    pub dt_s: f64,
+    /// Body time per round (sync) or default update period (async), seconds.
+    pub retarget_period_s: f64,
+    /// `retarget_period_s / dt_s`, an integer.
+    pub steps_per_retarget: u32,
+    /// Pacing against the wall clock.
+    pub pacing: Pacing,
+    /// Stop after this much wall time, seconds.
+    pub duration_s: Option<f64>,
+    /// Stop after this many rounds (sync) or updates (async).
+    pub max_rounds: Option<u64>,
+    /// Seed of the async jitter RNG.
+    pub seed: u64,
+    /// Sensors to hear from before the first round / update (waiting at most
+    /// `sync.start_timeout_s`, which the config's top-level `start-timeout-s` sets).
+    pub start_readings: u32,
+    /// Barrier parameters (sync).
+    pub sync: BarrierParams,
+    /// Clock parameters (async).
+    pub async_: AsyncParams,
+}
+
+fn positive(field: &'static str, v: f64) -> Result<f64, ConfigValidateError> {
+    if v.is_finite() && v > 0.0 { Ok(v) } else { Err(invalid(field, format!("must be a positive number, got {v}"))) }
+}
+
+fn non_negative(field: &'static str, v: f64) -> Result<f64, ConfigValidateError> {
+    if v.is_finite() && v >= 0.0 { Ok(v) } else { Err(invalid(field, format!("must be a number >= 0, got {v}"))) }
+}
+
+impl RawConfig {
+    /// Parses TOML; unknown keys and wrong types are refused (the error names the key).
+    ///
+    /// # Errors
+    /// [`toml::de::Error`].
+    #[allow(clippy::should_implement_trait)] // mirrors `toml::from_str`; FromStr would hide the error type
+    pub fn from_str(text: &str) -> Result<Self, toml::de::Error> {
+        toml::from_str(text)
+    }
+
+    /// Checks every value and builds the parameters.
+    ///
+    /// # Errors
+    /// [`ConfigValidateError`] naming the first offending field.
+    pub fn validate(&self) -> Result<AgentParams, ConfigValidateError> {
+        let id = self.id.ok_or_else(|| invalid("id", "is required"))?;
+        let [sx, sy] = self.start.ok_or_else(|| invalid("start", "is required ([x, y], metres)"))?;
+        if !validate_swarm_name(&self.swarm) {
+            return Err(invalid(
+                "swarm",
+                format!("{:?} must be 1 to 64 characters of A-Z, a-z, 0-9, '_' and '-'", self.swarm),
+            ));
+        }
+        if self.swarm_size == 0 {
+            return Err(invalid("swarm-size", "must be at least 1"));
+        }
+        let max_robots = self.max_robots.unwrap_or(u32::try_from(self.swarm_size).unwrap_or(u32::MAX));
+        if id >= max_robots {
+            return Err(invalid(
+                "max-robots",
+                format!("must exceed the id {id} (pose topics 0..max-robots are subscribed), got {max_robots}"),
+            ));
+        }
+        let [x0, y0, x1, y1] = self.region;
+        let region = ConvexPolygon::rectangle(x0, y0, x1, y1).map_err(|e| invalid("region", e.to_string()))?;
+        let start = Point::new(sx, sy);
+        if !(sx.is_finite() && sy.is_finite() && region.contains(start)) {
+            return Err(invalid("start", format!("({sx}, {sy}) is not a point of the region {:?}", self.region)));
+        }
+        non_negative("coverage-sigma", self.coverage_sigma)?;
+        self.gains.validate().map_err(|e| {
+            let field = match &e {
+                crate::control::GainsValidateError::NonPositiveGain { name: "kp", .. } => "gains.kp",
+                crate::control::GainsValidateError::NonPositiveGain { .. } => "gains.kd",
+                crate::control::GainsValidateError::NonPositiveLimit { name: "max-speed-m-per-s", .. } => {
+                    "gains.max-speed-m-per-s"
+                }
+                crate::control::GainsValidateError::NonPositiveLimit { .. } => "gains.max-accel-m-per-s2",
+            };
+            invalid(field, e.to_string())
+        })?;
+        let dt_s = positive("dt-s", self.dt_s)?;
+        let retarget_period_s = positive("retarget-period-s", self.retarget_period_s)?;
+        let ratio = retarget_period_s / dt_s;
+        let steps = ratio.round();
+        if (ratio - steps).abs() > 1e-9 * ratio.max(1.0) || steps < 1.0 || steps > f64::from(u32::MAX) {
+            return Err(invalid(
+                "retarget-period-s",
+                format!("must be a whole multiple of dt-s = {dt_s}, got {retarget_period_s}"),
+            ));
+        }
+        if self.mode == Mode::Async && self.pacing == Pacing::AsFastAsPossible {
+            return Err(invalid(
+                "pacing",
+                "as-fast-as-possible needs mode = \"sync\" (async robots run on the wall clock)",
+            ));
+        }
+        if let Some(d) = self.duration_s {
+            positive("duration-s", d)?;
+        }
+        if self.max_rounds == Some(0) {
+            return Err(invalid("max-rounds", "must be at least 1"));
+        }
+        let sync = BarrierParams {
+            peer_timeout_s: positive("sync.peer-timeout-s", self.sync.peer_timeout_s)?,
+            start_quorum: self.sync.start_quorum,
+            start_timeout_s: non_negative("start-timeout-s", self.start_timeout_s)?,
+        };
+        let period_s = positive("async.period-s", self.async_.period_s.unwrap_or(retarget_period_s))?;
+        let jitter_s = non_negative("async.jitter-s", self.async_.jitter_s)?;
+        if jitter_s >= period_s {
+            return Err(invalid(
+                "async.jitter-s",
+                format!("must be below async.period-s = {period_s}, got {jitter_s}"),
+            ));
+        }
+        let async_ = AsyncParams {
+            period_s,
+            jitter_s,
+            phase_s: non_negative("async.phase-s", self.async_.phase_s)?,
+            max_pose_age_s: self.async_.max_pose_age_s.map(|a| positive("async.max-pose-age-s", a)).transpose()?,
+        };
+        let core = AgentConfig {
+            id,
+            region,
+            gains: self.gains,
+            coverage_sigma: self.coverage_sigma,
+            estimator: self.estimator,
+            centroid_method: self.centroid_method,
+        };
+        Ok(AgentParams {
+            core,
+            start,
+            swarm: self.swarm.clone(),
+            swarm_size: self.swarm_size,
+            max_robots,
+            max_sensors: self.max_sensors,
+            mode: self.mode,
+            dt_s,
+            retarget_period_s,
+            steps_per_retarget: steps as u32,
+            pacing: self.pacing,
+            duration_s: self.duration_s,
+            max_rounds: self.max_rounds,
+            seed: self.seed.unwrap_or(u64::from(id)),
+            start_readings: self.start_readings,
+            sync,
+            async_,
+        })
+    }
+}
+
+/// The rule of `bus_schema::topic::SwarmName` (checked here so config validation stays
+/// pure; the runtime builds the real name from it).
+fn validate_swarm_name(s: &str) -> bool {
+    !s.is_empty() && s.len() <= 64 && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+impl AgentParams {
+    /// Parses and validates a TOML document.
+    ///
+    /// # Errors
+    /// [`ConfigLoadError::Parse`] or [`ConfigLoadError::Invalid`].
+    ///
+    /// ```
+    /// use agent::config::{AgentParams, Mode};
+    /// let p = AgentParams::from_toml_str("id = 2\nstart = [0.25, 0.75]").unwrap();
+    /// assert_eq!((p.core.id, p.mode, p.steps_per_retarget), (2, Mode::Sync, 4)); // 0.2 / 0.05
+    /// ```
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigLoadError> {
+        Ok(RawConfig::from_str(text)?.validate()?)
+    }
+}
+
+/// Reads a TOML file into a [`RawConfig`] (validate it after laying flags over it).
+///
+/// # Errors
+/// [`ConfigLoadError::Read`] or [`ConfigLoadError::Parse`].
+pub fn load(path: &Path) -> Result<RawConfig, ConfigLoadError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| ConfigLoadError::Read { path: path.display().to_string(), source })?;
+    Ok(RawConfig::from_str(&text)?)
+}
+
+/// The command line of the `agent` binary: every important setting inline, or
+/// `--config FILE` with flags overriding the file.
+#[cfg(feature = "runtime")]
+#[derive(Debug, Clone, clap::Parser)]
+#[command(name = "agent", about = "One CVT phototaxis robot on a real bus (iceoryx2 or zenoh)")]
+pub struct Cli {
+    /// TOML configuration file (flags given here override it).
+    #[arg(long)]
+    pub config: Option<std::path::PathBuf>,
+    /// Robot id.
+    #[arg(long)]
+    pub id: Option<u32>,
+    /// Start position x,y in metres.
+    #[arg(long, value_parser = parse_numbers::<2>, allow_hyphen_values = true)]
+    pub start: Option<[f64; 2]>,
+    /// Coordination mode.
+    #[arg(long, value_enum)]
+    pub mode: Option<Mode>,
+    /// Region rectangle x0,y0,x1,y1 in metres.
+    #[arg(long, value_parser = parse_numbers::<4>, allow_hyphen_values = true)]
+    pub region: Option<[f64; 4]>,
+    /// Drop-off of the coverage Gaussian, 1/m^2.
+    #[arg(long)]
+    pub coverage_sigma: Option<f64>,
+    /// Proportional gain.
+    #[arg(long)]
+    pub kp: Option<f64>,
+    /// Damping gain.
+    #[arg(long)]
+    pub kd: Option<f64>,
+    /// Body integration step, seconds.
+    #[arg(long)]
+    pub dt_s: Option<f64>,
+    /// Body time per round / update, seconds.
+    #[arg(long)]
+    pub retarget_period_s: Option<f64>,
+    /// Pacing against the wall clock.
+    #[arg(long, value_enum)]
+    pub pacing: Option<Pacing>,
+    /// Stop after this much wall time, seconds.
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+    /// Stop after this many rounds / updates.
+    #[arg(long)]
+    pub max_rounds: Option<u64>,
+    /// Pose topics 0..max-robots are subscribed.
+    #[arg(long)]
+    pub max_robots: Option<u32>,
+    /// Reading topics 0..max-sensors are subscribed.
+    #[arg(long)]
+    pub max_sensors: Option<u32>,
+    /// Async jitter RNG seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Sync: a silent member is dropped after this many seconds.
+    #[arg(long)]
+    pub peer_timeout_s: Option<f64>,
+    /// Sync: robots (self included) to know before round 1.
+    #[arg(long)]
+    pub start_quorum: Option<usize>,
+    /// Sensors to hear from before the first round / update.
+    #[arg(long)]
+    pub start_readings: Option<u32>,
+    /// Longest wait for --start-readings and --start-quorum, seconds.
+    #[arg(long)]
+    pub start_timeout_s: Option<f64>,
+    /// Async: update period, seconds.
+    #[arg(long)]
+    pub period_s: Option<f64>,
+    /// Async: jitter half-width, seconds.
+    #[arg(long)]
+    pub jitter_s: Option<f64>,
+    /// Async: phase of the first update, seconds.
+    #[arg(long)]
+    pub phase_s: Option<f64>,
+    /// Async: forget poses older than this, seconds.
+    #[arg(long)]
+    pub max_pose_age_s: Option<f64>,
+    /// The bus.
+    #[command(flatten)]
+    pub transport: bus_schema::backend::TransportArgs,
+}
+
+/// Parses `N` comma-separated numbers, e.g. `0.25,0.75`.
+///
+/// # Errors
+/// A message saying what was expected.
+pub fn parse_numbers<const N: usize>(text: &str) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!("expected {N} comma-separated numbers, got {text:?}"));
+    }
+    let mut out = [0.0; N];
+    for (slot, part) in out.iter_mut().zip(parts) {
+        *slot = part.parse().map_err(|e| format!("{part:?}: {e}"))?;
+    }
+    Ok(out)
+}
+
+/// A parsed command line, with whether the shared `--swarm` / `--swarm-size` flags were
+/// given explicitly (they have defaults, which must not override a config file).
+#[cfg(feature = "runtime")]
+#[derive(Debug, Clone)]
+pub struct CommandLine {
+    /// The flags.
+    pub cli: Cli,
+    /// `--swarm` was given.
+    pub swarm_given: bool,
+    /// `--swarm-size` was given.
+    pub swarm_size_given: bool,
+}
+
+#[cfg(feature = "runtime")]
+impl CommandLine {
+    /// Parses `args` (the program name first).
+    ///
+    /// # Errors
+    /// The clap error (print it with `exit()`), for `--help` too.
+    pub fn parse_from<I, T>(args: I) -> Result<Self, clap::Error>
+    where
+        I: IntoIterator<Item = T>,
+        T: Into<std::ffi::OsString> + Clone,
+    {
+        use clap::{CommandFactory, FromArgMatches, parser::ValueSource};
+        let matches = Cli::command().try_get_matches_from(args)?;
+        let cli = Cli::from_arg_matches(&matches)?;
+        let given = |id: &str| matches.value_source(id) == Some(ValueSource::CommandLine);
+        Ok(Self { swarm_given: given("swarm"), swarm_size_given: given("swarm_size"), cli })
+    }
+
+    /// The configuration: `--config FILE` (or the defaults) with the flags laid over it.
+    ///
+    /// # Errors
+    /// [`ConfigLoadError::Read`] or [`ConfigLoadError::Parse`] for the file.
+    pub fn raw_config(&self) -> Result<RawConfig, ConfigLoadError> {
+        let mut raw = match &self.cli.config {
+            Some(path) => load(path)?,
+            None => RawConfig::default(),
+        };
+        self.cli.apply(&mut raw, self.swarm_given, self.swarm_size_given);
+        Ok(raw)
+    }
+}
+
+#[cfg(feature = "runtime")]
+impl Cli {
+    /// Lays the flags given over `raw`. `swarm` and `swarm_size` come from the shared
+    /// transport flags and override the file only when given explicitly (`*_given`).
+    pub fn apply(&self, raw: &mut RawConfig, swarm_given: bool, swarm_size_given: bool) {
+        fn set<T: Clone>(slot: &mut T, v: &Option<T>) {
+            if let Some(v) = v {
+                *slot = v.clone();
+            }
+        }
+        if let Some(id) = self.id {
+            raw.id = Some(id);
+        }
+        if self.start.is_some() {
+            raw.start = self.start;
+        }
+        set(&mut raw.mode, &self.mode);
+        set(&mut raw.region, &self.region);
+        set(&mut raw.coverage_sigma, &self.coverage_sigma);
+        set(&mut raw.gains.kp, &self.kp);
+        set(&mut raw.gains.kd, &self.kd);
+        set(&mut raw.dt_s, &self.dt_s);
+        set(&mut raw.retarget_period_s, &self.retarget_period_s);
+        set(&mut raw.pacing, &self.pacing);
+        if self.duration_s.is_some() {
+            raw.duration_s = self.duration_s;
+        }
+        if self.max_rounds.is_some() {
+            raw.max_rounds = self.max_rounds;
+        }
+        if self.max_robots.is_some() {
+            raw.max_robots = self.max_robots;
+        }
+        set(&mut raw.max_sensors, &self.max_sensors);
+        if self.seed.is_some() {
+            raw.seed = self.seed;
+        }
+        set(&mut raw.sync.peer_timeout_s, &self.peer_timeout_s);
+        set(&mut raw.sync.start_quorum, &self.start_quorum);
+        set(&mut raw.start_timeout_s, &self.start_timeout_s);
+        set(&mut raw.start_readings, &self.start_readings);
+        if self.period_s.is_some() {
+            raw.async_.period_s = self.period_s;
+        }
+        set(&mut raw.async_.jitter_s, &self.jitter_s);
+        set(&mut raw.async_.phase_s, &self.phase_s);
+        if self.max_pose_age_s.is_some() {
+            raw.async_.max_pose_age_s = self.max_pose_age_s;
+        }
+        if swarm_given {
+            raw.swarm.clone_from(&self.transport.swarm);
+        }
+        if swarm_size_given {
+            raw.swarm_size = self.transport.swarm_size;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field_of(text: &str) -> &'static str {
+        match AgentParams::from_toml_str(text) {
+            Err(ConfigLoadError::Invalid(e)) => e.field,
+            other => panic!("expected a validation error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn minimal_config_takes_the_documented_defaults() {
+        let p = AgentParams::from_toml_str("id = 0\nstart = [0.25, 0.25]").unwrap();
+        assert_eq!(p.swarm, "cvt");
+        assert_eq!((p.swarm_size, p.max_robots, p.max_sensors), (64, 64, 16));
+        assert_eq!((p.mode, p.pacing), (Mode::Sync, Pacing::RealTime));
+        assert_eq!((p.dt_s, p.retarget_period_s, p.steps_per_retarget), (0.05, 0.2, 4));
+        assert_eq!(p.core.coverage_sigma, 100.0);
+        assert_eq!((p.core.gains.kp, p.core.gains.kd), (3.0, 3.0));
+        assert_eq!(p.core.estimator, Estimator::global());
+        assert_eq!(p.core.centroid_method, CentroidMethod::Exact);
+        assert_eq!(p.sync, BarrierParams::default());
+        assert_eq!(p.async_, AsyncParams { period_s: 0.2, jitter_s: 0.0, phase_s: 0.0, max_pose_age_s: None });
+        assert_eq!((p.duration_s, p.max_rounds, p.seed, p.start_readings), (None, None, 0, 0));
+    }
+
+    #[test]
+    fn full_config_is_read() {
+        let p = AgentParams::from_toml_str(
+            r#"
+            id = 3
+            start = [1.5, 0.5]
+            swarm = "lab-1"
+            swarm-size = 16
+            max-robots = 4
+            max-sensors = 9
+            mode = "async"
+            region = [0.0, 0.0, 2.0, 1.0]
+            coverage-sigma = 50.0
+            dt-s = 0.01
+            retarget-period-s = 0.1
+            duration-s = 5.0
+            max-rounds = 20
+            seed = 42
+            estimator = { kind = "zooming-grid" }
+            centroid-method = { kind = "sampled", points_per_side = 50 }
+            [gains]
+            kp = 2.0
+            kd = 1.0
+            [sync]
+            peer-timeout-s = 0.5
+            [async]
+            period-s = 0.15
+            jitter-s = 0.05
+            phase-s = 0.02
+            max-pose-age-s = 1.0
+            "#,
+        )
+        .unwrap();
+        assert_eq!((p.core.id, p.start, p.swarm.as_str()), (3, Point::new(1.5, 0.5), "lab-1"));
+        assert_eq!((p.max_robots, p.max_sensors, p.mode, p.steps_per_retarget), (4, 9, Mode::Async, 10));
+        assert_eq!(p.core.estimator, Estimator::zooming_grid());
+        assert_eq!(p.core.centroid_method, CentroidMethod::Sampled { points_per_side: 50 });
+        assert_eq!(p.sync.peer_timeout_s, 0.5);
+        assert_eq!(p.async_, AsyncParams { period_s: 0.15, jitter_s: 0.05, phase_s: 0.02, max_pose_age_s: Some(1.0) });
+        assert_eq!((p.duration_s, p.max_rounds, p.seed), (Some(5.0), Some(20), 42));
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_by_name() {
+        let e = AgentParams::from_toml_str("id = 0\nstart = [0.5, 0.5]\ndt = 0.1").unwrap_err();
+        assert!(e.to_string().contains("dt"), "{e}");
+        let e = AgentParams::from_toml_str("id = 0\nstart = [0.5, 0.5]\n[sync]\ntimeout = 1").unwrap_err();
+        assert!(e.to_string().contains("timeout"), "{e}");
+    }
+
+    #[test]
+    fn missing_id_and_start_are_named() {
+        assert_eq!(field_of("start = [0.5, 0.5]"), "id");
+        assert_eq!(field_of("id = 1"), "start");
+    }
+
+    #[test]
+    fn out_of_range_values_are_named() {
+        let base = "id = 1\nstart = [0.5, 0.5]\n";
+        assert_eq!(field_of(&format!("{base}dt-s = 0.0")), "dt-s");
+        assert_eq!(field_of(&format!("{base}dt-s = -1.0")), "dt-s");
+        // 0.2 / 0.03 = 6.67 steps: not a whole multiple.
+        assert_eq!(field_of(&format!("{base}dt-s = 0.03")), "retarget-period-s");
+        assert_eq!(field_of(&format!("{base}region = [1.0, 0.0, 0.0, 1.0]")), "region");
+        assert_eq!(field_of("id = 1\nstart = [1.5, 0.5]"), "start");
+        assert_eq!(field_of(&format!("{base}coverage-sigma = -1.0")), "coverage-sigma");
+        assert_eq!(field_of(&format!("{base}swarm = \"a/b\"")), "swarm");
+        assert_eq!(field_of(&format!("{base}max-robots = 1")), "max-robots");
+        assert_eq!(field_of(&format!("{base}max-rounds = 0")), "max-rounds");
+        assert_eq!(field_of(&format!("{base}[gains]\nkp = 0.0\nkd = 3.0")), "gains.kp");
+        assert_eq!(field_of(&format!("{base}[sync]\npeer-timeout-s = 0.0")), "sync.peer-timeout-s");
+        assert_eq!(field_of(&format!("{base}[async]\njitter-s = 0.3")), "async.jitter-s");
+        assert_eq!(field_of(&format!("{base}mode = \"async\"\npacing = \"as-fast-as-possible\"")), "pacing");
+    }
+
+    #[test]
+    fn comma_separated_numbers_parse_with_their_count() {
+        assert_eq!(parse_numbers::<2>("0.25, -0.75"), Ok([0.25, -0.75]));
+        assert!(parse_numbers::<2>("0.25").is_err());
+        assert!(parse_numbers::<4>("0,0,1,x").is_err());
+    }
+
+    #[cfg(feature = "runtime")]
+    #[test]
+    fn flags_override_the_file_and_transport_defaults_do_not() {
+        let file =
+            RawConfig::from_str("id = 1\nstart = [0.5, 0.5]\nswarm = \"lab\"\nswarm-size = 8\ndt-s = 0.1").unwrap();
+        let line = CommandLine::parse_from(["agent", "--id", "3", "--start", "0.2,0.3", "--mode", "async"]).unwrap();
+        let mut raw = file.clone();
+        line.cli.apply(&mut raw, line.swarm_given, line.swarm_size_given);
+        let p = raw.validate().unwrap();
+        assert_eq!((p.core.id, p.start, p.mode), (3, Point::new(0.2, 0.3), Mode::Async));
+        assert_eq!((p.swarm.as_str(), p.swarm_size, p.dt_s), ("lab", 8, 0.1), "not given: the file's values stay");
+        let line = CommandLine::parse_from(["agent", "--swarm", "other", "--swarm-size", "4"]).unwrap();
+        let mut raw = file;
+        line.cli.apply(&mut raw, line.swarm_given, line.swarm_size_given);
+        assert_eq!((raw.swarm.as_str(), raw.swarm_size), ("other", 4));
+    }
+
+    #[cfg(feature = "runtime")]
+    #[test]
+    fn every_setting_can_be_given_inline() {
+        let line = CommandLine::parse_from([
+            "agent",
+            "--id",
+            "2",
+            "--start",
+            "0.1,0.9",
+            "--region",
+            "0,0,2,1",
+            "--coverage-sigma",
+            "50",
+            "--kp",
+            "2",
+            "--kd",
+            "1",
+            "--dt-s",
+            "0.01",
+            "--retarget-period-s",
+            "0.1",
+            "--pacing",
+            "as-fast-as-possible",
+            "--max-rounds",
+            "7",
+            "--peer-timeout-s",
+            "0.5",
+            "--start-quorum",
+            "4",
+            "--start-readings",
+            "9",
+            "--max-robots",
+            "4",
+            "--max-sensors",
+            "9",
+        ])
+        .unwrap();
+        let p = line.raw_config().unwrap().validate().unwrap();
+        assert_eq!((p.core.id, p.start, p.core.coverage_sigma), (2, Point::new(0.1, 0.9), 50.0));
+        assert_eq!(
+            (p.core.gains.kp, p.core.gains.kd, p.steps_per_retarget, p.pacing),
+            (2.0, 1.0, 10, Pacing::AsFastAsPossible)
+        );
+        assert_eq!((p.max_rounds, p.sync.peer_timeout_s, p.sync.start_quorum, p.start_readings), (Some(7), 0.5, 4, 9));
+        assert_eq!((p.max_robots, p.max_sensors), (4, 9));
+    }
+
+    #[test]
+    fn the_documented_example_parses_to_the_defaults() {
+        // The module docs' TOML block, with `id` and `start` set and every other key at its
+        // documented default: it must mean exactly what an empty file means.
+        let source = include_str!("config.rs");
+        let block: String = source
+            .lines()
+            .skip_while(|l| !l.starts_with("//! ```toml"))
+            .skip(1)
+            .take_while(|l| !l.starts_with("//! ```"))
+            .map(|l| l.trim_start_matches("//!").trim_start())
+            .collect::<Vec<_>>()
+            .join("\n");
+        let documented = RawConfig::from_str(&block).unwrap_or_else(|e| panic!("{e}\n{block}"));
+        let defaults =
+            RawConfig { id: Some(0), start: Some([0.25, 0.25]), max_robots: Some(64), ..RawConfig::default() };
+        assert_eq!(documented, defaults);
+    }
+
+    #[test]
+    fn bad_mode_is_refused() {
+        let e = AgentParams::from_toml_str("id = 0\nstart = [0.5, 0.5]\nmode = \"lockstep\"").unwrap_err();
+        assert!(e.to_string().contains("lockstep") || e.to_string().contains("mode"), "{e}");
+    }
+}

@@ -1,0 +1,76 @@
+//! `agent`: one CVT phototaxis robot process.
+//!
+//! ```text
+//! agent --id 0 --start 0.25,0.25 --mode sync --swarm lab --transport ipc
+//! agent --config robot0.toml --transport zenoh --zenoh-mode client --connect tcp/10.0.0.1:7447
+//! ```
+//!
+//! Parses the flags (and `--config FILE`, flags override it), validates them once
+//! (exit code 2 and a message naming the field on bad configuration), opens the
+//! transport, runs [`agent::runtime::run`] until the round limit, the duration or
+//! SIGINT/SIGTERM, and prints one JSON line to stdout with the final state:
+//! `{"id":0,"stop":"max-rounds","rounds":50,"final_position":[x,y],"rejections":{...},...}`.
+//! Logs go to stderr through tracing (`RUST_LOG`, default `info`).
+
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use agent::config::{Cli, CommandLine};
+use anyhow::{Context, Result};
+use bus_schema::backend::{BackendConfig, open_transport};
+use bus_schema::topic::{SwarmName, Topic};
+
+/// Exit code for a configuration the agent refuses.
+const EXIT_BAD_CONFIG: u8 = 2;
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    // iceoryx2 logs through its own logger; keep it to errors unless IOX2_LOG_LEVEL says
+    // otherwise (silences "No config file was loaded" on every start).
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+
+    let line = CommandLine::parse_from(std::env::args_os()).unwrap_or_else(|e| e.exit());
+    let params = match line.raw_config().and_then(|raw| Ok(raw.validate()?)) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("agent: bad configuration: {e:#}");
+            return ExitCode::from(EXIT_BAD_CONFIG);
+        }
+    };
+    match run(&line.cli, &params) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("agent: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: &Cli, params: &agent::config::AgentParams) -> Result<()> {
+    let shutdown = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // The first signal asks the loop to stop (it publishes a Leave and exits 0); a
+        // second one while it is still stopping exits at once with status 1.
+        signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&shutdown))
+            .context("installing the signal handler")?;
+        signal_hook::flag::register(signal, Arc::clone(&shutdown)).context("installing the signal handler")?;
+    }
+    let mut args = cli.transport.clone();
+    args.swarm.clone_from(&params.swarm);
+    args.swarm_size = params.swarm_size;
+    let node = format!("robot-{}", params.core.id);
+    let mut backend = args.backend(&node).context("transport")?;
+    if let BackendConfig::Zenoh(z) = &mut backend {
+        let swarm = SwarmName::new(&params.swarm)?;
+        z.liveliness_token = Some(Topic::alive(&swarm, &node)?);
+    }
+    let transport = open_transport(&backend).context("opening the transport")?;
+    let report = agent::runtime::run(params, transport, &shutdown)?;
+    let line = serde_json::to_string(&report).context("encoding the report")?;
+    println!("{line}");
+    Ok(())
+}

@@ -1,0 +1,434 @@
+//! The real `agent` binary, several processes on a real bus.
+//!
+//! Isolation: each test has its own swarm name and iceoryx2 prefix (from the test's tag
+//! and the process id), zenoh runs on loopback ports chosen at run time with multicast
+//! off. The test process plays the paper's light and its 3 x 3 sensors (i = 1 / r^0.3 at
+//! (0, 0), sensors at 1/6, 1/2, 5/6): it publishes a `Reading` on each sensor's topic
+//! every 20 ms, and watches the membership topic. Every wait is on a condition (a child's
+//! exit, a message) with a deadline; children are killed and reaped when a test fails.
+#![cfg(feature = "runtime")]
+// Watchdog deadlines read the clock (never to synchronise: every wait is on a condition).
+#![allow(clippy::disallowed_methods)]
+
+use std::io::Read;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use bus_schema::message::{Message, ReadingMsg};
+use bus_schema::topic::{SwarmName, TopicKind};
+use bus_schema::transport::{Bus, Received, Transport};
+
+const AGENT: &str = env!("CARGO_BIN_EXE_agent");
+
+/// Longest a whole multi-process run may take before the test fails.
+const WATCHDOG: Duration = Duration::from_secs(60);
+
+/// Kills and reaps the child when dropped.
+struct Guard(Child);
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn unique(tag: &str) -> String {
+    format!("{tag}{}", std::process::id())
+}
+
+fn strings(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| (*s).to_owned()).collect()
+}
+
+fn spawn_agent(args: &[String]) -> Guard {
+    Guard(
+        Command::new(AGENT)
+            .args(args)
+            .env("RUST_LOG", "info")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("spawn agent"),
+    )
+}
+
+/// The paper's sensors: a 3 x 3 grid at 1/6, 1/2, 5/6 of the unit square.
+fn sensors() -> Vec<[f64; 2]> {
+    let c = [1.0 / 6.0, 0.5, 5.0 / 6.0];
+    c.iter().flat_map(|&x| c.iter().map(move |&y| [x, y])).collect()
+}
+
+/// Publishes one reading per sensor: i = 1 / r^0.3 with the light at (0, 0).
+fn publish_readings<T: Transport>(bus: &mut Bus<T>, sequence: u64) {
+    for (k, q) in sensors().into_iter().enumerate() {
+        let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
+        let reading =
+            ReadingMsg { sensor_id: k as u32, position: q, intensity: r.powf(-0.3), sequence, timestamp_ns: 0 };
+        bus.publish(&Message::Reading(reading)).expect("publish reading");
+    }
+}
+
+/// Plays the sensors until every child has exited (or the watchdog fires, failing the
+/// test); returns the exit statuses and everything the bus delivered meanwhile.
+fn play_sensors_until_exit<T: Transport>(bus: &mut Bus<T>, children: &mut [Guard]) -> (Vec<ExitStatus>, Vec<Received>) {
+    let end = Instant::now() + WATCHDOG;
+    let mut statuses: Vec<Option<ExitStatus>> = vec![None; children.len()];
+    let mut heard = Vec::new();
+    let mut sequence = 0;
+    while statuses.iter().any(Option::is_none) {
+        assert!(Instant::now() < end, "agents still running after {WATCHDOG:?}: {statuses:?}");
+        sequence += 1;
+        publish_readings(bus, sequence);
+        // The receive timeout paces the sensors (one reading each per 20 ms).
+        bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
+        for (c, s) in children.iter_mut().zip(statuses.iter_mut()) {
+            if s.is_none() {
+                *s = c.0.try_wait().expect("try_wait");
+            }
+        }
+    }
+    (statuses.into_iter().flatten().collect(), heard)
+}
+
+fn final_report(child: &mut Guard) -> serde_json::Value {
+    let mut text = String::new();
+    child.0.stdout.take().expect("stdout").read_to_string(&mut text).expect("read stdout");
+    let line = text.lines().last().unwrap_or_else(|| panic!("no report line in {text:?}"));
+    serde_json::from_str(line).unwrap_or_else(|e| panic!("report {line:?}: {e}"))
+}
+
+fn position(report: &serde_json::Value) -> [f64; 2] {
+    let p = &report["final_position"];
+    [p[0].as_f64().expect("x"), p[1].as_f64().expect("y")]
+}
+
+const STARTS: [&str; 4] = ["0.25,0.25", "0.75,0.25", "0.25,0.75", "0.75,0.75"];
+
+/// Spawns the paper's 2 x 2 swarm with `transport` args, plays the light, and checks that
+/// every robot ends near the corner light, distinct from the others.
+fn four_agents_reach_the_corner_light<T: Transport>(mut bus: Bus<T>, transport: &[String]) {
+    let rounds = 50;
+    let common = [
+        transport.to_vec(),
+        strings(&["--mode", "sync", "--pacing", "as-fast-as-possible", "--max-rounds", &rounds.to_string()]),
+        strings(&["--max-robots", "4", "--max-sensors", "9", "--start-quorum", "4", "--start-readings", "9"]),
+    ]
+    .concat();
+    bus.subscribe(TopicKind::Membership).expect("subscribe membership");
+    publish_readings(&mut bus, 0);
+    let mut children: Vec<Guard> = STARTS
+        .iter()
+        .enumerate()
+        .map(|(id, start)| {
+            spawn_agent(&[common.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat())
+        })
+        .collect();
+    let (statuses, heard) = play_sensors_until_exit(&mut bus, &mut children);
+    assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
+    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    let finals: Vec<[f64; 2]> = reports.iter().map(position).collect();
+    for (id, r) in reports.iter().enumerate() {
+        assert_eq!(r["id"], id as u64);
+        assert_eq!(r["stop"], "max-rounds", "{r}");
+        assert_eq!(r["rounds"], rounds, "{r}");
+        let [x, y] = finals[id];
+        assert!((x * x + y * y).sqrt() < 0.2, "robot {id} ended at ({x}, {y}), not near the light at (0, 0)");
+    }
+    let mut min_pair = f64::INFINITY;
+    for i in 0..4 {
+        for j in i + 1..4 {
+            let (a, b) = (finals[i], finals[j]);
+            min_pair = min_pair.min(((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt());
+        }
+    }
+    assert!(min_pair > 0.01, "robots collapsed: {finals:?}");
+    let leaves = heard.iter().filter(|r| matches!(r.message, Message::Leave(_))).count();
+    assert_eq!(leaves, 4, "every robot says Leave at the end");
+    eprintln!("final positions {finals:?}; min pair distance {min_pair:.4}");
+    report_round_latency(&reports, rounds);
+}
+
+/// Prints the sync round latency: for round k, from the first robot publishing its
+/// round-k pose to the last robot starting round k + 1 (informational, not asserted).
+fn report_round_latency(reports: &[serde_json::Value], rounds: u64) {
+    let at = |r: &serde_json::Value, round: u64, key: &str| -> Option<u64> {
+        r["timings"].as_array()?.iter().find(|t| t["round"] == round).and_then(|t| t[key].as_u64())
+    };
+    let mut latencies_us: Vec<f64> = (1..rounds)
+        .filter_map(|k| {
+            let first =
+                reports.iter().map(|r| at(r, k, "published_unix_ns")).collect::<Option<Vec<_>>>()?.into_iter().min()?;
+            let last = reports
+                .iter()
+                .map(|r| at(r, k + 1, "started_unix_ns"))
+                .collect::<Option<Vec<_>>>()?
+                .into_iter()
+                .max()?;
+            Some(last.saturating_sub(first) as f64 / 1e3)
+        })
+        .collect();
+    latencies_us.sort_by(f64::total_cmp);
+    if let (Some(lo), Some(hi)) = (latencies_us.first(), latencies_us.last()) {
+        let p50 = latencies_us[latencies_us.len() / 2];
+        let mean = latencies_us.iter().sum::<f64>() / latencies_us.len() as f64;
+        eprintln!(
+            "sync round latency over {} rounds: mean {mean:.0} us, p50 {p50:.0} us, min {lo:.0} us, max {hi:.0} us",
+            latencies_us.len()
+        );
+    }
+}
+
+fn ipc_bus(name: &str) -> Bus<bus_schema::ipc::IpcTransport> {
+    // Keep iceoryx2's own logger to errors ("No config file was loaded" otherwise).
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    let mut cfg = bus_schema::ipc::IpcConfig::new(16);
+    cfg.prefix = Some(format!("{name}_"));
+    cfg.node_name = "light".to_owned();
+    let t = bus_schema::ipc::IpcTransport::new(cfg).expect("iceoryx2 endpoint");
+    Bus::new(SwarmName::new(name).expect("swarm"), t)
+}
+
+fn ipc_args(name: &str) -> Vec<String> {
+    strings(&["--transport", "ipc", "--swarm", name, "--swarm-size", "16", "--ipc-prefix", &format!("{name}_")])
+}
+
+#[test]
+fn four_agents_over_iceoryx2_reach_the_corner_light() {
+    let name = unique("pa");
+    four_agents_reach_the_corner_light(ipc_bus(&name), &ipc_args(&name));
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
+
+#[test]
+fn four_agents_over_zenoh_reach_the_corner_light() {
+    use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport, free_loopback_port};
+    let name = unique("pz");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_loopback_port().expect("free port"));
+    // The test hosts the router; the robots and the sensor player are its clients.
+    let _router = ZenohTransport::new(&ZenohConfig {
+        mode: ZenohMode::Router,
+        listen: vec![endpoint.clone()],
+        ..ZenohConfig::default()
+    })
+    .expect("zenoh router");
+    let sensors = ZenohTransport::new(&ZenohConfig {
+        mode: ZenohMode::Client,
+        connect: vec![endpoint.clone()],
+        ..ZenohConfig::default()
+    })
+    .expect("zenoh client");
+    let bus = Bus::new(SwarmName::new(&name).expect("swarm"), sensors);
+    let args = strings(&["--transport", "zenoh", "--swarm", &name, "--zenoh-mode", "client", "--connect", &endpoint]);
+    four_agents_reach_the_corner_light(bus, &args);
+}
+
+#[test]
+fn a_bad_config_exits_non_zero_naming_the_field() {
+    let out = Command::new(AGENT).args(["--id", "0", "--start", "0.5,0.5", "--dt-s", "0"]).output().expect("run agent");
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("dt-s"), "{err}");
+
+    let path = std::env::temp_dir().join(format!("{}.toml", unique("badcfg")));
+    std::fs::write(&path, "id = 1\nstart = [0.5, 0.5]\n[sync]\npeer-timeout-s = -1.0\n").expect("write config");
+    let out = Command::new(AGENT).arg("--config").arg(&path).output().expect("run agent");
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("sync.peer-timeout-s"), "{err}");
+
+    let out = Command::new(AGENT).args(["--start", "0.5,0.5"]).output().expect("run agent");
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("id: is required"), "{out:?}");
+}
+
+#[test]
+fn sigterm_stops_an_agent_cleanly_with_a_leave() {
+    let name = unique("pt");
+    let mut bus = ipc_bus(&name);
+    bus.subscribe(TopicKind::Membership).expect("subscribe membership");
+    let args =
+        [ipc_args(&name), strings(&["--id", "2", "--start", "0.5,0.5", "--max-robots", "4", "--max-sensors", "9"])]
+            .concat();
+    let mut child = spawn_agent(&args);
+    let end = Instant::now() + WATCHDOG;
+    let mut heard = Vec::new();
+    // The Join proves the agent is up (its signal handler is installed before it).
+    while !heard.iter().any(|r: &Received| matches!(r.message, Message::Join(j) if j.robot_id == 2)) {
+        assert!(Instant::now() < end, "no Join from the agent");
+        assert!(child.0.try_wait().expect("try_wait").is_none(), "agent exited early");
+        bus.receive(Duration::from_millis(100), &mut heard).expect("receive");
+    }
+    let status = Command::new("kill").args(["-TERM", &child.0.id().to_string()]).status().expect("kill");
+    assert!(status.success());
+    while !heard.iter().any(|r| matches!(r.message, Message::Leave(l) if l.robot_id == 2)) {
+        assert!(Instant::now() < end, "no Leave after SIGTERM");
+        bus.receive(Duration::from_millis(100), &mut heard).expect("receive");
+    }
+    let exit = loop {
+        if let Some(s) = child.0.try_wait().expect("try_wait") {
+            break s;
+        }
+        assert!(Instant::now() < end, "agent still running after SIGTERM");
+        bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
+    };
+    assert!(exit.success(), "{exit:?}");
+    assert_eq!(final_report(&mut child)["stop"], "shutdown");
+    drop(bus);
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
+
+/// Plays the sensors until `done` says so about what the bus delivered (or the watchdog
+/// fires, failing the test); returns everything delivered.
+fn play_sensors_until<T: Transport>(
+    bus: &mut Bus<T>,
+    what: &str,
+    mut done: impl FnMut(&[Received]) -> bool,
+) -> Vec<Received> {
+    let end = Instant::now() + WATCHDOG;
+    let mut heard = Vec::new();
+    let mut sequence = 1_000_000;
+    while !done(&heard) {
+        assert!(Instant::now() < end, "{what}: not seen within {WATCHDOG:?}");
+        sequence += 1;
+        publish_readings(bus, sequence);
+        bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
+    }
+    heard
+}
+
+fn pose_round_seen(heard: &[Received], robot: u32, round: u64) -> bool {
+    heard.iter().any(|r| matches!(r.message, Message::Pose(p) if p.robot_id == robot && p.stamp.value() >= round))
+}
+
+/// Real-time rounds of 0.1 s body and wall time, 1 s peer timeout.
+fn real_time_args(name: &str, max_rounds: u64) -> Vec<String> {
+    [
+        ipc_args(name),
+        strings(&[
+            "--mode",
+            "sync",
+            "--pacing",
+            "real-time",
+            "--retarget-period-s",
+            "0.1",
+            "--max-rounds",
+            &max_rounds.to_string(),
+        ]),
+        strings(&["--max-robots", "4", "--max-sensors", "9", "--start-readings", "9", "--peer-timeout-s", "1.0"]),
+    ]
+    .concat()
+}
+
+#[test]
+fn a_killed_agent_is_dropped_after_the_peer_timeout_and_the_rest_carry_on() {
+    let name = unique("pk");
+    let mut bus = ipc_bus(&name);
+    bus.subscribe(TopicKind::Pose { robot_id: 2 }).expect("subscribe");
+    publish_readings(&mut bus, 0);
+    let args = [real_time_args(&name, 20), strings(&["--start-quorum", "3"])].concat();
+    let mut children: Vec<Guard> = STARTS[..3]
+        .iter()
+        .enumerate()
+        .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
+        .collect();
+    play_sensors_until(&mut bus, "robot 2 at round 3", |h| pose_round_seen(h, 2, 3));
+    let mut victim = children.pop().expect("robot 2");
+    victim.0.kill().expect("SIGKILL robot 2");
+    victim.0.wait().expect("reap robot 2"); // a zombie would look alive to iceoryx2
+    let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
+    assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
+    for (id, child) in children.iter_mut().enumerate() {
+        let r = final_report(child);
+        assert_eq!(r["rounds"], 20, "robot {id}: {r}");
+        let dropped = r["dropped"].as_array().expect("dropped");
+        assert!(
+            dropped.iter().any(|d| d["id"] == 2 && d["left"] == false),
+            "robot {id} did not drop the dead robot: {r}"
+        );
+    }
+    drop(bus);
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
+
+#[test]
+fn an_agent_joining_mid_run_enters_at_the_next_round() {
+    let name = unique("pj");
+    let mut bus = ipc_bus(&name);
+    bus.subscribe(TopicKind::Pose { robot_id: 0 }).expect("subscribe");
+    publish_readings(&mut bus, 0);
+    let first = [real_time_args(&name, 30), strings(&["--start-quorum", "2"])].concat();
+    let mut children: Vec<Guard> = STARTS[..2]
+        .iter()
+        .enumerate()
+        .map(|(id, start)| {
+            spawn_agent(&[first.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat())
+        })
+        .collect();
+    let heard = play_sensors_until(&mut bus, "robot 0 at round 5", |h| pose_round_seen(h, 0, 5));
+    let seen = heard
+        .iter()
+        .filter_map(|r| if let Message::Pose(p) = r.message { Some(p.stamp.value()) } else { None })
+        .max()
+        .unwrap_or(0);
+    // The joiner waits to know the two others (quorum 3) before computing anything.
+    let joiner =
+        [real_time_args(&name, 5), strings(&["--start-quorum", "3", "--id", "2", "--start", STARTS[2]])].concat();
+    children.push(spawn_agent(&joiner));
+    let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
+    assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
+    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    assert_eq!(reports[0]["rounds"], 30);
+    assert_eq!(reports[1]["rounds"], 30);
+    let j = &reports[2];
+    assert_eq!(j["rounds"], 5, "{j}");
+    let first_round = j["timings"][0]["round"].as_u64().expect("first round");
+    assert!(first_round > seen, "the joiner computed round {first_round}, the swarm was already at {seen}: {j}");
+    // The others took the joiner in and let it go when it left.
+    for r in &reports[..2] {
+        let dropped = r["dropped"].as_array().expect("dropped");
+        assert!(dropped.iter().any(|d| d["id"] == 2 && d["left"] == true), "{r}");
+    }
+    drop(bus);
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
+
+#[test]
+fn four_async_agents_over_iceoryx2_head_for_the_light() {
+    let name = unique("pas");
+    let mut bus = ipc_bus(&name);
+    bus.subscribe(TopicKind::Membership).expect("subscribe membership");
+    publish_readings(&mut bus, 0);
+    let args = [
+        ipc_args(&name),
+        strings(&["--mode", "async", "--retarget-period-s", "0.1", "--jitter-s", "0.02", "--max-rounds", "30"]),
+        strings(&["--max-robots", "4", "--max-sensors", "9", "--start-readings", "9", "--max-pose-age-s", "1.0"]),
+    ]
+    .concat();
+    let mut children: Vec<Guard> = STARTS
+        .iter()
+        .enumerate()
+        .map(|(id, start)| {
+            let phase = format!("{}", 0.02 * id as f64);
+            spawn_agent(
+                &[args.clone(), strings(&["--id", &id.to_string(), "--start", start, "--phase-s", &phase])].concat(),
+            )
+        })
+        .collect();
+    let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
+    assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
+    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    let finals: Vec<[f64; 2]> = reports.iter().map(position).collect();
+    eprintln!("async final positions after 30 updates of ~0.1 s: {finals:?}");
+    for (id, r) in reports.iter().enumerate() {
+        assert_eq!(r["stop"], "max-rounds", "{r}");
+        let start: Vec<f64> = STARTS[id].split(',').map(|v| v.parse().expect("number")).collect();
+        let (d0, d1) = (start[0].hypot(start[1]), finals[id][0].hypot(finals[id][1]));
+        // About 3 s of body time toward the corner light: well over half way.
+        assert!(d1 < 0.5 * d0, "robot {id}: distance to the light {d0:.3} -> {d1:.3}");
+    }
+    drop(bus);
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
