@@ -24,7 +24,7 @@
 //! start-readings = 0              # sensors to hear from before the first round / update
 //! start-timeout-s = 10.0          # longest wait for start-readings and sync.start-quorum
 //! estimator = { kind = "global" } # or { kind = "zooming-grid" }, see agent::estimation
-//! centroid-method = { kind = "exact" }  # or { kind = "sampled", points_per_side = 100 }
+//! centroid-method = { kind = "exact" }  # or { kind = "sampled", points-per-side = 100 }
 //!
 //! [gains]                         # see agent::control::ControlGains
 //! kp = 3.0
@@ -695,7 +695,7 @@ mod tests {
             max-rounds = 20
             seed = 42
             estimator = { kind = "zooming-grid" }
-            centroid-method = { kind = "sampled", points_per_side = 50 }
+            centroid-method = { kind = "sampled", points-per-side = 50 }
             [gains]
             kp = 2.0
             kd = 1.0
