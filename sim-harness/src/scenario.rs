@@ -39,7 +39,10 @@ use serde::Deserialize;
 use crate::light::LightMotion;
 
 /// Shipped presets: name and TOML text.
-pub const PRESETS: &[(&str, &str)] = &[("paper", include_str!("../scenarios/paper.toml"))];
+pub const PRESETS: &[(&str, &str)] = &[
+    ("paper", include_str!("../scenarios/paper.toml")),
+    ("swarm-1000", include_str!("../scenarios/swarm-1000.toml")),
+];
 
 /// Why a scenario is unusable. Every variant names the field.
 #[derive(Debug, thiserror::Error)]
