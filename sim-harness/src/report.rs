@@ -41,6 +41,9 @@ pub struct Summary {
     pub final_cost_h: f64,
     /// Largest robot-to-centroid distance at the last retarget, metres.
     pub final_max_centroid_residual: f64,
+    /// Smallest and largest max-centroid-residual over the last quarter of the run,
+    /// metres: async coverage settles in a band around a CVT, not exactly on one.
+    pub residual_band_m: [f64; 2],
     /// Retargets at which H rose by more than 1e-9 relative (0 expected for a static light).
     pub cost_h_increases: u32,
     /// Smallest distance between two robots over the run, metres.
@@ -65,6 +68,11 @@ impl Summary {
         let last = sim.rounds.last();
         let cost_h_increases =
             sim.rounds.windows(2).filter(|w| w[1].cost_h > w[0].cost_h * (1.0 + 1e-9)).count() as u32;
+        let tail = &sim.rounds[sim.rounds.len() - sim.rounds.len().div_ceil(4)..];
+        let residual_band_m = [
+            tail.iter().map(|r| r.max_centroid_residual).fold(f64::INFINITY, f64::min),
+            tail.iter().map(|r| r.max_centroid_residual).fold(f64::NEG_INFINITY, f64::max),
+        ];
         Self {
             scenario: scenario.file.name.clone(),
             mode,
@@ -80,6 +88,7 @@ impl Summary {
             light_estimate_final: sim.light_estimate_final.map(|p| [p.x, p.y]),
             final_cost_h: last.map_or(f64::NAN, |r| r.cost_h),
             final_max_centroid_residual: last.map_or(f64::NAN, |r| r.max_centroid_residual),
+            residual_band_m,
             cost_h_increases,
             min_pair_distance: sim.min_pair_distance,
             mean_tracking_error: sim.mean_tracking_error,
@@ -112,10 +121,12 @@ impl Summary {
             }
         };
         s += &format!(
-            "final H {:.6e} ({} increases) | final max centroid residual {:.2e} m | min pair distance {:.4} m | mean tracking error {:.4} m\n",
+            "final H {:.6e} ({} increases) | final max centroid residual {:.2e} m (last quarter {:.2e} to {:.2e} m)\nmin pair distance {:.4} m | mean tracking error {:.4} m\n",
             self.final_cost_h,
             self.cost_h_increases,
             self.final_max_centroid_residual,
+            self.residual_band_m[0],
+            self.residual_band_m[1],
             self.min_pair_distance,
             self.mean_tracking_error
         );

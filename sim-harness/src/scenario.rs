@@ -39,10 +39,8 @@ use serde::Deserialize;
 use crate::light::LightMotion;
 
 /// Shipped presets: name and TOML text.
-pub const PRESETS: &[(&str, &str)] = &[
-    ("paper", include_str!("../scenarios/paper.toml")),
-    ("swarm-1000", include_str!("../scenarios/swarm-1000.toml")),
-];
+pub const PRESETS: &[(&str, &str)] =
+    &[("paper", include_str!("../scenarios/paper.toml")), ("swarm-1000", include_str!("../scenarios/swarm-1000.toml"))];
 
 /// Why a scenario is unusable. Every variant names the field.
 #[derive(Debug, thiserror::Error)]
@@ -167,6 +165,39 @@ pub struct ScenarioFile {
     pub robots: Placement,
     /// Sensor placement and noise.
     pub sensors: Placement,
+    /// Async mode: the robots' own clocks (defaults: the retarget period, no jitter,
+    /// phases spread over one period).
+    #[serde(default, rename = "async")]
+    pub async_clock: AsyncClockSpec,
+    /// The simulated network (default: no delay, no loss).
+    #[serde(default)]
+    pub network: NetworkSpec,
+}
+
+/// Async mode: each robot's clock.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct AsyncClockSpec {
+    /// Update period, seconds (default: `retarget-period-s`).
+    pub period_s: Option<f64>,
+    /// Each interval is the period plus uniform noise in [-jitter, +jitter], seconds.
+    pub jitter_s: f64,
+    /// Phases are drawn uniformly in [0, phase-spread-s) (default: one period).
+    pub phase_spread_s: Option<f64>,
+    /// Forget a neighbour whose latest pose is older than this, seconds (default: never).
+    pub max_pose_age_s: Option<f64>,
+}
+
+/// The simulated network between robots (poses) and from sensors (readings).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct NetworkSpec {
+    /// Delivery delay, seconds.
+    pub delay_s: f64,
+    /// Extra delay drawn uniformly in [0, delay-jitter-s), seconds.
+    pub delay_jitter_s: f64,
+    /// Probability that a message is lost, in [0, 1).
+    pub loss: f64,
 }
 
 /// A validated scenario, ready to simulate.
@@ -284,6 +315,31 @@ impl Scenario {
         }
         if !(file.sensors.ambient.is_finite() && file.sensors.ambient >= 0.0) {
             return Err(invalid("sensors.ambient", "must be finite and >= 0"));
+        }
+        let a = &file.async_clock;
+        for (field, v) in [
+            ("async.period-s", a.period_s),
+            ("async.phase-spread-s", a.phase_spread_s),
+            ("async.max-pose-age-s", a.max_pose_age_s),
+        ] {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                return Err(invalid(field, format!("must be positive and finite, got {v}")));
+            }
+        }
+        let period = a.period_s.unwrap_or(file.retarget_period_s);
+        if !(a.jitter_s.is_finite() && a.jitter_s >= 0.0 && a.jitter_s < period) {
+            return Err(invalid("async.jitter-s", format!("must be in [0, period = {period}), got {}", a.jitter_s)));
+        }
+        let n = &file.network;
+        for (field, v) in [("network.delay-s", n.delay_s), ("network.delay-jitter-s", n.delay_jitter_s)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(field, format!("must be finite and >= 0, got {v}")));
+            }
+        }
+        if !(n.loss >= 0.0 && n.loss < 1.0) {
+            return Err(invalid("network.loss", format!("must be in [0, 1), got {}", n.loss)));
         }
         let light = LightSource { position: light_position, c: file.light.c, sigma: file.light.sigma };
         Ok(Self {

@@ -7,6 +7,12 @@
 //! step `dt-s`. Neighbours come from an R-tree of the instant's poses, nearest first, and
 //! each robot reads only as many as its cell needs, so a round of N robots costs
 //! O(N log N).
+//!
+//! Async mode (the paper's future work): every robot runs its own clock (period, jitter,
+//! phase from the scenario's `[async]` table) and retargets with the latest poses it
+//! holds, however stale; poses and readings cross a simulated network with delay and
+//! loss (`[network]`). Each robot keeps its own neighbour table, so an async round costs
+//! O(N^2); swarm metrics are computed from the true positions at every retarget period.
 
 use agent::core::{AgentCore, SensorReading};
 use agent::density::CellTarget;
@@ -104,9 +110,71 @@ pub enum SimulateError {
     /// A robot's agent core could not be built.
     #[error("robot {id}: {source}")]
     Agent { id: u32, source: agent::core::AgentBuildError },
-    /// The mode is not available in-process yet.
-    #[error("mode {0:?} is not implemented by the in-process simulator")]
-    Unsupported(Mode),
+}
+
+/// A message in flight on the simulated network.
+#[derive(Debug, Clone, Copy)]
+enum InFlight {
+    Pose(agent::core::NeighbourPose),
+    Reading(SensorReading),
+}
+
+/// Messages in flight, delivered in order of arrival time (then of sending).
+#[derive(Debug, Default)]
+struct Network {
+    queue: std::collections::BinaryHeap<std::cmp::Reverse<(OrderedTime, u64, u32, usize)>>,
+    payloads: Vec<InFlight>,
+    sent: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
+struct OrderedTime(f64);
+impl Eq for OrderedTime {}
+impl Ord for OrderedTime {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+impl Network {
+    /// Sends `msg` to robot `to` at `now_s` through the scenario's delay and loss model.
+    fn send(
+        &mut self,
+        spec: &crate::scenario::NetworkSpec,
+        rng: &mut impl rand::Rng,
+        now_s: f64,
+        to: u32,
+        msg: InFlight,
+    ) {
+        if spec.loss > 0.0 && rng.random::<f64>() < spec.loss {
+            return;
+        }
+        let jitter = if spec.delay_jitter_s > 0.0 { rng.random_range(0.0..spec.delay_jitter_s) } else { 0.0 };
+        self.payloads.push(msg);
+        self.sent += 1;
+        let key = (OrderedTime(now_s + spec.delay_s + jitter), self.sent, to, self.payloads.len() - 1);
+        self.queue.push(std::cmp::Reverse(key));
+    }
+
+    /// Delivers everything due by `now_s`.
+    fn deliver(&mut self, now_s: f64, robots: &mut [AgentCore]) {
+        while let Some(std::cmp::Reverse((OrderedTime(at), _, to, k))) = self.queue.peek().copied() {
+            if at > now_s + 1e-12 {
+                break;
+            }
+            self.queue.pop();
+            if let Some(robot) = robots.get_mut(to as usize) {
+                // Refused input is counted by the core.
+                let _ = match self.payloads[k] {
+                    InFlight::Pose(p) => robot.on_neighbour_pose(p).map_err(|_| ()),
+                    InFlight::Reading(r) => robot.on_reading(r).map_err(|_| ()),
+                };
+            }
+        }
+        if self.queue.is_empty() {
+            self.payloads.clear();
+        }
+    }
 }
 
 type IndexedPoint = GeomWithData<[f64; 2], u32>;
@@ -117,9 +185,6 @@ type IndexedPoint = GeomWithData<[f64; 2], u32>;
 /// # Errors
 /// [`SimulateError`] if an agent core cannot be built.
 pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateError> {
-    if mode != Mode::Sync {
-        return Err(SimulateError::Unsupported(mode));
-    }
     let mut robots: Vec<AgentCore> = scenario
         .robots
         .iter()
@@ -150,12 +215,73 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
     let mut tracking_sum = 0.0;
     let mut tracking_samples = 0_u64;
     let mut round = 0_u64;
+    let mut network = Network::default();
+    let spec = scenario.file.network;
+    let clock = scenario.file.async_clock;
+    let period = clock.period_s.unwrap_or(scenario.file.retarget_period_s);
+    let mut schedules: Vec<agent::schedule::AsyncSchedule> = Vec::new();
+    if mode == Mode::Async {
+        let spread = clock.phase_spread_s.unwrap_or(period);
+        for r in &robots {
+            let phase_s = rand::Rng::random_range(&mut rng, 0.0..spread);
+            let params = agent::schedule::AsyncParams {
+                period_s: period,
+                jitter_s: clock.jitter_s,
+                phase_s,
+                max_pose_age_s: clock.max_pose_age_s,
+            };
+            schedules.push(agent::schedule::AsyncSchedule::new(params, 0.0));
+            // Every robot announces its start pose.
+            broadcast_pose(r.id(), r.body(), 0, 0.0, robots.len(), &mut network, &spec, &mut rng, &mut out);
+        }
+    }
+    let mut sequences = vec![0_u64; robots.len()];
     for step in 0..=scenario.steps {
         let t = f64::from(step) * dt;
         let (light_position, _) = scenario.file.light.motion.state_at(scenario.light.position, t);
         let light = agent::estimation::LightSource { position: light_position, ..scenario.light };
         out.min_pair_distance = out.min_pair_distance.min(min_pair_distance(&robots));
-        if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
+        if mode == Mode::Async {
+            network.deliver(t, &mut robots);
+            if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
+                for (id, &q) in scenario.sensors.iter().enumerate() {
+                    let noise: f64 = StandardNormal.sample(&mut rng);
+                    let intensity = light.intensity_at(q) * (noise_std * noise).exp() + ambient;
+                    let reading = SensorReading { sensor_id: id as u32, position: q, intensity, sequence: round };
+                    count_frame(
+                        &mut out,
+                        &Message::Reading(ReadingMsg {
+                            sensor_id: id as u32,
+                            position: [q.x, q.y],
+                            intensity,
+                            sequence: round,
+                            timestamp_ns: 0,
+                        }),
+                    );
+                    for to in 0..robots.len() {
+                        network.send(&spec, &mut rng, t, to as u32, InFlight::Reading(reading));
+                    }
+                }
+                let record = true_swarm_metrics(&robots, scenario, t, light_position);
+                if out.converged_at_s.is_none() && record.max_centroid_residual < tolerance {
+                    out.converged_at_s = Some(t);
+                }
+                out.rounds.push(record);
+                round += 1;
+            }
+            for i in 0..robots.len() {
+                if schedules[i].poll(t, &mut rng).is_some() {
+                    if let Some(oldest) = schedules[i].forget_before_s(t) {
+                        robots[i].forget_neighbours_older_than(oldest);
+                    }
+                    robots[i].retarget();
+                    sequences[i] += 1;
+                    let (id, body) = (robots[i].id(), robots[i].body());
+                    broadcast_pose(id, body, sequences[i], t, robots.len(), &mut network, &spec, &mut rng, &mut out);
+                }
+            }
+        }
+        if mode == Mode::Sync && step % scenario.steps_per_retarget == 0 && step < scenario.steps {
             // Sensors read the light and broadcast.
             for (id, &q) in scenario.sensors.iter().enumerate() {
                 let noise: f64 = StandardNormal.sample(&mut rng);
@@ -168,8 +294,7 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
                     sequence: round,
                     timestamp_ns: 0,
                 });
-                out.messages_sent += 1;
-                out.bytes_sent += bus_schema::encode(&frame).len() as u64;
+                count_frame(&mut out, &frame);
                 for robot in &mut robots {
                     // Refusals (a glitching sensor) are counted by the core.
                     let _ = robot.on_reading(reading);
@@ -216,6 +341,75 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
     Ok(out)
 }
 
+fn count_frame(out: &mut Simulation, frame: &Message) {
+    out.messages_sent += 1;
+    out.bytes_sent += bus_schema::encode(frame).len() as u64;
+}
+
+/// Async: robot `r` broadcasts its pose to every other robot through the network.
+#[allow(clippy::too_many_arguments)]
+fn broadcast_pose(
+    id: u32,
+    b: agent::control::BodyState,
+    sequence: u64,
+    t: f64,
+    robots: usize,
+    network: &mut Network,
+    spec: &crate::scenario::NetworkSpec,
+    rng: &mut impl rand::Rng,
+    out: &mut Simulation,
+) {
+    count_frame(
+        out,
+        &Message::Pose(PoseMsg {
+            robot_id: id,
+            stamp: Stamp::Sequence(sequence),
+            position: [b.position.x, b.position.y],
+            velocity: [b.velocity.x, b.velocity.y],
+            timestamp_ns: 0,
+        }),
+    );
+    let pose =
+        agent::core::NeighbourPose { id, position: b.position, velocity: b.velocity, stamp: sequence, sent_at_s: t };
+    for other in (0..robots as u32).filter(|&o| o != id) {
+        network.send(spec, rng, t, other, InFlight::Pose(pose));
+    }
+}
+
+/// Async: H and the centroid residuals of the *true* configuration (cells from the true
+/// positions, density at robot 0's estimate, or the true light before it has one).
+fn true_swarm_metrics(robots: &[AgentCore], scenario: &Scenario, t: f64, light: Point) -> RoundRecord {
+    let estimate = robots.first().and_then(|r| r.light_estimate()).map(|e| e.position);
+    let density = agent::density::Gaussian::new(estimate.unwrap_or(light), scenario.file.coverage_sigma);
+    let points: Vec<IndexedPoint> =
+        robots.iter().map(|r| GeomWithData::new([r.body().position.x, r.body().position.y], r.id())).collect();
+    let tree = RTree::bulk_load(points);
+    let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
+    for r in robots {
+        let p = r.body().position;
+        let me = Site { id: r.id(), position: p };
+        let nearest = tree
+            .nearest_neighbor_iter(&[p.x, p.y])
+            .map(|g| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
+        let cell = agent::geometry::voronoi_cell_from_nearest(&me, nearest, &scenario.region);
+        let (target, moments) = agent::density::cell_target(&density, &cell, p, scenario.file.centroid_method, None);
+        cost_h += moments.cost_about(p);
+        max_residual = max_residual.max((target.point() - p).norm());
+        fallbacks += u32::from(!matches!(target, CellTarget::Centroid(_)));
+    }
+    let e = estimate.unwrap_or(Point::new(f64::NAN, f64::NAN));
+    RoundRecord {
+        t_s: t,
+        cost_h,
+        max_centroid_residual: max_residual,
+        light_x: light.x,
+        light_y: light.y,
+        estimate_x: e.x,
+        estimate_y: e.y,
+        fallbacks,
+    }
+}
+
 /// Every robot broadcasts its pose and retargets against the instant's poses.
 fn retarget_all(robots: &mut [AgentCore], t: f64, light: Point, round: u64, out: &mut Simulation) -> RoundRecord {
     let points: Vec<IndexedPoint> = robots
@@ -234,8 +428,7 @@ fn retarget_all(robots: &mut [AgentCore], t: f64, light: Point, round: u64, out:
             velocity: [b.velocity.x, b.velocity.y],
             timestamp_ns: 0,
         });
-        out.messages_sent += 1;
-        out.bytes_sent += bus_schema::encode(&pose).len() as u64;
+        count_frame(out, &pose);
     }
     let tree = RTree::bulk_load(points);
     let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);

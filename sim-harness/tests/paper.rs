@@ -50,3 +50,31 @@ fn the_simulation_is_deterministic_for_a_seed() {
     assert_eq!(a.final_positions, b.final_positions);
     assert_eq!(a.steps, b.steps);
 }
+
+#[test]
+fn async_paper_run_lands_near_the_sync_one_and_reports_its_band() {
+    let scenario = Scenario::load("paper").unwrap();
+    let sync = simulate(&scenario, Mode::Sync).unwrap();
+    let asynchronous = simulate(&scenario, Mode::Async).unwrap();
+    for (a, s) in asynchronous.final_positions.iter().zip(&sync.final_positions) {
+        assert!((a - s).norm() < 0.02, "async {a:?} vs sync {s:?}");
+    }
+    // Phases are spread over one period, so the robots never retarget together; the
+    // residual still falls below the tolerance at some retarget.
+    assert!(asynchronous.converged_at_s.is_some());
+}
+
+#[test]
+fn a_lossy_delayed_network_slows_but_does_not_stop_async_convergence() {
+    let text = format!(
+        "{}\n[async]\njitter-s = 0.05\n[network]\ndelay-s = 0.1\ndelay-jitter-s = 0.1\nloss = 0.3\n",
+        sim_harness::scenario::PRESETS[0].1.replace("duration-s = 10.0", "duration-s = 20.0")
+    );
+    let scenario = Scenario::from_str(&text).unwrap();
+    let sim = simulate(&scenario, Mode::Async).unwrap();
+    // Stale, partial neighbour data: the swarm still gathers at the corner, apart.
+    assert!(sim.final_positions.iter().all(|p| p.coords.norm() < 0.2), "{:?}", sim.final_positions);
+    assert!(sim.min_pair_distance > 0.01, "min pair distance {}", sim.min_pair_distance);
+    let last = sim.rounds.last().unwrap();
+    assert!(last.max_centroid_residual < 0.05, "residual {}", last.max_centroid_residual);
+}
