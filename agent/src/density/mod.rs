@@ -150,3 +150,53 @@ pub fn cell_target<D: Density + ?Sized>(
         None => (CellTarget::NearestToPeak(density.peak_in(cell)), moments),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sampled_centroid_approaches_the_exact_one_as_the_grid_refines() {
+        // The paper's corner cell [0, 0.5]^2 with the light at (0, 0), sigma = 100: the
+        // discrete method's error shrinks with the sample spacing.
+        let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+        let cell = ConvexPolygon::rectangle(0.0, 0.0, 0.5, 0.5).unwrap();
+        let g = Gaussian::new(Point::new(0.0, 0.0), 100.0);
+        let exact = g.cell_moments(&cell).centroid().unwrap();
+        let error = |n: u32| {
+            let grid = SampleGrid::new(&region, n);
+            let (target, _) = cell_target(
+                &g,
+                &cell,
+                Point::new(0.25, 0.25),
+                CentroidMethod::Sampled { points_per_side: n },
+                Some(&grid),
+            );
+            (target.point() - exact).norm()
+        };
+        let (coarse, fine) = (error(20), error(200));
+        assert!(fine < coarse, "{fine} >= {coarse}");
+        assert!(fine < 1e-3, "{fine}");
+    }
+
+    #[test]
+    fn a_sampled_cell_without_samples_heads_for_the_point_nearest_the_light() {
+        // A 2 x 2 grid has samples at 0.25 and 0.75 only; the cell [0.3, 0.4]^2 holds none.
+        let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+        let cell = ConvexPolygon::rectangle(0.3, 0.3, 0.4, 0.4).unwrap();
+        let grid = SampleGrid::new(&region, 2);
+        let g = Gaussian::new(Point::new(0.0, 0.0), 100.0);
+        let (target, _) =
+            cell_target(&g, &cell, Point::new(0.35, 0.35), CentroidMethod::Sampled { points_per_side: 2 }, Some(&grid));
+        assert_eq!(target, CellTarget::NearestToPeak(Point::new(0.3, 0.3)));
+    }
+
+    #[test]
+    fn a_cell_of_zero_area_holds_position() {
+        let flat = ConvexPolygon::from_clipped(vec![Point::new(0.0, 0.0), Point::new(1.0, 0.0)]);
+        let here = Point::new(0.5, 0.0);
+        let (target, moments) = cell_target(&Uniform, &flat, here, CentroidMethod::Exact, None);
+        assert_eq!(target, CellTarget::Hold(here));
+        assert_eq!(moments.mass(), 0.0);
+    }
+}
