@@ -2,7 +2,9 @@
 //!
 //! Each topic is one `[u8]` publish-subscribe service plus an event service of the same
 //! name; a publisher notifies after every send and [`IpcTransport::receive`] blocks in
-//! `ppoll(2)` on the listener sockets of its subscribed topics, so nothing spins.
+//! `ppoll(2)` on the listener sockets of its subscribed topics, so nothing spins. A zero
+//! timeout polls shared memory only (no system call unless samples arrived since the last
+//! poll), which is what a busy-waiting latency benchmark needs.
 //!
 //! Sizing: the **creator of a service fixes its QoS**, and an opener that explicitly asks
 //! for more fails. Every process of a swarm must therefore use the same [`IpcConfig`]
@@ -110,6 +112,9 @@ pub struct IpcTransport {
     node: Node<ipc::Service>,
     publishers: HashMap<Topic, IpcPublisher>,
     subscribers: BTreeMap<Topic, IpcSubscriber>,
+    /// A zero-timeout `receive` took samples without reading their notifications off the
+    /// listener sockets; the next zero-timeout `receive` reads them first.
+    notifications_pending: bool,
     stats: TransportStats,
 }
 
@@ -201,6 +206,7 @@ impl IpcTransport {
             node,
             publishers: HashMap::new(),
             subscribers: BTreeMap::new(),
+            notifications_pending: false,
             stats: TransportStats::default(),
         })
     }
@@ -263,10 +269,27 @@ impl IpcTransport {
         Ok(())
     }
 
+    /// Reads pending notifications off the listener sockets (one non-blocking `recvfrom`
+    /// each), then takes every available sample. Notifications first: a sample that lands
+    /// after its notification was read is still taken by this drain, so a following
+    /// `ppoll` never sleeps on a sample already queued.
     fn drain(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        self.clear_notifications()?;
+        self.take_samples(out)
+    }
+
+    fn clear_notifications(&mut self) -> Result<(), TransportError> {
+        for s in self.subscribers.values() {
+            s.listener.try_wait(|_| {}).map_err(|e| io_err("receive", e))?;
+        }
+        self.notifications_pending = false;
+        Ok(())
+    }
+
+    /// Takes every available sample from shared memory: no system call.
+    fn take_samples(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let mut n = 0;
         for (topic, s) in &self.subscribers {
-            s.listener.try_wait(|_| {}).map_err(|e| io_err("receive", e))?;
             while let Some(sample) = s.subscriber.receive().map_err(|e| io_err("receive", e))? {
                 let payload = sample.payload().to_vec();
                 self.stats.bytes_received += payload.len() as u64;
@@ -275,6 +298,24 @@ impl IpcTransport {
             }
         }
         self.stats.frames_received += n as u64;
+        Ok(n)
+    }
+
+    /// `receive` with a zero timeout: a poll without system calls when nothing arrived, so
+    /// a caller spinning on it (a latency benchmark) sees the transport's own latency.
+    /// Notifications of the samples it takes stay on the sockets until the next zero-timeout
+    /// call (off the path of the sample that follows) or the next blocking one, which reads
+    /// them before it looks at the samples. Publishers' connections are updated as in
+    /// every `receive` (no system call when the set of subscribers is unchanged).
+    fn poll_now(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        self.update_publishers()?;
+        if self.notifications_pending {
+            self.clear_notifications()?;
+        }
+        let n = self.take_samples(out)?;
+        if n > 0 {
+            self.notifications_pending = true;
+        }
         Ok(n)
     }
 
@@ -375,6 +416,9 @@ impl Transport for IpcTransport {
     // subscription there is nothing to block on but time.
     #[allow(clippy::disallowed_methods)]
     fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        if timeout.is_zero() {
+            return self.poll_now(out);
+        }
         let deadline = Instant::now().checked_add(timeout);
         self.update_publishers()?;
         let mut n = self.drain(out)?;

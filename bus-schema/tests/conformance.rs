@@ -204,6 +204,34 @@ pub fn unsubscribed_topic_delivers_nothing_more<B: Backend>(mut b: B) {
     assert!(got.iter().all(|f| f.topic != x), "frame of an unsubscribed topic: {got:?}");
 }
 
+/// A zero timeout polls (what `bus-probe bench --wait busy` spins on), and mixing polls
+/// with blocking receives loses nothing: iceoryx2 leaves the notifications of polled
+/// samples on its sockets until the next call.
+pub fn zero_timeout_polls_and_blocking_receive_still_wakes<B: Backend>(mut b: B) {
+    let topic = Topic::pose(b.swarm(), 3);
+    let mut a = b.endpoint();
+    let mut s = b.endpoint();
+    a.advertise(&topic).unwrap();
+    s.subscribe(&topic).unwrap();
+    wait_for_subscriber(&mut a, &topic);
+    let mut got = Vec::new();
+    assert_eq!(s.receive(Duration::ZERO, &mut got).unwrap(), 0, "nothing published yet");
+    let end = Instant::now() + DEADLINE;
+    for seq in 1..=3 {
+        a.publish(&topic, &frame(3, seq)).unwrap();
+        while !got.iter().any(|f| parse(f).1 == seq) {
+            assert!(Instant::now() < end, "frame {seq} not polled within {DEADLINE:?}; got {got:?}");
+            s.receive(Duration::ZERO, &mut got).unwrap();
+            std::hint::spin_loop();
+        }
+    }
+    a.publish(&topic, &frame(3, 4)).unwrap();
+    let got = collect_until(&mut s, |g| g.iter().any(|f| parse(f).1 == 4));
+    assert!(got.iter().all(|f| parse(f).1 == 4), "only the new frame: {got:?}");
+    let mut none = Vec::new();
+    assert_eq!(s.receive(Duration::from_millis(20), &mut none).unwrap(), 0, "nothing left: {none:?}");
+}
+
 macro_rules! conformance {
     ($name:ident, $backend:expr) => {
         mod $name {
@@ -231,6 +259,10 @@ macro_rules! conformance {
             #[test]
             fn unsubscribed_topic_delivers_nothing_more() {
                 super::unsubscribed_topic_delivers_nothing_more($backend)
+            }
+            #[test]
+            fn zero_timeout_polls_and_blocking_receive_still_wakes() {
+                super::zero_timeout_polls_and_blocking_receive_still_wakes($backend)
             }
         }
     };

@@ -6,6 +6,8 @@
 //! bus-probe [TRANSPORT ARGS] echo --robots 1,2 --count 10
 //! bus-probe --transport zenoh --listen tcp/127.0.0.1:7447 router
 //! bus-probe --transport ipc bench --publishers 32 --rate-hz 50 --count 250
+//! bus-probe --transport ipc bench --count 5000 --rate-hz 1000 --wait busy
+//! bus-probe --transport zenoh bench --count 5000 --rate-hz 1000 --wait busy --peer
 //! bus-probe --transport ipc layout --robots 50 --neighbours 6
 //! ```
 
@@ -41,6 +43,21 @@ enum Layout {
     PerRobot,
     /// Every robot publishes to and subscribes from one shared topic.
     Shared,
+}
+
+/// How the bench's subscriber waits for frames.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum, Debug)]
+enum Wait {
+    /// Block in `receive(100 ms)`: the transport's wake-up path (ppoll on iceoryx2's
+    /// listener sockets, a condition variable behind zenoh's RX thread), as a robot waits.
+    /// Measures OS scheduling and wake-up latency as much as the transport.
+    Block,
+    /// Spin on `receive(0)`: burns one core at 100 % (as iceoryx2's own benchmarks do) so
+    /// no wake-up is on the subscriber's path and the transport's intrinsic latency is
+    /// measured. iceoryx2: a poll of shared memory, no system call. zenoh: a mutex-guarded
+    /// queue check; zenoh's own RX thread still wakes from epoll for every frame. On a
+    /// machine with few cores the spinner competes with the publisher and the zenoh threads.
+    Busy,
 }
 
 #[derive(Subcommand)]
@@ -90,6 +107,13 @@ enum Cmd {
         count: u64,
         #[arg(long, default_value_t = 1000.0)]
         rate_hz: f64,
+        /// How the subscriber waits: block (default) or busy (spins a core).
+        #[arg(long, value_enum, default_value = "block")]
+        wait: Wait,
+        /// zenoh: publishers connect to the subscriber peer-to-peer (both in peer mode)
+        /// instead of as clients of a router hosted by the subscriber's process.
+        #[arg(long)]
+        peer: bool,
     },
     /// (internal) One swarm member for `layout`: runs until stdin closes.
     Member {
@@ -143,7 +167,9 @@ fn main() -> Result<()> {
         }
         Cmd::Echo { robots, count, timeout_s } => echo(&cli.transport, &robots, count, timeout_s),
         Cmd::Router => router(&cli.transport),
-        Cmd::Bench { publishers, count, rate_hz } => bench(&cli.transport, publishers, count, rate_hz),
+        Cmd::Bench { publishers, count, rate_hz, wait, peer } => {
+            bench(&cli.transport, BenchOpts { publishers, count, rate_hz, wait, peer })
+        }
         Cmd::Member { robot_id, robots, neighbours, layout } => {
             member(&cli.transport, robot_id, robots, neighbours, layout)
         }
@@ -313,9 +339,10 @@ fn percentile(sorted: &[u64], q: f64) -> u64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
-/// For a bench or layout run: the parent's args (zenoh router on a fresh port, or a fresh
-/// iceoryx2 prefix) and the args its children use.
-fn run_topology(args: &TransportArgs) -> Result<(TransportArgs, TransportArgs)> {
+/// For a bench or layout run: the parent's args (zenoh router on a fresh port, or with
+/// `peer` a zenoh peer listening on it; or a fresh iceoryx2 prefix) and the args its
+/// children use (zenoh clients of that router, or peers connecting to it).
+fn run_topology(args: &TransportArgs, peer: bool) -> Result<(TransportArgs, TransportArgs)> {
     let mut parent = args.clone();
     let mut child = args.clone();
     parent.swarm = format!("bench{}", std::process::id());
@@ -324,11 +351,17 @@ fn run_topology(args: &TransportArgs) -> Result<(TransportArgs, TransportArgs)> 
         TransportKind::Zenoh => {
             let port = bus_schema::backend::free_loopback_port()?;
             let ep = format!("tcp/127.0.0.1:{port}");
-            parent.zenoh_mode = bus_schema::backend::ZenohModeArg::Router;
+            let (parent_mode, child_mode) = if peer {
+                (bus_schema::backend::ZenohModeArg::Peer, bus_schema::backend::ZenohModeArg::Peer)
+            } else {
+                (bus_schema::backend::ZenohModeArg::Router, bus_schema::backend::ZenohModeArg::Client)
+            };
+            parent.zenoh_mode = parent_mode;
             parent.listen = vec![ep.clone()];
-            child.zenoh_mode = bus_schema::backend::ZenohModeArg::Client;
+            child.zenoh_mode = child_mode;
             child.connect = vec![ep];
         }
+        TransportKind::Ipc if peer => bail!("--peer is a zenoh option"),
         TransportKind::Ipc => {
             if parent.ipc_prefix.is_none() {
                 parent.ipc_prefix = Some(format!("bench{}_", std::process::id()));
@@ -340,8 +373,18 @@ fn run_topology(args: &TransportArgs) -> Result<(TransportArgs, TransportArgs)> 
     Ok((parent, child))
 }
 
-fn bench(args: &TransportArgs, publishers: u32, count: u64, rate_hz: f64) -> Result<()> {
-    let (parent, child) = run_topology(args)?;
+/// Options of `bench`.
+struct BenchOpts {
+    publishers: u32,
+    count: u64,
+    rate_hz: f64,
+    wait: Wait,
+    peer: bool,
+}
+
+fn bench(args: &TransportArgs, opts: BenchOpts) -> Result<()> {
+    let BenchOpts { publishers, count, rate_hz, wait, peer } = opts;
+    let (parent, child) = run_topology(args, peer)?;
     let mut bus = open_bus(&parent, "bench-sub")?;
     for id in 0..publishers {
         bus.subscribe(bus_schema::TopicKind::Pose { robot_id: id })?;
@@ -373,10 +416,23 @@ fn bench(args: &TransportArgs, publishers: u32, count: u64, rate_hz: f64) -> Res
     let mut got = Vec::new();
     let mut exited_at: Option<Instant> = None;
     let hard_end = Instant::now() + Duration::from_secs(120);
+    let timeout = match wait {
+        Wait::Block => Duration::from_millis(100),
+        Wait::Busy => Duration::ZERO,
+    };
+    // Busy: check the publishers' exit (a waitpid each) every 10 ms, not on every spin.
+    let mut next_check = Instant::now();
     while received < expected && Instant::now() < hard_end {
         got.clear();
-        bus.receive(Duration::from_millis(100), &mut got)?;
+        bus.receive(timeout, &mut got)?;
         let t_ns = now_ns();
+        if wait == Wait::Busy && got.is_empty() {
+            if Instant::now() < next_check {
+                std::hint::spin_loop();
+                continue;
+            }
+            next_check = Instant::now() + Duration::from_millis(10);
+        }
         for r in &got {
             if let Message::Pose(p) = &r.message {
                 let now = Instant::now();
@@ -416,9 +472,14 @@ fn bench(args: &TransportArgs, publishers: u32, count: u64, rate_hz: f64) -> Res
     let span = first.map_or(0.0, |f| (last - f).as_secs_f64());
     let lost = expected - received.min(expected);
     println!(
-        "transport={:?} publishers={publishers} count={count} rate_hz={rate_hz} received={received}/{expected} lost={lost} seq_gaps={gaps} \
-         latency_us p50={:.1} p90={:.1} p99={:.1} max={:.1} throughput_msg_s={:.0}",
+        "transport={:?}{} wait={wait:?} publishers={publishers} count={count} rate_hz={rate_hz} \
+         received={received}/{expected} lost={lost} seq_gaps={gaps} latency_us p50={:.1} p90={:.1} p99={:.1} max={:.1} throughput_msg_s={:.0}",
         args.transport,
+        match (args.transport, peer) {
+            (TransportKind::Zenoh, true) => " zenoh=peer-to-peer",
+            (TransportKind::Zenoh, false) => " zenoh=client-via-router",
+            _ => "",
+        },
         percentile(&latencies_ns, 0.50) as f64 / 1e3,
         percentile(&latencies_ns, 0.90) as f64 / 1e3,
         percentile(&latencies_ns, 0.99) as f64 / 1e3,
@@ -516,7 +577,7 @@ fn measure_layout(args: &TransportArgs, robots: u32, k: u32, layout: Layout) -> 
     if args.transport != TransportKind::Ipc {
         bail!("layout measures iceoryx2 shared memory; use --transport ipc");
     }
-    let (_, mut child) = run_topology(args)?;
+    let (_, mut child) = run_topology(args, false)?;
     child.swarm_size = robots as usize;
     let prefix = child.ipc_prefix.clone().unwrap_or_default();
     let exe = std::env::current_exe()?;
