@@ -5,11 +5,18 @@
 //! - [`scenario`]: scenario TOML, presets, validation.
 //! - [`light`]: the simulated light's motion.
 //! - [`simulate`]: the in-process simulator (virtual time, seeded).
+//! - [`multiprocess`]: multi-process runs: `agent` and `sensor-node` children on iceoryx2
+//!   or zenoh, the harness playing the light and rebuilding the records from the bus.
+//! - [`compare`]: sync against async on the same scenario and seeds.
+//! - [`plot`]: SVG plots of runs and comparisons.
 //! - [`report`]: `summary.json`, trace and round CSVs, written atomically.
 //! - [`tools`]: the `cells` and `estimate` JSON tools.
 //! - [`study`]: the estimator study (how often the zooming grid misses the global minimum).
 
+pub mod compare;
 pub mod light;
+pub mod multiprocess;
+pub mod plot;
 pub mod report;
 pub mod scenario;
 pub mod simulate;

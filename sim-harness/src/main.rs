@@ -1,10 +1,18 @@
 //! `sim-harness`: run scenarios, compare modes, and the `cells` / `estimate` JSON tools.
+//!
+//! `run SCENARIO --transport ipc|zenoh [--mode sync|async] [--pacing as-fast-as-possible|real-time]
+//! [--bin-dir DIR] --out DIR` runs one `agent` process per robot and one `sensor-node` per
+//! sensor (see `sim_harness::multiprocess`); SIGINT/SIGTERM stop the children and write
+//! the records with `partial: true`.
 
 use std::io::Read;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, bail};
 use clap::{Parser, Subcommand, ValueEnum};
+use sim_harness::multiprocess::{Backend, Options, SyncPacing};
 use sim_harness::report::{Summary, write_run};
 use sim_harness::scenario::{PRESETS, Scenario};
 use sim_harness::simulate::{Mode, simulate};
@@ -45,6 +53,27 @@ enum Command {
         /// Override the scenario's seed.
         #[arg(long)]
         seed: Option<u64>,
+        /// Multi-process sync runs: agent pacing.
+        #[arg(long, value_enum, default_value = "as-fast-as-possible")]
+        pacing: SyncPacing,
+        /// Multi-process runs: folder holding `agent` and `sensor-node` (default: next to
+        /// this executable, or $CVT_BIN_DIR).
+        #[arg(long)]
+        bin_dir: Option<PathBuf>,
+        /// Multi-process runs: readings per second of each sensor-node.
+        #[arg(long, default_value_t = 50.0)]
+        sensor_rate_hz: f64,
+    },
+    /// The same scenario and seeds in sync and async mode, in-process, side by side.
+    Compare {
+        /// Scenario file or preset name.
+        scenario: String,
+        /// Number of seeds, starting at the scenario's.
+        #[arg(long, default_value_t = 1)]
+        seeds: u32,
+        /// Output folder for compare.json and compare.svg.
+        #[arg(long, default_value = "out/compare")]
+        out: PathBuf,
     },
     /// List the shipped scenario presets.
     Scenarios,
@@ -72,7 +101,11 @@ fn main() -> anyhow::Result<()> {
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().command {
-        Command::Run { scenario, mode, transport, out, seed } => run(&scenario, mode, transport, &out, seed),
+        Command::Run { scenario, mode, transport, out, seed, pacing, bin_dir, sensor_rate_hz } => {
+            let multi = MultiArgs { pacing, bin_dir, sensor_rate_hz };
+            run(&scenario, mode, transport, &out, seed, multi)
+        }
+        Command::Compare { scenario, seeds, out } => compare(&scenario, seeds, &out),
         Command::Scenarios => {
             for (name, text) in PRESETS {
                 let s = Scenario::from_str(text).with_context(|| format!("preset {name}"))?;
@@ -102,20 +135,70 @@ fn stdin() -> anyhow::Result<String> {
     Ok(s)
 }
 
+/// Settings only multi-process runs use.
+struct MultiArgs {
+    pacing: SyncPacing,
+    bin_dir: Option<PathBuf>,
+    sensor_rate_hz: f64,
+}
+
 fn run(
     name: &str,
     mode: Mode,
     transport: TransportKind,
     out: &std::path::Path,
     seed: Option<u64>,
+    multi: MultiArgs,
 ) -> anyhow::Result<()> {
     let mut file = Scenario::load_file(name).with_context(|| format!("loading scenario {name:?}"))?;
     if let Some(seed) = seed {
         file.seed = seed;
     }
     let scenario = Scenario::from_file(file).with_context(|| format!("validating scenario {name:?}"))?;
-    if transport != TransportKind::Mem {
-        bail!("--transport {transport:?}: multi-process runs are not available yet; use --transport mem");
+    let backend = match transport {
+        TransportKind::Mem => None,
+        TransportKind::Ipc => Some(Backend::Ipc),
+        TransportKind::Zenoh => Some(Backend::Zenoh),
+    };
+    if let Some(backend) = backend {
+        if !(multi.sensor_rate_hz.is_finite() && multi.sensor_rate_hz > 0.0) {
+            bail!("--sensor-rate-hz must be a positive number, got {}", multi.sensor_rate_hz);
+        }
+        // SIGINT/SIGTERM stop the children and write a partial summary.
+        let stop = Arc::new(AtomicBool::new(false));
+        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing the signal handler")?;
+        }
+        let opts = Options {
+            backend,
+            mode,
+            pacing: multi.pacing,
+            bin_dir: multi.bin_dir,
+            sensor_rate_hz: multi.sensor_rate_hz,
+        };
+        let (summary, facts) = sim_harness::multiprocess::run(&scenario, &opts, out, &stop)?;
+        println!("{}", summary.human());
+        let ms = |v: Option<f64>| v.map_or("n/a".to_owned(), |v| format!("{v:.2} ms"));
+        println!(
+            "swarm {} | {} poses, {} readings observed | start-up {} | sync round latency p50 {} p99 {} ({} rounds) | children CPU {:.2} s ({:.2} cores), harness CPU {:.2} s | stop: {}{}",
+            facts.swarm,
+            facts.poses_observed,
+            facts.readings_observed,
+            facts.startup_s.map_or("n/a".to_owned(), |s| format!("{s:.2} s")),
+            ms(facts.round_latency_ms_p50),
+            ms(facts.round_latency_ms_p99),
+            facts.round_latency_samples,
+            facts.children_cpu_s,
+            facts.children_cores_used,
+            facts.harness_cpu_s,
+            facts.stop,
+            if summary.partial { " (partial)" } else { "" }
+        );
+        println!("records in {}", out.display());
+        if summary.partial {
+            bail!("the run stopped early ({}); partial records in {}", facts.stop, out.display());
+        }
+        return Ok(());
     }
     // The harness times the run on the wall clock; the simulation itself is virtual time.
     #[allow(clippy::disallowed_methods)]
@@ -123,7 +206,20 @@ fn run(
     let sim = simulate(&scenario, mode)?;
     let summary = Summary::of(&scenario, mode, &sim, started.elapsed().as_secs_f64());
     write_run(out, &summary, &sim)?;
+    sim_harness::plot::write_plots(out, &scenario, &sim)?;
     println!("{}", summary.human());
-    println!("records in {}", out.display());
+    println!("records and plots (paths.svg, metrics.svg) in {}", out.display());
+    Ok(())
+}
+
+fn compare(name: &str, seeds: u32, out: &std::path::Path) -> anyhow::Result<()> {
+    let file = Scenario::load_file(name).with_context(|| format!("loading scenario {name:?}"))?;
+    let seeds: Vec<u64> = (0..u64::from(seeds.max(1))).map(|k| file.seed + k).collect();
+    let (comparison, sync, asynchronous) = sim_harness::compare::compare(&file, &seeds)?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    sim_harness::report::write_atomically(&out.join("compare.json"), &serde_json::to_vec_pretty(&comparison)?)?;
+    sim_harness::plot::write_compare_plot(out, &sync, &asynchronous)?;
+    print!("{}", comparison.table());
+    println!("compare.json and compare.svg in {}", out.display());
     Ok(())
 }

@@ -127,9 +127,20 @@ struct Network {
     sent: u64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
+/// Seconds with a total order, for the delivery queue.
+#[derive(Debug, Clone, Copy)]
 struct OrderedTime(f64);
+impl PartialEq for OrderedTime {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other).is_eq()
+    }
+}
 impl Eq for OrderedTime {}
+impl PartialOrd for OrderedTime {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
 impl Ord for OrderedTime {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
         self.0.total_cmp(&other.0)

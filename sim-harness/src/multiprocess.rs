@@ -1,0 +1,1101 @@
+//! Multi-process runs: one `agent` process per robot and one `sensor-node` per sensor on
+//! a real bus (iceoryx2 or zenoh), the harness playing the light and observing the bus.
+//!
+//! [`run`] spawns the children, publishes [`Message::LightTruth`] on the light topic
+//! (moving per the scenario's [`crate::light::LightMotion::state_at`]), subscribes to every
+//! robot's pose topic, every sensor's reading topic and the membership topic, and when the
+//! agents have finished (or on a stop request) writes the same records as an in-process
+//! run. The records are rebuilt from the observed poses by the pure [`reconstruct`]:
+//!
+//! - **sync**: the snapshot of round `k` is every robot's first `Round(k)` pose, at body
+//!   time `k * retarget-period-s`; a pose `Round(k)` is the pose after round `k`'s move,
+//!   so `Round(0)` is the start and the last round's poses are the final positions.
+//! - **async**: snapshots every `retarget-period-s` of observer wall time: each robot's
+//!   latest pose received by then.
+//!
+//! For each snapshot the harness runs one [`AgentCore`] per robot (the agents' own core
+//! functions): its body is set to the observed pose, it is fed the sensor readings the
+//! harness heard on the bus before the snapshot, and it retargets against the snapshot's
+//! poses. The cost H, the centroid residual, the trace targets and `converged_at_s` come
+//! from that, i.e. **the light estimate is the one the harness computes from the readings
+//! it hears** (the same estimator as the robots); `light_estimate_final` is robot 0's own
+//! estimate from its report when it has one. The true light is used only for
+//! `light_true_final` and the tracking error.
+//!
+//! Light time: sync runs publish the light at `k * retarget-period-s` for the latest round
+//! `k` every robot has reached (body time, so `as-fast-as-possible` runs see the light
+//! move at body speed); async runs publish it at the wall time since the agents started.
+//!
+//! Children: every child gets `prctl(PR_SET_PDEATHSIG, SIGKILL)` before `exec`, so none
+//! outlives the harness even if it is killed with SIGKILL; [`ChildGuard`] kills and reaps
+//! on drop. Each run has its own swarm name and iceoryx2 prefix (pid and clock), and over
+//! zenoh its own router (an in-process [`bus_schema::zenoh_transport::ZenohTransport`] in
+//! router mode on a loopback port chosen at run time, multicast off, children clients).
+//! The children's configurations and logs go to `<out>/children/`.
+
+use std::collections::BTreeMap;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use agent::core::{AgentCore, SensorReading};
+use agent::density::CellTarget;
+use agent::geometry::{Point, Site, Vector};
+use anyhow::{Context, bail};
+use bus_schema::backend::{BackendConfig, open_transport};
+use bus_schema::message::{LightTruthMsg, Message};
+use bus_schema::topic::{SwarmName, TopicKind};
+use bus_schema::transport::{Bus, Received, Transport};
+use serde::Serialize;
+
+use crate::report::{Summary, write_atomically, write_run};
+use crate::scenario::Scenario;
+use crate::simulate::{Mode, RoundRecord, SimulateError, Simulation, StepRecord};
+
+/// The bus a multi-process run uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Backend {
+    /// iceoryx2 shared memory.
+    Ipc,
+    /// zenoh over loopback TCP through a router the harness hosts.
+    Zenoh,
+}
+
+impl Backend {
+    /// `ipc` or `zenoh`, as in `summary.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Ipc => "ipc",
+            Backend::Zenoh => "zenoh",
+        }
+    }
+}
+
+/// Sync pacing of the agents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum SyncPacing {
+    /// The next round as soon as the barrier opens (the result equals the in-process run).
+    #[default]
+    AsFastAsPossible,
+    /// One round per retarget period of wall time.
+    RealTime,
+}
+
+/// Settings of a multi-process run.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The bus.
+    pub backend: Backend,
+    /// Coordination mode.
+    pub mode: Mode,
+    /// Sync pacing (ignored in async mode, which is always real time).
+    pub pacing: SyncPacing,
+    /// Where `agent` and `sensor-node` are (default: next to this executable, or
+    /// `CVT_BIN_DIR`).
+    pub bin_dir: Option<PathBuf>,
+    /// Readings per second of every sensor-node.
+    pub sensor_rate_hz: f64,
+}
+
+/// One pose the observer heard (first copy of each robot and stamp).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservedPose {
+    /// Robot id.
+    pub robot: u32,
+    /// Round (sync) or sequence (async).
+    pub stamp: u64,
+    /// Position, metres.
+    pub position: [f64; 2],
+    /// Velocity, m/s.
+    pub velocity: [f64; 2],
+    /// Observer clock when it arrived, seconds since the agents were started.
+    pub received_s: f64,
+}
+
+/// One sensor reading the observer heard.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservedReading {
+    /// Sensor id.
+    pub sensor: u32,
+    /// Sensor position, metres.
+    pub position: [f64; 2],
+    /// Intensity.
+    pub intensity: f64,
+    /// Per-sensor sequence.
+    pub sequence: u64,
+    /// Observer clock when it arrived, seconds since the agents were started.
+    pub received_s: f64,
+}
+
+/// What the observer heard, in arrival order.
+#[derive(Debug, Clone, Default)]
+pub struct Observations {
+    /// Poses, first copy of each (robot, stamp).
+    pub poses: Vec<ObservedPose>,
+    /// Readings.
+    pub readings: Vec<ObservedReading>,
+    /// Encoded bytes of the readings heard.
+    pub reading_bytes: u64,
+    /// Join and Leave messages heard.
+    pub membership_messages: u64,
+}
+
+impl Observations {
+    /// Takes in what the bus delivered; `now_s` is the observer clock.
+    pub fn record(&mut self, heard: &[Received], now_s: f64, seen: &mut std::collections::HashSet<(u32, u64)>) {
+        for r in heard {
+            match &r.message {
+                Message::Pose(p) => {
+                    if seen.insert((p.robot_id, p.stamp.value())) {
+                        self.poses.push(ObservedPose {
+                            robot: p.robot_id,
+                            stamp: p.stamp.value(),
+                            position: p.position,
+                            velocity: p.velocity,
+                            received_s: now_s,
+                        });
+                    }
+                }
+                Message::Reading(q) => {
+                    self.reading_bytes += bus_schema::encode(&r.message).len() as u64;
+                    self.readings.push(ObservedReading {
+                        sensor: q.sensor_id,
+                        position: q.position,
+                        intensity: q.intensity,
+                        sequence: q.sequence,
+                        received_s: now_s,
+                    });
+                }
+                Message::Join(_) | Message::Leave(_) => self.membership_messages += 1,
+                Message::LightTruth(_) => {}
+            }
+        }
+    }
+}
+
+/// Per-round timings seen by the observer (sync): for round `k >= 1`, from the first
+/// `Round(k)` pose to the last robot's `Round(k + 1)` pose, seconds, over rounds every
+/// robot completed. Round 0 is left out: its span is the start-up of every process.
+pub fn sync_round_latencies(robots: usize, poses: &[ObservedPose]) -> Vec<f64> {
+    let mut first: BTreeMap<u64, f64> = BTreeMap::new();
+    let mut last: BTreeMap<u64, (usize, f64)> = BTreeMap::new();
+    for p in poses {
+        let f = first.entry(p.stamp).or_insert(p.received_s);
+        *f = f.min(p.received_s);
+        let l = last.entry(p.stamp).or_insert((0, f64::NEG_INFINITY));
+        l.0 += 1;
+        l.1 = l.1.max(p.received_s);
+    }
+    first
+        .iter()
+        .filter(|(k, _)| **k >= 1)
+        .filter_map(|(k, &t0)| {
+            let &(n, t1) = last.get(&(k + 1))?;
+            (n >= robots).then_some(t1 - t0)
+        })
+        .collect()
+}
+
+/// The `q` quantile (0..=1) of `values` (nearest rank), None when empty.
+pub fn quantile(values: &[f64], q: f64) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    Some(v[rank - 1])
+}
+
+struct Snapshot {
+    t_s: f64,
+    /// Readings heard up to this observer time are known at the snapshot.
+    readings_until_s: f64,
+    /// Stamp of each robot's pose (sync: the round).
+    poses: Vec<ObservedPose>,
+}
+
+fn snapshots(scenario: &Scenario, mode: Mode, obs: &Observations) -> Vec<Snapshot> {
+    let n = scenario.robots.len();
+    let period = scenario.file.retarget_period_s;
+    match mode {
+        Mode::Sync => {
+            let mut by_round: BTreeMap<u64, Vec<Option<ObservedPose>>> = BTreeMap::new();
+            for p in &obs.poses {
+                if (p.robot as usize) < n {
+                    by_round.entry(p.stamp).or_insert_with(|| vec![None; n])[p.robot as usize] = Some(*p);
+                }
+            }
+            by_round
+                .into_iter()
+                .filter_map(|(k, v)| {
+                    let poses: Vec<ObservedPose> = v.into_iter().collect::<Option<_>>()?;
+                    let readings_until_s = poses.iter().map(|p| p.received_s).fold(f64::INFINITY, f64::min);
+                    Some(Snapshot { t_s: k as f64 * period, readings_until_s, poses })
+                })
+                .collect()
+        }
+        Mode::Async => {
+            let end = obs.poses.iter().map(|p| p.received_s).fold(0.0, f64::max);
+            let mut out = Vec::new();
+            let mut latest: Vec<Option<ObservedPose>> = vec![None; n];
+            let mut sorted = obs.poses.clone();
+            sorted.sort_by(|a, b| a.received_s.total_cmp(&b.received_s));
+            let mut next = 0;
+            let mut j = 0_u64;
+            loop {
+                let t = j as f64 * period;
+                while next < sorted.len() && sorted[next].received_s <= t {
+                    let p = sorted[next];
+                    if (p.robot as usize) < n {
+                        latest[p.robot as usize] = Some(p);
+                    }
+                    next += 1;
+                }
+                if let Some(poses) = latest.iter().copied().collect::<Option<Vec<_>>>() {
+                    out.push(Snapshot { t_s: t, readings_until_s: t, poses });
+                }
+                if t > end {
+                    break;
+                }
+                j += 1;
+            }
+            out
+        }
+    }
+}
+
+/// Rebuilds a run's records from what the observer heard, with the agent core functions
+/// (see the module docs). Counters (messages, bytes, rejections) are left at zero for the
+/// caller.
+///
+/// # Errors
+/// [`SimulateError::Agent`] if a robot's core cannot be built.
+pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Result<Simulation, SimulateError> {
+    let n = scenario.robots.len();
+    let mut cores: Vec<AgentCore> = scenario
+        .robots
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            AgentCore::new(scenario.agent_config(i as u32), p)
+                .map_err(|source| SimulateError::Agent { id: i as u32, source })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut readings: Vec<ObservedReading> = obs.readings.clone();
+    readings.sort_by(|a, b| a.received_s.total_cmp(&b.received_s));
+    let mut next_reading = 0;
+    // Like the agents (start-readings = every sensor), the observer's estimate waits for
+    // one reading of every sensor: a snapshot taken before the observer heard them all
+    // uses the readings up to the moment it had (its subscription may start later than
+    // the agents').
+    let all_heard_s = {
+        let mut heard = std::collections::BTreeSet::new();
+        readings.iter().find_map(|r| {
+            heard.insert(r.sensor);
+            (heard.len() >= scenario.sensors.len()).then_some(r.received_s)
+        })
+    };
+    let snaps = snapshots(scenario, mode, obs);
+    let mut out = Simulation {
+        steps: Vec::with_capacity(obs.poses.len()),
+        rounds: Vec::with_capacity(snaps.len()),
+        final_positions: Vec::new(),
+        light_true_final: scenario.light.position,
+        light_estimate_final: None,
+        converged_at_s: None,
+        min_pair_distance: f64::INFINITY,
+        mean_tracking_error: 0.0,
+        messages_sent: 0,
+        bytes_sent: 0,
+        rejections: agent::core::Rejections::default(),
+    };
+    let light_at = |t: f64| scenario.file.light.motion.state_at(scenario.light.position, t).0;
+    // Sync targets by (robot, round), for the trace.
+    let mut targets: BTreeMap<(u32, u64), Point> = BTreeMap::new();
+    let mut tracking_sum = 0.0;
+    let last_index = snaps.len().saturating_sub(1);
+    for (index, snap) in snaps.iter().enumerate() {
+        let until_s = all_heard_s.map_or(snap.readings_until_s, |a| snap.readings_until_s.max(a));
+        while next_reading < readings.len() && readings[next_reading].received_s <= until_s {
+            let r = readings[next_reading];
+            let reading = SensorReading {
+                sensor_id: r.sensor,
+                position: Point::new(r.position[0], r.position[1]),
+                intensity: r.intensity,
+                sequence: r.sequence,
+            };
+            for core in &mut cores {
+                let _ = core.on_reading(reading);
+            }
+            next_reading += 1;
+        }
+        let points: Vec<Point> = snap.poses.iter().map(|p| Point::new(p.position[0], p.position[1])).collect();
+        let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
+        for (i, core) in cores.iter_mut().enumerate() {
+            let p = snap.poses[i];
+            core.set_body(agent::control::BodyState {
+                position: points[i],
+                velocity: Vector::new(p.velocity[0], p.velocity[1]),
+            });
+            let mut others: Vec<Site> =
+                (0..n).filter(|&j| j != i).map(|j| Site { id: j as u32, position: points[j] }).collect::<Vec<_>>();
+            others.sort_by(|a, b| (a.position - points[i]).norm().total_cmp(&(b.position - points[i]).norm()));
+            let r = core.retarget_with(others);
+            cost_h += r.cost;
+            max_residual = max_residual.max((r.target.point() - points[i]).norm());
+            if !matches!(r.target, CellTarget::Centroid(_)) {
+                fallbacks += 1;
+            }
+            if mode == Mode::Sync {
+                targets.insert((i as u32, p.stamp), r.target.point());
+            }
+        }
+        out.min_pair_distance = out.min_pair_distance.min(min_pair(&points));
+        let light = light_at(snap.t_s);
+        let mean = points.iter().map(|p| p.coords).sum::<Vector>() / n as f64;
+        tracking_sum += (mean - light.coords).norm();
+        let estimate =
+            cores.first().and_then(|c| c.light_estimate()).map_or(Point::new(f64::NAN, f64::NAN), |e| e.position);
+        // Sync: the last snapshot is the final state, after the last move (the in-process
+        // run has no round record there either).
+        if mode == Mode::Async || index < last_index {
+            if out.converged_at_s.is_none() && max_residual < scenario.file.convergence_tolerance {
+                out.converged_at_s = Some(snap.t_s);
+            }
+            out.rounds.push(RoundRecord {
+                t_s: snap.t_s,
+                cost_h,
+                max_centroid_residual: max_residual,
+                light_x: light.x,
+                light_y: light.y,
+                estimate_x: estimate.x,
+                estimate_y: estimate.y,
+                fallbacks,
+            });
+        }
+        if index == last_index {
+            out.final_positions = points;
+            out.light_true_final = light;
+        }
+    }
+    out.mean_tracking_error = tracking_sum / snaps.len().max(1) as f64;
+    if out.final_positions.is_empty() {
+        // No complete snapshot: each robot's last pose heard (or its start).
+        out.final_positions = scenario.robots.clone();
+        for p in &obs.poses {
+            if (p.robot as usize) < n {
+                out.final_positions[p.robot as usize] = Point::new(p.position[0], p.position[1]);
+            }
+        }
+    }
+    out.light_estimate_final = cores.first().and_then(|c| c.light_estimate()).map(|e| e.position);
+    let period = scenario.file.retarget_period_s;
+    let mut steps: Vec<StepRecord> = obs
+        .poses
+        .iter()
+        .filter(|p| (p.robot as usize) < n)
+        .map(|p| {
+            let (t_s, target) = match mode {
+                Mode::Sync => (
+                    p.stamp as f64 * period,
+                    targets.get(&(p.robot, p.stamp)).copied().unwrap_or(Point::new(f64::NAN, f64::NAN)),
+                ),
+                Mode::Async => (p.received_s, Point::new(f64::NAN, f64::NAN)),
+            };
+            StepRecord {
+                t_s,
+                robot: p.robot,
+                x: p.position[0],
+                y: p.position[1],
+                vx: p.velocity[0],
+                vy: p.velocity[1],
+                target_x: target.x,
+                target_y: target.y,
+            }
+        })
+        .collect();
+    steps.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.robot.cmp(&b.robot)));
+    out.steps = steps;
+    Ok(out)
+}
+
+fn min_pair(points: &[Point]) -> f64 {
+    let mut best = f64::INFINITY;
+    for i in 0..points.len() {
+        for j in i + 1..points.len() {
+            best = best.min((points[i] - points[j]).norm());
+        }
+    }
+    best
+}
+
+/// Sums the `rejections` objects of agent reports.
+pub fn sum_rejections<'a>(reports: impl IntoIterator<Item = &'a serde_json::Value>) -> agent::core::Rejections {
+    let mut s = agent::core::Rejections::default();
+    for r in reports {
+        let g = |k: &str| r["rejections"][k].as_u64().unwrap_or(0);
+        s.pose_own_id += g("pose_own_id");
+        s.pose_non_finite += g("pose_non_finite");
+        s.pose_outside_region += g("pose_outside_region");
+        s.pose_stale += g("pose_stale");
+        s.reading_non_finite += g("reading_non_finite");
+        s.reading_non_positive += g("reading_non_positive");
+        s.reading_stale += g("reading_stale");
+        s.estimate_failed += g("estimate_failed");
+    }
+    s
+}
+
+/// Where the `agent` and `sensor-node` executables are: `bin_dir`, else `CVT_BIN_DIR`,
+/// else this executable's directory.
+///
+/// # Errors
+/// When either is missing, saying how to build them.
+pub fn locate_binaries(bin_dir: Option<&Path>) -> anyhow::Result<(PathBuf, PathBuf)> {
+    let dir = match bin_dir {
+        Some(d) => d.to_path_buf(),
+        None => match std::env::var_os("CVT_BIN_DIR") {
+            Some(d) => PathBuf::from(d),
+            None => std::env::current_exe()
+                .context("locating this executable")?
+                .parent()
+                .context("this executable has no directory")?
+                .to_path_buf(),
+        },
+    };
+    let agent = dir.join("agent");
+    let sensor = dir.join("sensor-node");
+    for p in [&agent, &sensor] {
+        if !p.is_file() {
+            bail!(
+                "{} not found: build with `cargo build --workspace` (or point --bin-dir / CVT_BIN_DIR at the folder \
+                 holding `agent` and `sensor-node`)",
+                p.display()
+            );
+        }
+    }
+    Ok((agent, sensor))
+}
+
+/// A child process killed (SIGKILL) and reaped when dropped; its stdout is collected by a
+/// reader thread.
+pub struct ChildGuard {
+    name: String,
+    child: Child,
+    stdout: Option<std::thread::JoinHandle<String>>,
+    status: Option<std::process::ExitStatus>,
+}
+
+impl ChildGuard {
+    /// Spawns `cmd` with stdout piped, stdin null, stderr to `log`, and
+    /// `PR_SET_PDEATHSIG = SIGKILL` so it dies with the harness.
+    ///
+    /// # Errors
+    /// Spawn and log-file errors.
+    pub fn spawn(name: String, mut cmd: Command, log: &Path) -> anyhow::Result<Self> {
+        use std::os::unix::process::CommandExt;
+        let log_file = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+        let parent = std::process::id() as libc::pid_t;
+        cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::from(log_file));
+        // SAFETY: only async-signal-safe calls (prctl, getppid, _exit) between fork and exec.
+        unsafe {
+            cmd.pre_exec(move || {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong, 0, 0, 0) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // The harness died between fork and prctl: do not run orphaned.
+                if libc::getppid() != parent {
+                    libc::_exit(1);
+                }
+                Ok(())
+            });
+        }
+        let mut child = cmd.spawn().with_context(|| format!("spawning {name}"))?;
+        let mut out = child.stdout.take().context("child stdout")?;
+        let stdout = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = out.read_to_string(&mut s);
+            s
+        });
+        Ok(Self { name, child, stdout: Some(stdout), status: None })
+    }
+
+    /// The exit status once it has exited (non-blocking).
+    ///
+    /// # Errors
+    /// `waitpid` errors.
+    pub fn poll(&mut self) -> anyhow::Result<Option<std::process::ExitStatus>> {
+        if self.status.is_none() {
+            self.status = self.child.try_wait().with_context(|| format!("waiting for {}", self.name))?;
+        }
+        Ok(self.status)
+    }
+
+    /// Sends SIGTERM (a clean stop) if it is still running.
+    pub fn terminate(&mut self) {
+        if self.status.is_none() {
+            // SAFETY: kill(2) on our own, not yet reaped child (the pid cannot be reused).
+            unsafe {
+                libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
+            }
+        }
+    }
+
+    /// Kills (if running), reaps, and returns everything it wrote on stdout.
+    pub fn finish(&mut self) -> String {
+        if self.status.is_none() {
+            let _ = self.child.kill();
+            self.status = self.child.wait().ok();
+        }
+        self.stdout.take().and_then(|h| h.join().ok()).unwrap_or_default()
+    }
+
+    /// Its name (`agent-3`, `sensor-0`).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+// The one place of the harness that reads clocks for multi-process runs: watchdog
+// deadlines, light time in async runs and observer timestamps (never to synchronise).
+#[allow(clippy::disallowed_methods)]
+mod clock {
+    use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+    pub struct Monotonic(Instant);
+
+    impl Monotonic {
+        pub fn start() -> Self {
+            Self(Instant::now())
+        }
+        pub fn now_s(&self) -> f64 {
+            self.0.elapsed().as_secs_f64()
+        }
+    }
+
+    pub fn unix_ns() -> u128 {
+        SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos())
+    }
+}
+
+/// The `agent` TOML configuration the harness writes for one robot.
+#[derive(Debug, Serialize)]
+#[serde(rename_all = "kebab-case")]
+struct AgentToml {
+    id: u32,
+    start: [f64; 2],
+    swarm: String,
+    swarm_size: usize,
+    max_robots: u32,
+    max_sensors: u32,
+    mode: agent::config::Mode,
+    region: [f64; 4],
+    coverage_sigma: f64,
+    dt_s: f64,
+    retarget_period_s: f64,
+    pacing: agent::config::Pacing,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    duration_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_rounds: Option<u64>,
+    start_readings: u32,
+    start_timeout_s: f64,
+    estimator: agent::estimation::Estimator,
+    centroid_method: agent::density::CentroidMethod,
+    gains: agent::control::ControlGains,
+    sync: SyncToml,
+}
+
+#[derive(Debug, Serialize)]
+#[serde(rename_all = "kebab-case")]
+struct SyncToml {
+    peer_timeout_s: f64,
+    start_quorum: usize,
+}
+
+/// Extra facts of a multi-process run, written to `multiprocess.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunFacts {
+    /// Swarm name used.
+    pub swarm: String,
+    /// Bus.
+    pub backend: Backend,
+    /// Sync pacing of the agents (async: real time).
+    pub pacing: SyncPacing,
+    /// zenoh router endpoint (zenoh runs).
+    pub router: Option<String>,
+    /// Which light the records' cells use.
+    pub cells_density: &'static str,
+    /// Poses observed (first copy of each robot and stamp).
+    pub poses_observed: usize,
+    /// Readings observed.
+    pub readings_observed: usize,
+    /// Frames and bytes the agents published (their reports).
+    pub agent_frames_sent: u64,
+    /// Bytes the agents published.
+    pub agent_bytes_sent: u64,
+    /// LightTruth frames the harness published.
+    pub light_frames_sent: u64,
+    /// Sync round latency from the observer's view (first Round(k) pose to last
+    /// Round(k+1) pose), milliseconds.
+    pub round_latency_ms_p50: Option<f64>,
+    /// 99th percentile.
+    pub round_latency_ms_p99: Option<f64>,
+    /// Rounds measured.
+    pub round_latency_samples: usize,
+    /// Every sync round latency, milliseconds, by round from 1.
+    pub round_latencies_ms: Vec<f64>,
+    /// Observer time from spawning the agents to every robot's Round(1) / first pose, s.
+    pub startup_s: Option<f64>,
+    /// User + system CPU of the reaped children, seconds (getrusage RUSAGE_CHILDREN).
+    pub children_cpu_s: f64,
+    /// User + system CPU of the harness itself, seconds.
+    pub harness_cpu_s: f64,
+    /// Children CPU over wall time: cores used on average.
+    pub children_cores_used: f64,
+    /// Exit status of each child, by name.
+    pub exits: Vec<(String, String)>,
+    /// Why the observation stopped.
+    pub stop: String,
+}
+
+fn cpu_s(who: libc::c_int) -> f64 {
+    // SAFETY: getrusage fills the struct we own.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(who, &mut u) } != 0 {
+        return f64::NAN;
+    }
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    tv(u.ru_utime) + tv(u.ru_stime)
+}
+
+/// Longest wait for children to stop after SIGTERM before they are killed.
+const STOP_GRACE_S: f64 = 3.0;
+/// Longest single receive of the observer loop; the light is republished this often.
+const SLICE: Duration = Duration::from_millis(20);
+
+/// Runs `scenario` as separate processes and writes `summary.json`, `trace.csv`,
+/// `rounds.csv` and `multiprocess.json` into `out`. `stop` (set by a SIGINT/SIGTERM
+/// handler) ends the run early with `partial: true`.
+///
+/// # Errors
+/// Missing binaries, transport start-up, spawn and I/O errors.
+pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -> anyhow::Result<(Summary, RunFacts)> {
+    let (agent_bin, sensor_bin) = locate_binaries(opts.bin_dir.as_deref())?;
+    let children_dir = out.join("children");
+    std::fs::create_dir_all(&children_dir).with_context(|| format!("creating {}", children_dir.display()))?;
+    let wall = clock::Monotonic::start();
+    let n = scenario.robots.len();
+    let m = scenario.sensors.len();
+    let swarm_text = format!("sh{}t{}", std::process::id(), clock::unix_ns() % 1_000_000_000_000);
+    let swarm = SwarmName::new(&swarm_text).context("swarm name")?;
+    let prefix = format!("{swarm_text}_");
+    let swarm_size = n + m + 4;
+
+    // The bus: the observer endpoint, and for zenoh the router it and the children use.
+    let mut router = None;
+    let mut router_endpoint = None;
+    let (observer_cfg, child_transport): (BackendConfig, Vec<String>) = match opts.backend {
+        Backend::Ipc => {
+            iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+            let mut c = bus_schema::ipc::IpcConfig::new(swarm_size);
+            c.prefix = Some(prefix.clone());
+            c.node_name = "harness".into();
+            let args = vec![
+                "--transport".into(),
+                "ipc".into(),
+                "--swarm".into(),
+                swarm_text.clone(),
+                "--swarm-size".into(),
+                swarm_size.to_string(),
+                "--ipc-prefix".into(),
+                prefix.clone(),
+            ];
+            (BackendConfig::Ipc(c), args)
+        }
+        Backend::Zenoh => {
+            use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport};
+            let port = bus_schema::backend::free_loopback_port().context("choosing a loopback port")?;
+            let endpoint = format!("tcp/127.0.0.1:{port}");
+            router = Some(
+                ZenohTransport::new(&ZenohConfig {
+                    mode: ZenohMode::Router,
+                    listen: vec![endpoint.clone()],
+                    ..ZenohConfig::default()
+                })
+                .context("starting the zenoh router")?,
+            );
+            router_endpoint = Some(endpoint.clone());
+            let c = ZenohConfig { mode: ZenohMode::Client, connect: vec![endpoint.clone()], ..ZenohConfig::default() };
+            let args = vec![
+                "--transport".into(),
+                "zenoh".into(),
+                "--swarm".into(),
+                swarm_text.clone(),
+                "--zenoh-mode".into(),
+                "client".into(),
+                "--connect".into(),
+                endpoint,
+            ];
+            (BackendConfig::Zenoh(c), args)
+        }
+    };
+    let transport = open_transport(&observer_cfg).context("opening the observer's transport")?;
+    let mut bus = Bus::new(swarm.clone(), transport);
+    bus.subscribe(TopicKind::Membership)?;
+    for id in 0..n as u32 {
+        bus.subscribe(TopicKind::Pose { robot_id: id })?;
+    }
+    for id in 0..m as u32 {
+        bus.subscribe(TopicKind::Reading { sensor_id: id })?;
+    }
+    bus.advertise(TopicKind::Light)?;
+
+    let period = scenario.file.retarget_period_s;
+    let duration = scenario.file.duration_s;
+    let sync_rounds = (duration / period).round().max(1.0) as u64;
+    // Generous: start-up plus the run (real time) plus slack for a loaded host.
+    let watchdog_s = 60.0 + 4.0 * duration;
+    let light_frame = |t: f64| {
+        let (p, v) = scenario.file.light.motion.state_at(scenario.light.position, t);
+        Message::LightTruth(LightTruthMsg {
+            position: [p.x, p.y],
+            velocity: [v.x, v.y],
+            c: scenario.light.c,
+            sigma: scenario.light.sigma,
+            timestamp_ns: (t * 1e9) as u64,
+        })
+    };
+    let mut light_frames_sent = 0_u64;
+    bus.publish(&light_frame(0.0))?;
+    light_frames_sent += 1;
+
+    // Sensors first (they need the light), then the agents (they wait for readings).
+    let mut sensors: Vec<ChildGuard> = Vec::with_capacity(m);
+    let sp = &scenario.file.sensors;
+    for (k, q) in scenario.sensors.iter().enumerate() {
+        let mut cmd = Command::new(&sensor_bin);
+        cmd.args(["--id", &k.to_string(), "--position", &q.x.to_string(), &q.y.to_string()])
+            .args(["--rate-hz", &opts.sensor_rate_hz.to_string(), "--source", "simulated"])
+            .args(["--noise-std", &sp.noise_std.to_string(), "--ambient", &sp.ambient.to_string()])
+            .args(["--seed", &scenario.file.seed.to_string(), "--duration-s", &(watchdog_s + 30.0).to_string()])
+            .args(&child_transport);
+        let name = format!("sensor-{k}");
+        sensors.push(ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))?);
+    }
+    let [x0, y0, x1, y1] = scenario.file.region;
+    let mut agents: Vec<ChildGuard> = Vec::with_capacity(n);
+    for (i, p) in scenario.robots.iter().enumerate() {
+        let (mode, pacing, max_rounds, duration_s) = match opts.mode {
+            Mode::Sync => (
+                agent::config::Mode::Sync,
+                match opts.pacing {
+                    SyncPacing::AsFastAsPossible => agent::config::Pacing::AsFastAsPossible,
+                    SyncPacing::RealTime => agent::config::Pacing::RealTime,
+                },
+                Some(sync_rounds),
+                None,
+            ),
+            Mode::Async => (agent::config::Mode::Async, agent::config::Pacing::RealTime, None, Some(duration)),
+        };
+        let cfg = AgentToml {
+            id: i as u32,
+            start: [p.x, p.y],
+            swarm: swarm_text.clone(),
+            swarm_size,
+            max_robots: n as u32,
+            max_sensors: m as u32,
+            mode,
+            region: [x0, y0, x1, y1],
+            coverage_sigma: scenario.file.coverage_sigma,
+            dt_s: scenario.file.dt_s,
+            retarget_period_s: period,
+            pacing,
+            duration_s,
+            max_rounds,
+            start_readings: m as u32,
+            // 32 debug agents on 2 cores take ~25 s to all come up.
+            start_timeout_s: 120.0,
+            estimator: scenario.file.estimator,
+            centroid_method: scenario.file.centroid_method,
+            gains: scenario.file.gains,
+            sync: SyncToml { peer_timeout_s: 2.0, start_quorum: n },
+        };
+        let path = children_dir.join(format!("agent-{i}.toml"));
+        write_atomically(&path, toml::to_string(&cfg).context("agent config TOML")?.as_bytes())?;
+        let mut cmd = Command::new(&agent_bin);
+        cmd.arg("--config").arg(&path).args(&child_transport);
+        let name = format!("agent-{i}");
+        agents.push(ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))?);
+    }
+    let started = clock::Monotonic::start();
+
+    // Observe until every agent has exited, a stop request, or the watchdog.
+    let mut obs = Observations::default();
+    let mut seen = std::collections::HashSet::new();
+    let mut heard = Vec::new();
+    let mut round_counts: BTreeMap<u64, usize> = BTreeMap::new();
+    let mut complete_round = 0_u64;
+    let mut light_t = 0.0;
+    let mut last_light_s = 0.0;
+    let stop_reason;
+    loop {
+        if stop.load(Ordering::SeqCst) {
+            stop_reason = "signal".to_owned();
+            break;
+        }
+        let now = started.now_s();
+        if now > watchdog_s {
+            stop_reason = format!("watchdog ({watchdog_s} s)");
+            break;
+        }
+        let new_light_t = match opts.mode {
+            Mode::Sync => complete_round as f64 * period,
+            Mode::Async => now,
+        };
+        if new_light_t != light_t || now - last_light_s >= SLICE.as_secs_f64() {
+            light_t = new_light_t;
+            last_light_s = now;
+            bus.publish(&light_frame(light_t))?;
+            light_frames_sent += 1;
+        }
+        heard.clear();
+        bus.receive(SLICE, &mut heard)?;
+        let before = obs.poses.len();
+        obs.record(&heard, started.now_s(), &mut seen);
+        for p in &obs.poses[before..] {
+            let c = round_counts.entry(p.stamp).or_insert(0);
+            *c += 1;
+            if *c >= n && p.stamp > complete_round {
+                complete_round = p.stamp;
+            }
+        }
+        let mut running = 0;
+        for a in &mut agents {
+            if a.poll()?.is_none() {
+                running += 1;
+            }
+        }
+        if running == 0 {
+            stop_reason = "agents finished".to_owned();
+            break;
+        }
+    }
+    let partial = stop_reason != "agents finished";
+    // Stop whatever still runs: agents first (a clean stop prints their report), then
+    // the sensors; keep observing meanwhile.
+    let stop_children = |children: &mut [ChildGuard],
+                         bus: &mut Bus<Box<dyn Transport>>,
+                         obs: &mut Observations,
+                         seen: &mut std::collections::HashSet<(u32, u64)>|
+     -> anyhow::Result<()> {
+        for c in children.iter_mut() {
+            c.terminate();
+        }
+        let end = started.now_s() + STOP_GRACE_S;
+        let mut heard = Vec::new();
+        loop {
+            let mut running = 0;
+            for c in children.iter_mut() {
+                if c.poll()?.is_none() {
+                    running += 1;
+                }
+            }
+            if running == 0 || started.now_s() > end {
+                return Ok(());
+            }
+            heard.clear();
+            bus.receive(SLICE, &mut heard)?;
+            obs.record(&heard, started.now_s(), seen);
+        }
+    };
+    stop_children(&mut agents, &mut bus, &mut obs, &mut seen)?;
+    // Frames still in flight.
+    heard.clear();
+    bus.receive(SLICE, &mut heard)?;
+    obs.record(&heard, started.now_s(), &mut seen);
+    stop_children(&mut sensors, &mut bus, &mut obs, &mut seen)?;
+
+    let mut reports = Vec::new();
+    let mut exits = Vec::new();
+    for a in &mut agents {
+        let text = a.finish();
+        exits.push((a.name().to_owned(), format!("{:?}", a.status)));
+        if let Some(line) = text.lines().rev().find(|l| l.trim_start().starts_with('{')) {
+            match serde_json::from_str::<serde_json::Value>(line) {
+                Ok(v) => reports.push(v),
+                Err(e) => tracing::warn!(agent = a.name(), error = %e, "unreadable report"),
+            }
+        } else {
+            tracing::warn!(agent = a.name(), "no report on stdout");
+        }
+    }
+    for s in &mut sensors {
+        s.finish();
+        exits.push((s.name().to_owned(), format!("{:?}", s.status)));
+    }
+    let all_ok = agents.iter().chain(sensors.iter()).all(|c| c.status.is_some_and(|s| s.success()));
+    drop(agents);
+    drop(sensors);
+    let children_cpu_s = cpu_s(libc::RUSAGE_CHILDREN);
+    let harness_cpu_s = cpu_s(libc::RUSAGE_SELF);
+    drop(bus);
+    drop(router);
+    if opts.backend == Backend::Ipc {
+        let _ = bus_schema::ipc::remove_prefix_leftovers(&prefix);
+    }
+
+    let sim = reconstruct(scenario, opts.mode, &obs)?;
+    let agent_frames_sent: u64 = reports.iter().map(|r| r["bus"]["frames_sent"].as_u64().unwrap_or(0)).sum();
+    let agent_bytes_sent: u64 = reports.iter().map(|r| r["bus"]["bytes_sent"].as_u64().unwrap_or(0)).sum();
+    let wall_s = wall.now_s();
+    let mut summary = Summary::of(scenario, opts.mode, &sim, wall_s);
+    summary.transport = opts.backend.name().into();
+    summary.messages_sent = agent_frames_sent + obs.readings.len() as u64;
+    summary.bytes_sent = agent_bytes_sent + obs.reading_bytes;
+    summary.rejections = sum_rejections(&reports);
+    summary.partial = partial || reports.len() < n;
+    if let Some(e) = reports.iter().find(|r| r["id"] == 0).and_then(|r| r["light_estimate"].as_array())
+        && let (Some(x), Some(y)) = (e.first().and_then(serde_json::Value::as_f64), e.get(1).and_then(|v| v.as_f64()))
+    {
+        summary.light_estimate_final = Some([x, y]);
+    }
+    let latencies: Vec<f64> = match opts.mode {
+        Mode::Sync => sync_round_latencies(n, &obs.poses).into_iter().map(|s| s * 1e3).collect(),
+        Mode::Async => Vec::new(),
+    };
+    let startup_s = {
+        let mut first: BTreeMap<u32, f64> = BTreeMap::new();
+        for p in obs.poses.iter().filter(|p| opts.mode == Mode::Async || p.stamp >= 1) {
+            first.entry(p.robot).or_insert(p.received_s);
+        }
+        (first.len() == n).then(|| first.values().copied().fold(0.0, f64::max))
+    };
+    let facts = RunFacts {
+        swarm: swarm_text,
+        backend: opts.backend,
+        pacing: opts.pacing,
+        router: router_endpoint,
+        cells_density: "light estimated by the harness from the readings it heard (agent core estimator)",
+        poses_observed: obs.poses.len(),
+        readings_observed: obs.readings.len(),
+        agent_frames_sent,
+        agent_bytes_sent,
+        light_frames_sent,
+        round_latency_ms_p50: quantile(&latencies, 0.5),
+        round_latency_ms_p99: quantile(&latencies, 0.99),
+        round_latency_samples: latencies.len(),
+        round_latencies_ms: latencies.clone(),
+        startup_s,
+        children_cpu_s,
+        harness_cpu_s,
+        children_cores_used: children_cpu_s / wall_s,
+        exits,
+        stop: stop_reason,
+    };
+    write_run(out, &summary, &sim)?;
+    write_atomically(&out.join("multiprocess.json"), &serde_json::to_vec_pretty(&facts)?)?;
+    if !all_ok && !summary.partial {
+        tracing::warn!("a child exited unsuccessfully; see {}", children_dir.display());
+    }
+    Ok((summary, facts))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(robot: u32, stamp: u64, x: f64, y: f64, received_s: f64) -> ObservedPose {
+        ObservedPose { robot, stamp, position: [x, y], velocity: [0.0, 0.0], received_s }
+    }
+
+    #[test]
+    fn reconstructing_the_in_process_poses_gives_the_in_process_records() {
+        let scenario = Scenario::load("paper").unwrap();
+        let sim = crate::simulate::simulate(&scenario, Mode::Sync).unwrap();
+        let mut obs = Observations::default();
+        // The light's readings (noise-free), heard first.
+        for (k, q) in scenario.sensors.iter().enumerate() {
+            obs.readings.push(ObservedReading {
+                sensor: k as u32,
+                position: [q.x, q.y],
+                intensity: scenario.light.intensity_at(*q),
+                sequence: 0,
+                received_s: 0.0,
+            });
+        }
+        for s in sim.steps.iter().filter(|s| (s.t_s / 0.2 - (s.t_s / 0.2).round()).abs() < 1e-9) {
+            let k = (s.t_s / 0.2).round() as u64;
+            obs.poses.push(ObservedPose {
+                robot: s.robot,
+                stamp: k,
+                position: [s.x, s.y],
+                velocity: [s.vx, s.vy],
+                received_s: 1.0 + k as f64,
+            });
+        }
+        // Heard after the first rounds (a late subscription): still the estimate in use.
+        for r in &mut obs.readings {
+            r.received_s = 3.5;
+        }
+        let r = reconstruct(&scenario, Mode::Sync, &obs).unwrap();
+        assert_eq!(r.rounds.len(), sim.rounds.len());
+        for (a, b) in r.rounds.iter().zip(&sim.rounds) {
+            assert!((a.cost_h - b.cost_h).abs() <= 1e-12 * b.cost_h.abs().max(1e-300), "{a:?} {b:?}");
+            assert!((a.max_centroid_residual - b.max_centroid_residual).abs() < 1e-12);
+        }
+        assert_eq!(r.converged_at_s, sim.converged_at_s);
+        assert_eq!(r.final_positions, sim.final_positions);
+        assert_eq!(r.steps.len(), 51 * 4);
+        assert!(r.steps.iter().filter(|s| s.t_s < 9.9).all(|s| s.target_x.is_finite()));
+    }
+
+    #[test]
+    fn incomplete_rounds_are_not_snapshots_and_latency_spans_two_rounds() {
+        let scenario = Scenario::load("paper").unwrap();
+        let obs = Observations {
+            poses: vec![
+                pose(0, 0, 0.25, 0.25, 0.0),
+                pose(1, 0, 0.75, 0.25, 0.1),
+                pose(2, 0, 0.25, 0.75, 0.1),
+                pose(3, 0, 0.75, 0.75, 0.2),
+                pose(0, 1, 0.24, 0.24, 0.3),
+                pose(1, 1, 0.74, 0.24, 0.5),
+                pose(2, 1, 0.24, 0.74, 0.4),
+                pose(3, 1, 0.74, 0.74, 0.6),
+                pose(0, 2, 0.23, 0.23, 0.7),
+            ],
+            ..Observations::default()
+        };
+        let r = reconstruct(&scenario, Mode::Sync, &obs).unwrap();
+        assert_eq!(r.rounds.len(), 1, "round 1 is the final state, round 2 is incomplete");
+        assert_eq!(r.final_positions[3], Point::new(0.74, 0.74));
+        // Round 0 (start-up) is not measured; round 1 has no complete round 2.
+        assert!(sync_round_latencies(4, &obs.poses).is_empty());
+        let mut more = obs.poses.clone();
+        more.extend((1..4).map(|r| pose(r, 2, 0.2, 0.2, 0.9)));
+        let lat = sync_round_latencies(4, &more);
+        assert_eq!(lat.len(), 1);
+        assert!((lat[0] - 0.6).abs() < 1e-12, "{lat:?}");
+        assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.5), Some(2.0));
+        assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.99), Some(3.0));
+    }
+
+    #[test]
+    fn a_missing_binary_folder_says_how_to_build() {
+        let err = locate_binaries(Some(Path::new("/nonexistent-cvt-bin"))).unwrap_err().to_string();
+        assert!(err.contains("cargo build --workspace"), "{err}");
+    }
+}

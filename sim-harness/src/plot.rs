@@ -1,0 +1,125 @@
+//! SVG plots of a run: robot paths with sensors and the light (like the paper's Fig. 3),
+//! and H(t) with the largest centroid residual over time.
+
+use std::path::Path;
+
+use anyhow::Context;
+use plotters::prelude::*;
+
+use crate::scenario::Scenario;
+use crate::simulate::Simulation;
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(23, 190, 207),
+];
+
+/// Writes `paths.svg` and `metrics.svg` into `dir`.
+///
+/// # Errors
+/// Drawing or I/O errors, with the file name.
+pub fn write_plots(dir: &Path, scenario: &Scenario, sim: &Simulation) -> anyhow::Result<()> {
+    let paths = dir.join("paths.svg");
+    draw_paths(&paths, scenario, sim)
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("drawing {}", paths.display()))?;
+    let metrics = dir.join("metrics.svg");
+    draw_metrics(&metrics, &[("run", sim)])
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("drawing {}", metrics.display()))?;
+    Ok(())
+}
+
+/// Writes `compare.svg`: H(t) and the residual of both modes overlaid.
+///
+/// # Errors
+/// Drawing or I/O errors.
+pub fn write_compare_plot(dir: &Path, sync: &Simulation, asynchronous: &Simulation) -> anyhow::Result<()> {
+    let path = dir.join("compare.svg");
+    draw_metrics(&path, &[("sync", sync), ("async", asynchronous)])
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("drawing {}", path.display()))
+}
+
+fn draw_paths(path: &Path, scenario: &Scenario, sim: &Simulation) -> Result<(), Box<dyn std::error::Error>> {
+    let (lo, hi) = scenario.region.bounding_box();
+    let root = SVGBackend::new(path, (640, 640)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("{}: robot paths (o), sensors (x), light (*)", scenario.file.name), ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(32)
+        .y_label_area_size(44)
+        .build_cartesian_2d(lo.x..hi.x, lo.y..hi.y)?;
+    chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw()?;
+    let robots = scenario.robots.len();
+    // Thin the trace for big swarms: at most 64 paths drawn.
+    let stride = robots.div_ceil(64).max(1);
+    for id in (0..robots).step_by(stride) {
+        let color = PALETTE[(id / stride) % PALETTE.len()];
+        let points: Vec<(f64, f64)> = sim.steps.iter().filter(|s| s.robot as usize == id).map(|s| (s.x, s.y)).collect();
+        chart.draw_series(LineSeries::new(points.iter().copied(), color.stroke_width(1)))?;
+        if let (Some(first), Some(last)) = (points.first(), points.last()) {
+            chart.draw_series(std::iter::once(Circle::new(*first, 4, color.stroke_width(1))))?;
+            chart.draw_series(std::iter::once(Circle::new(*last, 4, color.filled())))?;
+        }
+    }
+    chart.draw_series(scenario.sensors.iter().map(|q| Cross::new((q.x, q.y), 6, BLACK.stroke_width(2))))?;
+    let light = sim.light_true_final;
+    chart.draw_series(std::iter::once(TriangleMarker::new((light.x, light.y), 7, RED.filled())))?;
+    if let Some(e) = sim.light_estimate_final {
+        chart.draw_series(std::iter::once(Text::new("*", (e.x, e.y), ("sans-serif", 28).into_font().color(&RED))))?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+fn draw_metrics(path: &Path, runs: &[(&str, &Simulation)]) -> Result<(), Box<dyn std::error::Error>> {
+    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (left, right) = root.split_horizontally(450);
+    let t_end = runs.iter().filter_map(|(_, s)| s.rounds.last()).map(|r| r.t_s).fold(1e-9, f64::max);
+    type Pick = fn(&crate::simulate::RoundRecord) -> f64;
+    let panels: [(&DrawingArea<SVGBackend, plotters::coord::Shift>, &str, Pick); 2] = [
+        (&left, "coverage cost H (eq. 3)", |r| r.cost_h),
+        (&right, "max centroid residual (m)", |r| r.max_centroid_residual),
+    ];
+    for (area, title, pick) in panels {
+        let series: Vec<Vec<(f64, f64)>> = runs
+            .iter()
+            .map(|(_, sim)| {
+                sim.rounds.iter().map(|r| (r.t_s, pick(r))).filter(|(_, v)| v.is_finite() && *v > 0.0).collect()
+            })
+            .collect();
+        let lo = series.iter().flatten().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        let hi = series.iter().flatten().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+        if !(lo.is_finite() && hi.is_finite()) {
+            continue;
+        }
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..t_end, (lo * 0.8..hi * 1.25).log_scale())?;
+        chart.configure_mesh().x_desc("t (s)").draw()?;
+        for (k, (points, (label, _))) in series.into_iter().zip(runs).enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(points, color.stroke_width(2)))?
+                .label(*label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2)));
+        }
+        if runs.len() > 1 {
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}

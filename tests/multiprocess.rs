@@ -1,0 +1,190 @@
+//! Multi-process runs of the real `sim-harness` binary: one `agent` process per robot
+//! and one `sensor-node` per sensor over iceoryx2 and zenoh, checked against the
+//! in-process simulator (`sim_harness::simulate`).
+//!
+//! Needs the workspace binaries next to this test's executable (`target/debug`): run
+//! `cargo build --workspace` first (or `cargo test --workspace`, which builds them).
+//! Every harness run has a watchdog (the test kills it and fails when it passes); the
+//! harness gives its children `PR_SET_PDEATHSIG`, and each test checks that no process of
+//! its swarm is left.
+// Watchdog deadlines read the clock (never to synchronise: waits are on a child's exit).
+#![allow(clippy::disallowed_methods)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use sim_harness::scenario::Scenario;
+use sim_harness::simulate::{Mode, simulate};
+
+/// Longest one harness run may take.
+const WATCHDOG: Duration = Duration::from_secs(120);
+
+fn bin_dir() -> PathBuf {
+    // target/debug/deps/multiprocess-<hash> -> target/debug
+    let exe = std::env::current_exe().expect("current_exe");
+    exe.parent().and_then(Path::parent).expect("target dir").to_path_buf()
+}
+
+fn harness() -> PathBuf {
+    let p = bin_dir().join("sim-harness");
+    for b in ["sim-harness", "agent", "sensor-node"] {
+        assert!(bin_dir().join(b).is_file(), "{b} not found in {}: run `cargo build --workspace`", bin_dir().display());
+    }
+    p
+}
+
+/// A running harness; waits for it with a deadline on a reader thread.
+struct Run {
+    pid: u32,
+    done: mpsc::Receiver<std::io::Result<Output>>,
+    out: tempfile::TempDir,
+}
+
+fn start(scenario: &str, args: &[&str]) -> Run {
+    let out = tempfile::tempdir().expect("tempdir");
+    let child = Command::new(harness())
+        .args(["run", scenario, "--out"])
+        .arg(out.path())
+        .args(args)
+        .env("CVT_BIN_DIR", bin_dir())
+        .env_remove("RUST_BACKTRACE")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn sim-harness");
+    let pid = child.id();
+    let (tx, done) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    Run { pid, done, out }
+}
+
+/// Waits for the run (killing it when the watchdog fires) and returns `summary.json`.
+fn finish(run: Run) -> (serde_json::Value, tempfile::TempDir) {
+    let output = match run.done.recv_timeout(WATCHDOG) {
+        Ok(o) => o.expect("wait for sim-harness"),
+        Err(_) => {
+            // SIGKILL: its children die with it (PR_SET_PDEATHSIG).
+            let _ = Command::new("kill").args(["-KILL", &run.pid.to_string()]).status();
+            panic!("sim-harness still running after {WATCHDOG:?}");
+        }
+    };
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "sim-harness failed: {:?}\n{stdout}\n{stderr}", output.status);
+    eprintln!("{stdout}");
+    let text = std::fs::read_to_string(run.out.path().join("summary.json")).expect("summary.json");
+    let summary: serde_json::Value = serde_json::from_str(&text).expect("summary JSON");
+    let facts: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(run.out.path().join("multiprocess.json")).expect("multiprocess.json"),
+    )
+    .expect("multiprocess JSON");
+    assert_no_process_left(facts["swarm"].as_str().expect("swarm"));
+    (summary, run.out)
+}
+
+/// No process still running with this swarm name on its command line.
+fn assert_no_process_left(swarm: &str) {
+    let mut left = Vec::new();
+    for entry in std::fs::read_dir("/proc").expect("/proc").flatten() {
+        if let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) {
+            let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+            let zombie = std::fs::read_to_string(entry.path().join("stat"))
+                .is_ok_and(|s| s.rsplit(')').next().is_some_and(|r| r.trim_start().starts_with('Z')));
+            if cmdline.contains(swarm) && !zombie {
+                left.push(cmdline);
+            }
+        }
+    }
+    assert!(left.is_empty(), "processes of swarm {swarm} left running: {left:?}");
+}
+
+fn positions(v: &serde_json::Value) -> Vec<[f64; 2]> {
+    v["final_positions"]
+        .as_array()
+        .expect("final_positions")
+        .iter()
+        .map(|p| [p[0].as_f64().expect("x"), p[1].as_f64().expect("y")])
+        .collect()
+}
+
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// Checks a sync multi-process summary against the in-process run of the same scenario.
+fn assert_matches_in_process(summary: &serde_json::Value, scenario: &Scenario, transport: &str) {
+    let sim = simulate(scenario, Mode::Sync).expect("in-process run");
+    assert_eq!(summary["transport"], transport);
+    assert_eq!(summary["partial"], false, "{summary}");
+    let got = positions(summary);
+    assert_eq!(got.len(), sim.final_positions.len());
+    for (i, (g, want)) in got.iter().zip(&sim.final_positions).enumerate() {
+        let d = distance(*g, [want.x, want.y]);
+        assert!(d < 0.02, "robot {i}: {g:?}, in-process ({}, {}): {d}", want.x, want.y);
+    }
+    let light = scenario.light.position;
+    let est = &summary["light_estimate_final"];
+    let est = [est[0].as_f64().expect("estimate x"), est[1].as_f64().expect("estimate y")];
+    assert!(distance(est, [light.x, light.y]) < 0.01, "estimate {est:?}, light {light:?}");
+    let converged = summary["converged_at_s"].as_f64().unwrap_or_else(|| panic!("not converged: {summary}"));
+    let want = sim.converged_at_s.expect("in-process converges");
+    assert!((converged - want).abs() < 1.0, "converged at {converged} s, in-process {want} s: {summary}");
+    assert!(summary["messages_sent"].as_u64().expect("messages") > 0);
+    assert!(summary["bytes_sent"].as_u64().expect("bytes") > 0);
+}
+
+fn trace_rows(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("trace.csv")).expect("trace.csv").lines().count() - 1
+}
+
+#[test]
+fn paper_over_iceoryx2_in_sync_matches_the_in_process_run() {
+    let (summary, out) = finish(start("paper", &["--transport", "ipc", "--mode", "sync"]));
+    assert_matches_in_process(&summary, &Scenario::load("paper").expect("paper"), "ipc");
+    // A row per observed pose: rounds 0..=50 of 4 robots.
+    assert_eq!(trace_rows(out.path()), 51 * 4);
+}
+
+#[test]
+fn paper_over_zenoh_in_sync_matches_the_in_process_run() {
+    let (summary, _out) = finish(start("paper", &["--transport", "zenoh", "--mode", "sync"]));
+    assert_matches_in_process(&summary, &Scenario::load("paper").expect("paper"), "zenoh");
+}
+
+#[test]
+fn paper_over_iceoryx2_in_async_heads_for_the_corner() {
+    let (summary, _out) = finish(start("paper", &["--transport", "ipc", "--mode", "async"]));
+    assert_eq!(summary["transport"], "ipc");
+    assert_eq!(summary["mode"], "async");
+    assert_eq!(summary["partial"], false, "{summary}");
+    let got = positions(&summary);
+    for (i, p) in got.iter().enumerate() {
+        assert!(p[0].hypot(p[1]) < 0.25, "robot {i} ended at {p:?}, not near the light at (0, 0)");
+    }
+    let min_pair = summary["min_pair_distance"].as_f64().expect("min pair");
+    assert!(min_pair > 0.01, "robots collapsed: {got:?}");
+}
+
+#[test]
+fn two_concurrent_runs_on_one_host_do_not_mix() {
+    // The second swarm chases a light in the opposite corner: mixing would show.
+    let paper = sim_harness::scenario::PRESETS.iter().find(|(n, _)| *n == "paper").expect("paper").1;
+    let far =
+        paper.replace("position = [0.0, 0.0]", "position = [1.0, 1.0]").replace("name = \"paper\"", "name = \"far\"");
+    let far_scenario = Scenario::from_str(&far).expect("far scenario");
+    assert_eq!(far_scenario.light.position.x, 1.0);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let far_path = dir.path().join("far.toml");
+    std::fs::write(&far_path, &far).expect("write scenario");
+    let a = start("paper", &["--transport", "ipc", "--mode", "sync"]);
+    let b = start(far_path.to_str().expect("path"), &["--transport", "ipc", "--mode", "sync"]);
+    let (sa, _oa) = finish(a);
+    let (sb, _ob) = finish(b);
+    assert_matches_in_process(&sa, &Scenario::load("paper").expect("paper"), "ipc");
+    assert_matches_in_process(&sb, &far_scenario, "ipc");
+}
