@@ -432,3 +432,62 @@ fn four_async_agents_over_iceoryx2_head_for_the_light() {
     drop(bus);
     let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
+
+#[test]
+fn six_agents_reconverge_to_a_cvt_of_five_after_one_is_killed() {
+    use agent::density::{CentroidMethod, Gaussian, cell_target};
+    use agent::geometry::{ConvexPolygon, Point, Site, voronoi_cell};
+
+    let name = unique("p6");
+    let mut bus = ipc_bus(&name);
+    bus.subscribe(TopicKind::Pose { robot_id: 5 }).expect("subscribe");
+    publish_readings(&mut bus, 0);
+    let starts = ["0.2,0.2", "0.8,0.2", "0.2,0.8", "0.8,0.8", "0.5,0.5", "0.5,0.9"];
+    // Real-time rounds of 0.05 s (one body step each), 200 rounds: 10 s of body time.
+    let args = [
+        ipc_args(&name),
+        strings(&["--mode", "sync", "--pacing", "real-time", "--retarget-period-s", "0.05", "--max-rounds", "200"]),
+        strings(&["--max-robots", "6", "--max-sensors", "9", "--start-readings", "9", "--peer-timeout-s", "1.0"]),
+        strings(&["--start-quorum", "6"]),
+    ]
+    .concat();
+    let mut children: Vec<Guard> = starts
+        .iter()
+        .enumerate()
+        .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
+        .collect();
+    play_sensors_until(&mut bus, "robot 5 at round 20", |h| pose_round_seen(h, 5, 20));
+    let mut victim = children.pop().expect("robot 5");
+    victim.0.kill().expect("SIGKILL robot 5");
+    victim.0.wait().expect("reap robot 5"); // a zombie would look alive to iceoryx2
+    let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
+    assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
+    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    for (id, r) in reports.iter().enumerate() {
+        assert_eq!(r["rounds"], 200, "robot {id}: {r}");
+        let dropped = r["dropped"].as_array().expect("dropped");
+        assert!(dropped.iter().any(|d| d["id"] == 5 && d["left"] == false), "robot {id} kept the dead robot: {r}");
+    }
+    // The five survivors sit at a CVT of five: each within 2 cm of the mass centroid of
+    // its own cell among the survivors (the light is at (0, 0), coverage sigma 100). At
+    // the kill their residuals were tenths of a metre.
+    let sites: Vec<Site> = reports
+        .iter()
+        .enumerate()
+        .map(|(id, r)| {
+            let [x, y] = position(r);
+            Site { id: id as u32, position: Point::new(x, y) }
+        })
+        .collect();
+    let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).expect("unit square");
+    let density = Gaussian::new(Point::new(0.0, 0.0), 100.0);
+    for me in &sites {
+        let others: Vec<Site> = sites.iter().filter(|s| s.id != me.id).copied().collect();
+        let cell = voronoi_cell(me, &others, &region);
+        let (target, _) = cell_target(&density, &cell, me.position, CentroidMethod::Exact, None);
+        let residual = (target.point() - me.position).norm();
+        assert!(residual < 0.02, "robot {} is {residual} m from its centroid: {sites:?}", me.id);
+    }
+    drop(bus);
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
