@@ -359,24 +359,14 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
         let light = light_at(snap.t_s);
         let mean = points.iter().map(|p| p.coords).sum::<Vector>() / n as f64;
         tracking_sum += (mean - light.coords).norm();
-        let estimate =
-            cores.first().and_then(|c| c.light_estimate()).map_or(Point::new(f64::NAN, f64::NAN), |e| e.position);
+        let estimate = cores.first().and_then(|c| c.light_estimate()).map(|e| e.position);
         // Sync: the last snapshot is the final state, after the last move (the in-process
         // run has no round record there either).
         if mode == Mode::Async || index < last_index {
             if out.converged_at_s.is_none() && max_residual < scenario.file.convergence_tolerance {
                 out.converged_at_s = Some(snap.t_s);
             }
-            out.rounds.push(RoundRecord {
-                t_s: snap.t_s,
-                cost_h,
-                max_centroid_residual: max_residual,
-                light_x: light.x,
-                light_y: light.y,
-                estimate_x: estimate.x,
-                estimate_y: estimate.y,
-                fallbacks,
-            });
+            out.rounds.push(RoundRecord::at(snap.t_s, cost_h, max_residual, light, estimate, fallbacks));
         }
         if index == last_index {
             out.final_positions = points;

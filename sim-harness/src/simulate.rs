@@ -77,6 +77,31 @@ pub struct RoundRecord {
     pub fallbacks: u32,
 }
 
+impl RoundRecord {
+    /// The record at `t_s`: the swarm's cost and largest residual, the true light, and the
+    /// estimate in use (NaN when there is none yet).
+    pub fn at(
+        t_s: f64,
+        cost_h: f64,
+        max_centroid_residual: f64,
+        light: Point,
+        estimate: Option<Point>,
+        fallbacks: u32,
+    ) -> Self {
+        let e = estimate.unwrap_or(Point::new(f64::NAN, f64::NAN));
+        Self {
+            t_s,
+            cost_h,
+            max_centroid_residual,
+            light_x: light.x,
+            light_y: light.y,
+            estimate_x: e.x,
+            estimate_y: e.y,
+            fallbacks,
+        }
+    }
+}
+
 /// Everything a run produced.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -408,17 +433,7 @@ fn true_swarm_metrics(robots: &[AgentCore], scenario: &Scenario, t: f64, light: 
         max_residual = max_residual.max((target.point() - p).norm());
         fallbacks += u32::from(!matches!(target, CellTarget::Centroid(_)));
     }
-    let e = estimate.unwrap_or(Point::new(f64::NAN, f64::NAN));
-    RoundRecord {
-        t_s: t,
-        cost_h,
-        max_centroid_residual: max_residual,
-        light_x: light.x,
-        light_y: light.y,
-        estimate_x: e.x,
-        estimate_y: e.y,
-        fallbacks,
-    }
+    RoundRecord::at(t, cost_h, max_residual, light, estimate, fallbacks)
 }
 
 /// Every robot broadcasts its pose and retargets against the instant's poses.
@@ -455,18 +470,8 @@ fn retarget_all(robots: &mut [AgentCore], t: f64, light: Point, round: u64, out:
             fallbacks += 1;
         }
     }
-    let estimate =
-        robots.first().and_then(|r| r.light_estimate()).map_or(Point::new(f64::NAN, f64::NAN), |e| e.position);
-    RoundRecord {
-        t_s: t,
-        cost_h,
-        max_centroid_residual: max_residual,
-        light_x: light.x,
-        light_y: light.y,
-        estimate_x: estimate.x,
-        estimate_y: estimate.y,
-        fallbacks,
-    }
+    let estimate = robots.first().and_then(|r| r.light_estimate()).map(|e| e.position);
+    RoundRecord::at(t, cost_h, max_residual, light, estimate, fallbacks)
 }
 
 /// Smallest distance between two robots (R-tree nearest neighbours for large swarms).
