@@ -5,7 +5,7 @@ use serde::Deserialize;
 
 /// How the light moves over time.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
-#[serde(rename_all = "kebab-case", tag = "kind", deny_unknown_fields)]
+#[serde(rename_all = "kebab-case", rename_all_fields = "kebab-case", tag = "kind", deny_unknown_fields)]
 pub enum LightMotion {
     /// It stays where it starts.
     #[default]

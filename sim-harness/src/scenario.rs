@@ -39,8 +39,15 @@ use serde::Deserialize;
 use crate::light::LightMotion;
 
 /// Shipped presets: name and TOML text.
-pub const PRESETS: &[(&str, &str)] =
-    &[("paper", include_str!("../scenarios/paper.toml")), ("swarm-1000", include_str!("../scenarios/swarm-1000.toml"))];
+pub const PRESETS: &[(&str, &str)] = &[
+    ("paper", include_str!("../scenarios/paper.toml")),
+    ("light-middle", include_str!("../scenarios/light-middle.toml")),
+    ("light-edge", include_str!("../scenarios/light-edge.toml")),
+    ("light-corner", include_str!("../scenarios/light-corner.toml")),
+    ("circle", include_str!("../scenarios/circle.toml")),
+    ("swarm-1000", include_str!("../scenarios/swarm-1000.toml")),
+    ("swarm32", include_str!("../scenarios/swarm32.toml")),
+];
 
 /// Why a scenario is unusable. Every variant names the field.
 #[derive(Debug, thiserror::Error)]
@@ -423,6 +430,14 @@ mod tests {
     }
 
     const MINIMAL: &str = "name = \"m\"\nregion = [0.0, 0.0, 1.0, 1.0]\n[light]\nposition = [0.5, 0.5]\n[robots]\ngrid = [1, 1]\n[sensors]\ngrid = [2, 2]\n";
+
+    #[test]
+    fn every_preset_is_valid() {
+        for (name, text) in PRESETS {
+            let s = Scenario::from_str(text).unwrap_or_else(|e| panic!("preset {name}: {e}"));
+            assert_eq!(s.file.name, *name);
+        }
+    }
 
     #[test]
     fn defaults_are_the_papers() {
