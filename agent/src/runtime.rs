@@ -55,28 +55,7 @@ const MIN_BLOCK_S: f64 = 0.000_2;
 /// How long the final drain after the Leave waits for the transport to send, seconds.
 const FINAL_DRAIN_S: f64 = 0.1;
 
-// The one place of the agent that reads clocks (root clippy.toml forbids it elsewhere).
-#[allow(clippy::disallowed_methods)]
-mod clock {
-    use std::time::{Instant, SystemTime, UNIX_EPOCH};
-
-    /// Monotonic seconds since the clock was started.
-    pub struct Monotonic(Instant);
-
-    impl Monotonic {
-        pub fn start() -> Self {
-            Self(Instant::now())
-        }
-        pub fn now_s(&self) -> f64 {
-            self.0.elapsed().as_secs_f64()
-        }
-    }
-
-    /// Wall clock, nanoseconds since the Unix epoch (0 if the clock is before it).
-    pub fn unix_ns() -> u64 {
-        SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
-    }
-}
+use bus_schema::clock;
 
 /// Why a run could not start or went wrong.
 #[derive(Debug, thiserror::Error)]

@@ -288,17 +288,14 @@ impl IpcTransport {
 
     /// Takes every available sample from shared memory: no system call.
     fn take_samples(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
-        let mut n = 0;
+        let before = out.len();
         for (topic, s) in &self.subscribers {
             while let Some(sample) = s.subscriber.receive().map_err(|e| io_err("receive", e))? {
-                let payload = sample.payload().to_vec();
-                self.stats.bytes_received += payload.len() as u64;
-                out.push(ReceivedFrame { topic: topic.clone(), payload });
-                n += 1;
+                out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec() });
             }
         }
-        self.stats.frames_received += n as u64;
-        Ok(n)
+        self.stats.count_received(&out[before..]);
+        Ok(out.len() - before)
     }
 
     /// `receive` with a zero timeout: a poll without system calls when nothing arrived, so
@@ -380,8 +377,7 @@ impl Transport for IpcTransport {
         sample.write_from_slice(frame).send().map_err(|e| io_err("publish", e))?;
         p.notifier.notify().map_err(|e| io_err("publish", e))?;
         p.subscribers_seen = p.pubsub.dynamic_config().number_of_subscribers();
-        self.stats.frames_sent += 1;
-        self.stats.bytes_sent += frame.len() as u64;
+        self.stats.count_sent(frame.len());
         Ok(())
     }
 

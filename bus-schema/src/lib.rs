@@ -8,6 +8,7 @@
 //!
 //! # Layout
 //! - [`message`]: the message structs; their field order is the wire.
+//! - [`clock`]: the monotonic and wall clocks of the runtimes (`timestamp_ns`).
 //! - [`codec`]: `SCHEMA_VERSION`, the envelope and the only `encode`/`decode` pair.
 //! - [`topic`]: swarm name validation and every topic name.
 //! - [`transport`]: the `Transport` trait, its errors and stats, and the typed `Bus`.
@@ -61,6 +62,7 @@
 //! a field, and trailing bytes. `python/subscribe_poses.py` decodes poses this way.
 
 pub mod backend;
+pub mod clock;
 pub mod codec;
 mod inbox;
 #[cfg(feature = "ipc")]

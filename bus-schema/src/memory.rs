@@ -95,8 +95,7 @@ impl Transport for MemoryTransport {
             inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.to_vec() });
         }
         ts.latest.insert(self.id, frame.to_vec());
-        self.stats.frames_sent += 1;
-        self.stats.bytes_sent += frame.len() as u64;
+        self.stats.count_sent(frame.len());
         Ok(())
     }
 
@@ -132,8 +131,7 @@ impl Transport for MemoryTransport {
     fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let before = out.len();
         let n = self.inbox.wait_drain(timeout, out);
-        self.stats.frames_received += n as u64;
-        self.stats.bytes_received += out[before..].iter().map(|f| f.payload.len() as u64).sum::<u64>();
+        self.stats.count_received(&out[before..]);
         Ok(n)
     }
 

@@ -45,6 +45,20 @@ pub struct TransportStats {
     pub frames_overflowed: u64,
 }
 
+impl TransportStats {
+    /// Counts one published frame of `len` bytes.
+    pub fn count_sent(&mut self, len: usize) {
+        self.frames_sent += 1;
+        self.bytes_sent += len as u64;
+    }
+
+    /// Counts frames handed out by `receive`.
+    pub fn count_received(&mut self, frames: &[ReceivedFrame]) {
+        self.frames_received += frames.len() as u64;
+        self.bytes_received += frames.iter().map(|f| f.payload.len() as u64).sum::<u64>();
+    }
+}
+
 /// Why a transport operation failed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum TransportError {

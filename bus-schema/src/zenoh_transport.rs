@@ -272,8 +272,7 @@ impl Transport for ZenohTransport {
             .attachment(attachment(p.id, p.sequence))
             .wait()
             .map_err(|e| io_err("publish", e))?;
-        self.stats.frames_sent += 1;
-        self.stats.bytes_sent += frame.len() as u64;
+        self.stats.count_sent(frame.len());
         Ok(())
     }
 
@@ -328,8 +327,7 @@ impl Transport for ZenohTransport {
     fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let before = out.len();
         let n = self.inbox.wait_drain(timeout, out);
-        self.stats.frames_received += n as u64;
-        self.stats.bytes_received += out[before..].iter().map(|f| f.payload.len() as u64).sum::<u64>();
+        self.stats.count_received(&out[before..]);
         Ok(n)
     }
 

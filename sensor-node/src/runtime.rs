@@ -10,7 +10,7 @@
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use bus_schema::message::Message;
 use bus_schema::topic::TopicKind;
@@ -57,7 +57,7 @@ impl Clock for WallClock {
         self.origin.elapsed().as_secs_f64()
     }
     fn timestamp_ns(&self) -> u64 {
-        SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+        bus_schema::clock::unix_ns()
     }
 }
 

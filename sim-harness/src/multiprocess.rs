@@ -558,27 +558,7 @@ impl Drop for ChildGuard {
     }
 }
 
-// The one place of the harness that reads clocks for multi-process runs: watchdog
-// deadlines, light time in async runs and observer timestamps (never to synchronise).
-#[allow(clippy::disallowed_methods)]
-mod clock {
-    use std::time::{Instant, SystemTime, UNIX_EPOCH};
-
-    pub struct Monotonic(Instant);
-
-    impl Monotonic {
-        pub fn start() -> Self {
-            Self(Instant::now())
-        }
-        pub fn now_s(&self) -> f64 {
-            self.0.elapsed().as_secs_f64()
-        }
-    }
-
-    pub fn unix_ns() -> u128 {
-        SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos())
-    }
-}
+use bus_schema::clock;
 
 /// The `agent` TOML configuration the harness writes for one robot.
 #[derive(Debug, Serialize)]

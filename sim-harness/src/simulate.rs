@@ -232,8 +232,6 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
         .collect::<Result<_, _>>()?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.file.seed);
     let dt = scenario.file.dt_s;
-    let noise_std = scenario.file.sensors.noise_std;
-    let ambient = scenario.file.sensors.ambient;
     let tolerance = scenario.file.convergence_tolerance;
     let mut out = Simulation {
         steps: Vec::with_capacity(robots.len() * (scenario.steps as usize + 1)),
@@ -280,24 +278,11 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
         if mode == Mode::Async {
             network.deliver(t, &mut robots);
             if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
-                for (id, &q) in scenario.sensors.iter().enumerate() {
-                    let noise: f64 = StandardNormal.sample(&mut rng);
-                    let intensity = light.intensity_at(q) * (noise_std * noise).exp() + ambient;
-                    let reading = SensorReading { sensor_id: id as u32, position: q, intensity, sequence: round };
-                    count_frame(
-                        &mut out,
-                        &Message::Reading(ReadingMsg {
-                            sensor_id: id as u32,
-                            position: [q.x, q.y],
-                            intensity,
-                            sequence: round,
-                            timestamp_ns: 0,
-                        }),
-                    );
+                read_sensors(scenario, &light, round, &mut rng, &mut out, |reading, rng| {
                     for to in 0..robots.len() {
-                        network.send(&spec, &mut rng, t, to as u32, InFlight::Reading(reading));
+                        network.send(&spec, rng, t, to as u32, InFlight::Reading(reading));
                     }
-                }
+                });
                 let record = true_swarm_metrics(&robots, scenario, t, light_position);
                 if out.converged_at_s.is_none() && record.max_centroid_residual < tolerance {
                     out.converged_at_s = Some(t);
@@ -319,23 +304,12 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
         }
         if mode == Mode::Sync && step % scenario.steps_per_retarget == 0 && step < scenario.steps {
             // Sensors read the light and broadcast.
-            for (id, &q) in scenario.sensors.iter().enumerate() {
-                let noise: f64 = StandardNormal.sample(&mut rng);
-                let intensity = light.intensity_at(q) * (noise_std * noise).exp() + ambient;
-                let reading = SensorReading { sensor_id: id as u32, position: q, intensity, sequence: round };
-                let frame = Message::Reading(ReadingMsg {
-                    sensor_id: id as u32,
-                    position: [q.x, q.y],
-                    intensity,
-                    sequence: round,
-                    timestamp_ns: 0,
-                });
-                count_frame(&mut out, &frame);
+            read_sensors(scenario, &light, round, &mut rng, &mut out, |reading, _| {
                 for robot in &mut robots {
                     // Refusals (a glitching sensor) are counted by the core.
                     let _ = robot.on_reading(reading);
                 }
-            }
+            });
             let record = retarget_all(&mut robots, t, light_position, round, &mut out);
             if out.converged_at_s.is_none() && record.max_centroid_residual < tolerance {
                 out.converged_at_s = Some(t);
@@ -375,6 +349,35 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
         out.rejections = add_rejections(out.rejections, r.rejections());
     }
     Ok(out)
+}
+
+/// Every sensor reads the light (eq. 5, log-normal noise, ambient light), broadcasts, and
+/// hands its reading to `deliver`.
+fn read_sensors<R: rand::Rng>(
+    scenario: &Scenario,
+    light: &agent::estimation::LightSource,
+    round: u64,
+    rng: &mut R,
+    out: &mut Simulation,
+    mut deliver: impl FnMut(SensorReading, &mut R),
+) {
+    let (noise_std, ambient) = (scenario.file.sensors.noise_std, scenario.file.sensors.ambient);
+    for (id, &q) in scenario.sensors.iter().enumerate() {
+        let noise: f64 = StandardNormal.sample(rng);
+        let intensity = light.intensity_at(q) * (noise_std * noise).exp() + ambient;
+        let sensor_id = id as u32;
+        count_frame(
+            out,
+            &Message::Reading(ReadingMsg {
+                sensor_id,
+                position: [q.x, q.y],
+                intensity,
+                sequence: round,
+                timestamp_ns: 0,
+            }),
+        );
+        deliver(SensorReading { sensor_id, position: q, intensity, sequence: round }, rng);
+    }
 }
 
 fn count_frame(out: &mut Simulation, frame: &Message) {

@@ -19,7 +19,7 @@ use std::io::{BufRead, Write};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use bus_schema::backend::{TransportArgs, TransportKind, open_transport};
@@ -139,7 +139,7 @@ enum Cmd {
 }
 
 fn now_ns() -> u64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
+    bus_schema::clock::unix_ns()
 }
 
 fn open_bus(args: &TransportArgs, node: &str) -> Result<Bus<Box<dyn Transport>>> {
