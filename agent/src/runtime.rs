@@ -2,8 +2,9 @@
 //!
 //! [`run`] drives the same core as the simulator. On start it subscribes to the membership
 //! topic, to the pose topics of robots `0..max-robots` (every possible robot; subscribing
-//! to neighbours only is a later optimisation) and to the reading topics of sensors
-//! `0..max-sensors`, then announces a Join and its round-0 (sync) or sequence-0 (async)
+//! to neighbours only is a later optimisation) and, polled, to the reading topics of
+//! sensors `0..max-sensors` (taken with every receive, they never wake the loop on their
+//! own: [`Bus::subscribe_polled`]), then announces a Join and its round-0 (sync) or sequence-0 (async)
 //! pose. Then:
 //!
 //! - **sync**: the [`SyncBarrier`] decides when round `k+1` starts; the core retargets
@@ -11,9 +12,11 @@
 //!   (`steps_per_retarget` calls of [`AgentCore::step`] with `dt-s`), and the pose stamped
 //!   `Round(k+1)` is published. While waiting the robot re-publishes its pose every quarter
 //!   peer timeout (a heartbeat, so the peers do not drop it, and a second chance for a
-//!   frame published before a peer subscribed). With `real-time` pacing rounds start at
-//!   most once per retarget period of wall time; `as-fast-as-possible` starts the next
-//!   round as soon as the barrier opens. After its last round (`max-rounds`) a robot
+//!   frame published before a peer subscribed). With `real-time` pacing round `k + 2`
+//!   starts one period after the first wall-clock period boundary (a multiple of
+//!   `retarget-period-s` since the Unix epoch, [`next_boundary_s`]) that follows the
+//!   first round-`k` pose sent, or at once if the barrier opens later than that; every robot computes that instant
+//!   from the same poses, so robots sharing a clock start rounds together; `as-fast-as-possible` starts the next round as soon as the barrier opens. After its last round (`max-rounds`) a robot
 //!   lingers, still heartbeating, until every member has published the last round too (or
 //!   left, or been dropped), so no peer is left waiting for its final pose.
 //! - **async**: the [`AsyncSchedule`] decides when to update; the core retargets against
@@ -44,7 +47,7 @@ use crate::config::{AgentParams, Mode, Pacing};
 use crate::core::{AgentBuildError, AgentCore, NeighbourPose, Rejections, SensorReading};
 use crate::geometry::{Point, Vector};
 use crate::membership::{BarrierDecision, DropReason, PoseVerdict, SyncBarrier};
-use crate::schedule::AsyncSchedule;
+use crate::schedule::{AsyncSchedule, next_boundary_s};
 
 /// Longest single block in `receive`, seconds: bounds the reaction time to a shutdown.
 pub const MAX_BLOCK_S: f64 = 0.05;
@@ -88,7 +91,11 @@ pub enum StopReason {
 pub struct RoundTiming {
     /// The round (sync) or sequence number (async) computed.
     pub round: u64,
-    /// When it started (barrier opened / update due and taken), Unix ns.
+    /// Sync: when the barrier first opened for it (every live member's previous-round
+    /// pose held), Unix ns; with `real-time` pacing the round may start later. Async:
+    /// equal to `started_unix_ns`.
+    pub ready_unix_ns: u64,
+    /// When it started (barrier opened and pacing allowed / update due and taken), Unix ns.
     pub started_unix_ns: u64,
     /// When its pose was published, Unix ns.
     pub published_unix_ns: u64,
@@ -325,6 +332,9 @@ impl<T: Transport> Agent<'_, T> {
         let mut heard = Vec::new();
         let mut rounds = 0u64;
         let mut finishing = false;
+        let mut ready_unix_ns = None;
+        // When this robot published the pose of its current round, Unix seconds.
+        let mut own_published_s = f64::INFINITY;
         loop {
             if let Some(reason) = self.stop_reason(deadline_s) {
                 return Ok(reason);
@@ -342,8 +352,9 @@ impl<T: Transport> Agent<'_, T> {
                             );
                             self.stamp = round;
                             self.publish_join()?;
-                            self.publish_pose()?;
+                            own_published_s = self.publish_pose()? as f64 * 1e-9;
                             waiting_since_s = now;
+                            ready_unix_ns = None;
                         }
                     }
                     Heard::Pose(_, Stamp::Sequence(_)) => self.wrong_mode_poses += 1,
@@ -362,15 +373,31 @@ impl<T: Transport> Agent<'_, T> {
                 });
             }
             let mut wake_s = next_heartbeat_s;
+            let may_start = rounds > 0 || self.readings_ready(now);
+            if matches!(decision, BarrierDecision::Proceed { .. }) && may_start && ready_unix_ns.is_none() {
+                ready_unix_ns = Some(clock::unix_ns());
+            }
             match decision {
                 BarrierDecision::Proceed { .. } if finishing => return Ok(StopReason::MaxRounds),
-                BarrierDecision::Proceed { .. } if rounds == 0 && !self.readings_ready(now) => {}
+                // Readings do not wake the loop (polled); the wait is capped at
+                // MAX_BLOCK_S, so they are looked at again by then.
+                BarrierDecision::Proceed { .. } if !may_start => {}
                 BarrierDecision::Proceed { round }
                     if p.pacing == Pacing::AsFastAsPossible || now >= next_round_due_s =>
                 {
                     let started_unix_ns = clock::unix_ns();
+                    let ready_unix_ns = ready_unix_ns.take().unwrap_or(started_unix_ns);
                     let wait_s = now - waiting_since_s;
-                    for pose in barrier.poses_for_next_round() {
+                    let poses = barrier.poses_for_next_round();
+                    // When the first pose of the finished round was sent: the same instant
+                    // for every robot, since they all hold the same poses when it opens.
+                    let finished = barrier.round();
+                    let first_sent_s = poses
+                        .iter()
+                        .filter(|q| q.stamp == finished)
+                        .map(|q| q.sent_at_s)
+                        .fold(own_published_s, f64::min);
+                    for pose in poses {
                         if let Err(e) = self.core.on_neighbour_pose(pose) {
                             tracing::debug!(error = %e, "pose refused");
                         }
@@ -381,15 +408,21 @@ impl<T: Transport> Agent<'_, T> {
                     let published_unix_ns = self.publish_pose()?;
                     let after = self.clock.now_s();
                     tracing::debug!(round, started_unix_ns, published_unix_ns, barrier_wait_s = wait_s, "round");
-                    self.timings.push(RoundTiming { round, started_unix_ns, published_unix_ns, wait_s });
+                    self.timings.push(RoundTiming { round, ready_unix_ns, started_unix_ns, published_unix_ns, wait_s });
                     rounds += 1;
                     waiting_since_s = after;
                     next_heartbeat_s = after + heartbeat_s;
-                    next_round_due_s = if next_round_due_s + p.retarget_period_s > after {
-                        next_round_due_s + p.retarget_period_s
-                    } else {
-                        after + p.retarget_period_s
-                    };
+                    // Round k+1 (this one) was due on the wall clock's first period
+                    // boundary after the first round-k pose was sent, so round k+2 is due
+                    // one period later. Every robot computes the same instant from the same
+                    // poses, so the swarm starts each round together (a robot that paced
+                    // from its own start would keep its own phase, and the barrier would
+                    // wait for the phase spread); a late round does not shift the grid.
+                    own_published_s = published_unix_ns as f64 * 1e-9;
+                    let started_unix_s = started_unix_ns as f64 * 1e-9;
+                    let first_sent_s = if first_sent_s.is_finite() { first_sent_s } else { started_unix_s };
+                    let due_unix_s = next_boundary_s(first_sent_s, p.retarget_period_s) + p.retarget_period_s;
+                    next_round_due_s = now + (due_unix_s - started_unix_s);
                     if p.max_rounds.is_some_and(|m| rounds >= m) {
                         finishing = true;
                     }
@@ -459,6 +492,7 @@ impl<T: Transport> Agent<'_, T> {
                 tracing::debug!(sequence = u.sequence, late_s = u.late_s, "update");
                 self.timings.push(RoundTiming {
                     round: u.sequence,
+                    ready_unix_ns: started_unix_ns,
                     started_unix_ns,
                     published_unix_ns,
                     wait_s: u.late_s,
@@ -507,8 +541,10 @@ pub fn run<T: Transport>(params: &AgentParams, transport: T, shutdown: &AtomicBo
     for robot_id in (0..params.max_robots).filter(|&r| r != id) {
         agent.bus.subscribe(TopicKind::Pose { robot_id })?;
     }
+    // Readings come at the sensors' rate (tens of Hz) and are used once per round: they
+    // are taken with every receive but never wake the loop on their own.
     for sensor_id in 0..params.max_sensors {
-        agent.bus.subscribe(TopicKind::Reading { sensor_id })?;
+        agent.bus.subscribe_polled(TopicKind::Reading { sensor_id })?;
     }
     agent.publish_join()?;
     agent.publish_pose()?;

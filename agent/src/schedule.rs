@@ -17,6 +17,25 @@ use rand::Rng;
 
 use crate::core::NeighbourPose;
 
+/// The first multiple of `period_s` strictly after `t_s` (both on one shared time axis,
+/// e.g. Unix seconds). Sync rounds with `real-time` pacing start on these boundaries, so
+/// robots that share a wall clock (one host, or hosts kept in step by NTP/PTP) start each
+/// round together instead of each at its own phase from its own start; the barrier then
+/// waits for computing and messages, not for the robots' phase spread.
+///
+/// ```
+/// use agent::schedule::next_boundary_s;
+/// assert!((next_boundary_s(10.05, 0.2) - 10.2).abs() < 1e-9);
+/// assert!((next_boundary_s(10.2, 0.2) - 10.4).abs() < 1e-9, "strictly after a boundary");
+/// ```
+#[must_use]
+pub fn next_boundary_s(t_s: f64, period_s: f64) -> f64 {
+    let k = (t_s / period_s).floor() + 1.0;
+    let b = k * period_s;
+    // Rounding may land on `t_s` itself (or just below it) when `t_s` is a boundary.
+    if b <= t_s + period_s * 1e-9 { b + period_s } else { b }
+}
+
 /// Parameters of the async clock.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AsyncParams {
@@ -131,6 +150,18 @@ mod tests {
     use crate::geometry::{Point, Vector};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn boundaries_are_strictly_later_multiples_of_the_period() {
+        for (i, t) in [0.0, 1e-12, 0.1999999, 0.2, 3.7, 1.765e9 + 0.123, 1.765e9 + 0.4].into_iter().enumerate() {
+            let b = next_boundary_s(t, 0.2);
+            assert!(b > t && b - t <= 0.2 + 1e-6, "case {i}: {t} -> {b}");
+            let k = b / 0.2;
+            assert!((k - k.round()).abs() < 1e-6, "case {i}: {b} is a multiple of the period");
+        }
+        // Robots that finish a round at different moments of one period agree on the next start.
+        assert_eq!(next_boundary_s(1.765e9 + 0.201, 0.2), next_boundary_s(1.765e9 + 0.399, 0.2));
+    }
 
     fn params(jitter_s: f64) -> AsyncParams {
         AsyncParams { period_s: 0.2, jitter_s, phase_s: 0.1, max_pose_age_s: Some(0.5) }

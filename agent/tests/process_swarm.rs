@@ -435,9 +435,6 @@ fn four_async_agents_over_iceoryx2_head_for_the_light() {
 
 #[test]
 fn six_agents_reconverge_to_a_cvt_of_five_after_one_is_killed() {
-    use agent::density::{CentroidMethod, Gaussian, cell_target};
-    use agent::geometry::{ConvexPolygon, Point, Site, voronoi_cell};
-
     let name = unique("p6");
     let mut bus = ipc_bus(&name);
     bus.subscribe(TopicKind::Pose { robot_id: 5 }).expect("subscribe");
@@ -468,17 +465,23 @@ fn six_agents_reconverge_to_a_cvt_of_five_after_one_is_killed() {
         let dropped = r["dropped"].as_array().expect("dropped");
         assert!(dropped.iter().any(|d| d["id"] == 5 && d["left"] == false), "robot {id} kept the dead robot: {r}");
     }
-    // The five survivors sit at a CVT of five: each within 2 cm of the mass centroid of
-    // its own cell among the survivors (the light is at (0, 0), coverage sigma 100). At
-    // the kill their residuals were tenths of a metre.
-    let sites: Vec<Site> = reports
-        .iter()
-        .enumerate()
-        .map(|(id, r)| {
-            let [x, y] = position(r);
-            Site { id: id as u32, position: Point::new(x, y) }
-        })
-        .collect();
+    // The five survivors sit at a CVT of five (at the kill their residuals were tenths of
+    // a metre).
+    let positions: Vec<[f64; 2]> = reports.iter().map(position).collect();
+    assert_cvt(&positions);
+    drop(bus);
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
+
+/// Asserts that robots at `positions` (ids in order) sit at a CVT of the paper's light:
+/// each within 2 cm of the mass centroid of its own Voronoi cell among them (light at
+/// (0, 0), coverage sigma 100, unit square).
+fn assert_cvt(positions: &[[f64; 2]]) {
+    use agent::density::{CentroidMethod, Gaussian, cell_target};
+    use agent::geometry::{ConvexPolygon, Point, Site, voronoi_cell};
+
+    let sites: Vec<Site> =
+        positions.iter().enumerate().map(|(id, &[x, y])| Site { id: id as u32, position: Point::new(x, y) }).collect();
     let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).expect("unit square");
     let density = Gaussian::new(Point::new(0.0, 0.0), 100.0);
     for me in &sites {
@@ -488,6 +491,62 @@ fn six_agents_reconverge_to_a_cvt_of_five_after_one_is_killed() {
         let residual = (target.point() - me.position).norm();
         assert!(residual < 0.02, "robot {} is {residual} m from its centroid: {sites:?}", me.id);
     }
+}
+
+#[test]
+fn a_robot_started_mid_run_joins_and_the_swarm_reconverges_to_a_cvt_of_five() {
+    const LAST: u64 = 200;
+    let name = unique("pjr");
+    let mut bus = ipc_bus(&name);
+    for robot_id in 0..5 {
+        bus.subscribe(TopicKind::Pose { robot_id }).expect("subscribe");
+    }
+    publish_readings(&mut bus, 0);
+    // Real-time rounds of 0.05 s (one body step each): four robots for 200 rounds.
+    let args = [
+        ipc_args(&name),
+        strings(&["--mode", "sync", "--pacing", "real-time", "--retarget-period-s", "0.05"]),
+        strings(&["--max-robots", "5", "--max-sensors", "9", "--start-readings", "9", "--peer-timeout-s", "1.0"]),
+    ]
+    .concat();
+    let four = [args.clone(), strings(&["--start-quorum", "4", "--max-rounds", &LAST.to_string()])].concat();
+    let starts = ["0.2,0.2", "0.8,0.2", "0.2,0.8", "0.8,0.8"];
+    let mut children: Vec<Guard> = starts
+        .iter()
+        .enumerate()
+        .map(|(id, start)| spawn_agent(&[four.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
+        .collect();
+    play_sensors_until(&mut bus, "robot 0 at round 20", |h| pose_round_seen(h, 0, 20));
+    // The joiner runs past the others' last round; it is stopped once round 200 is seen.
+    let joiner =
+        [args, strings(&["--start-quorum", "5", "--max-rounds", "1000", "--id", "4", "--start", "0.5,0.6"])].concat();
+    children.push(spawn_agent(&joiner));
+    let last_round = |h: &[Received], robot: u32| {
+        h.iter().rev().find_map(|r| match r.message {
+            Message::Pose(p) if p.robot_id == robot && p.stamp.value() == LAST => Some(p.position),
+            _ => None,
+        })
+    };
+    let heard = play_sensors_until(&mut bus, "round 200 of all five", |h| (0..5).all(|r| last_round(h, r).is_some()));
+    let positions: Vec<[f64; 2]> = (0..5).map(|r| last_round(&heard, r).expect("seen")).collect();
+    let mut joiner = children.pop().expect("joiner");
+    let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
+    assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
+    for (id, child) in children.iter_mut().enumerate() {
+        let r = final_report(child);
+        assert_eq!(r["rounds"], LAST, "robot {id}: {r}");
+        let dropped = r["dropped"].as_array().expect("dropped");
+        assert!(dropped.iter().all(|d| d["id"] != 4), "robot {id} dropped the joiner: {r}");
+    }
+    let killed = Command::new("kill").args(["-TERM", &joiner.0.id().to_string()]).status().expect("kill");
+    assert!(killed.success());
+    let report = final_report(&mut joiner);
+    let status = joiner.0.wait().expect("joiner exits");
+    assert!(status.success(), "joiner: {status:?}");
+    let entered = report["timings"][0]["round"].as_u64().expect("first round");
+    assert!(entered > 20, "the joiner entered at round {entered}, the swarm was past 20: {report}");
+    // A CVT of five at round 200, not of four: the joiner's cell counts.
+    assert_cvt(&positions);
     drop(bus);
     let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }

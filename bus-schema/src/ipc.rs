@@ -1,16 +1,22 @@
 //! iceoryx2 backend (feature `ipc`): shared memory between processes on one host.
 //!
-//! Each topic is one `[u8]` publish-subscribe service plus an event service of the same
-//! name; a publisher notifies after every send and [`IpcTransport::receive`] blocks in
-//! `ppoll(2)` on the listener sockets of its subscribed topics, so nothing spins. A zero
-//! timeout polls shared memory only (no system call unless samples arrived since the last
-//! poll), which is what a busy-waiting latency benchmark needs.
+//! Each topic is one `[u8]` publish-subscribe service. Wake-ups go through one event
+//! service per **topic family** (the topic's parent path: `cvt/<swarm>/pose` for every
+//! robot's pose, `cvt/<swarm>/reading` for every sensor, `cvt/<swarm>` for the light and
+//! membership), see [`wake_family`]. A publisher notifies its family with the topic's own
+//! event id ([`wake_event_id`]) after every send, and [`IpcTransport::receive`] blocks in
+//! `ppoll(2)` on one listener socket per family, then takes samples only from the topics
+//! whose ids fired. An agent that hears 32 robots and 9 sensors so polls 3 sockets instead
+//! of 42 and reads only the subscriptions with traffic. A zero timeout polls shared memory
+//! only (no system call unless samples arrived since the last poll), which is what a
+//! busy-waiting latency benchmark needs.
 //!
 //! Sizing: the **creator of a service fixes its QoS**, and an opener that explicitly asks
 //! for more fails. Every process of a swarm must therefore use the same [`IpcConfig`]
 //! (same `swarm_size`, `buffer_depth`, `max_frame_len`). Ports per service are
 //! `swarm_size + IPC_SPARE_PORTS`, so `swarm_size` counts every process on the bus
-//! (robots, sensors, observers). Payloads use `AllocationStrategy::Static` with
+//! (robots, sensors, observers), except the publishers of a topic owned by one robot or
+//! sensor ([`owned_by_one`]): `1 + IPC_SPARE_PORTS`. Payloads use `AllocationStrategy::Static` with
 //! `initial_max_slice_len = max_frame_len`: dynamic reallocation multiplies the shared
 //! memory footprint (about 20x at 50 robots, see BUS_NOTES).
 //!
@@ -45,6 +51,12 @@ const BACKEND: &str = "iceoryx2";
 /// Ports (publishers, subscribers, nodes) each service allows beyond `swarm_size`, for
 /// observers, probes and a restarting process whose old port is not yet cleaned up.
 pub const IPC_SPARE_PORTS: usize = 8;
+
+/// Subscriptions up to which a zero-timeout `receive` looks at every one in shared memory
+/// instead of asking the kernel which fired. A look walks every publisher slot of the
+/// service; in a `perf` profile of 32 agents with 41 subscriptions each, looking at all of
+/// them after every round was the agents' largest single cost.
+pub const SCAN_SUBSCRIPTIONS: usize = 4;
 
 /// Settings of the iceoryx2 backend. Must be identical in every process of a swarm.
 ///
@@ -84,6 +96,12 @@ impl IpcConfig {
     fn ports(&self) -> usize {
         self.swarm_size + IPC_SPARE_PORTS
     }
+
+    /// Largest wake event id: one per port, so the robot and sensor ids of a swarm of
+    /// this size map to distinct ids.
+    fn max_event_id(&self) -> usize {
+        self.ports()
+    }
 }
 
 impl Default for IpcConfig {
@@ -95,25 +113,96 @@ impl Default for IpcConfig {
 struct IpcPublisher {
     pubsub: PubSubFactory<ipc::Service, [u8], ()>,
     publisher: Publisher<ipc::Service, [u8], ()>,
-    notifier: Notifier<ipc::Service>,
+    /// Index into `IpcTransport::families`.
+    family: usize,
+    event_id: EventId,
     subscribers_seen: usize,
 }
 
 struct IpcSubscriber {
     subscriber: Subscriber<ipc::Service, [u8], ()>,
-    listener: Listener<ipc::Service>,
+    /// Index into `IpcTransport::families`.
+    family: usize,
+    event_id: usize,
+    /// Subscribed with `subscribe_polled`: no listener wakes for it; every `receive`
+    /// looks at it.
+    polled: bool,
 }
 
-/// iceoryx2 endpoint: one node, publishers and subscribers per topic. Not `Send`
-/// (iceoryx2 `ipc` ports are single-threaded): create it on the thread that uses it.
+/// One topic family's event service: the notifier this process wakes it with (when it
+/// publishes a topic of the family) and the listener it wakes on (when it subscribes).
+struct WakeFamily {
+    name: String,
+    notifier: Option<Notifier<ipc::Service>>,
+    listener: Option<Listener<ipc::Service>>,
+}
+
+/// The event service that wakes subscribers of `topic`: its parent path
+/// (`cvt/lab/pose/7` -> `cvt/lab/pose`). Topics of one family share one listener socket
+/// per process.
+#[must_use]
+pub fn wake_family(topic: &Topic) -> &str {
+    let name = topic.as_str();
+    name.rsplit_once('/').map_or(name, |(parent, _)| parent)
+}
+
+/// Whether `topic` belongs to one robot or sensor (its last path segment is that id, as in
+/// `cvt/lab/pose/7`): it has one publisher by design, so its service allows
+/// `1 + IPC_SPARE_PORTS` publishers instead of one per process. Every receive walks all
+/// publisher slots of a service, so this keeps a subscriber's look at a topic short.
+#[must_use]
+pub fn owned_by_one(topic: &Topic) -> bool {
+    topic.as_str().rsplit_once('/').is_some_and(|(_, last)| last.parse::<u64>().is_ok())
+}
+
+/// The event id `topic` is notified with in its family, in `0..=max`: the last path
+/// segment when it is a number (robot and sensor ids, so ids below `max + 1` never share
+/// one), else an FNV-1a hash of the name. Two topics on one id only cost the listener a
+/// look at both.
+#[must_use]
+pub fn wake_event_id(topic: &Topic, max: usize) -> usize {
+    let name = topic.as_str();
+    let modulus = max as u64 + 1;
+    let last = name.rsplit_once('/').map_or(name, |(_, last)| last);
+    let v = last.parse::<u64>().unwrap_or_else(|_| {
+        name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+    });
+    // `v % modulus <= max`, which is a usize.
+    (v % modulus) as usize
+}
+
+/// Reads every notification off `listener`, calling `fired` with each event id, until a
+/// `try_wait` finds none.
+///
+/// One `try_wait` is not enough. iceoryx2 0.10's listener resets its "notified" flag,
+/// then empties the socket, then drains the id bits; a notifier that sets its bit and the
+/// flag between the first two steps has its datagram swallowed, and every later notifier
+/// sees the flag set and sends no datagram, so the socket stays silent while ids pile up:
+/// the process goes deaf to that family (seen: an agent of a 32-robot swarm heard no pose
+/// for two seconds and dropped every peer). The bit of such a notifier is drained in the
+/// same call, so a call that drains nothing proves no notifier slipped in, and the next
+/// notification comes with a datagram.
+fn take_notifications(listener: &Listener<ipc::Service>, mut fired: impl FnMut(usize)) -> Result<(), TransportError> {
+    while listener.try_wait(|a| fired(a.id.as_value())).map_err(|e| io_err("receive", e))? > 0 {}
+    Ok(())
+}
+
+/// iceoryx2 endpoint: one node, publishers and subscribers per topic, one event service
+/// per topic family. Not `Send` (iceoryx2 `ipc` ports are single-threaded): create it on
+/// the thread that uses it.
 pub struct IpcTransport {
     config: IpcConfig,
     iox_config: iceoryx2::config::Config,
     node: Node<ipc::Service>,
     publishers: HashMap<Topic, IpcPublisher>,
     subscribers: BTreeMap<Topic, IpcSubscriber>,
+    /// Every family this process has touched, in first-use order (never shrinks).
+    families: Vec<WakeFamily>,
+    /// The subscribed topics of each `(family, event id)`: what a fired id is drained from.
+    by_event: HashMap<(usize, usize), Vec<Topic>>,
     /// A zero-timeout `receive` took samples without reading their notifications off the
-    /// listener sockets; the next zero-timeout `receive` reads them first.
+    /// listener sockets; the next zero-timeout `receive` reads them first, so the sockets
+    /// of a caller that only ever polls do not fill up.
     notifications_pending: bool,
     stats: TransportStats,
 }
@@ -206,6 +295,8 @@ impl IpcTransport {
             node,
             publishers: HashMap::new(),
             subscribers: BTreeMap::new(),
+            families: Vec::new(),
+            by_event: HashMap::new(),
             notifications_pending: false,
             stats: TransportStats::default(),
         })
@@ -227,10 +318,11 @@ impl IpcTransport {
 
     fn open_pubsub(&self, topic: &Topic) -> Result<PubSubFactory<ipc::Service, [u8], ()>, TransportError> {
         let n = self.config.ports();
+        let publishers = if owned_by_one(topic) { 1 + IPC_SPARE_PORTS } else { n };
         self.node
             .service_builder(&Self::service_name(topic)?)
             .publish_subscribe::<[u8]>()
-            .max_publishers(n)
+            .max_publishers(publishers)
             .max_subscribers(n)
             .max_nodes(n)
             .subscriber_max_buffer_size(self.config.buffer_depth)
@@ -243,47 +335,122 @@ impl IpcTransport {
 
     fn open_event(
         &self,
-        topic: &Topic,
+        family: &str,
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, TransportError> {
         let n = self.config.ports();
+        let fail = |e: &dyn std::fmt::Debug| TransportError::Open {
+            backend: BACKEND,
+            topic: format!("{family} (wake-up events)"),
+            reason: format!("{e:?}"),
+        };
         self.node
-            .service_builder(&Self::service_name(topic)?)
+            .service_builder(&ServiceName::new(family).map_err(|e| fail(&e))?)
             .event()
             .max_notifiers(n)
             .max_listeners(n)
             .max_nodes(n)
+            .event_id_max_value(self.config.max_event_id())
             .open_or_create()
-            .map_err(|e| open_err(topic, e))
+            .map_err(|e| fail(&e))
+    }
+
+    /// The index of `family` in `families`, added if new.
+    fn family_index(&mut self, family: &str) -> usize {
+        if let Some(i) = self.families.iter().position(|f| f.name == family) {
+            return i;
+        }
+        self.families.push(WakeFamily { name: family.to_owned(), notifier: None, listener: None });
+        self.families.len() - 1
+    }
+
+    fn notify(&self, family: usize, id: EventId) -> Result<(), TransportError> {
+        match self.families.get(family).and_then(|f| f.notifier.as_ref()) {
+            Some(n) => n.notify_with_custom_event_id(id).map(|_| ()).map_err(|e| io_err("notify", e)),
+            None => Ok(()),
+        }
     }
 
     /// Lets every publisher connect to new subscribers (delivering history) and wakes them.
     fn update_publishers(&mut self) -> Result<(), TransportError> {
+        let mut wake = Vec::new();
         for p in self.publishers.values_mut() {
             p.publisher.update_connections().map_err(|e| io_err("update_connections", e))?;
             let now = p.pubsub.dynamic_config().number_of_subscribers();
             if now > p.subscribers_seen {
-                p.notifier.notify().map_err(|e| io_err("notify", e))?;
+                wake.push((p.family, p.event_id));
             }
             p.subscribers_seen = now;
         }
-        Ok(())
-    }
-
-    /// Reads pending notifications off the listener sockets (one non-blocking `recvfrom`
-    /// each), then takes every available sample. Notifications first: a sample that lands
-    /// after its notification was read is still taken by this drain, so a following
-    /// `ppoll` never sleeps on a sample already queued.
-    fn drain(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
-        self.clear_notifications()?;
-        self.take_samples(out)
-    }
-
-    fn clear_notifications(&mut self) -> Result<(), TransportError> {
-        for s in self.subscribers.values() {
-            s.listener.try_wait(|_| {}).map_err(|e| io_err("receive", e))?;
+        for (family, id) in wake {
+            self.notify(family, id)?;
         }
-        self.notifications_pending = false;
         Ok(())
+    }
+
+    /// Subscribes to `topic`; a woken (not `polled`) subscription also gets its family's
+    /// listener. A topic subscribed both ways is woken.
+    fn subscribe_as(&mut self, topic: &Topic, polled: bool) -> Result<(), TransportError> {
+        let family = self.family_index(wake_family(topic));
+        let event_id = wake_event_id(topic, self.config.max_event_id());
+        if !polled && self.families[family].listener.is_none() {
+            let listener =
+                self.open_event(wake_family(topic))?.listener_builder().create().map_err(|e| open_err(topic, e))?;
+            self.families[family].listener = Some(listener);
+        }
+        if let Some(s) = self.subscribers.get_mut(topic) {
+            if s.polled && !polled {
+                s.polled = false;
+                self.by_event.entry((family, event_id)).or_default().push(topic.clone());
+            }
+            return Ok(());
+        }
+        let subscriber = self
+            .open_pubsub(topic)?
+            .subscriber_builder()
+            .buffer_size(self.config.buffer_depth)
+            .history_request(1)
+            .create()
+            .map_err(|e| open_err(topic, e))?;
+        self.subscribers.insert(topic.clone(), IpcSubscriber { subscriber, family, event_id, polled });
+        if !polled {
+            self.by_event.entry((family, event_id)).or_default().push(topic.clone());
+        }
+        Ok(())
+    }
+
+    /// Listener sockets in family order (the order of `ready` in [`Self::wait_for_events`]).
+    fn listeners(&self) -> impl Iterator<Item = (usize, &Listener<ipc::Service>)> {
+        self.families.iter().enumerate().filter_map(|(i, f)| f.listener.as_ref().map(|l| (i, l)))
+    }
+
+    /// Reads the notifications of the families `ready` marks (one non-blocking `recvfrom`
+    /// each, which collects the ids that fired), then takes every available sample of the
+    /// topics with those ids. Notifications first: a sample that lands after its
+    /// notification was read is still taken by this drain (its own notification then wakes
+    /// a later `ppoll` for nothing), so a following `ppoll` never sleeps on a sample
+    /// already queued. Topics whose id did not fire are not touched; polled topics are
+    /// always looked at.
+    fn drain_ready(&mut self, ready: &[bool], out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        let mut fired: Vec<(usize, usize)> = Vec::new();
+        for ((family, listener), _) in self.listeners().zip(ready).filter(|(_, r)| **r) {
+            take_notifications(listener, |id| fired.push((family, id)))?;
+        }
+        fired.sort_unstable();
+        fired.dedup();
+        let before = out.len();
+        for topic in fired.iter().filter_map(|key| self.by_event.get(key)).flatten() {
+            let Some(s) = self.subscribers.get(topic) else { continue };
+            while let Some(sample) = s.subscriber.receive().map_err(|e| io_err("receive", e))? {
+                out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec() });
+            }
+        }
+        for (topic, s) in self.subscribers.iter().filter(|(_, s)| s.polled) {
+            while let Some(sample) = s.subscriber.receive().map_err(|e| io_err("receive", e))? {
+                out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec() });
+            }
+        }
+        self.stats.count_received(&out[before..]);
+        Ok(out.len() - before)
     }
 
     /// Takes every available sample from shared memory: no system call.
@@ -298,35 +465,46 @@ impl IpcTransport {
         Ok(out.len() - before)
     }
 
-    /// `receive` with a zero timeout: a poll without system calls when nothing arrived, so
-    /// a caller spinning on it (a latency benchmark) sees the transport's own latency.
-    /// Notifications of the samples it takes stay on the sockets until the next zero-timeout
-    /// call (off the path of the sample that follows) or the next blocking one, which reads
-    /// them before it looks at the samples. Publishers' connections are updated as in
-    /// every `receive` (no system call when the set of subscribers is unchanged).
+    /// `receive` with a zero timeout. With at most [`SCAN_SUBSCRIPTIONS`] subscriptions it
+    /// looks at their shared memory directly: no system call when nothing arrived, so a
+    /// caller spinning on it (a latency benchmark) sees the transport's own latency.
+    /// Notifications of the samples it takes stay on the sockets until the next
+    /// zero-timeout call (off the path of the sample that follows) or the next blocking
+    /// one, which finds them readable with its first, zero-timeout `ppoll`. With more
+    /// subscriptions one `ppoll` that does not block and a drain of the families that
+    /// fired cost less than looking at every subscription. Publishers' connections are
+    /// updated as in every `receive` (no system call when the set of subscribers is
+    /// unchanged).
     fn poll_now(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         self.update_publishers()?;
+        if self.subscribers.len() > SCAN_SUBSCRIPTIONS {
+            let mut ready = Vec::with_capacity(self.families.len());
+            self.wait_for_events(Duration::ZERO, &mut ready)?;
+            return self.drain_ready(&ready, out);
+        }
         if self.notifications_pending {
-            self.clear_notifications()?;
+            for (_, listener) in self.listeners() {
+                take_notifications(listener, |_| {})?;
+            }
+            self.notifications_pending = false;
         }
         let n = self.take_samples(out)?;
-        if n > 0 {
-            self.notifications_pending = true;
-        }
+        self.notifications_pending = n > 0;
         Ok(n)
     }
 
-    /// Blocks in `ppoll(2)` on the listeners' sockets until one is readable or `timeout`
-    /// passes. (An iceoryx2 WaitSet does the same with epoll, but its guards borrow the
-    /// listeners, so it would have to be rebuilt on every call: one `poll` is cheaper.)
-    fn wait_for_events(&self, timeout: Duration) -> Result<(), TransportError> {
+    /// Blocks in `ppoll(2)` on the families' listener sockets until one is readable or
+    /// `timeout` passes (a zero `timeout` only looks), and marks in `ready` which ones are,
+    /// in family order. (An iceoryx2 WaitSet does the same with epoll, but its guards
+    /// borrow the listeners, so it would have to be rebuilt on every call: one `ppoll` is
+    /// cheaper.)
+    fn wait_for_events(&self, timeout: Duration, ready: &mut Vec<bool>) -> Result<(), TransportError> {
         let mut fds: Vec<libc::pollfd> = self
-            .subscribers
-            .values()
-            .map(|s| libc::pollfd {
+            .listeners()
+            .map(|(_, listener)| libc::pollfd {
                 // SAFETY: the descriptor is only used by the `ppoll` below, while its
-                // owner `s.listener` is alive and borrowed; it is never stored or closed.
-                fd: unsafe { s.listener.file_descriptor().native_handle() },
+                // owner `listener` is alive and borrowed; it is never stored or closed.
+                fd: unsafe { listener.file_descriptor().native_handle() },
                 events: libc::POLLIN,
                 revents: 0,
             })
@@ -338,12 +516,16 @@ impl IpcTransport {
         // SAFETY: `fds` points to `fds.len()` initialised pollfd entries, `ts` is a valid
         // timespec, and a null signal mask keeps the current one.
         let rc = unsafe { libc::ppoll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, &ts, std::ptr::null()) };
+        ready.clear();
         if rc < 0 {
             let e = std::io::Error::last_os_error();
             if e.kind() != std::io::ErrorKind::Interrupted {
                 return Err(io_err("receive", e));
             }
+            ready.resize(fds.len(), false);
+            return Ok(());
         }
+        ready.extend(fds.iter().map(|f| f.revents != 0));
         Ok(())
     }
 }
@@ -353,8 +535,8 @@ impl Transport for IpcTransport {
         if self.publishers.contains_key(topic) {
             return Ok(());
         }
+        let family = self.family_index(wake_family(topic));
         let pubsub = self.open_pubsub(topic)?;
-        let event = self.open_event(topic)?;
         let publisher = pubsub
             .publisher_builder()
             .initial_max_slice_len(self.config.max_frame_len)
@@ -362,8 +544,14 @@ impl Transport for IpcTransport {
             .max_loaned_samples(1)
             .create()
             .map_err(|e| open_err(topic, e))?;
-        let notifier = event.notifier_builder().create().map_err(|e| open_err(topic, e))?;
-        self.publishers.insert(topic.clone(), IpcPublisher { pubsub, publisher, notifier, subscribers_seen: 0 });
+        if self.families[family].notifier.is_none() {
+            let notifier =
+                self.open_event(wake_family(topic))?.notifier_builder().create().map_err(|e| open_err(topic, e))?;
+            self.families[family].notifier = Some(notifier);
+        }
+        let event_id = EventId::new(wake_event_id(topic, self.config.max_event_id()));
+        self.publishers
+            .insert(topic.clone(), IpcPublisher { pubsub, publisher, family, event_id, subscribers_seen: 0 });
         Ok(())
     }
 
@@ -375,31 +563,29 @@ impl Transport for IpcTransport {
             self.publishers.get_mut(topic).ok_or_else(|| TransportError::NotAdvertised { topic: topic.to_string() })?;
         let sample = p.publisher.loan_slice_uninit(frame.len()).map_err(|e| io_err("publish", e))?;
         sample.write_from_slice(frame).send().map_err(|e| io_err("publish", e))?;
-        p.notifier.notify().map_err(|e| io_err("publish", e))?;
         p.subscribers_seen = p.pubsub.dynamic_config().number_of_subscribers();
+        let (family, id) = (p.family, p.event_id);
+        self.notify(family, id)?;
         self.stats.count_sent(frame.len());
         Ok(())
     }
 
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
-        if self.subscribers.contains_key(topic) {
-            return Ok(());
-        }
-        let pubsub = self.open_pubsub(topic)?;
-        let event = self.open_event(topic)?;
-        let subscriber = pubsub
-            .subscriber_builder()
-            .buffer_size(self.config.buffer_depth)
-            .history_request(1)
-            .create()
-            .map_err(|e| open_err(topic, e))?;
-        let listener = event.listener_builder().create().map_err(|e| open_err(topic, e))?;
-        self.subscribers.insert(topic.clone(), IpcSubscriber { subscriber, listener });
-        Ok(())
+        self.subscribe_as(topic, false)
+    }
+
+    fn subscribe_polled(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        self.subscribe_as(topic, true)
     }
 
     fn unsubscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
-        self.subscribers.remove(topic);
+        let Some(s) = self.subscribers.remove(topic) else { return Ok(()) };
+        if let Some(topics) = self.by_event.get_mut(&(s.family, s.event_id)) {
+            topics.retain(|t| t != topic);
+        }
+        if !self.subscribers.values().any(|o| o.family == s.family && !o.polled) {
+            self.families[s.family].listener = None;
+        }
         Ok(())
     }
 
@@ -417,22 +603,32 @@ impl Transport for IpcTransport {
         }
         let deadline = Instant::now().checked_add(timeout);
         self.update_publishers()?;
-        let mut n = self.drain(out)?;
-        while n == 0 {
+        if self.listeners().next().is_none() {
+            // Nothing can wake this endpoint: only polled topics (or none) are subscribed.
+            let n = self.drain_ready(&[], out)?;
+            if n > 0 {
+                return Ok(n);
+            }
+            std::thread::sleep(timeout);
+            return self.drain_ready(&[], out);
+        }
+        // First look without blocking (what is already there), then block until a
+        // listener fires or the deadline passes.
+        let mut left = Duration::ZERO;
+        let mut ready = Vec::with_capacity(self.families.len());
+        loop {
+            self.wait_for_events(left, &mut ready)?;
+            let n = self.drain_ready(&ready, out)?;
+            if n > 0 {
+                return Ok(n);
+            }
             let now = Instant::now();
-            let left = match deadline {
+            left = match deadline {
                 Some(d) if d > now => d - now,
-                Some(_) => break,
+                Some(_) => return Ok(0),
                 None => Duration::from_secs(3600),
             };
-            if self.subscribers.is_empty() {
-                std::thread::sleep(left);
-                break;
-            }
-            self.wait_for_events(left)?;
-            n = self.drain(out)?;
         }
-        Ok(n)
     }
 
     fn stats(&self) -> TransportStats {
@@ -452,6 +648,25 @@ mod tests {
         assert_eq!(c.buffer_depth, 4);
         assert_eq!(c.max_frame_len, MAX_FRAME_LEN);
         assert!(serde_json::from_str::<IpcConfig>(r#"{"swarm_size": 1}"#).is_err(), "unknown key refused");
+    }
+
+    #[test]
+    fn topics_wake_their_family_with_their_own_id() {
+        let swarm = crate::topic::SwarmName::new("lab").unwrap();
+        let max = IpcConfig::new(32).max_event_id();
+        assert_eq!(wake_family(&Topic::pose(&swarm, 7)), "cvt/lab/pose");
+        assert_eq!(wake_family(&Topic::reading(&swarm, 7)), "cvt/lab/reading");
+        assert_eq!(wake_family(&Topic::light(&swarm)), "cvt/lab");
+        assert_eq!(wake_family(&Topic::membership(&swarm)), "cvt/lab");
+        let ids: std::collections::BTreeSet<usize> =
+            (0..40).map(|r| wake_event_id(&Topic::pose(&swarm, r), max)).collect();
+        assert_eq!(ids.len(), 40, "every robot of a 32-process swarm (plus spares) has an id of its own");
+        assert_eq!(wake_event_id(&Topic::pose(&swarm, 41), max), 0, "ids wrap past the largest");
+        assert!(owned_by_one(&Topic::pose(&swarm, 3)) && owned_by_one(&Topic::reading(&swarm, 0)));
+        assert!(!owned_by_one(&Topic::membership(&swarm)) && !owned_by_one(&Topic::light(&swarm)));
+        for t in [Topic::light(&swarm), Topic::membership(&swarm)] {
+            assert!(wake_event_id(&t, max) <= max);
+        }
     }
 
     #[test]

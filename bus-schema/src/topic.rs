@@ -110,10 +110,11 @@ pub enum TopicKind {
     Membership,
 }
 
-/// An exact topic name (no wildcards), built only by the constructors here.
+/// An exact topic name (no wildcards), built only by the constructors here. Cloning is a
+/// reference-count increment (every received frame carries its topic).
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Topic {
-    name: String,
+    name: std::sync::Arc<str>,
 }
 
 impl Topic {
@@ -134,7 +135,7 @@ impl Topic {
             TopicKind::Light => format!("{TOPIC_ROOT}/{s}/light"),
             TopicKind::Membership => format!("{TOPIC_ROOT}/{s}/membership"),
         };
-        Topic { name }
+        Topic { name: name.into() }
     }
 
     /// `cvt/<swarm>/pose/<robot_id>`.
@@ -180,7 +181,7 @@ impl Topic {
     /// [`SwarmNameParseError`] if `node` is not a valid name (same rules as a swarm name).
     pub fn alive(swarm: &SwarmName, node: &str) -> Result<Self, SwarmNameParseError> {
         let node = SwarmName::new(node)?;
-        Ok(Topic { name: format!("{TOPIC_ROOT}/{swarm}/alive/{node}") })
+        Ok(Topic { name: format!("{TOPIC_ROOT}/{swarm}/alive/{node}").into() })
     }
 
     /// The full name, e.g. `cvt/lab/pose/3`.

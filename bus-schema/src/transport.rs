@@ -129,6 +129,19 @@ pub trait Transport {
     /// [`TransportError::Open`] if the backend refuses the port.
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError>;
 
+    /// Like [`Transport::subscribe`], but frames of `topic` do not end a blocking
+    /// [`Transport::receive`]: every `receive` call returns those that arrived, while it
+    /// waits for the other topics or its timeout. For a high-rate topic a process consumes
+    /// at its own pace, e.g. 50 Hz readings heard by a 5 Hz control round, which would
+    /// otherwise wake every robot 50 times a second per sensor. A backend without the
+    /// distinction treats it as `subscribe` (the default).
+    ///
+    /// # Errors
+    /// As [`Transport::subscribe`].
+    fn subscribe_polled(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        self.subscribe(topic)
+    }
+
     /// Stops receiving `topic`; frames of it already buffered may still be returned.
     /// Unsubscribing a topic never subscribed is a no-op.
     ///
@@ -165,6 +178,9 @@ impl<T: Transport + ?Sized> Transport for Box<T> {
     }
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
         (**self).subscribe(topic)
+    }
+    fn subscribe_polled(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        (**self).subscribe_polled(topic)
     }
     fn unsubscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
         (**self).unsubscribe(topic)
@@ -294,6 +310,16 @@ impl<T: Transport> Bus<T> {
     pub fn subscribe(&mut self, kind: TopicKind) -> Result<Topic, TransportError> {
         let topic = self.topic(kind);
         self.transport.subscribe(&topic)?;
+        Ok(topic)
+    }
+
+    /// Starts receiving `kind` without being woken by it ([`Transport::subscribe_polled`]).
+    ///
+    /// # Errors
+    /// See [`Transport::subscribe`].
+    pub fn subscribe_polled(&mut self, kind: TopicKind) -> Result<Topic, TransportError> {
+        let topic = self.topic(kind);
+        self.transport.subscribe_polled(&topic)?;
         Ok(topic)
     }
 

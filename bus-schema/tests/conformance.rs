@@ -232,6 +232,64 @@ pub fn zero_timeout_polls_and_blocking_receive_still_wakes<B: Backend>(mut b: B)
     assert_eq!(s.receive(Duration::from_millis(20), &mut none).unwrap(), 0, "nothing left: {none:?}");
 }
 
+/// A polled subscription delivers with any `receive`: its frames come along with the
+/// next woken topic's, and with a receive that times out.
+pub fn polled_topics_arrive_with_the_next_receive<B: Backend>(mut b: B) {
+    let reading = Topic::reading(b.swarm(), 1);
+    let pose = Topic::pose(b.swarm(), 1);
+    let mut a = b.endpoint();
+    let mut s = b.endpoint();
+    a.advertise(&reading).unwrap();
+    a.advertise(&pose).unwrap();
+    s.subscribe_polled(&reading).unwrap();
+    s.subscribe(&pose).unwrap();
+    wait_for_subscriber(&mut a, &reading);
+    wait_for_subscriber(&mut a, &pose);
+    a.publish(&reading, &frame(1, 1)).unwrap();
+    a.publish(&pose, &frame(1, 2)).unwrap();
+    let got = collect_until(&mut s, |g| g.iter().any(|f| f.topic == reading) && g.iter().any(|f| f.topic == pose));
+    assert_eq!(got.len(), 2, "{got:?}");
+    a.publish(&reading, &frame(1, 3)).unwrap();
+    let got = collect_until(&mut s, |g| g.iter().any(|f| f.topic == reading));
+    assert_eq!(got.iter().map(parse).collect::<Vec<_>>(), vec![(1, 3)]);
+}
+
+/// An endpoint hearing many topics of several families (more than the iceoryx2 backend
+/// scans directly) gets every one, by zero-timeout polls and by blocking receives.
+pub fn many_topics_of_several_families_are_all_heard<B: Backend>(mut b: B) {
+    let mut topics: Vec<Topic> = (0..8).map(|r| Topic::pose(b.swarm(), r)).collect();
+    topics.extend((0..3).map(|r| Topic::reading(b.swarm(), r)));
+    topics.push(Topic::membership(b.swarm()));
+    let mut a = b.endpoint();
+    let mut s = b.endpoint();
+    for t in &topics {
+        a.advertise(t).unwrap();
+        s.subscribe(t).unwrap();
+    }
+    for t in &topics {
+        wait_for_subscriber(&mut a, t);
+    }
+    for round in 1..=2 {
+        for (i, t) in topics.iter().enumerate() {
+            a.publish(t, &frame(i as u32, round)).unwrap();
+        }
+        let all = |g: &[ReceivedFrame]| topics.iter().all(|t| g.iter().any(|f| f.topic == *t && parse(f).1 == round));
+        let got = if round == 1 {
+            let end = Instant::now() + DEADLINE;
+            let mut got = Vec::new();
+            while !all(&got) {
+                assert!(Instant::now() < end, "not every topic polled within {DEADLINE:?}; got {got:?}");
+                s.receive(Duration::ZERO, &mut got).unwrap();
+                std::hint::spin_loop();
+            }
+            got
+        } else {
+            collect_until(&mut s, all)
+        };
+        assert!(got.iter().all(|f| parse(f).1 == round), "a frame of another round: {got:?}");
+    }
+}
+
 macro_rules! conformance {
     ($name:ident, $backend:expr) => {
         mod $name {
@@ -263,6 +321,14 @@ macro_rules! conformance {
             #[test]
             fn zero_timeout_polls_and_blocking_receive_still_wakes() {
                 super::zero_timeout_polls_and_blocking_receive_still_wakes($backend)
+            }
+            #[test]
+            fn polled_topics_arrive_with_the_next_receive() {
+                super::polled_topics_arrive_with_the_next_receive($backend)
+            }
+            #[test]
+            fn many_topics_of_several_families_are_all_heard() {
+                super::many_topics_of_several_families_are_all_heard($backend)
             }
         }
     };
@@ -336,6 +402,71 @@ impl Drop for IpcBackend {
 
 #[cfg(feature = "ipc")]
 conformance!(ipc, IpcBackend::new());
+
+/// Four publisher threads notify one pose family while the subscriber drains it, and
+/// each publisher's last frame has to arrive woken by the bus, not by a timeout. This
+/// covers concurrent notifiers on one listener. The iceoryx2 0.10 race that can swallow a
+/// wake-up for good (see `take_notifications` in `ipc.rs`) needs the subscriber to be
+/// preempted inside a window of a few instructions: it showed in a 32-process run on two
+/// cores, not here, so this test does not reproduce it.
+#[cfg(feature = "ipc")]
+#[test]
+fn ipc_subscriber_never_goes_deaf_under_concurrent_notifiers() {
+    const PUBLISHERS: u32 = 4;
+    const FRAMES: u64 = 3000;
+    let mut b = IpcBackend::new();
+    let mut s = b.endpoint();
+    let topics: Vec<Topic> = (0..PUBLISHERS).map(|r| Topic::pose(b.swarm(), r)).collect();
+    for t in &topics {
+        s.subscribe(t).unwrap();
+    }
+    let barrier = std::sync::Arc::new(std::sync::Barrier::new(PUBLISHERS as usize));
+    // Publishers (and their history) stay alive until the subscriber has heard them all.
+    let done = std::sync::Arc::new(std::sync::Barrier::new(PUBLISHERS as usize + 1));
+    let threads: Vec<_> = (0..PUBLISHERS)
+        .map(|r| {
+            let mut cfg = bus_schema::ipc::IpcConfig::new(16);
+            cfg.prefix = Some(b.prefix.clone());
+            cfg.node_name = format!("stress{r}");
+            let topic = topics[r as usize].clone();
+            let barrier = std::sync::Arc::clone(&barrier);
+            let done = std::sync::Arc::clone(&done);
+            std::thread::spawn(move || {
+                let mut a = bus_schema::ipc::IpcTransport::new(cfg).expect("endpoint");
+                a.advertise(&topic).unwrap();
+                wait_for_subscriber(&mut a, &topic);
+                barrier.wait();
+                for seq in 1..=FRAMES {
+                    a.publish(&topic, &frame(r, seq)).unwrap();
+                }
+                done.wait();
+                drop(a);
+            })
+        })
+        .collect();
+    let end = Instant::now() + DEADLINE;
+    let mut last = vec![0u64; PUBLISHERS as usize];
+    let mut got = Vec::new();
+    let mut timeouts = 0;
+    while last.iter().any(|&l| l < FRAMES) {
+        assert!(Instant::now() < end, "deaf: last frames heard {last:?} within {DEADLINE:?}");
+        got.clear();
+        // Long enough that a wake-up lost for good shows as timeouts, short enough to end.
+        if s.receive(Duration::from_millis(500), &mut got).unwrap() == 0 {
+            timeouts += 1;
+        }
+        for f in &got {
+            let (r, seq) = parse(f);
+            last[r as usize] = last[r as usize].max(seq);
+        }
+    }
+    done.wait();
+    for t in threads {
+        t.join().expect("publisher thread");
+    }
+    drop(s);
+    assert!(timeouts <= 1, "{timeouts} receives timed out while frames were waiting");
+}
 
 // ---- zenoh: clients of a router on a loopback port chosen at run time ----
 

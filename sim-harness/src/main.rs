@@ -180,14 +180,17 @@ fn run(
         println!("{}", summary.human());
         let ms = |v: Option<f64>| v.map_or("n/a".to_owned(), |v| format!("{v:.2} ms"));
         println!(
-            "swarm {} | {} poses, {} readings observed | start-up {} | sync round latency p50 {} p99 {} ({} rounds) | children CPU {:.2} s ({:.2} cores), harness CPU {:.2} s | stop: {}{}",
+            "swarm {} | {} poses, {} readings observed | start-up {} | sync barrier latency p50 {} p99 {} max {} ({} rounds), observed round span p50 {} p99 {} | children CPU {:.2} s ({:.2} cores), harness CPU {:.2} s | stop: {}{}",
             facts.swarm,
             facts.poses_observed,
             facts.readings_observed,
             facts.startup_s.map_or("n/a".to_owned(), |s| format!("{s:.2} s")),
             ms(facts.round_latency_ms_p50),
             ms(facts.round_latency_ms_p99),
+            ms(facts.round_latency_ms_max),
             facts.round_latency_samples,
+            ms(facts.observed_round_span_ms_p50),
+            ms(facts.observed_round_span_ms_p99),
             facts.children_cpu_s,
             facts.children_cores_used,
             facts.harness_cpu_s,

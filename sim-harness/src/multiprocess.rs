@@ -200,6 +200,67 @@ pub fn sync_round_latencies(robots: usize, poses: &[ObservedPose]) -> Vec<f64> {
         .collect()
 }
 
+/// One robot's sync round as its report gives it (`timings[]`), Unix ns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReportedRound {
+    /// The robot.
+    pub robot: u32,
+    /// The round.
+    pub round: u64,
+    /// Its barrier opened for this round (every live member's previous pose held).
+    pub ready_unix_ns: u64,
+    /// It published this round's pose.
+    pub published_unix_ns: u64,
+}
+
+/// The rounds in an agent report's `timings` array (entries that do not parse are skipped).
+pub fn reported_rounds(report: &serde_json::Value) -> Vec<ReportedRound> {
+    let Some(robot) = report["id"].as_u64().and_then(|id| u32::try_from(id).ok()) else {
+        return Vec::new();
+    };
+    let Some(timings) = report["timings"].as_array() else {
+        return Vec::new();
+    };
+    timings
+        .iter()
+        .filter_map(|t| {
+            Some(ReportedRound {
+                robot,
+                round: t["round"].as_u64()?,
+                ready_unix_ns: t["ready_unix_ns"].as_u64()?,
+                published_unix_ns: t["published_unix_ns"].as_u64()?,
+            })
+        })
+        .collect()
+}
+
+/// Sync round latency as the agents measured it: for round `k >= 1`, from the first
+/// robot publishing its round-`k` pose to the last robot's barrier opening for round
+/// `k + 1`, seconds, over rounds that all `robots` reported. This is the cost of the
+/// barrier itself: it leaves out the computing of round `k + 1` and, with `real-time`
+/// pacing, the deliberate wait between rounds. One host's clock (`CLOCK_REALTIME`) stamps
+/// both ends.
+pub fn barrier_latencies(robots: usize, rounds: &[ReportedRound]) -> Vec<f64> {
+    let mut first_published: BTreeMap<u64, (usize, u64)> = BTreeMap::new();
+    let mut last_ready: BTreeMap<u64, (usize, u64)> = BTreeMap::new();
+    for r in rounds {
+        let f = first_published.entry(r.round).or_insert((0, u64::MAX));
+        f.0 += 1;
+        f.1 = f.1.min(r.published_unix_ns);
+        let l = last_ready.entry(r.round).or_insert((0, 0));
+        l.0 += 1;
+        l.1 = l.1.max(r.ready_unix_ns);
+    }
+    first_published
+        .iter()
+        .filter(|(k, (n, _))| **k >= 1 && *n >= robots)
+        .filter_map(|(k, &(_, t0))| {
+            let &(n, t1) = last_ready.get(&(k + 1))?;
+            (n >= robots).then(|| t1.saturating_sub(t0) as f64 * 1e-9)
+        })
+        .collect()
+}
+
 /// The `q` quantile (0..=1) of `values` (nearest rank), None when empty.
 pub fn quantile(values: &[f64], q: f64) -> Option<f64> {
     if values.is_empty() {
@@ -618,15 +679,23 @@ pub struct RunFacts {
     pub agent_bytes_sent: u64,
     /// LightTruth frames the harness published.
     pub light_frames_sent: u64,
-    /// Sync round latency from the observer's view (first Round(k) pose to last
-    /// Round(k+1) pose), milliseconds.
+    /// Sync round latency from the agents' reports (first round-k pose published to
+    /// the last robot's barrier opening for round k+1, [`barrier_latencies`]), ms.
     pub round_latency_ms_p50: Option<f64>,
     /// 99th percentile.
     pub round_latency_ms_p99: Option<f64>,
+    /// Largest.
+    pub round_latency_ms_max: Option<f64>,
     /// Rounds measured.
     pub round_latency_samples: usize,
     /// Every sync round latency, milliseconds, by round from 1.
     pub round_latencies_ms: Vec<f64>,
+    /// Round span from the observer's view (first Round(k) pose heard to last
+    /// Round(k+1) pose heard, [`sync_round_latencies`]): the barrier plus one round of
+    /// computing, milliseconds, p50.
+    pub observed_round_span_ms_p50: Option<f64>,
+    /// 99th percentile.
+    pub observed_round_span_ms_p99: Option<f64>,
     /// Observer time from spawning the agents to every robot's Round(1) / first pose, s.
     pub startup_s: Option<f64>,
     /// User + system CPU of the reaped children, seconds (getrusage RUSAGE_CHILDREN).
@@ -942,9 +1011,15 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
     {
         summary.light_estimate_final = Some([x, y]);
     }
-    let latencies: Vec<f64> = match opts.mode {
-        Mode::Sync => sync_round_latencies(n, &obs.poses).into_iter().map(|s| s * 1e3).collect(),
-        Mode::Async => Vec::new(),
+    let (latencies, spans): (Vec<f64>, Vec<f64>) = match opts.mode {
+        Mode::Sync => {
+            let rounds: Vec<ReportedRound> = reports.iter().flat_map(reported_rounds).collect();
+            (
+                barrier_latencies(n, &rounds).into_iter().map(|s| s * 1e3).collect(),
+                sync_round_latencies(n, &obs.poses).into_iter().map(|s| s * 1e3).collect(),
+            )
+        }
+        Mode::Async => (Vec::new(), Vec::new()),
     };
     let startup_s = {
         let mut first: BTreeMap<u32, f64> = BTreeMap::new();
@@ -966,8 +1041,11 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
         light_frames_sent,
         round_latency_ms_p50: quantile(&latencies, 0.5),
         round_latency_ms_p99: quantile(&latencies, 0.99),
+        round_latency_ms_max: quantile(&latencies, 1.0),
         round_latency_samples: latencies.len(),
         round_latencies_ms: latencies.clone(),
+        observed_round_span_ms_p50: quantile(&spans, 0.5),
+        observed_round_span_ms_p99: quantile(&spans, 0.99),
         startup_s,
         children_cpu_s,
         harness_cpu_s,
@@ -1061,6 +1139,38 @@ mod tests {
         assert!((lat[0] - 0.6).abs() < 1e-12, "{lat:?}");
         assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.5), Some(2.0));
         assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.99), Some(3.0));
+    }
+
+    #[test]
+    fn barrier_latency_runs_from_the_first_pose_of_a_round_to_the_last_barrier_opening() {
+        let round = |robot, round, ready_ms: u64, published_ms: u64| ReportedRound {
+            robot,
+            round,
+            ready_unix_ns: ready_ms * 1_000_000,
+            published_unix_ns: published_ms * 1_000_000,
+        };
+        let rounds = vec![
+            round(0, 1, 10, 11),
+            round(1, 1, 10, 13),
+            round(0, 2, 15, 16),
+            round(1, 2, 17, 18),
+            // Round 3 is incomplete: robot 1 never reported it.
+            round(0, 3, 20, 21),
+        ];
+        // Round 1: first published at 11 ms, last ready for round 2 at 17 ms.
+        assert_eq!(barrier_latencies(2, &rounds), vec![0.006]);
+        assert!(barrier_latencies(3, &rounds).is_empty(), "a third robot never reported");
+        let report = serde_json::json!({
+            "id": 4,
+            "timings": [
+                {"round": 1, "ready_unix_ns": 5, "started_unix_ns": 6, "published_unix_ns": 7, "wait_s": 0.0},
+                {"round": 2, "started_unix_ns": 8}
+            ]
+        });
+        assert_eq!(
+            reported_rounds(&report),
+            vec![ReportedRound { robot: 4, round: 1, ready_unix_ns: 5, published_unix_ns: 7 }]
+        );
     }
 
     #[test]
