@@ -13,7 +13,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::sync::mpsc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use sim_harness::scenario::Scenario;
 use sim_harness::simulate::{Mode, simulate};
@@ -43,12 +43,18 @@ struct Run {
 }
 
 fn start(scenario: &str, args: &[&str]) -> Run {
+    start_with_log(scenario, args, "info")
+}
+
+/// `start` with `RUST_LOG` set for the harness and its children.
+fn start_with_log(scenario: &str, args: &[&str], log: &str) -> Run {
     let out = tempfile::tempdir().expect("tempdir");
     let child = Command::new(harness())
         .args(["run", scenario, "--out"])
         .arg(out.path())
         .args(args)
         .env("CVT_BIN_DIR", bin_dir())
+        .env("RUST_LOG", log)
         .env_remove("RUST_BACKTRACE")
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -187,4 +193,149 @@ fn two_concurrent_runs_on_one_host_do_not_mix() {
     let (sb, _ob) = finish(b);
     assert_matches_in_process(&sa, &Scenario::load("paper").expect("paper"), "ipc");
     assert_matches_in_process(&sb, &far_scenario, "ipc");
+}
+
+/// iceoryx2 files in `/dev/shm` whose names start with `prefix`.
+fn shm_files(prefix: &str) -> Vec<String> {
+    std::fs::read_dir("/dev/shm")
+        .expect("/dev/shm")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(prefix))
+        .collect()
+}
+
+/// Waits (deadline: the watchdog) until every one of the run's `robots` agents has
+/// logged its start (it is on the bus); returns the run's swarm name, read off its
+/// iceoryx2 files (`sh<harness pid>t<stamp>_...`).
+fn wait_until_running(run: &Run, robots: usize) -> String {
+    let end = Instant::now() + WATCHDOG;
+    let logs = run.out.path().join("children");
+    loop {
+        assert!(Instant::now() < end, "run of harness {} not up within {WATCHDOG:?}", run.pid);
+        let up = (0..robots)
+            .filter(|i| {
+                std::fs::read_to_string(logs.join(format!("agent-{i}.log"))).is_ok_and(|l| l.contains("agent started"))
+            })
+            .count();
+        if up == robots
+            && let Some(swarm) = shm_files(&format!("sh{}t", run.pid)).first().and_then(|f| f.split('_').next())
+        {
+            return swarm.to_owned();
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Waits until no process of `swarm` is left (children die with the harness, but not at
+/// the same instant), failing at the watchdog.
+fn wait_until_no_process_left(swarm: &str) {
+    let end = Instant::now() + WATCHDOG;
+    while std::panic::catch_unwind(|| assert_no_process_left(swarm)).is_err() {
+        assert!(Instant::now() < end, "processes of swarm {swarm} outlived their harness by {WATCHDOG:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_killed_harness_takes_its_children_along_and_the_next_run_removes_its_shared_memory() {
+    let doomed = start("paper", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"]);
+    let swarm = wait_until_running(&doomed, 4);
+    let killed = Command::new("kill").args(["-KILL", &doomed.pid.to_string()]).status().expect("kill");
+    assert!(killed.success());
+    let status = doomed.done.recv_timeout(WATCHDOG).expect("harness reaped").expect("wait");
+    assert_eq!(status.status.code(), None, "killed by a signal: {status:?}");
+    wait_until_no_process_left(&swarm);
+    let stale = shm_files(&format!("{swarm}_")).len();
+    assert!(stale > 0, "a SIGKILLed harness leaves its shared memory behind");
+    // The next run removes it before it starts, says so, and runs as usual.
+    let (summary, out) = finish(start("paper", &["--transport", "ipc", "--mode", "sync"]));
+    let facts: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("multiprocess.json")).expect("facts"))
+            .expect("facts JSON");
+    assert!(facts["stale_files_removed"].as_u64().expect("count") >= stale as u64, "{facts}");
+    assert!(shm_files(&format!("{swarm}_")).is_empty(), "files of the dead run left");
+    assert_matches_in_process(&summary, &Scenario::load("paper").expect("paper"), "ipc");
+}
+
+#[test]
+fn sigint_leaves_a_valid_partial_summary_and_trace() {
+    // Agents log every round at debug: the interruption comes after round 5 of robot 0.
+    let run = start_with_log(
+        "paper",
+        &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"],
+        "info,agent::runtime=debug",
+    );
+    let swarm = wait_until_running(&run, 4);
+    let end = Instant::now() + WATCHDOG;
+    let log = run.out.path().join("children").join("agent-0.log");
+    while !std::fs::read_to_string(&log).is_ok_and(|l| l.contains("round=5 ")) {
+        assert!(Instant::now() < end, "robot 0 never reached round 5");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let interrupted = Command::new("kill").args(["-INT", &run.pid.to_string()]).status().expect("kill");
+    assert!(interrupted.success());
+    let output = run.done.recv_timeout(WATCHDOG).expect("harness exits").expect("wait");
+    assert_eq!(output.status.code(), Some(1), "a partial run exits non-zero: {output:?}");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(stdout.contains("(partial)"), "{stdout}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.out.path().join("summary.json")).expect("summary"))
+            .expect("a complete JSON document");
+    assert_eq!(summary["partial"], true, "{summary}");
+    // The trace is a whole CSV: a header and rows of the same width, up to the interruption.
+    let trace = std::fs::read_to_string(run.out.path().join("trace.csv")).expect("trace.csv");
+    let widths: Vec<usize> = trace.lines().map(|l| l.split(',').count()).collect();
+    assert!(widths.len() >= 2 && widths.iter().all(|&w| w == widths[0]), "{trace}");
+    let facts: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.out.path().join("multiprocess.json")).expect("facts"))
+            .expect("facts JSON");
+    assert_eq!(facts["stop"], "signal", "{facts}");
+    wait_until_no_process_left(&swarm);
+}
+
+/// The pids of `parent`'s children whose command line contains `needle`.
+fn children_of(parent: u32, needle: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for task in std::fs::read_dir(format!("/proc/{parent}/task")).into_iter().flatten().flatten() {
+        let text = std::fs::read_to_string(task.path().join("children")).unwrap_or_default();
+        for pid in text.split_whitespace().filter_map(|p| p.parse::<u32>().ok()) {
+            let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            if String::from_utf8_lossy(&cmdline).contains(needle) {
+                pids.push(pid);
+            }
+        }
+    }
+    pids
+}
+
+#[test]
+fn a_killed_sensor_node_stops_reporting_and_the_swarm_still_finds_the_light() {
+    let run = start("paper", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"]);
+    wait_until_running(&run, 4);
+    // Sensor 4 (the middle of the 3 x 3 grid) dies early in the run.
+    let victim = children_of(run.pid, "sensor-node").into_iter().find(|&pid| {
+        let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+        let args: Vec<&[u8]> = cmdline.split(|&b| b == 0).collect();
+        args.windows(2).any(|w| w[0] == b"--id" && w[1] == b"4")
+    });
+    let victim = victim.expect("the harness runs sensor-node 4");
+    let killed = Command::new("kill").args(["-KILL", &victim.to_string()]).status().expect("kill");
+    assert!(killed.success());
+    let (summary, out) = finish(run);
+    let facts: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("multiprocess.json")).expect("facts"))
+            .expect("facts JSON");
+    // The harness saw it die and says so; the others kept publishing to the end.
+    let exit = facts["exits"].as_array().expect("exits").iter().find(|e| e[0] == "sensor-4").expect("sensor-4 exit");
+    assert!(exit[1].as_str().expect("status").contains("signal: 9"), "{exit}");
+    let heard = facts["readings_by_sensor"].as_array().expect("readings_by_sensor");
+    let last = |i: usize| heard[i]["last_s"].as_f64().unwrap_or(0.0);
+    let others = (0..9).filter(|&i| i != 4).map(last).fold(f64::INFINITY, f64::min);
+    assert!(last(4) < others, "sensor 4 was heard until {} s, the others until at least {others} s", last(4));
+    // The agents estimate from the eight live sensors and the last reading of the dead
+    // one (the light is static): the swarm still gathers at the corner.
+    let e = summary["light_estimate_final"].as_array().expect("estimate");
+    assert!(e.iter().all(|v| v.as_f64().expect("coordinate").abs() < 1e-6), "{summary}");
+    assert!(summary["converged_at_s"].is_number(), "{summary}");
 }

@@ -224,24 +224,47 @@ fn four_agents_over_zenoh_reach_the_corner_light() {
     four_agents_reach_the_corner_light(bus, &args);
 }
 
+/// Runs the agent to its refusal: exit code 2 (bad configuration) before any transport
+/// is opened; returns stderr.
+fn refused(args: &[&str], config: Option<&str>) -> String {
+    let mut cmd = Command::new(AGENT);
+    cmd.args(args);
+    let path = std::env::temp_dir().join(format!("{}.toml", unique("badcfg")));
+    if let Some(text) = config {
+        std::fs::write(&path, text).expect("write config");
+        cmd.arg("--config").arg(&path);
+    }
+    let out = cmd.output().expect("run agent");
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(out.status.code(), Some(2), "{args:?} {config:?}: {out:?}");
+    assert!(out.stdout.is_empty(), "no report: nothing ran");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 #[test]
 fn a_bad_config_exits_non_zero_naming_the_field() {
-    let out = Command::new(AGENT).args(["--id", "0", "--start", "0.5,0.5", "--dt-s", "0"]).output().expect("run agent");
+    let start = ["--id", "0", "--start", "0.5,0.5"];
+    // (extra flags, config file, what the message must name)
+    let cases: &[(&[&str], Option<&str>, &str)] = &[
+        (&["--dt-s", "0"], None, "dt-s"),
+        (&[], Some("id = 1\nstart = [0.5, 0.5]\n[sync]\npeer-timeout-s = -1.0\n"), "sync.peer-timeout-s"),
+        (&[], Some("id = 1\nstart = [0.5, 0.5]\n[gains]\nkp = -2.0\n"), "gains.kp"),
+        (&[], Some("id = 1\nstart = [0.5, 0.5]\nretarget-periode-s = 0.1\n"), "retarget-periode-s"),
+        (&[], Some("id = 1\nstart = [0.5, 0.5]\n[sync]\npeer-timeout = 1.0\n"), "peer-timeout"),
+        (&["--max-robots", "0"], None, "max-robots"),
+        (&["--swarm-size", "0"], None, "swarm-size"),
+        (&["--start", "2.0,0.5"], None, "start"),
+    ];
+    for (flags, config, field) in cases {
+        let args: Vec<&str> = start.iter().chain(flags.iter()).copied().collect();
+        let err = refused(&args, *config);
+        assert!(err.contains(field), "{flags:?} {config:?}: the message does not name {field}: {err}");
+    }
+    assert!(refused(&["--start", "0.5,0.5"], None).contains("id: is required"));
+    // A missing config file: named, exit code 2.
+    let out = Command::new(AGENT).args(["--config", "/nonexistent/robot.toml"]).output().expect("run agent");
     assert_eq!(out.status.code(), Some(2), "{out:?}");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("dt-s"), "{err}");
-
-    let path = std::env::temp_dir().join(format!("{}.toml", unique("badcfg")));
-    std::fs::write(&path, "id = 1\nstart = [0.5, 0.5]\n[sync]\npeer-timeout-s = -1.0\n").expect("write config");
-    let out = Command::new(AGENT).arg("--config").arg(&path).output().expect("run agent");
-    let _ = std::fs::remove_file(&path);
-    assert_eq!(out.status.code(), Some(2), "{out:?}");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("sync.peer-timeout-s"), "{err}");
-
-    let out = Command::new(AGENT).args(["--start", "0.5,0.5"]).output().expect("run agent");
-    assert_eq!(out.status.code(), Some(2), "{out:?}");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("id: is required"), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/robot.toml"), "{out:?}");
 }
 
 #[test]
@@ -547,6 +570,118 @@ fn a_robot_started_mid_run_joins_and_the_swarm_reconverges_to_a_cvt_of_five() {
     assert!(entered > 20, "the joiner entered at round {entered}, the swarm was past 20: {report}");
     // A CVT of five at round 200, not of four: the joiner's cell counts.
     assert_cvt(&positions);
+    drop(bus);
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
+
+/// Sends `signal` (by name, as `kill -NAME`) to a child.
+fn signal(child: &Guard, name: &str) {
+    let status = Command::new("kill").args([&format!("-{name}"), &child.0.id().to_string()]).status().expect("kill");
+    assert!(status.success(), "kill -{name}");
+}
+
+/// The highest stamp of robot `robot` among the poses heard.
+fn latest_stamp(heard: &[Received], robot: u32) -> u64 {
+    heard
+        .iter()
+        .filter_map(|r| match r.message {
+            Message::Pose(p) if p.robot_id == robot => Some(p.stamp.value()),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// Three robots, real-time rounds of 0.05 s, a 1 s peer timeout.
+fn three_robot_args(name: &str, max_rounds: u64) -> Vec<String> {
+    [
+        ipc_args(name),
+        strings(&["--mode", "sync", "--pacing", "real-time", "--retarget-period-s", "0.05"]),
+        strings(&["--max-robots", "3", "--max-sensors", "9", "--start-readings", "9", "--peer-timeout-s", "1.0"]),
+        strings(&["--max-rounds", &max_rounds.to_string()]),
+    ]
+    .concat()
+}
+
+#[test]
+fn a_frozen_agent_is_dropped_and_rejoins_at_the_swarms_round_when_resumed() {
+    let name = unique("pf");
+    let mut bus = ipc_bus(&name);
+    for robot_id in 0..3 {
+        bus.subscribe(TopicKind::Pose { robot_id }).expect("subscribe");
+    }
+    publish_readings(&mut bus, 0);
+    let args = [three_robot_args(&name, 150), strings(&["--start-quorum", "3"])].concat();
+    let mut children: Vec<Guard> = STARTS[..3]
+        .iter()
+        .enumerate()
+        .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
+        .collect();
+    let heard = play_sensors_until(&mut bus, "robot 2 at round 10", |h| pose_round_seen(h, 2, 10));
+    signal(&children[2], "STOP");
+    // At most one more pose may have been on its way.
+    let frozen_at = latest_stamp(&heard, 2) + 1;
+    // Frozen past the peer timeout: the other two drop it and go on (40 rounds = 2 s).
+    play_sensors_until(&mut bus, "robot 0 forty rounds on", |h| latest_stamp(h, 0) >= frozen_at + 40);
+    signal(&children[2], "CONT");
+    let heard = play_sensors_until(&mut bus, "robot 2 back in step", |h| latest_stamp(h, 2) > frozen_at + 40);
+    assert!(latest_stamp(&heard, 2) > frozen_at + 40);
+    let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
+    assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
+    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    for r in &reports[..2] {
+        assert_eq!(r["rounds"], 150, "{r}");
+        let dropped = r["dropped"].as_array().expect("dropped");
+        assert!(dropped.iter().any(|d| d["id"] == 2 && d["left"] == false), "robot 2 not dropped as silent: {r}");
+    }
+    // The resumed robot skipped the rounds it slept through: one jump in its rounds.
+    let rounds: Vec<u64> =
+        reports[2]["timings"].as_array().expect("timings").iter().filter_map(|t| t["round"].as_u64()).collect();
+    let jumps: Vec<(u64, u64)> = rounds.windows(2).filter(|w| w[1] > w[0] + 1).map(|w| (w[0], w[1])).collect();
+    assert_eq!(jumps.len(), 1, "rounds of the frozen robot: {rounds:?}");
+    assert!(jumps[0].0 <= frozen_at + 1 && jumps[0].1 > frozen_at + 20, "{jumps:?}, frozen at {frozen_at}");
+    drop(bus);
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
+
+#[test]
+fn an_agent_restarted_with_the_same_id_rejoins_the_swarm() {
+    let name = unique("pr");
+    let mut bus = ipc_bus(&name);
+    for robot_id in 0..3 {
+        bus.subscribe(TopicKind::Pose { robot_id }).expect("subscribe");
+    }
+    publish_readings(&mut bus, 0);
+    let args = [three_robot_args(&name, 150), strings(&["--start-quorum", "3"])].concat();
+    let mut children: Vec<Guard> = STARTS[..3]
+        .iter()
+        .enumerate()
+        .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
+        .collect();
+    let heard = play_sensors_until(&mut bus, "robot 2 at round 10", |h| pose_round_seen(h, 2, 10));
+    let mut old = children.pop().expect("robot 2");
+    old.0.kill().expect("SIGKILL robot 2");
+    old.0.wait().expect("reap robot 2");
+    let killed_at = latest_stamp(&heard, 2) + 1;
+    // The same id again, from the start: its iceoryx2 node replaces the dead one's, and
+    // it enters at the swarm's round (quorum 1: it needs nobody to begin).
+    let again =
+        [three_robot_args(&name, 40), strings(&["--start-quorum", "1", "--id", "2", "--start", STARTS[2]])].concat();
+    children.push(spawn_agent(&again));
+    let heard = play_sensors_until(&mut bus, "the new robot 2 in step", |h| latest_stamp(h, 2) > killed_at + 20);
+    assert!(latest_stamp(&heard, 2) > killed_at + 20);
+    let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
+    assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
+    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    for r in &reports[..2] {
+        assert_eq!(r["rounds"], 150, "{r}");
+    }
+    let new = &reports[2];
+    assert_eq!(new["rounds"], 40, "{new}");
+    let entered = new["timings"][0]["round"].as_u64().expect("first round");
+    assert!(entered > killed_at, "the new robot 2 computed round {entered}, the old one died at {killed_at}: {new}");
+    // The survivors heard the newcomer's round-0 pose as older than the dead one's and
+    // refused it as stale, or had dropped robot 2 by then; either way it is in now.
     drop(bus);
     let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }

@@ -61,14 +61,17 @@ pub const SCAN_SUBSCRIPTIONS: usize = 4;
 /// Settings of the iceoryx2 backend. Must be identical in every process of a swarm.
 ///
 /// Deserialises from TOML/JSON with kebab-case keys; missing keys take the defaults of
-/// [`IpcConfig::default`] (`swarm-size = 64`, `buffer-depth = 4`, ...).
+/// [`IpcConfig::default`] (`swarm-size = 64`, `buffer-depth = 32`, ...).
 #[derive(Debug, Clone, PartialEq, Eq, serde::Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct IpcConfig {
     /// Processes expected on the bus (robots + sensors + observers). Default 64.
     pub swarm_size: usize,
     /// Frames buffered per publisher->subscriber connection; older ones are overwritten.
-    /// Default 4.
+    /// Default 32: how far a subscriber may fall behind a publisher, e.g. an observer
+    /// descheduled for 30 ms while agents run rounds of 3.5 ms as fast as they can (4 lost
+    /// a pose under a loaded test run). Frames are small: at 50 robots all-to-all, 32
+    /// costs 11.7 MB of `/dev/shm` against 11.3 MB for 4 (`bus-probe layout`).
     pub buffer_depth: usize,
     /// Largest frame, bytes. Default [`MAX_FRAME_LEN`].
     pub max_frame_len: usize,
@@ -86,7 +89,7 @@ impl IpcConfig {
     pub fn new(swarm_size: usize) -> Self {
         IpcConfig {
             swarm_size,
-            buffer_depth: 4,
+            buffer_depth: 32,
             max_frame_len: MAX_FRAME_LEN,
             prefix: None,
             node_name: "cvt".to_owned(),
@@ -204,6 +207,8 @@ pub struct IpcTransport {
     /// listener sockets; the next zero-timeout `receive` reads them first, so the sockets
     /// of a caller that only ever polls do not fill up.
     notifications_pending: bool,
+    /// See [`IpcTransport::wakeups_missed`].
+    wakeups_missed: u64,
     stats: TransportStats,
 }
 
@@ -298,6 +303,7 @@ impl IpcTransport {
             families: Vec::new(),
             by_event: HashMap::new(),
             notifications_pending: false,
+            wakeups_missed: 0,
             stats: TransportStats::default(),
         })
     }
@@ -451,6 +457,30 @@ impl IpcTransport {
         }
         self.stats.count_received(&out[before..]);
         Ok(out.len() - before)
+    }
+
+    /// A receive that timed out looks at every subscription and re-arms every listener:
+    /// the safety net under the wake-ups. Frames found here arrived without a wake-up
+    /// that reached this endpoint; they are delivered (late by at most the caller's
+    /// timeout) and counted in [`IpcTransport::wakeups_missed`]. Without it, a
+    /// 50-process all-to-all `bus-probe layout` run hung once in four (a member never
+    /// heard every neighbour; the cause was not found), so a wake-up lost by a path not
+    /// understood yet costs at most the caller's timeout, not the run.
+    fn sweep(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        for (_, listener) in self.listeners() {
+            take_notifications(listener, |_| {})?;
+        }
+        let n = self.take_samples(out)?;
+        if n > 0 {
+            self.wakeups_missed += 1;
+            tracing::debug!(frames = n, "frames found by the timeout sweep, without a wake-up");
+        }
+        Ok(n)
+    }
+
+    /// Receives that timed out and still found frames (a wake-up did not arrive).
+    pub fn wakeups_missed(&self) -> u64 {
+        self.wakeups_missed
     }
 
     /// Takes every available sample from shared memory: no system call.
@@ -625,7 +655,7 @@ impl Transport for IpcTransport {
             let now = Instant::now();
             left = match deadline {
                 Some(d) if d > now => d - now,
-                Some(_) => return Ok(0),
+                Some(_) => return self.sweep(out),
                 None => Duration::from_secs(3600),
             };
         }
@@ -645,7 +675,7 @@ mod tests {
         let c: IpcConfig = serde_json::from_str(r#"{"swarm-size": 200, "prefix": "run7_"}"#).unwrap();
         assert_eq!(c.swarm_size, 200);
         assert_eq!(c.prefix.as_deref(), Some("run7_"));
-        assert_eq!(c.buffer_depth, 4);
+        assert_eq!(c.buffer_depth, 32);
         assert_eq!(c.max_frame_len, MAX_FRAME_LEN);
         assert!(serde_json::from_str::<IpcConfig>(r#"{"swarm_size": 1}"#).is_err(), "unknown key refused");
     }

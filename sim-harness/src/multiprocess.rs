@@ -200,6 +200,32 @@ pub fn sync_round_latencies(robots: usize, poses: &[ObservedPose]) -> Vec<f64> {
         .collect()
 }
 
+/// A child's exit as people read it: `exit status: 0`, `signal: 9 (SIGKILL)`.
+fn exit_text(status: Option<std::process::ExitStatus>) -> String {
+    status.map_or_else(|| "not reaped".to_owned(), |s| s.to_string())
+}
+
+/// What the observer heard of one sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SensorHeard {
+    /// The sensor.
+    pub sensor: u32,
+    /// Readings heard.
+    pub readings: usize,
+    /// Observer time of the last one, seconds since the agents started (None: never).
+    pub last_s: Option<f64>,
+}
+
+/// Per-sensor counts of `readings`, for sensors `0..sensors`.
+pub fn readings_by_sensor(sensors: usize, readings: &[ObservedReading]) -> Vec<SensorHeard> {
+    (0..sensors as u32)
+        .map(|sensor| {
+            let mine = readings.iter().filter(|r| r.sensor == sensor);
+            SensorHeard { sensor, readings: mine.clone().count(), last_s: mine.map(|r| r.received_s).reduce(f64::max) }
+        })
+        .collect()
+}
+
 /// One robot's sync round as its report gives it (`timings[]`), Unix ns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ReportedRound {
@@ -673,6 +699,9 @@ pub struct RunFacts {
     pub poses_observed: usize,
     /// Readings observed.
     pub readings_observed: usize,
+    /// Readings observed per sensor, by id, and when each sensor was last heard (observer
+    /// seconds since the agents started): a sensor that died stops early.
+    pub readings_by_sensor: Vec<SensorHeard>,
     /// Frames and bytes the agents published (their reports).
     pub agent_frames_sent: u64,
     /// Bytes the agents published.
@@ -706,6 +735,8 @@ pub struct RunFacts {
     pub children_cores_used: f64,
     /// Exit status of each child, by name.
     pub exits: Vec<(String, String)>,
+    /// iceoryx2 files of crashed runs (harness no longer alive) removed before the start.
+    pub stale_files_removed: usize,
     /// Why the observation stopped.
     pub stop: String,
 }
@@ -718,6 +749,80 @@ fn cpu_s(who: libc::c_int) -> f64 {
     }
     let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
     tv(u.ru_utime) + tv(u.ru_stime)
+}
+
+/// The swarm name of a run started now by this process: `sh<pid>t<unix ns mod 1e12>`.
+/// Its iceoryx2 prefix is the name plus `_`; [`remove_dead_runs`] reads the pid back.
+fn run_swarm_name() -> String {
+    format!("sh{}t{}", std::process::id(), clock::unix_ns() % 1_000_000_000_000)
+}
+
+/// The harness pid in a run's iceoryx2 file name (`sh<pid>t<digits>_...`), if it is one.
+fn run_pid(file_name: &str) -> Option<(u32, &str)> {
+    let rest = file_name.strip_prefix("sh")?;
+    let (pid, rest) = rest.split_once('t')?;
+    let (stamp, _) = rest.split_once('_')?;
+    if pid.is_empty() || stamp.is_empty() || !stamp.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let prefix_len = 2 + pid.len() + 1 + stamp.len() + 1;
+    Some((pid.parse().ok()?, &file_name[..prefix_len]))
+}
+
+/// Removes the iceoryx2 shared memory (`/dev/shm`) that runs of harnesses no longer alive
+/// left behind (a harness killed with SIGKILL cannot clean up; its children die with it).
+/// Returns how many files it removed.
+pub fn remove_dead_runs() -> usize {
+    let Ok(dir) = std::fs::read_dir("/dev/shm") else { return 0 };
+    let mut dead_prefixes = std::collections::BTreeSet::new();
+    for entry in dir.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if let Some((pid, prefix)) = run_pid(&name)
+            && !Path::new(&format!("/proc/{pid}")).exists()
+        {
+            dead_prefixes.insert(prefix.to_owned());
+        }
+    }
+    dead_prefixes.iter().map(|p| bus_schema::ipc::remove_prefix_leftovers(p).unwrap_or(0)).sum()
+}
+
+/// Open files an iceoryx2 agent holds per topic it hears, an upper bound (measured with
+/// `bus-probe --transport ipc layout --robots 50 --neighbours 49`: 415 descriptors per
+/// process, about 8 per topic).
+pub const IPC_FILES_PER_TOPIC: u64 = 9;
+/// Open files of an iceoryx2 process besides its topics.
+pub const IPC_FILES_BASE: u64 = 64;
+
+/// Checks, before anything starts, that an iceoryx2 run of `robots` and `sensors` fits
+/// the open-file limit every child inherits, raising the soft limit toward the hard one
+/// when that is enough. Returns the limit in force.
+///
+/// # Errors
+/// A message naming `robots` with the need, the limit and the fix.
+pub fn ensure_ipc_file_limit(robots: usize, sensors: usize) -> anyhow::Result<u64> {
+    let need = IPC_FILES_BASE + IPC_FILES_PER_TOPIC * (robots + sensors + 1) as u64;
+    // SAFETY: getrlimit/setrlimit fill and read the struct we own.
+    let mut lim: libc::rlimit = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) } != 0 {
+        bail!("reading the open-file limit: {}", std::io::Error::last_os_error());
+    }
+    if lim.rlim_cur >= need {
+        return Ok(lim.rlim_cur);
+    }
+    if lim.rlim_max >= need {
+        let raised = libc::rlimit { rlim_cur: need.max(lim.rlim_cur), rlim_max: lim.rlim_max };
+        if unsafe { libc::setrlimit(libc::RLIMIT_NOFILE, &raised) } == 0 {
+            tracing::info!(from = lim.rlim_cur, to = raised.rlim_cur, "raised the open-file limit for the agents");
+            return Ok(raised.rlim_cur);
+        }
+    }
+    bail!(
+        "robots: {robots} robots and {sensors} sensors over iceoryx2 need about {need} open files per agent \
+         ({IPC_FILES_PER_TOPIC} per topic heard), but the limit is {} (hard {}); raise it with `ulimit -n {need}` \
+         or use --transport zenoh",
+        lim.rlim_cur,
+        lim.rlim_max
+    )
 }
 
 /// Longest wait for children to stop after SIGTERM before they are killed.
@@ -733,12 +838,20 @@ const SLICE: Duration = Duration::from_millis(20);
 /// Missing binaries, transport start-up, spawn and I/O errors.
 pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -> anyhow::Result<(Summary, RunFacts)> {
     let (agent_bin, sensor_bin) = locate_binaries(opts.bin_dir.as_deref())?;
+    let mut stale_files_removed = 0;
+    if opts.backend == Backend::Ipc {
+        ensure_ipc_file_limit(scenario.robots.len(), scenario.sensors.len())?;
+        stale_files_removed = remove_dead_runs();
+        if stale_files_removed > 0 {
+            tracing::info!(files = stale_files_removed, "removed the shared memory of crashed runs");
+        }
+    }
     let children_dir = out.join("children");
     std::fs::create_dir_all(&children_dir).with_context(|| format!("creating {}", children_dir.display()))?;
     let wall = clock::Monotonic::start();
     let n = scenario.robots.len();
     let m = scenario.sensors.len();
-    let swarm_text = format!("sh{}t{}", std::process::id(), clock::unix_ns() % 1_000_000_000_000);
+    let swarm_text = run_swarm_name();
     let swarm = SwarmName::new(&swarm_text).context("swarm name")?;
     let prefix = format!("{swarm_text}_");
     let swarm_size = n + m + 4;
@@ -971,7 +1084,7 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
     let mut exits = Vec::new();
     for a in &mut agents {
         let text = a.finish();
-        exits.push((a.name().to_owned(), format!("{:?}", a.status)));
+        exits.push((a.name().to_owned(), exit_text(a.status)));
         if let Some(line) = text.lines().rev().find(|l| l.trim_start().starts_with('{')) {
             match serde_json::from_str::<serde_json::Value>(line) {
                 Ok(v) => reports.push(v),
@@ -983,7 +1096,7 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
     }
     for s in &mut sensors {
         s.finish();
-        exits.push((s.name().to_owned(), format!("{:?}", s.status)));
+        exits.push((s.name().to_owned(), exit_text(s.status)));
     }
     let all_ok = agents.iter().chain(sensors.iter()).all(|c| c.status.is_some_and(|s| s.success()));
     drop(agents);
@@ -1036,6 +1149,7 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
         cells_density: "light estimated by the harness from the readings it heard (agent core estimator)",
         poses_observed: obs.poses.len(),
         readings_observed: obs.readings.len(),
+        readings_by_sensor: readings_by_sensor(m, &obs.readings),
         agent_frames_sent,
         agent_bytes_sent,
         light_frames_sent,
@@ -1051,6 +1165,7 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
         harness_cpu_s,
         children_cores_used: children_cpu_s / wall_s,
         exits,
+        stale_files_removed,
         stop: stop_reason,
     };
     write_run(out, &summary, &sim)?;
@@ -1171,6 +1286,19 @@ mod tests {
             reported_rounds(&report),
             vec![ReportedRound { robot: 4, round: 1, ready_unix_ns: 5, published_unix_ns: 7 }]
         );
+    }
+
+    #[test]
+    fn run_files_name_their_harness() {
+        assert_eq!(run_pid("sh123t456_abc_node.0_10_0.global_mgmt"), Some((123, "sh123t456_")));
+        assert_eq!(run_pid("sh123t_x"), None);
+        assert_eq!(run_pid("sh12xt4_x"), None);
+        assert_eq!(run_pid("pf24741_node"), None);
+        let name = run_swarm_name();
+        let file = format!("{name}_svc");
+        let (pid, prefix) = run_pid(&file).expect("own name parses");
+        assert_eq!(pid, std::process::id());
+        assert_eq!(prefix, format!("{name}_"));
     }
 
     #[test]

@@ -25,15 +25,29 @@ const PALETTE: [RGBColor; 8] = [
 /// # Errors
 /// Drawing or I/O errors, with the file name.
 pub fn write_plots(dir: &Path, scenario: &Scenario, sim: &Simulation) -> anyhow::Result<()> {
-    let paths = dir.join("paths.svg");
-    draw_paths(&paths, scenario, sim)
-        .map_err(|e| anyhow::anyhow!("{e}"))
-        .with_context(|| format!("drawing {}", paths.display()))?;
-    let metrics = dir.join("metrics.svg");
-    draw_metrics(&metrics, &[("run", sim)])
-        .map_err(|e| anyhow::anyhow!("{e}"))
-        .with_context(|| format!("drawing {}", metrics.display()))?;
-    Ok(())
+    write_svg(&dir.join("paths.svg"), PATHS_SIZE, |root| draw_paths(root, scenario, sim))?;
+    write_svg(&dir.join("metrics.svg"), METRICS_SIZE, |root| draw_metrics(root, &[("run", sim)]))
+}
+
+const PATHS_SIZE: (u32, u32) = (640, 640);
+const METRICS_SIZE: (u32, u32) = (900, 420);
+
+type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+
+/// Draws into memory, then writes the file atomically (temporary file and rename), so an
+/// interrupted run never leaves half an SVG.
+fn write_svg(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area<'_>) -> Result<(), Box<dyn std::error::Error>>,
+) -> anyhow::Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw(&root).map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("drawing {}", path.display()))?;
+        root.present().map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("drawing {}", path.display()))?;
+    }
+    crate::report::write_atomically(path, svg.as_bytes())
 }
 
 /// Writes `compare.svg`: H(t) and the residual of both modes overlaid.
@@ -41,17 +55,15 @@ pub fn write_plots(dir: &Path, scenario: &Scenario, sim: &Simulation) -> anyhow:
 /// # Errors
 /// Drawing or I/O errors.
 pub fn write_compare_plot(dir: &Path, sync: &Simulation, asynchronous: &Simulation) -> anyhow::Result<()> {
-    let path = dir.join("compare.svg");
-    draw_metrics(&path, &[("sync", sync), ("async", asynchronous)])
-        .map_err(|e| anyhow::anyhow!("{e}"))
-        .with_context(|| format!("drawing {}", path.display()))
+    write_svg(&dir.join("compare.svg"), METRICS_SIZE, |root| {
+        draw_metrics(root, &[("sync", sync), ("async", asynchronous)])
+    })
 }
 
-fn draw_paths(path: &Path, scenario: &Scenario, sim: &Simulation) -> Result<(), Box<dyn std::error::Error>> {
+fn draw_paths(root: &Area<'_>, scenario: &Scenario, sim: &Simulation) -> Result<(), Box<dyn std::error::Error>> {
     let (lo, hi) = scenario.region.bounding_box();
-    let root = SVGBackend::new(path, (640, 640)).into_drawing_area();
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(root)
         .caption(format!("{}: robot paths (o), sensors (x), light (*)", scenario.file.name), ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(32)
@@ -76,17 +88,15 @@ fn draw_paths(path: &Path, scenario: &Scenario, sim: &Simulation) -> Result<(), 
     if let Some(e) = sim.light_estimate_final {
         chart.draw_series(std::iter::once(Text::new("*", (e.x, e.y), ("sans-serif", 28).into_font().color(&RED))))?;
     }
-    root.present()?;
     Ok(())
 }
 
-fn draw_metrics(path: &Path, runs: &[(&str, &Simulation)]) -> Result<(), Box<dyn std::error::Error>> {
-    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
+fn draw_metrics(root: &Area<'_>, runs: &[(&str, &Simulation)]) -> Result<(), Box<dyn std::error::Error>> {
     root.fill(&WHITE)?;
     let (left, right) = root.split_horizontally(450);
     let t_end = runs.iter().filter_map(|(_, s)| s.rounds.last()).map(|r| r.t_s).fold(1e-9, f64::max);
     type Pick = fn(&crate::simulate::RoundRecord) -> f64;
-    let panels: [(&DrawingArea<SVGBackend, plotters::coord::Shift>, &str, Pick); 2] = [
+    let panels: [(&Area<'_>, &str, Pick); 2] = [
         (&left, "coverage cost H (eq. 3)", |r| r.cost_h),
         (&right, "max centroid residual (m)", |r| r.max_centroid_residual),
     ];
@@ -120,6 +130,5 @@ fn draw_metrics(path: &Path, runs: &[(&str, &Simulation)]) -> Result<(), Box<dyn
             chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
         }
     }
-    root.present()?;
     Ok(())
 }

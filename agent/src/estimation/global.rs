@@ -92,7 +92,7 @@ pub(super) fn search(
         }
     }
     let (q, _) = best.ok_or(LightEstimateError::NoFiniteResidual)?;
-    readings.estimate_at(q, evaluations).ok_or(LightEstimateError::NoFiniteResidual)
+    readings.estimate_at(q, evaluations)
 }
 
 /// Compass search: try the four axis moves of the current step (and the four diagonal

@@ -53,6 +53,10 @@ pub enum LightEstimateError {
     /// No candidate position gave a finite residual.
     #[error("no position in the region gives a finite residual")]
     NoFiniteResidual,
+    /// The best fit's intensity `exp(log_c)` overflows or underflows, or its drop-off is
+    /// not finite: the readings span more orders of magnitude than an `f64` light holds.
+    #[error("the best fit (log c = {log_c}, sigma = {sigma}) is not a representable light")]
+    Unrepresentable { log_c: f64, sigma: f64 },
 }
 
 /// The estimated light: position, intensity and drop-off (eq. 7), and the residual.
@@ -119,7 +123,7 @@ impl Estimator {
         Self::ZoomingGrid { initial_step_fraction: default_initial_step(), min_step_fraction: default_min_step() }
     }
 
-    /// The global search with default settings (16 x 16 grid, 8 starts, 1e-5 of the side).
+    /// The global search with default settings (16 x 16 grid, 16 starts, 1e-5 of the side).
     pub fn global() -> Self {
         Self::Global { grid_per_side: default_grid(), starts: default_starts(), min_step_fraction: default_min_step() }
     }

@@ -121,14 +121,19 @@ impl PreparedReadings {
     }
 
     /// A [`LightEstimate`] from the fit at `q`.
-    pub(crate) fn estimate_at(&self, q: Point, evaluations: u32) -> Option<LightEstimate> {
-        self.fit_at(q).map(|f| LightEstimate {
-            position: q,
-            c: f.log_c.exp(),
-            sigma: f.sigma,
-            residual: f.residual,
-            evaluations,
-        })
+    ///
+    /// # Errors
+    /// [`LightEstimateError::NoFiniteResidual`] where `q` has no fit, and
+    /// [`LightEstimateError::Unrepresentable`] when the fit's intensity `exp(log c)` is not a
+    /// positive finite number or its drop-off is not finite (readings spanning hundreds of
+    /// orders of magnitude).
+    pub(crate) fn estimate_at(&self, q: Point, evaluations: u32) -> Result<LightEstimate, LightEstimateError> {
+        let f = self.fit_at(q).ok_or(LightEstimateError::NoFiniteResidual)?;
+        let c = f.log_c.exp();
+        if !(c.is_finite() && c > 0.0 && f.sigma.is_finite() && f.residual.is_finite()) {
+            return Err(LightEstimateError::Unrepresentable { log_c: f.log_c, sigma: f.sigma });
+        }
+        Ok(LightEstimate { position: q, c, sigma: f.sigma, residual: f.residual, evaluations })
     }
 }
 

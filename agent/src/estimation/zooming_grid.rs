@@ -44,5 +44,5 @@ pub(super) fn search(
         area_hi = Point::new((q.x + 5.0 * step).min(hi.x), (q.y + 5.0 * step).min(hi.y));
     }
     let (q, _) = best.ok_or(LightEstimateError::NoFiniteResidual)?;
-    readings.estimate_at(q, evaluations).ok_or(LightEstimateError::NoFiniteResidual)
+    readings.estimate_at(q, evaluations)
 }

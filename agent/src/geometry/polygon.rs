@@ -14,8 +14,9 @@ pub enum PolygonBuildError {
     /// The vertices are not in counter-clockwise convex order (or the polygon has no area).
     #[error("vertices are not a counter-clockwise convex polygon with positive area")]
     NotConvexCounterClockwise,
-    /// A rectangle with `x1 <= x0` or `y1 <= y0`.
-    #[error("rectangle [{x0}, {x1}] x [{y0}, {y1}] is empty or not finite")]
+    /// A rectangle with `x1 <= x0` or `y1 <= y0`, a non-finite corner, or a width, height
+    /// or area that is not a normal `f64` (overflowing, or so thin that areas underflow).
+    #[error("rectangle [{x0}, {x1}] x [{y0}, {y1}] is empty, not finite, or too thin or too large for f64")]
     EmptyRectangle { x0: f64, y0: f64, x1: f64, y1: f64 },
 }
 
@@ -73,7 +74,9 @@ impl ConvexPolygon {
     /// The axis-aligned rectangle `[x0, x1] x [y0, y1]`.
     ///
     /// # Errors
-    /// [`PolygonBuildError::EmptyRectangle`] unless `x0 < x1`, `y0 < y1`, all finite.
+    /// [`PolygonBuildError::EmptyRectangle`] unless `x0 < x1`, `y0 < y1`, all finite, and
+    /// width, height and area are normal floating-point numbers (areas and cross products
+    /// of the geometry code must neither overflow nor underflow).
     ///
     /// ```
     /// use agent::geometry::ConvexPolygon;
@@ -84,7 +87,8 @@ impl ConvexPolygon {
     /// ```
     pub fn rectangle(x0: f64, y0: f64, x1: f64, y1: f64) -> Result<Self, PolygonBuildError> {
         let finite = [x0, y0, x1, y1].iter().all(|v| v.is_finite());
-        if !(finite && x0 < x1 && y0 < y1) {
+        let (w, h) = (x1 - x0, y1 - y0);
+        if !(finite && x0 < x1 && y0 < y1 && w.is_normal() && h.is_normal() && (w * h).is_normal()) {
             return Err(PolygonBuildError::EmptyRectangle { x0, y0, x1, y1 });
         }
         Ok(Self { vertices: vec![Point::new(x0, y0), Point::new(x1, y0), Point::new(x1, y1), Point::new(x0, y1)] })
@@ -245,5 +249,11 @@ mod tests {
     fn empty_rectangle_is_rejected() {
         assert!(ConvexPolygon::rectangle(0.0, 0.0, 0.0, 1.0).is_err());
         assert!(ConvexPolygon::rectangle(0.0, f64::NAN, 1.0, 1.0).is_err());
+        // Found by the estimate_light fuzzer: a 4.6e-10 x 1.7e-316 rectangle, whose area
+        // underflows, let `contains` accept points outside it.
+        assert!(ConvexPolygon::rectangle(3.2e-319, 0.0, 4.6e-10, 1.7e-316).is_err());
+        assert!(ConvexPolygon::rectangle(-1e308, 0.0, 1e308, 1.0).is_err(), "width overflows");
+        assert!(ConvexPolygon::rectangle(0.0, 0.0, 1e200, 1e200).is_err(), "area overflows");
+        assert!(ConvexPolygon::rectangle(-1e3, -1e3, 1e3, 1e3).is_ok());
     }
 }
