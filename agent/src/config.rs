@@ -147,6 +147,10 @@ pub struct RawConfig {
     /// Default exact.
     #[serde(default)]
     pub centroid_method: CentroidMethod,
+    /// Default `{ kind = "lloyd" }` (the paper's law); `{ kind = "feed-forward" }` follows
+    /// a moving light (see `agent::tracking`).
+    #[serde(default)]
+    pub tracking: crate::tracking::Tracking,
     /// Default 0.05 s.
     #[serde(default = "default_dt")]
     pub dt_s: f64,
@@ -344,6 +348,7 @@ impl RawConfig {
             };
             invalid(field, e.to_string())
         })?;
+        self.tracking.validate().map_err(|e| invalid("tracking", e))?;
         let dt_s = positive("dt-s", self.dt_s)?;
         let retarget_period_s = positive("retarget-period-s", self.retarget_period_s)?;
         let ratio = retarget_period_s / dt_s;
@@ -392,6 +397,7 @@ impl RawConfig {
             coverage_sigma: self.coverage_sigma,
             estimator: self.estimator,
             centroid_method: self.centroid_method,
+            tracking: self.tracking,
         };
         Ok(AgentParams {
             core,

@@ -90,7 +90,28 @@ impl BodyState {
 /// assert_eq!((u.x, u.y), (3.0, 0.0));
 /// ```
 pub fn control_input(state: &BodyState, target: Point, gains: &ControlGains) -> Vector {
-    let u = (target - state.position) * gains.kp - state.velocity * gains.kd;
+    control_input_following(state, target, Vector::zeros(), gains)
+}
+
+/// The law for a moving target: `u = kp (c - p) + kd (c' - v)`, which follows a target
+/// moving at a constant velocity `c'` without the `kd c' / kp` lag of [`control_input`]
+/// (its special case `c' = 0`). Same acceleration limit.
+///
+/// ```
+/// use agent::control::{BodyState, ControlGains, control_input_following};
+/// use agent::geometry::{Point, Vector};
+/// // On the target and moving with it: no correction needed.
+/// let s = BodyState { position: Point::new(0.5, 0.5), velocity: Vector::new(0.1, 0.0) };
+/// let u = control_input_following(&s, s.position, Vector::new(0.1, 0.0), &ControlGains::default());
+/// assert_eq!((u.x, u.y), (0.0, 0.0));
+/// ```
+pub fn control_input_following(
+    state: &BodyState,
+    target: Point,
+    target_velocity: Vector,
+    gains: &ControlGains,
+) -> Vector {
+    let u = (target - state.position) * gains.kp + (target_velocity - state.velocity) * gains.kd;
     match gains.max_accel_m_per_s2 {
         Some(limit) if u.norm() > limit => u * (limit / u.norm()),
         _ => u,

@@ -12,10 +12,11 @@
 
 use std::collections::BTreeMap;
 
-use crate::control::{BodyState, ControlGains, control_input, integrate_double_integrator};
+use crate::control::{BodyState, ControlGains, control_input_following, integrate_double_integrator};
 use crate::density::{CellMoments, CellTarget, CentroidMethod, Density, Gaussian, SampleGrid, Uniform, cell_target};
 use crate::estimation::{Estimator, LightEstimate, LightEstimateError, Reading, estimate_light};
 use crate::geometry::{ConvexPolygon, Point, Site, Vector, voronoi_cell_from_nearest};
+use crate::tracking::{AlphaBeta, Tracking};
 
 /// What a robot needs to know about the task, validated.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,6 +33,8 @@ pub struct AgentConfig {
     pub estimator: Estimator,
     /// How the cell's centroid is computed.
     pub centroid_method: CentroidMethod,
+    /// How a moving light is followed ([`Tracking::Lloyd`], the paper's law, by default).
+    pub tracking: Tracking,
 }
 
 /// Why an agent cannot be built.
@@ -46,6 +49,9 @@ pub enum AgentBuildError {
     /// The coverage drop-off is negative or not finite.
     #[error("coverage-sigma must be finite and >= 0, got {0}")]
     BadCoverageSigma(f64),
+    /// Bad tracking filter gains.
+    #[error("tracking: {0}")]
+    Tracking(String),
 }
 
 /// A neighbour's broadcast pose as the robot holds it.
@@ -178,6 +184,14 @@ pub struct AgentCore {
     estimate: Option<LightEstimate>,
     rejections: Rejections,
     retargets: u64,
+    /// Body time: the sum of every `step`, seconds (the feed-forward filter's clock).
+    clock_s: f64,
+    /// The light's filtered position and velocity (feed-forward tracking).
+    light_filter: Option<AlphaBeta>,
+    /// The previous retarget's target and body time.
+    last_retarget: Option<(Point, f64)>,
+    /// The target's velocity `c'` fed to the control law (zero under Lloyd).
+    target_velocity: Vector,
 }
 
 impl AgentCore {
@@ -194,6 +208,7 @@ impl AgentCore {
         if !(config.coverage_sigma.is_finite() && config.coverage_sigma >= 0.0) {
             return Err(AgentBuildError::BadCoverageSigma(config.coverage_sigma));
         }
+        config.tracking.validate().map_err(AgentBuildError::Tracking)?;
         let samples = match config.centroid_method {
             CentroidMethod::Sampled { points_per_side } => Some(SampleGrid::new(&config.region, points_per_side)),
             CentroidMethod::Exact => None,
@@ -209,6 +224,10 @@ impl AgentCore {
             estimate: None,
             rejections: Rejections::default(),
             retargets: 0,
+            clock_s: 0.0,
+            light_filter: None,
+            last_retarget: None,
+            target_velocity: Vector::zeros(),
         })
     }
 
@@ -370,9 +389,10 @@ impl AgentCore {
         let light = self.update_estimate();
         let cell = voronoi_cell_from_nearest(&self.site(), nearest, &self.config.region);
         let position = self.body.position;
-        let (target, moments) = match light.estimate() {
-            Some(est) => {
-                let density = Gaussian::new(est.position, self.config.coverage_sigma);
+        let centre = light.estimate().map(|est| self.density_centre(est.position));
+        let (target, moments) = match centre {
+            Some(centre) => {
+                let density = Gaussian::new(centre, self.config.coverage_sigma);
                 cell_target(
                     &density as &dyn Density,
                     &cell,
@@ -390,8 +410,39 @@ impl AgentCore {
             ),
         };
         self.target = target.point();
+        self.follow_target();
         self.retargets += 1;
         Retarget { target, cost: moments.cost_about(position), moments, cell, light }
+    }
+
+    /// Where the density goes: the estimate (Lloyd), or where the filtered light will be
+    /// one retarget period from now (feed-forward), kept in the region.
+    fn density_centre(&mut self, estimate: Point) -> Point {
+        let Tracking::FeedForward { alpha, beta } = self.config.tracking else { return estimate };
+        let now = self.clock_s;
+        let filter = self.light_filter.get_or_insert_with(|| AlphaBeta::new(alpha, beta, estimate, now));
+        filter.update(estimate, now);
+        let period = self.last_retarget.map_or(0.0, |(_, t)| now - t);
+        self.config.region.closest_point(filter.predict(period))
+    }
+
+    /// Feed-forward: the target's velocity over the last retarget period, at most twice
+    /// the light's filtered speed (a first estimate or a jump of the cell is not a motion
+    /// to follow; for a static light this is zero and the law is the paper's).
+    fn follow_target(&mut self) {
+        if self.config.tracking == Tracking::Lloyd {
+            return;
+        }
+        let now = self.clock_s;
+        self.target_velocity = match (self.last_retarget, self.light_filter) {
+            (Some((c0, t0)), Some(f)) if now > t0 => {
+                let v = (self.target - c0) / (now - t0);
+                let cap = 2.0 * f.velocity.norm();
+                if v.norm() > cap && v.norm() > 0.0 { v * (cap / v.norm()) } else { v }
+            }
+            _ => Vector::zeros(),
+        };
+        self.last_retarget = Some((self.target, now));
     }
 
     fn site(&self) -> Site {
@@ -425,7 +476,8 @@ impl AgentCore {
     /// Applies the control law toward the current target for `dt_s` seconds and returns
     /// the new body state.
     pub fn step(&mut self, dt_s: f64) -> BodyState {
-        let u = control_input(&self.body, self.target, &self.config.gains);
+        let u = control_input_following(&self.body, self.target, self.target_velocity, &self.config.gains);
+        self.clock_s += dt_s;
         self.body =
             integrate_double_integrator(&self.body, u, dt_s, self.config.gains.max_speed_m_per_s, &self.config.region);
         self.body
@@ -444,6 +496,7 @@ mod tests {
             coverage_sigma: 100.0,
             estimator: Estimator::global(),
             centroid_method: CentroidMethod::Exact,
+            tracking: Tracking::Lloyd,
         }
     }
 

@@ -31,3 +31,4 @@ pub mod membership;
 #[cfg(feature = "runtime")]
 pub mod runtime;
 pub mod schedule;
+pub mod tracking;

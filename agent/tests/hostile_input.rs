@@ -77,6 +77,7 @@ fn core(estimator: Estimator) -> AgentCore {
         coverage_sigma: 100.0,
         estimator,
         centroid_method: CentroidMethod::Exact,
+        tracking: agent::tracking::Tracking::feed_forward(),
     };
     AgentCore::new(config, Point::new(0.5, 0.5)).expect("valid agent")
 }

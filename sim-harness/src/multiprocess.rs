@@ -671,6 +671,7 @@ struct AgentToml {
     start_timeout_s: f64,
     estimator: agent::estimation::Estimator,
     centroid_method: agent::density::CentroidMethod,
+    tracking: agent::tracking::Tracking,
     gains: agent::control::ControlGains,
     sync: SyncToml,
 }
@@ -982,6 +983,7 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
             start_timeout_s: 120.0,
             estimator: scenario.file.estimator,
             centroid_method: scenario.file.centroid_method,
+            tracking: scenario.file.tracking,
             gains: scenario.file.gains,
             sync: SyncToml { peer_timeout_s: 2.0, start_quorum: n },
         };

@@ -45,6 +45,8 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("light-edge", include_str!("../scenarios/light-edge.toml")),
     ("light-corner", include_str!("../scenarios/light-corner.toml")),
     ("circle", include_str!("../scenarios/circle.toml")),
+    ("circle-feed-forward", include_str!("../scenarios/circle-feed-forward.toml")),
+    ("line", include_str!("../scenarios/line.toml")),
     ("swarm-1000", include_str!("../scenarios/swarm-1000.toml")),
     ("swarm32", include_str!("../scenarios/swarm32.toml")),
 ];
@@ -163,6 +165,10 @@ pub struct ScenarioFile {
     /// Centroid method (default: exact).
     #[serde(default)]
     pub centroid_method: CentroidMethod,
+    /// How robots follow a moving light (default: the paper's Lloyd law), e.g.
+    /// `tracking = { kind = "feed-forward" }`.
+    #[serde(default)]
+    pub tracking: agent::tracking::Tracking,
     /// Control gains (default kp = kd = 3).
     #[serde(default)]
     pub gains: ControlGains,
@@ -294,6 +300,7 @@ impl Scenario {
             return Err(invalid("light.sigma", "must be finite"));
         }
         file.gains.validate().map_err(|e| invalid("gains", e.to_string()))?;
+        file.tracking.validate().map_err(|e| invalid("tracking", e))?;
         let ratio = file.retarget_period_s / file.dt_s;
         let steps_per_retarget = ratio.round();
         if (ratio - steps_per_retarget).abs() > 1e-9 * ratio || steps_per_retarget < 1.0 {
@@ -369,6 +376,7 @@ impl Scenario {
             coverage_sigma: self.file.coverage_sigma,
             estimator: self.file.estimator,
             centroid_method: self.file.centroid_method,
+            tracking: self.file.tracking,
         }
     }
 }

@@ -78,3 +78,27 @@ fn a_lossy_delayed_network_slows_but_does_not_stop_async_convergence() {
     let last = sim.rounds.last().unwrap();
     assert!(last.max_centroid_residual < 0.05, "residual {}", last.max_centroid_residual);
 }
+
+/// Issue 5's target: the velocity filter with feed-forward of the density's motion
+/// lowers the mean tracking error on the circle preset by at least 30 % (measured:
+/// 0.193 m to 0.049 m in sync, 0.202 m to 0.056 m in async), and for a static light it
+/// still converges to the paper's formation.
+#[test]
+fn feed_forward_tracking_cuts_the_circle_tracking_error_by_more_than_30_percent() {
+    let lloyd = Scenario::load("circle").unwrap();
+    let fed = Scenario::load("circle-feed-forward").unwrap();
+    assert_eq!(format!("{:?}", lloyd.file.light), format!("{:?}", fed.file.light), "the same moving light");
+    for mode in [Mode::Sync, Mode::Async] {
+        let a = simulate(&lloyd, mode).unwrap().mean_tracking_error;
+        let b = simulate(&fed, mode).unwrap().mean_tracking_error;
+        assert!(b < 0.7 * a, "{mode:?}: feed-forward {b} m against Lloyd {a} m");
+    }
+    let paper = sim_harness::scenario::PRESETS.iter().find(|(n, _)| *n == "paper").unwrap().1;
+    let text = paper.replacen("[gains]", "tracking = { kind = \"feed-forward\" }\n\n[gains]", 1);
+    let fed_paper = simulate(&Scenario::from_str(&text).unwrap(), Mode::Sync).unwrap();
+    let plain = simulate(&Scenario::load("paper").unwrap(), Mode::Sync).unwrap();
+    assert!(fed_paper.converged_at_s.is_some(), "a static light still gives a CVT");
+    for (a, b) in fed_paper.final_positions.iter().zip(&plain.final_positions) {
+        assert!((a - b).norm() < 0.01, "feed-forward {a:?} against Lloyd {b:?}");
+    }
+}
