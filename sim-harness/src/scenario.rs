@@ -47,6 +47,9 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("circle", include_str!("../scenarios/circle.toml")),
     ("circle-feed-forward", include_str!("../scenarios/circle-feed-forward.toml")),
     ("line", include_str!("../scenarios/line.toml")),
+    ("swarm-100", include_str!("../scenarios/swarm-100.toml")),
+    ("straggler", include_str!("../scenarios/straggler.toml")),
+    ("lossy-network", include_str!("../scenarios/lossy-network.toml")),
     ("swarm-1000", include_str!("../scenarios/swarm-1000.toml")),
     ("swarm32", include_str!("../scenarios/swarm32.toml")),
 ];
@@ -199,6 +202,19 @@ pub struct AsyncClockSpec {
     pub phase_spread_s: Option<f64>,
     /// Forget a neighbour whose latest pose is older than this, seconds (default: never).
     pub max_pose_age_s: Option<f64>,
+    /// One robot whose clock runs `slowdown` times slower than the others (async only:
+    /// in sync the barrier waits for it and virtual time does not see the wait).
+    pub straggler: Option<StragglerSpec>,
+}
+
+/// A slow robot: `straggler = { robot = 0, slowdown = 10.0 }` in `[async]`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct StragglerSpec {
+    /// Its id (index in `[robots]`).
+    pub robot: u32,
+    /// Its update period over everyone else's (>= 1).
+    pub slowdown: f64,
 }
 
 /// The simulated network between robots (poses) and from sensors (readings).
@@ -342,6 +358,20 @@ impl Scenario {
                 return Err(invalid(field, format!("must be positive and finite, got {v}")));
             }
         }
+        if let Some(st) = a.straggler {
+            if !(st.slowdown.is_finite() && st.slowdown >= 1.0) {
+                return Err(invalid(
+                    "async.straggler.slowdown",
+                    format!("must be finite and >= 1, got {}", st.slowdown),
+                ));
+            }
+            if st.robot as usize >= robots.len() {
+                return Err(invalid(
+                    "async.straggler.robot",
+                    format!("robot {} does not exist ({} robots)", st.robot, robots.len()),
+                ));
+            }
+        }
         let period = a.period_s.unwrap_or(file.retarget_period_s);
         if !(a.jitter_s.is_finite() && a.jitter_s >= 0.0 && a.jitter_s < period) {
             return Err(invalid("async.jitter-s", format!("must be in [0, period = {period}), got {}", a.jitter_s)));
@@ -452,6 +482,17 @@ mod tests {
         let s = Scenario::from_str(MINIMAL).unwrap();
         assert_eq!((s.file.dt_s, s.file.retarget_period_s, s.file.duration_s), (0.05, 0.2, 10.0));
         assert_eq!(s.light.sigma, 0.3);
+    }
+
+    #[test]
+    fn a_straggler_must_exist_and_be_slower() {
+        let paper = PRESETS.iter().find(|(n, _)| *n == "paper").unwrap().1;
+        let with = |s: &str| Scenario::from_str(&format!("{paper}\n[async]\nstraggler = {s}\n"));
+        assert!(with("{ robot = 3, slowdown = 10.0 }").is_ok());
+        let err = with("{ robot = 4, slowdown = 10.0 }").unwrap_err().to_string();
+        assert!(err.contains("async.straggler.robot"), "{err}");
+        let err = with("{ robot = 0, slowdown = 0.5 }").unwrap_err().to_string();
+        assert!(err.contains("async.straggler.slowdown"), "{err}");
     }
 
     #[test]

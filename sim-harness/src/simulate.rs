@@ -258,8 +258,9 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
         let spread = clock.phase_spread_s.unwrap_or(period);
         for r in &robots {
             let phase_s = rand::Rng::random_range(&mut rng, 0.0..spread);
+            let slowdown = clock.straggler.filter(|st| st.robot == r.id()).map_or(1.0, |st| st.slowdown);
             let params = agent::schedule::AsyncParams {
-                period_s: period,
+                period_s: period * slowdown,
                 jitter_s: clock.jitter_s,
                 phase_s,
                 max_pose_age_s: clock.max_pose_age_s,
