@@ -21,4 +21,5 @@ pub mod report;
 pub mod scenario;
 pub mod simulate;
 pub mod study;
+pub mod sweep;
 pub mod tools;

@@ -75,6 +75,24 @@ enum Command {
         #[arg(long, default_value = "out/compare")]
         out: PathBuf,
     },
+    /// How few static sensors still find the light: a sweep over the number of static
+    /// sensors (random placements), reading noise, and robots' onboard readings off and on.
+    Sweep {
+        /// Scenario file or preset name (its light, robots and estimator are kept).
+        scenario: String,
+        /// Static sensor counts, `FIRST..=LAST`.
+        #[arg(long, default_value = "1..=25", value_parser = parse_range)]
+        sensors: std::ops::RangeInclusive<u32>,
+        /// Reading noise levels (log-intensity standard deviation), comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "0,0.05")]
+        noise: Vec<f64>,
+        /// Placements (seeds) per point, starting at the scenario's seed.
+        #[arg(long, default_value_t = 3)]
+        seeds: u32,
+        /// Output folder for sweep.csv, sweep.json and sweep.svg.
+        #[arg(long, default_value = "out/sweep")]
+        out: PathBuf,
+    },
     /// List the shipped scenario presets.
     Scenarios,
     /// Voronoi cells, masses and centroids: JSON on stdin, JSON on stdout.
@@ -108,6 +126,7 @@ fn main() -> anyhow::Result<()> {
             run(&scenario, mode, transport, &out, seed, multi)
         }
         Command::Compare { scenario, seeds, out } => compare(&scenario, seeds, &out),
+        Command::Sweep { scenario, sensors, noise, seeds, out } => sweep(&scenario, sensors, &noise, seeds, &out),
         Command::Scenarios => {
             for (name, text) in PRESETS {
                 let s = Scenario::from_str(text).with_context(|| format!("preset {name}"))?;
@@ -226,5 +245,57 @@ fn compare(name: &str, seeds: u32, out: &std::path::Path) -> anyhow::Result<()> 
     sim_harness::plot::write_compare_plot(out, &sync, &asynchronous)?;
     print!("{}", comparison.table());
     println!("compare.json and compare.svg in {}", out.display());
+    Ok(())
+}
+
+fn parse_range(text: &str) -> Result<std::ops::RangeInclusive<u32>, String> {
+    let (a, b) = text.split_once("..=").ok_or_else(|| format!("expected FIRST..=LAST, got {text:?}"))?;
+    let (a, b): (u32, u32) =
+        (a.trim().parse().map_err(|e| format!("{a:?}: {e}"))?, b.trim().parse().map_err(|e| format!("{b:?}: {e}"))?);
+    if a == 0 || a > b {
+        return Err(format!("need 1 <= FIRST <= LAST, got {a}..={b}"));
+    }
+    Ok(a..=b)
+}
+
+fn sweep(
+    name: &str,
+    sensors: std::ops::RangeInclusive<u32>,
+    noise: &[f64],
+    seeds: u32,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    if let Some(n) = noise.iter().find(|n| !(n.is_finite() && **n >= 0.0)) {
+        bail!("--noise: every level must be finite and >= 0, got {n}");
+    }
+    if seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    let base = Scenario::load_file(name).with_context(|| format!("loading scenario {name:?}"))?;
+    Scenario::from_file(base.clone()).with_context(|| format!("validating scenario {name:?}"))?;
+    let total = (sensors.end() - sensors.start() + 1) as u64 * noise.len() as u64 * 2 * u64::from(seeds);
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {eta} left")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let runs = sim_harness::sweep::run(&base, sensors, noise, seeds, || bar.inc(1))?;
+    bar.finish_and_clear();
+    let lines = sim_harness::sweep::lines(&runs);
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    sim_harness::report::write_atomically(&out.join("sweep.csv"), sim_harness::sweep::csv(&runs).as_bytes())?;
+    sim_harness::report::write_atomically(&out.join("sweep.json"), &serde_json::to_vec_pretty(&lines)?)?;
+    sim_harness::plot::write_sweep_plot(out, &lines)?;
+    println!("{name}: {} runs ({} seeds per point)", runs.len(), seeds);
+    println!(
+        "| noise | onboard readings | least static sensors (from there on, {:.0} % of placements succeed) |",
+        sim_harness::sweep::ENOUGH_RATE * 100.0
+    );
+    println!("|---|---|---|");
+    for l in &lines {
+        let least = l.least_sensors.map_or("none in range".to_owned(), |n| n.to_string());
+        println!("| {} | {} | {least} |", l.noise_std, if l.onboard { "yes" } else { "no" });
+    }
+    println!("sweep.csv, sweep.json and sweep.svg in {}", out.display());
     Ok(())
 }

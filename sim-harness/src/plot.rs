@@ -132,3 +132,48 @@ fn draw_metrics(root: &Area<'_>, runs: &[(&str, &Simulation)]) -> Result<(), Box
     }
     Ok(())
 }
+
+/// Writes `sweep.svg`: the success rate against the number of static sensors, one line
+/// per noise level, solid without and dashed-looking (points) with onboard readings.
+///
+/// # Errors
+/// Drawing or I/O errors.
+pub fn write_sweep_plot(dir: &Path, lines: &[crate::sweep::SweepLine]) -> anyhow::Result<()> {
+    write_svg(&dir.join("sweep.svg"), METRICS_SIZE, |root| draw_sweep(root, lines))
+}
+
+fn draw_sweep(root: &Area<'_>, lines: &[crate::sweep::SweepLine]) -> Result<(), Box<dyn std::error::Error>> {
+    root.fill(&WHITE)?;
+    let counts = lines.iter().flat_map(|l| l.success_rate.iter().map(|p| p.0));
+    let (lo, hi) = counts.fold((u32::MAX, 0), |(lo, hi), n| (lo.min(n), hi.max(n)));
+    let (lo, hi) = (f64::from(lo.min(hi)), f64::from(hi.max(lo + 1)));
+    let mut chart = ChartBuilder::on(root)
+        .caption("runs that find the light and converge", ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(lo..hi, 0.0..1.05)?;
+    chart.configure_mesh().x_desc("static sensors").y_desc("success rate").draw()?;
+    let noises: Vec<f64> = lines.iter().map(|l| l.noise_std).fold(Vec::new(), |mut v, n| {
+        if !v.contains(&n) {
+            v.push(n);
+        }
+        v
+    });
+    for l in lines {
+        let k = noises.iter().position(|&n| n == l.noise_std).unwrap_or(0);
+        let color = PALETTE[k % PALETTE.len()];
+        let points: Vec<(f64, f64)> = l.success_rate.iter().map(|&(n, r)| (f64::from(n), r)).collect();
+        let label = format!("noise {}{}", l.noise_std, if l.onboard { ", onboard" } else { "" });
+        let width = if l.onboard { 1 } else { 3 };
+        chart
+            .draw_series(LineSeries::new(points.clone(), color.stroke_width(width)))?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(width)));
+        if l.onboard {
+            chart.draw_series(points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+        }
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    Ok(())
+}

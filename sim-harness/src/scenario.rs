@@ -172,6 +172,12 @@ pub struct ScenarioFile {
     /// `tracking = { kind = "feed-forward" }`.
     #[serde(default)]
     pub tracking: agent::tracking::Tracking,
+    /// Robots carry a light sensor of their own (simulator only): at every retarget each
+    /// robot reads the light where it stands (with the sensors' noise and ambient) and
+    /// keeps its last [`crate::simulate::ONBOARD_HISTORY`] such readings next to the
+    /// static ones. Default false.
+    #[serde(default)]
+    pub onboard_sensors: bool,
     /// Control gains (default kp = kd = 3).
     #[serde(default)]
     pub gains: ControlGains,

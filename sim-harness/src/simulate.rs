@@ -296,6 +296,9 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
                     if let Some(oldest) = schedules[i].forget_before_s(t) {
                         robots[i].forget_neighbours_older_than(oldest);
                     }
+                    if scenario.file.onboard_sensors {
+                        read_onboard(scenario, &light, &mut robots[i], sequences[i], &mut rng);
+                    }
                     robots[i].retarget();
                     sequences[i] += 1;
                     let (id, body) = (robots[i].id(), robots[i].body());
@@ -311,6 +314,11 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
                     let _ = robot.on_reading(reading);
                 }
             });
+            if scenario.file.onboard_sensors {
+                for robot in &mut robots {
+                    read_onboard(scenario, &light, robot, round, &mut rng);
+                }
+            }
             let record = retarget_all(&mut robots, t, light_position, round, &mut out);
             if out.converged_at_s.is_none() && record.max_centroid_residual < tolerance {
                 out.converged_at_s = Some(t);
@@ -379,6 +387,31 @@ fn read_sensors<R: rand::Rng>(
         );
         deliver(SensorReading { sensor_id, position: q, intensity, sequence: round }, rng);
     }
+}
+
+/// Onboard readings a robot keeps: its readings at its last this many retargets.
+pub const ONBOARD_HISTORY: u32 = 8;
+/// Sensor ids from here up are onboard readings (robot `r`'s slot `k` is
+/// `ONBOARD_SENSOR_BASE + r * ONBOARD_HISTORY + k`), far above any static sensor's id.
+pub const ONBOARD_SENSOR_BASE: u32 = 1 << 30;
+
+/// Robot `robot` reads the light where it stands (the static sensors' noise and ambient)
+/// into the slot of its `k`-th reading. The reading stays its own: it is not broadcast.
+fn read_onboard<R: rand::Rng>(
+    scenario: &Scenario,
+    light: &agent::estimation::LightSource,
+    robot: &mut agent::core::AgentCore,
+    k: u64,
+    rng: &mut R,
+) {
+    let (noise_std, ambient) = (scenario.file.sensors.noise_std, scenario.file.sensors.ambient);
+    let q = robot.body().position;
+    let noise: f64 = StandardNormal.sample(rng);
+    let intensity = light.intensity_at(q) * (noise_std * noise).exp() + ambient;
+    let slot = (k % u64::from(ONBOARD_HISTORY)) as u32;
+    let sensor_id = ONBOARD_SENSOR_BASE + robot.id() * ONBOARD_HISTORY + slot;
+    // A reading at the light itself is infinite: refused and counted by the core.
+    let _ = robot.on_reading(SensorReading { sensor_id, position: q, intensity, sequence: k });
 }
 
 fn count_frame(out: &mut Simulation, frame: &Message) {
