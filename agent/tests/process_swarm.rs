@@ -603,21 +603,28 @@ fn three_robot_args(name: &str, max_rounds: u64) -> Vec<String> {
     .concat()
 }
 
-#[test]
-fn a_frozen_agent_is_dropped_and_rejoins_at_the_swarms_round_when_resumed() {
-    let name = unique("pf");
-    let mut bus = ipc_bus(&name);
+/// Starts three robots for 150 rounds (quorum 3) with the test watching their poses and
+/// playing the sensors; returns once robot 2 reached round 10, with what was heard.
+fn three_robots_at_round_10(name: &str) -> (Bus<bus_schema::ipc::IpcTransport>, Vec<Guard>, Vec<Received>) {
+    let mut bus = ipc_bus(name);
     for robot_id in 0..3 {
         bus.subscribe(TopicKind::Pose { robot_id }).expect("subscribe");
     }
     publish_readings(&mut bus, 0);
-    let args = [three_robot_args(&name, 150), strings(&["--start-quorum", "3"])].concat();
-    let mut children: Vec<Guard> = STARTS[..3]
+    let args = [three_robot_args(name, 150), strings(&["--start-quorum", "3"])].concat();
+    let children: Vec<Guard> = STARTS[..3]
         .iter()
         .enumerate()
         .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
         .collect();
     let heard = play_sensors_until(&mut bus, "robot 2 at round 10", |h| pose_round_seen(h, 2, 10));
+    (bus, children, heard)
+}
+
+#[test]
+fn a_frozen_agent_is_dropped_and_rejoins_at_the_swarms_round_when_resumed() {
+    let name = unique("pf");
+    let (mut bus, mut children, heard) = three_robots_at_round_10(&name);
     signal(&children[2], "STOP");
     // At most one more pose may have been on its way.
     let frozen_at = latest_stamp(&heard, 2) + 1;
@@ -647,18 +654,7 @@ fn a_frozen_agent_is_dropped_and_rejoins_at_the_swarms_round_when_resumed() {
 #[test]
 fn an_agent_restarted_with_the_same_id_rejoins_the_swarm() {
     let name = unique("pr");
-    let mut bus = ipc_bus(&name);
-    for robot_id in 0..3 {
-        bus.subscribe(TopicKind::Pose { robot_id }).expect("subscribe");
-    }
-    publish_readings(&mut bus, 0);
-    let args = [three_robot_args(&name, 150), strings(&["--start-quorum", "3"])].concat();
-    let mut children: Vec<Guard> = STARTS[..3]
-        .iter()
-        .enumerate()
-        .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
-        .collect();
-    let heard = play_sensors_until(&mut bus, "robot 2 at round 10", |h| pose_round_seen(h, 2, 10));
+    let (mut bus, mut children, heard) = three_robots_at_round_10(&name);
     let mut old = children.pop().expect("robot 2");
     old.0.kill().expect("SIGKILL robot 2");
     old.0.wait().expect("reap robot 2");
