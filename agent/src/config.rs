@@ -151,6 +151,10 @@ pub struct RawConfig {
     /// a moving light (see `agent::tracking`).
     #[serde(default)]
     pub tracking: crate::tracking::Tracking,
+    /// Default none (unlimited): neighbours farther than this are ignored and the cell is
+    /// range-limited (see `agent::geometry::range_limited_cell`), metres.
+    #[serde(default)]
+    pub communication_range_m: Option<f64>,
     /// Default 0.05 s.
     #[serde(default = "default_dt")]
     pub dt_s: f64,
@@ -349,6 +353,9 @@ impl RawConfig {
             invalid(field, e.to_string())
         })?;
         self.tracking.validate().map_err(|e| invalid("tracking", e))?;
+        if let Some(r) = self.communication_range_m {
+            positive("communication-range-m", r)?;
+        }
         let dt_s = positive("dt-s", self.dt_s)?;
         let retarget_period_s = positive("retarget-period-s", self.retarget_period_s)?;
         let ratio = retarget_period_s / dt_s;
@@ -398,6 +405,7 @@ impl RawConfig {
             estimator: self.estimator,
             centroid_method: self.centroid_method,
             tracking: self.tracking,
+            range_m: self.communication_range_m,
         };
         Ok(AgentParams {
             core,

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use crate::control::{BodyState, ControlGains, control_input_following, integrate_double_integrator};
 use crate::density::{CellMoments, CellTarget, CentroidMethod, Density, Gaussian, SampleGrid, Uniform, cell_target};
 use crate::estimation::{Estimator, LightEstimate, LightEstimateError, Reading, estimate_light};
-use crate::geometry::{ConvexPolygon, Point, Site, Vector, voronoi_cell_from_nearest};
+use crate::geometry::{ConvexPolygon, Point, Site, Vector, range_limited_cell, voronoi_cell_from_nearest};
 use crate::tracking::{AlphaBeta, Tracking};
 
 /// What a robot needs to know about the task, validated.
@@ -35,6 +35,9 @@ pub struct AgentConfig {
     pub centroid_method: CentroidMethod,
     /// How a moving light is followed ([`Tracking::Lloyd`], the paper's law, by default).
     pub tracking: Tracking,
+    /// Communication range, metres: `Some(R)` ignores neighbours farther than `R` and
+    /// uses the range-limited cell ([`range_limited_cell`]); `None` (default) is unlimited.
+    pub range_m: Option<f64>,
 }
 
 /// Why an agent cannot be built.
@@ -52,6 +55,9 @@ pub enum AgentBuildError {
     /// Bad tracking filter gains.
     #[error("tracking: {0}")]
     Tracking(String),
+    /// The communication range is not a positive finite distance.
+    #[error("communication range must be positive and finite, got {0}")]
+    BadRange(f64),
 }
 
 /// A neighbour's broadcast pose as the robot holds it.
@@ -209,6 +215,11 @@ impl AgentCore {
             return Err(AgentBuildError::BadCoverageSigma(config.coverage_sigma));
         }
         config.tracking.validate().map_err(AgentBuildError::Tracking)?;
+        if let Some(r) = config.range_m
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(AgentBuildError::BadRange(r));
+        }
         let samples = match config.centroid_method {
             CentroidMethod::Sampled { points_per_side } => Some(SampleGrid::new(&config.region, points_per_side)),
             CentroidMethod::Exact => None,
@@ -387,7 +398,10 @@ impl AgentCore {
     /// in the simulator), reading only as many as the cell needs.
     pub fn retarget_with<I: IntoIterator<Item = Site>>(&mut self, nearest: I) -> Retarget {
         let light = self.update_estimate();
-        let cell = voronoi_cell_from_nearest(&self.site(), nearest, &self.config.region);
+        let cell = match self.config.range_m {
+            Some(range) => range_limited_cell(&self.site(), nearest, &self.config.region, range),
+            None => voronoi_cell_from_nearest(&self.site(), nearest, &self.config.region),
+        };
         let position = self.body.position;
         let centre = light.estimate().map(|est| self.density_centre(est.position));
         let (target, moments) = match centre {
@@ -497,11 +511,33 @@ mod tests {
             estimator: Estimator::global(),
             centroid_method: CentroidMethod::Exact,
             tracking: Tracking::Lloyd,
+            range_m: None,
         }
     }
 
     fn pose(id: u32, x: f64, y: f64, stamp: u64) -> NeighbourPose {
         NeighbourPose { id, position: Point::new(x, y), velocity: Vector::zeros(), stamp, sent_at_s: 0.0 }
+    }
+
+    #[test]
+    fn a_limited_range_ignores_far_neighbours_and_cuts_the_cell_to_half_the_range() {
+        let mut near = config(0);
+        near.range_m = Some(0.5);
+        let mut a = AgentCore::new(near, Point::new(0.3, 0.5)).unwrap();
+        a.on_neighbour_pose(pose(1, 0.9, 0.5, 1)).unwrap();
+        // 0.6 m away: not heard; the cell is the 32-gon inscribed in the disk of 0.25 m.
+        let alone = a.retarget().cell;
+        let disk = std::f64::consts::PI * 0.25 * 0.25;
+        assert!(alone.area() < disk && alone.area() > 0.99 * disk, "{}", alone.area());
+        let mut far = config(0);
+        far.range_m = Some(1.0);
+        let mut b = AgentCore::new(far, Point::new(0.3, 0.5)).unwrap();
+        b.on_neighbour_pose(pose(1, 0.9, 0.5, 1)).unwrap();
+        // Heard: the bisector x = 0.6 cuts the disk of 0.5 m, and the region its left edge.
+        let cut = b.retarget().cell;
+        assert!(cut.vertices().iter().all(|v| v.x <= 0.6 + 1e-12 && v.x >= -1e-12), "{cut:?}");
+        assert!(cut.vertices().iter().any(|v| (v.x - 0.6).abs() < 1e-12), "the bisector is an edge: {cut:?}");
+        assert!(AgentCore::new(AgentConfig { range_m: Some(0.0), ..config(0) }, Point::new(0.5, 0.5)).is_err());
     }
 
     #[test]

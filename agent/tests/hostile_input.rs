@@ -78,6 +78,7 @@ fn core(estimator: Estimator) -> AgentCore {
         estimator,
         centroid_method: CentroidMethod::Exact,
         tracking: agent::tracking::Tracking::feed_forward(),
+        range_m: None,
     };
     AgentCore::new(config, Point::new(0.5, 0.5)).expect("valid agent")
 }

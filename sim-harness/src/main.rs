@@ -93,6 +93,18 @@ enum Command {
         #[arg(long, default_value = "out/sweep")]
         out: PathBuf,
     },
+    /// What communication range the swarm needs: the scenario with each range
+    /// (range-limited cells) and without a limit.
+    RangeSweep {
+        /// Scenario file or preset name.
+        scenario: String,
+        /// Communication ranges, metres, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "0.1,0.2,0.3,0.4,0.6,0.8,1.2")]
+        ranges: Vec<f64>,
+        /// Output folder for range-sweep.csv.
+        #[arg(long, default_value = "out/range-sweep")]
+        out: PathBuf,
+    },
     /// List the shipped scenario presets.
     Scenarios,
     /// Voronoi cells, masses and centroids: JSON on stdin, JSON on stdout.
@@ -127,6 +139,7 @@ fn main() -> anyhow::Result<()> {
         }
         Command::Compare { scenario, seeds, out } => compare(&scenario, seeds, &out),
         Command::Sweep { scenario, sensors, noise, seeds, out } => sweep(&scenario, sensors, &noise, seeds, &out),
+        Command::RangeSweep { scenario, ranges, out } => range_sweep(&scenario, &ranges, &out),
         Command::Scenarios => {
             for (name, text) in PRESETS {
                 let s = Scenario::from_str(text).with_context(|| format!("preset {name}"))?;
@@ -297,5 +310,35 @@ fn sweep(
         println!("| {} | {} | {least} |", l.noise_std, if l.onboard { "yes" } else { "no" });
     }
     println!("sweep.csv, sweep.json and sweep.svg in {}", out.display());
+    Ok(())
+}
+
+fn range_sweep(name: &str, ranges: &[f64], out: &std::path::Path) -> anyhow::Result<()> {
+    if let Some(r) = ranges.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
+        bail!("--ranges: every range must be positive and finite, got {r}");
+    }
+    let base = Scenario::load_file(name).with_context(|| format!("loading scenario {name:?}"))?;
+    Scenario::from_file(base.clone()).with_context(|| format!("validating scenario {name:?}"))?;
+    let bar = indicatif::ProgressBar::new(ranges.len() as u64 + 1);
+    let runs = sim_harness::sweep::range_sweep(&base, ranges, || bar.inc(1))?;
+    bar.finish_and_clear();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    sim_harness::report::write_atomically(
+        &out.join("range-sweep.csv"),
+        sim_harness::sweep::range_csv(&runs).as_bytes(),
+    )?;
+    println!("| range | converged at | final H | mean tracking error | min pair distance |");
+    println!("|---|---|---|---|---|");
+    for r in &runs {
+        println!(
+            "| {} | {} | {:.4e} | {:.4} m | {:.4} m |",
+            r.range_m.map_or("unlimited".to_owned(), |m| format!("{m} m")),
+            r.converged_at_s.map_or("not converged".to_owned(), |t| format!("{t:.2} s")),
+            r.final_cost_h,
+            r.mean_tracking_error_m,
+            r.min_pair_distance_m
+        );
+    }
+    println!("range-sweep.csv in {}", out.display());
     Ok(())
 }

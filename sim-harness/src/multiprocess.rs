@@ -672,6 +672,8 @@ struct AgentToml {
     estimator: agent::estimation::Estimator,
     centroid_method: agent::density::CentroidMethod,
     tracking: agent::tracking::Tracking,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    communication_range_m: Option<f64>,
     gains: agent::control::ControlGains,
     sync: SyncToml,
 }
@@ -984,6 +986,7 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
             estimator: scenario.file.estimator,
             centroid_method: scenario.file.centroid_method,
             tracking: scenario.file.tracking,
+            communication_range_m: scenario.file.communication_range_m,
             gains: scenario.file.gains,
             sync: SyncToml { peer_timeout_s: 2.0, start_quorum: n },
         };

@@ -50,6 +50,7 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("swarm-100", include_str!("../scenarios/swarm-100.toml")),
     ("straggler", include_str!("../scenarios/straggler.toml")),
     ("lossy-network", include_str!("../scenarios/lossy-network.toml")),
+    ("range-limited", include_str!("../scenarios/range-limited.toml")),
     ("swarm-1000", include_str!("../scenarios/swarm-1000.toml")),
     ("swarm32", include_str!("../scenarios/swarm32.toml")),
 ];
@@ -178,6 +179,11 @@ pub struct ScenarioFile {
     /// static ones. Default false.
     #[serde(default)]
     pub onboard_sensors: bool,
+    /// Communication range of the robots, metres (default: unlimited). With a range a
+    /// robot hears only the neighbours within it and uses the range-limited cell of
+    /// Cortés, Martínez and Bullo (its cell intersected with the disk of radius R/2).
+    #[serde(default)]
+    pub communication_range_m: Option<f64>,
     /// Control gains (default kp = kd = 3).
     #[serde(default)]
     pub gains: ControlGains,
@@ -323,6 +329,9 @@ impl Scenario {
         }
         file.gains.validate().map_err(|e| invalid("gains", e.to_string()))?;
         file.tracking.validate().map_err(|e| invalid("tracking", e))?;
+        if let Some(r) = file.communication_range_m {
+            positive("communication-range-m", r)?;
+        }
         let ratio = file.retarget_period_s / file.dt_s;
         let steps_per_retarget = ratio.round();
         if (ratio - steps_per_retarget).abs() > 1e-9 * ratio || steps_per_retarget < 1.0 {
@@ -413,6 +422,7 @@ impl Scenario {
             estimator: self.file.estimator,
             centroid_method: self.file.centroid_method,
             tracking: self.file.tracking,
+            range_m: self.file.communication_range_m,
         }
     }
 }

@@ -319,7 +319,12 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
                     read_onboard(scenario, &light, robot, round, &mut rng);
                 }
             }
-            let record = retarget_all(&mut robots, t, light_position, round, &mut out);
+            let mut record = retarget_all(&mut robots, t, light_position, round, &mut out);
+            if scenario.file.communication_range_m.is_some() {
+                // The robots' own cells are range-limited: H is the coverage of the whole
+                // region, over full cells.
+                record.cost_h = true_swarm_metrics(&robots, scenario, t, light_position).cost_h;
+            }
             if out.converged_at_s.is_none() && record.max_centroid_residual < tolerance {
                 out.converged_at_s = Some(t);
             }
@@ -464,9 +469,19 @@ fn true_swarm_metrics(robots: &[AgentCore], scenario: &Scenario, t: f64, light: 
         let nearest = tree
             .nearest_neighbor_iter(&[p.x, p.y])
             .map(|g| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
-        let cell = agent::geometry::voronoi_cell_from_nearest(&me, nearest, &scenario.region);
+        let nearest: Vec<Site> = nearest.collect();
+        let cell = agent::geometry::voronoi_cell_from_nearest(&me, nearest.iter().copied(), &scenario.region);
         let (target, moments) = agent::density::cell_target(&density, &cell, p, scenario.file.centroid_method, None);
+        // H is the coverage of the whole region (full cells); the residual is measured
+        // against the cells the robots use, so range-limited swarms converge to theirs.
         cost_h += moments.cost_about(p);
+        let target = match scenario.file.communication_range_m {
+            Some(range) => {
+                let own = agent::geometry::range_limited_cell(&me, nearest.iter().copied(), &scenario.region, range);
+                agent::density::cell_target(&density, &own, p, scenario.file.centroid_method, None).0
+            }
+            None => target,
+        };
         max_residual = max_residual.max((target.point() - p).norm());
         fallbacks += u32::from(!matches!(target, CellTarget::Centroid(_)));
     }

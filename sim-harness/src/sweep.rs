@@ -180,6 +180,66 @@ pub fn csv(runs: &[SweepRun]) -> String {
     out
 }
 
+/// One run of a sweep over the communication range.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RangeRun {
+    /// Communication range, metres (None: unlimited).
+    pub range_m: Option<f64>,
+    /// When every robot was within the tolerance of its own (range-limited) centroid.
+    pub converged_at_s: Option<f64>,
+    /// Final coverage cost H over the whole region (full Voronoi cells).
+    pub final_cost_h: f64,
+    /// Mean distance of the swarm's mean position from the light, metres.
+    pub mean_tracking_error_m: f64,
+    /// Smallest distance between two robots during the run, metres.
+    pub min_pair_distance_m: f64,
+}
+
+/// Runs `base` (sync, in-process) with each communication range in `ranges` and without
+/// a limit, calling `progress` after each run.
+///
+/// # Errors
+/// [`SweepError`] if a range makes an invalid scenario or a run fails.
+pub fn range_sweep(
+    base: &ScenarioFile,
+    ranges: &[f64],
+    mut progress: impl FnMut(),
+) -> Result<Vec<RangeRun>, SweepError> {
+    let mut runs = Vec::new();
+    for range_m in ranges.iter().copied().map(Some).chain([None]) {
+        let mut file = base.clone();
+        file.communication_range_m = range_m;
+        let scenario = Scenario::from_file(file).map_err(|source| SweepError::Scenario { sensors: 0, source })?;
+        let sim = simulate(&scenario, Mode::Sync)?;
+        runs.push(RangeRun {
+            range_m,
+            converged_at_s: sim.converged_at_s,
+            final_cost_h: sim.rounds.last().map_or(f64::NAN, |r| r.cost_h),
+            mean_tracking_error_m: sim.mean_tracking_error,
+            min_pair_distance_m: sim.min_pair_distance,
+        });
+        progress();
+    }
+    Ok(runs)
+}
+
+/// The range runs as CSV (header first; an empty range is unlimited).
+pub fn range_csv(runs: &[RangeRun]) -> String {
+    let mut out = String::from("range_m,converged_at_s,final_cost_h,mean_tracking_error_m,min_pair_distance_m\n");
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    for r in runs {
+        out.push_str(&format!(
+            "{},{},{},{},{}\n",
+            opt(r.range_m),
+            opt(r.converged_at_s),
+            r.final_cost_h,
+            r.mean_tracking_error_m,
+            r.min_pair_distance_m
+        ));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -194,6 +254,21 @@ mod tests {
             converged_at_s: success.then_some(5.0),
             success,
         }
+    }
+
+    #[test]
+    fn a_range_limited_paper_swarm_converges_and_a_long_range_is_unlimited() {
+        let base = Scenario::load_file("paper").unwrap();
+        let runs = range_sweep(&base, &[0.5, 2.0], || {}).unwrap();
+        assert_eq!(runs.len(), 3);
+        assert_eq!(runs[2].range_m, None);
+        assert!(runs.iter().all(|r| r.converged_at_s.is_some()), "{runs:?}");
+        // Robots 0.5 m apart still hear each other at 2 m: the run is the unlimited one.
+        assert_eq!(runs[1].final_cost_h, runs[2].final_cost_h);
+        // At 0.5 m the cells are cut to disks of 0.25 m: the swarm ends elsewhere, and
+        // covers the region worse (H over full cells is higher).
+        assert!(runs[0].final_cost_h > runs[2].final_cost_h, "{runs:?}");
+        assert_eq!(range_csv(&runs).lines().count(), 4);
     }
 
     #[test]

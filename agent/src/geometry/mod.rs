@@ -11,7 +11,7 @@ mod voronoi_cell;
 
 pub use clip_half_plane::{HalfPlane, clip_half_plane};
 pub use polygon::{ConvexPolygon, PolygonBuildError};
-pub use voronoi_cell::{Site, voronoi_cell, voronoi_cell_from_nearest};
+pub use voronoi_cell::{RANGE_DISK_SIDES, Site, range_limited_cell, voronoi_cell, voronoi_cell_from_nearest};
 
 /// A position in the plane, metres.
 pub type Point = nalgebra::Point2<f64>;

@@ -65,6 +65,46 @@ where
     cell
 }
 
+/// Sides of the regular polygon that stands for the disk of a range-limited cell
+/// (inscribed: its area is 99.4 % of the disk's, and every point of it is in range).
+pub const RANGE_DISK_SIDES: u32 = 32;
+
+/// The range-limited Voronoi cell of Cortés, Martínez and Bullo (2005): `site`'s cell
+/// against the neighbours within `range` of it, intersected with the disk of radius
+/// `range / 2` about it. A neighbour farther than `range` cannot cut the cell inside that
+/// disk, so a robot that hears only the neighbours within its communication range
+/// `range` computes it exactly, with no global knowledge. The disk is the regular
+/// [`RANGE_DISK_SIDES`]-gon inscribed in it. Neighbours come in order of non-decreasing
+/// distance, as for [`voronoi_cell_from_nearest`].
+///
+/// ```
+/// use agent::geometry::{ConvexPolygon, Point, Site, range_limited_cell};
+/// let unit = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+/// let me = Site { id: 0, position: Point::new(0.5, 0.5) };
+/// // Alone with a range of 0.4: the inscribed 32-gon of radius 0.2.
+/// let cell = range_limited_cell(&me, [], &unit, 0.4);
+/// let disk = std::f64::consts::PI * 0.2 * 0.2;
+/// assert!(cell.area() < disk && cell.area() > 0.99 * disk);
+/// ```
+pub fn range_limited_cell<I>(site: &Site, nearest: I, region: &ConvexPolygon, range: f64) -> ConvexPolygon
+where
+    I: IntoIterator<Item = Site>,
+{
+    let heard = nearest.into_iter().take_while(|o| (o.position - site.position).norm() <= range);
+    let mut cell = voronoi_cell_from_nearest(site, heard, region);
+    let n = f64::from(RANGE_DISK_SIDES);
+    let apothem = 0.5 * range * (std::f64::consts::PI / n).cos();
+    for k in 0..RANGE_DISK_SIDES {
+        if cell.is_degenerate() {
+            break;
+        }
+        let theta = 2.0 * std::f64::consts::PI * f64::from(k) / n;
+        let normal = Vector::new(theta.cos(), theta.sin());
+        cell = clip_half_plane(&cell, &HalfPlane { normal, offset: normal.dot(&site.position.coords) + apothem });
+    }
+    cell
+}
+
 /// The Voronoi cell of `site` within `region` against `neighbours` in any order.
 ///
 /// Sorts a copy of the neighbours by distance and calls [`voronoi_cell_from_nearest`].
