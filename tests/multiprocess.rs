@@ -85,12 +85,21 @@ fn finish(run: Run) -> (serde_json::Value, tempfile::TempDir) {
     eprintln!("{stdout}");
     let text = std::fs::read_to_string(run.out.path().join("summary.json")).expect("summary.json");
     let summary: serde_json::Value = serde_json::from_str(&text).expect("summary JSON");
-    let facts: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(run.out.path().join("multiprocess.json")).expect("multiprocess.json"),
-    )
-    .expect("multiprocess JSON");
+    let facts = run_facts(run.out.path());
     assert_no_process_left(facts["swarm"].as_str().expect("swarm"));
     (summary, run.out)
+}
+
+/// Sends `signal` (by name, as `kill -NAME`) to process `pid`.
+fn signal(pid: u32, name: &str) {
+    let status = Command::new("kill").args([&format!("-{name}"), &pid.to_string()]).status().expect("kill");
+    assert!(status.success(), "kill -{name} {pid}");
+}
+
+/// A run's `multiprocess.json`.
+fn run_facts(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("multiprocess.json")).expect("multiprocess.json");
+    serde_json::from_str(&text).expect("multiprocess JSON")
 }
 
 /// No process still running with this swarm name on its command line.
@@ -241,8 +250,7 @@ fn wait_until_no_process_left(swarm: &str) {
 fn a_killed_harness_takes_its_children_along_and_the_next_run_removes_its_shared_memory() {
     let doomed = start("paper", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"]);
     let swarm = wait_until_running(&doomed, 4);
-    let killed = Command::new("kill").args(["-KILL", &doomed.pid.to_string()]).status().expect("kill");
-    assert!(killed.success());
+    signal(doomed.pid, "KILL");
     let status = doomed.done.recv_timeout(WATCHDOG).expect("harness reaped").expect("wait");
     assert_eq!(status.status.code(), None, "killed by a signal: {status:?}");
     wait_until_no_process_left(&swarm);
@@ -250,9 +258,7 @@ fn a_killed_harness_takes_its_children_along_and_the_next_run_removes_its_shared
     assert!(stale > 0, "a SIGKILLed harness leaves its shared memory behind");
     // The next run removes it before it starts, says so, and runs as usual.
     let (summary, out) = finish(start("paper", &["--transport", "ipc", "--mode", "sync"]));
-    let facts: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("multiprocess.json")).expect("facts"))
-            .expect("facts JSON");
+    let facts = run_facts(out.path());
     assert!(facts["stale_files_removed"].as_u64().expect("count") >= stale as u64, "{facts}");
     assert!(shm_files(&format!("{swarm}_")).is_empty(), "files of the dead run left");
     assert_matches_in_process(&summary, &Scenario::load("paper").expect("paper"), "ipc");
@@ -273,8 +279,7 @@ fn sigint_leaves_a_valid_partial_summary_and_trace() {
         assert!(Instant::now() < end, "robot 0 never reached round 5");
         std::thread::sleep(Duration::from_millis(20));
     }
-    let interrupted = Command::new("kill").args(["-INT", &run.pid.to_string()]).status().expect("kill");
-    assert!(interrupted.success());
+    signal(run.pid, "INT");
     let output = run.done.recv_timeout(WATCHDOG).expect("harness exits").expect("wait");
     assert_eq!(output.status.code(), Some(1), "a partial run exits non-zero: {output:?}");
     let stdout = String::from_utf8_lossy(&output.stdout);
@@ -287,9 +292,7 @@ fn sigint_leaves_a_valid_partial_summary_and_trace() {
     let trace = std::fs::read_to_string(run.out.path().join("trace.csv")).expect("trace.csv");
     let widths: Vec<usize> = trace.lines().map(|l| l.split(',').count()).collect();
     assert!(widths.len() >= 2 && widths.iter().all(|&w| w == widths[0]), "{trace}");
-    let facts: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.out.path().join("multiprocess.json")).expect("facts"))
-            .expect("facts JSON");
+    let facts = run_facts(run.out.path());
     assert_eq!(facts["stop"], "signal", "{facts}");
     wait_until_no_process_left(&swarm);
 }
@@ -320,12 +323,9 @@ fn a_killed_sensor_node_stops_reporting_and_the_swarm_still_finds_the_light() {
         args.windows(2).any(|w| w[0] == b"--id" && w[1] == b"4")
     });
     let victim = victim.expect("the harness runs sensor-node 4");
-    let killed = Command::new("kill").args(["-KILL", &victim.to_string()]).status().expect("kill");
-    assert!(killed.success());
+    signal(victim, "KILL");
     let (summary, out) = finish(run);
-    let facts: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("multiprocess.json")).expect("facts"))
-            .expect("facts JSON");
+    let facts = run_facts(out.path());
     // The harness saw it die and says so; the others kept publishing to the end.
     let exit = facts["exits"].as_array().expect("exits").iter().find(|e| e[0] == "sensor-4").expect("sensor-4 exit");
     assert!(exit[1].as_str().expect("status").contains("signal: 9"), "{exit}");

@@ -284,8 +284,7 @@ fn sigterm_stops_an_agent_cleanly_with_a_leave() {
         assert!(child.0.try_wait().expect("try_wait").is_none(), "agent exited early");
         bus.receive(Duration::from_millis(100), &mut heard).expect("receive");
     }
-    let status = Command::new("kill").args(["-TERM", &child.0.id().to_string()]).status().expect("kill");
-    assert!(status.success());
+    signal(&child, "TERM");
     while !heard.iter().any(|r| matches!(r.message, Message::Leave(l) if l.robot_id == 2)) {
         assert!(Instant::now() < end, "no Leave after SIGTERM");
         bus.receive(Duration::from_millis(100), &mut heard).expect("receive");
@@ -561,8 +560,7 @@ fn a_robot_started_mid_run_joins_and_the_swarm_reconverges_to_a_cvt_of_five() {
         let dropped = r["dropped"].as_array().expect("dropped");
         assert!(dropped.iter().all(|d| d["id"] != 4), "robot {id} dropped the joiner: {r}");
     }
-    let killed = Command::new("kill").args(["-TERM", &joiner.0.id().to_string()]).status().expect("kill");
-    assert!(killed.success());
+    signal(&joiner, "TERM");
     let report = final_report(&mut joiner);
     let status = joiner.0.wait().expect("joiner exits");
     assert!(status.success(), "joiner: {status:?}");

@@ -6,7 +6,7 @@ use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
-use crate::transport::ReceivedFrame;
+use crate::transport::{ReceivedFrame, TransportStats};
 
 #[derive(Debug)]
 struct InboxState {
@@ -74,5 +74,19 @@ impl Inbox {
         let n = st.frames.len();
         out.extend(st.frames.drain(..));
         n
+    }
+
+    /// The `Transport::receive` of a backend built on an inbox: [`Inbox::wait_drain`],
+    /// counted in `stats`.
+    pub(crate) fn receive(&self, timeout: Duration, out: &mut Vec<ReceivedFrame>, stats: &mut TransportStats) -> usize {
+        let before = out.len();
+        let n = self.wait_drain(timeout, out);
+        stats.count_received(&out[before..]);
+        n
+    }
+
+    /// `stats` with this inbox's overflow count.
+    pub(crate) fn stats(&self, stats: TransportStats) -> TransportStats {
+        TransportStats { frames_overflowed: self.overflowed(), ..stats }
     }
 }

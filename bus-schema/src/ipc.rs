@@ -132,6 +132,16 @@ struct IpcSubscriber {
     polled: bool,
 }
 
+impl IpcSubscriber {
+    /// Appends every sample waiting in shared memory (no system call).
+    fn take_all(&self, topic: &Topic, out: &mut Vec<ReceivedFrame>) -> Result<(), TransportError> {
+        while let Some(sample) = self.subscriber.receive().map_err(|e| io_err("receive", e))? {
+            out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec() });
+        }
+        Ok(())
+    }
+}
+
 /// One topic family's event service: the notifier this process wakes it with (when it
 /// publishes a topic of the family) and the listener it wakes on (when it subscribes).
 struct WakeFamily {
@@ -446,14 +456,10 @@ impl IpcTransport {
         let before = out.len();
         for topic in fired.iter().filter_map(|key| self.by_event.get(key)).flatten() {
             let Some(s) = self.subscribers.get(topic) else { continue };
-            while let Some(sample) = s.subscriber.receive().map_err(|e| io_err("receive", e))? {
-                out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec() });
-            }
+            s.take_all(topic, out)?;
         }
         for (topic, s) in self.subscribers.iter().filter(|(_, s)| s.polled) {
-            while let Some(sample) = s.subscriber.receive().map_err(|e| io_err("receive", e))? {
-                out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec() });
-            }
+            s.take_all(topic, out)?;
         }
         self.stats.count_received(&out[before..]);
         Ok(out.len() - before)
@@ -487,9 +493,7 @@ impl IpcTransport {
     fn take_samples(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let before = out.len();
         for (topic, s) in &self.subscribers {
-            while let Some(sample) = s.subscriber.receive().map_err(|e| io_err("receive", e))? {
-                out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec() });
-            }
+            s.take_all(topic, out)?;
         }
         self.stats.count_received(&out[before..]);
         Ok(out.len() - before)

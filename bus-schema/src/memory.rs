@@ -129,14 +129,11 @@ impl Transport for MemoryTransport {
     }
 
     fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
-        let before = out.len();
-        let n = self.inbox.wait_drain(timeout, out);
-        self.stats.count_received(&out[before..]);
-        Ok(n)
+        Ok(self.inbox.receive(timeout, out, &mut self.stats))
     }
 
     fn stats(&self) -> TransportStats {
-        TransportStats { frames_overflowed: self.inbox.overflowed(), ..self.stats }
+        self.inbox.stats(self.stats)
     }
 }
 

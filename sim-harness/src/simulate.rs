@@ -375,10 +375,8 @@ fn read_sensors<R: rand::Rng>(
     out: &mut Simulation,
     mut deliver: impl FnMut(SensorReading, &mut R),
 ) {
-    let (noise_std, ambient) = (scenario.file.sensors.noise_std, scenario.file.sensors.ambient);
     for (id, &q) in scenario.sensors.iter().enumerate() {
-        let noise: f64 = StandardNormal.sample(rng);
-        let intensity = light.intensity_at(q) * (noise_std * noise).exp() + ambient;
+        let intensity = sensed_intensity(scenario, light, q, rng);
         let sensor_id = id as u32;
         count_frame(
             out,
@@ -392,6 +390,19 @@ fn read_sensors<R: rand::Rng>(
         );
         deliver(SensorReading { sensor_id, position: q, intensity, sequence: round }, rng);
     }
+}
+
+/// What a simulated sensor at `q` reads: eq. 5 times log-normal noise
+/// (`sensors.noise-std`), plus the constant ambient light (`sensors.ambient`). Static and
+/// onboard sensors share it.
+fn sensed_intensity<R: rand::Rng>(
+    scenario: &Scenario,
+    light: &agent::estimation::LightSource,
+    q: Point,
+    rng: &mut R,
+) -> f64 {
+    let noise: f64 = StandardNormal.sample(rng);
+    light.intensity_at(q) * (scenario.file.sensors.noise_std * noise).exp() + scenario.file.sensors.ambient
 }
 
 /// Onboard readings a robot keeps: its readings at its last this many retargets.
@@ -409,10 +420,8 @@ fn read_onboard<R: rand::Rng>(
     k: u64,
     rng: &mut R,
 ) {
-    let (noise_std, ambient) = (scenario.file.sensors.noise_std, scenario.file.sensors.ambient);
     let q = robot.body().position;
-    let noise: f64 = StandardNormal.sample(rng);
-    let intensity = light.intensity_at(q) * (noise_std * noise).exp() + ambient;
+    let intensity = sensed_intensity(scenario, light, q, rng);
     let slot = (k % u64::from(ONBOARD_HISTORY)) as u32;
     let sensor_id = ONBOARD_SENSOR_BASE + robot.id() * ONBOARD_HISTORY + slot;
     // A reading at the light itself is infinite: refused and counted by the core.

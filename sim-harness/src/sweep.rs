@@ -159,12 +159,8 @@ pub fn lines(runs: &[SweepRun]) -> Vec<SweepLine> {
 }
 
 /// The runs as CSV (header first).
-///
-/// # Errors
-/// Only if a value cannot be written (never for these types).
 pub fn csv(runs: &[SweepRun]) -> String {
     let mut out = String::from("sensors,noise_std,onboard,seed,estimate_error_m,converged_at_s,success\n");
-    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
     for r in runs {
         out.push_str(&format!(
             "{},{},{},{},{},{},{}\n",
@@ -172,8 +168,8 @@ pub fn csv(runs: &[SweepRun]) -> String {
             r.noise_std,
             r.onboard,
             r.seed,
-            opt(r.estimate_error_m),
-            opt(r.converged_at_s),
+            csv_cell(r.estimate_error_m),
+            csv_cell(r.converged_at_s),
             r.success
         ));
     }
@@ -226,18 +222,22 @@ pub fn range_sweep(
 /// The range runs as CSV (header first; an empty range is unlimited).
 pub fn range_csv(runs: &[RangeRun]) -> String {
     let mut out = String::from("range_m,converged_at_s,final_cost_h,mean_tracking_error_m,min_pair_distance_m\n");
-    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
     for r in runs {
         out.push_str(&format!(
             "{},{},{},{},{}\n",
-            opt(r.range_m),
-            opt(r.converged_at_s),
+            csv_cell(r.range_m),
+            csv_cell(r.converged_at_s),
             r.final_cost_h,
             r.mean_tracking_error_m,
             r.min_pair_distance_m
         ));
     }
     out
+}
+
+/// An optional number as a CSV cell: empty when absent.
+fn csv_cell(v: Option<f64>) -> String {
+    v.map_or(String::new(), |v| v.to_string())
 }
 
 #[cfg(test)]
