@@ -155,6 +155,10 @@ pub struct RawConfig {
     /// range-limited (see `agent::geometry::range_limited_cell`), metres.
     #[serde(default)]
     pub communication_range_m: Option<f64>,
+    /// Default none (point robots): `{ robot-radius-m = r }` retargets in the buffered
+    /// cell (see `agent::safety`).
+    #[serde(default)]
+    pub cell_buffer: Option<crate::safety::CellBuffer>,
     /// Default 0.05 s.
     #[serde(default = "default_dt")]
     pub dt_s: f64,
@@ -356,6 +360,9 @@ impl RawConfig {
         if let Some(r) = self.communication_range_m {
             positive("communication-range-m", r)?;
         }
+        if let Some(b) = self.cell_buffer {
+            b.validate().map_err(|e| invalid("cell-buffer.robot-radius-m", e))?;
+        }
         let dt_s = positive("dt-s", self.dt_s)?;
         let retarget_period_s = positive("retarget-period-s", self.retarget_period_s)?;
         let ratio = retarget_period_s / dt_s;
@@ -406,6 +413,7 @@ impl RawConfig {
             centroid_method: self.centroid_method,
             tracking: self.tracking,
             range_m: self.communication_range_m,
+            cell_buffer: self.cell_buffer,
         };
         Ok(AgentParams {
             core,

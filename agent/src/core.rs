@@ -15,7 +15,8 @@ use std::collections::BTreeMap;
 use crate::control::{BodyState, ControlGains, control_input_following, integrate_double_integrator};
 use crate::density::{CellMoments, CellTarget, CentroidMethod, Density, Gaussian, SampleGrid, Uniform, cell_target};
 use crate::estimation::{Estimator, LightEstimate, LightEstimateError, Reading, estimate_light};
-use crate::geometry::{ConvexPolygon, Point, Site, Vector, range_limited_cell, voronoi_cell_from_nearest};
+use crate::geometry::{ConvexPolygon, Point, Site, Vector, buffered_voronoi_cell, within_range_disk};
+use crate::safety::CellBuffer;
 use crate::tracking::{AlphaBeta, Tracking};
 
 /// What a robot needs to know about the task, validated.
@@ -38,6 +39,10 @@ pub struct AgentConfig {
     /// Communication range, metres: `Some(R)` ignores neighbours farther than `R` and
     /// uses the range-limited cell ([`range_limited_cell`]); `None` (default) is unlimited.
     pub range_m: Option<f64>,
+    /// Robots of a radius: `Some` retargets in the buffered cell ([`CellBuffer`]), the
+    /// cell shrunk by the radius plus the distance each neighbour may have moved since its
+    /// pose was sent; `None` (default) is the paper's point robots.
+    pub cell_buffer: Option<CellBuffer>,
 }
 
 /// Why an agent cannot be built.
@@ -58,6 +63,9 @@ pub enum AgentBuildError {
     /// The communication range is not a positive finite distance.
     #[error("communication range must be positive and finite, got {0}")]
     BadRange(f64),
+    /// The cell buffer's robot radius is not a positive finite distance.
+    #[error("cell-buffer: {0}")]
+    BadCellBuffer(String),
 }
 
 /// A neighbour's broadcast pose as the robot holds it.
@@ -219,6 +227,9 @@ impl AgentCore {
             && !(r.is_finite() && r > 0.0)
         {
             return Err(AgentBuildError::BadRange(r));
+        }
+        if let Some(b) = config.cell_buffer {
+            b.validate().map_err(AgentBuildError::BadCellBuffer)?;
         }
         let samples = match config.centroid_method {
             CentroidMethod::Sampled { points_per_side } => Some(SampleGrid::new(&config.region, points_per_side)),
@@ -385,22 +396,55 @@ impl AgentCore {
 
     /// Retargets against the neighbour poses held: estimate the light (only if the
     /// readings changed), build the Voronoi cell, take its centroid as the new target.
+    /// With a [`CellBuffer`], a pose's age is taken on the body clock (the sum of every
+    /// [`AgentCore::step`]), which is the simulator's; a process uses
+    /// [`AgentCore::retarget_at`].
     pub fn retarget(&mut self) -> Retarget {
+        self.retarget_at(self.clock_s)
+    }
+
+    /// [`AgentCore::retarget`] at `now_s` on the clock of the neighbours'
+    /// [`NeighbourPose::sent_at_s`]: a [`CellBuffer`] adds to each neighbour's margin the
+    /// distance it may have moved in `now_s - sent_at_s` (at the speed limit of the gains,
+    /// or else at the speed it reported).
+    pub fn retarget_at(&mut self, now_s: f64) -> Retarget {
         let me = self.site();
-        let mut sorted: Vec<Site> = self.neighbours.values().map(|p| Site { id: p.id, position: p.position }).collect();
-        sorted.sort_by(|a, b| {
+        let speed_limit = self.config.gains.max_speed_m_per_s;
+        let now = now_s;
+        let buffer = self.config.cell_buffer;
+        let mut sorted: Vec<(Site, f64)> = self
+            .neighbours
+            .values()
+            .map(|p| {
+                let margin = buffer
+                    .map_or(0.0, |b| b.margin(now - p.sent_at_s, speed_limit.unwrap_or_else(|| p.velocity.norm())));
+                (Site { id: p.id, position: p.position }, margin)
+            })
+            .collect();
+        sorted.sort_by(|(a, _), (b, _)| {
             (a.position - me.position).norm_squared().total_cmp(&(b.position - me.position).norm_squared())
         });
-        self.retarget_with(sorted)
+        let max_margin = sorted.iter().map(|(_, m)| *m).fold(0.0, f64::max);
+        self.retarget_against(sorted, max_margin)
     }
 
     /// Retargets against neighbours given nearest first (for example by a spatial index
-    /// in the simulator), reading only as many as the cell needs.
+    /// in the simulator), reading only as many as the cell needs. Their poses count as
+    /// fresh: a [`CellBuffer`]'s margin is the robot radius.
     pub fn retarget_with<I: IntoIterator<Item = Site>>(&mut self, nearest: I) -> Retarget {
+        let margin = self.config.cell_buffer.map_or(0.0, |b| b.robot_radius_m);
+        self.retarget_against(nearest.into_iter().map(|s| (s, margin)), margin)
+    }
+
+    fn retarget_against<I: IntoIterator<Item = (Site, f64)>>(&mut self, nearest: I, max_margin: f64) -> Retarget {
         let light = self.update_estimate();
+        let me = self.site();
         let cell = match self.config.range_m {
-            Some(range) => range_limited_cell(&self.site(), nearest, &self.config.region, range),
-            None => voronoi_cell_from_nearest(&self.site(), nearest, &self.config.region),
+            Some(range) => {
+                let heard = nearest.into_iter().take_while(|(o, _)| (o.position - me.position).norm() <= range);
+                within_range_disk(buffered_voronoi_cell(&me, heard, &self.config.region, max_margin), &me, range)
+            }
+            None => buffered_voronoi_cell(&me, nearest, &self.config.region, max_margin),
         };
         let position = self.body.position;
         let centre = light.estimate().map(|est| self.density_centre(est.position));
@@ -512,6 +556,7 @@ mod tests {
             centroid_method: CentroidMethod::Exact,
             tracking: Tracking::Lloyd,
             range_m: None,
+            cell_buffer: None,
         }
     }
 
@@ -538,6 +583,30 @@ mod tests {
         assert!(cut.vertices().iter().all(|v| v.x <= 0.6 + 1e-12 && v.x >= -1e-12), "{cut:?}");
         assert!(cut.vertices().iter().any(|v| (v.x - 0.6).abs() < 1e-12), "the bisector is an edge: {cut:?}");
         assert!(AgentCore::new(AgentConfig { range_m: Some(0.0), ..config(0) }, Point::new(0.5, 0.5)).is_err());
+    }
+
+    #[test]
+    fn a_buffered_cell_shrinks_by_the_radius_plus_what_a_stale_neighbour_may_have_moved() {
+        let mut cfg = config(0);
+        cfg.cell_buffer = Some(CellBuffer { robot_radius_m: 0.05 });
+        cfg.gains.max_speed_m_per_s = Some(0.5);
+        let mut a = AgentCore::new(cfg, Point::new(0.25, 0.5)).unwrap();
+        // The neighbour at x = 0.75 sent its pose at t = 1.0 s: the bisector x = 0.5.
+        a.on_neighbour_pose(NeighbourPose { sent_at_s: 1.0, ..pose(1, 0.75, 0.5, 1) }).unwrap();
+        let right_edge = |cell: &ConvexPolygon| cell.vertices().iter().map(|v| v.x).fold(f64::NEG_INFINITY, f64::max);
+        // Fresh: moved back by the radius.
+        assert!((right_edge(&a.retarget_at(1.0).cell) - 0.45).abs() < 1e-12);
+        // 0.2 s old at 0.5 m/s: 0.1 m more.
+        assert!((right_edge(&a.retarget_at(1.2).cell) - 0.35).abs() < 1e-12);
+        // Without a speed limit, the speed the neighbour reported (0.25 m/s).
+        let mut cfg = config(0);
+        cfg.cell_buffer = Some(CellBuffer { robot_radius_m: 0.05 });
+        let mut b = AgentCore::new(cfg, Point::new(0.25, 0.5)).unwrap();
+        let moving = NeighbourPose { sent_at_s: 1.0, velocity: Vector::new(0.0, 0.25), ..pose(1, 0.75, 0.5, 1) };
+        b.on_neighbour_pose(moving).unwrap();
+        assert!((right_edge(&b.retarget_at(1.2).cell) - 0.40).abs() < 1e-12);
+        let bad = AgentConfig { cell_buffer: Some(CellBuffer { robot_radius_m: f64::NAN }), ..config(0) };
+        assert!(matches!(AgentCore::new(bad, Point::new(0.5, 0.5)), Err(AgentBuildError::BadCellBuffer(_))));
     }
 
     #[test]

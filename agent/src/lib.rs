@@ -15,6 +15,7 @@
 //! - [`control`]: the damped second-order law and the double-integrator body.
 //! - [`core`]: the sans-IO agent state machine.
 //! - [`membership`]: the sync-mode barrier and membership (pure: time is an argument).
+//! - [`safety`]: buffered cells for robots of a radius (collision safety under stale poses).
 //! - [`schedule`]: the async-mode update clock (pure: time and a seeded RNG are arguments).
 //! - [`config`]: the `agent` process configuration: TOML and flags in, validated parameters out.
 //! - `runtime` (feature `runtime`, default): the real process loop on the wall clock and a transport.
@@ -30,5 +31,6 @@ pub mod geometry;
 pub mod membership;
 #[cfg(feature = "runtime")]
 pub mod runtime;
+pub mod safety;
 pub mod schedule;
 pub mod tracking;

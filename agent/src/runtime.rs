@@ -298,7 +298,8 @@ impl<T: Transport> Agent<'_, T> {
     }
 
     fn retarget_and_move(&mut self, body_time_s: f64) {
-        let r = self.core.retarget();
+        // Pose ages (for a cell buffer) are taken on the swarm clock the poses carry.
+        let r = self.core.retarget_at(clock::unix_ns() as f64 * 1e-9);
         tracing::trace!(target = ?r.target, cost = r.cost, "retarget");
         let steps = (body_time_s / self.params.dt_s).round().max(1.0) as u64;
         for _ in 0..steps {

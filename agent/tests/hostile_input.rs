@@ -79,6 +79,7 @@ fn core(estimator: Estimator) -> AgentCore {
         centroid_method: CentroidMethod::Exact,
         tracking: agent::tracking::Tracking::feed_forward(),
         range_m: None,
+        cell_buffer: None,
     };
     AgentCore::new(config, Point::new(0.5, 0.5)).expect("valid agent")
 }

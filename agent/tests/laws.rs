@@ -2,7 +2,7 @@
 
 use agent::density::{Density, Gaussian};
 use agent::estimation::{Estimator, Reading, estimate_light};
-use agent::geometry::{ConvexPolygon, HalfPlane, Point, Site, clip_half_plane, voronoi_cell};
+use agent::geometry::{ConvexPolygon, HalfPlane, Point, Site, buffered_voronoi_cell, clip_half_plane, voronoi_cell};
 use proptest::prelude::*;
 
 fn sites_in(region: (f64, f64, f64, f64), n: std::ops::RangeInclusive<usize>) -> impl Strategy<Value = Vec<Site>> {
@@ -63,6 +63,46 @@ proptest! {
             for j in i + 1..cs.len() {
                 let o = overlap_area(&cs[i], &cs[j]);
                 prop_assert!(o < 1e-9, "cells {i} and {j} overlap by {o}");
+            }
+        }
+    }
+
+    #[test]
+    fn buffered_cells_keep_robots_two_radii_apart_and_lie_in_their_cells(
+        sites in sites_in((0.0, 0.0, 1.0, 1.0), 2..=10),
+        radius in 0.0f64..0.1,
+    ) {
+        let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+        let plain = cells(&sites, &region);
+        let buffered: Vec<ConvexPolygon> = sites
+            .iter()
+            .map(|me| {
+                let mut others: Vec<Site> = sites.iter().filter(|o| o.id != me.id).copied().collect();
+                others.sort_by(|a, b| {
+                    (a.position - me.position).norm().total_cmp(&(b.position - me.position).norm())
+                });
+                buffered_voronoi_cell(me, others.into_iter().map(|o| (o, radius)), &region, radius)
+            })
+            .collect();
+        for i in 0..sites.len() {
+            let b = &buffered[i];
+            if b.is_degenerate() {
+                continue;
+            }
+            prop_assert!(overlap_area(b, &plain[i]) >= b.area() * (1.0 - 1e-9) - 1e-12, "cell {i} leaves its cell");
+            for j in i + 1..sites.len() {
+                if buffered[j].is_degenerate() {
+                    continue;
+                }
+                // Separated along the line between the two sites by at least 2 radii.
+                let d = sites[j].position - sites[i].position;
+                if d.norm() < 1e-9 {
+                    continue;
+                }
+                let n = d / d.norm();
+                let reach_i = b.vertices().iter().map(|v| n.dot(&v.coords)).fold(f64::NEG_INFINITY, f64::max);
+                let reach_j = buffered[j].vertices().iter().map(|v| n.dot(&v.coords)).fold(f64::INFINITY, f64::min);
+                prop_assert!(reach_j - reach_i >= 2.0 * radius - 1e-9, "cells {i}, {j}: gap {}", reach_j - reach_i);
             }
         }
     }

@@ -23,6 +23,8 @@ pub struct ModeFigures {
     pub mean_tracking_error: f64,
     /// Smallest pair distance over all runs, metres.
     pub min_pair_distance: f64,
+    /// Contacts summed over the runs (robots of a radius only).
+    pub contacts: Option<u64>,
     /// Mean messages per run.
     pub mean_messages: f64,
     /// Mean bytes per run.
@@ -77,6 +79,7 @@ pub fn compare(file: &ScenarioFile, seeds: &[u64]) -> anyhow::Result<(Comparison
             ],
             mean_tracking_error: of_mode.iter().map(|r| r.mean_tracking_error).sum::<f64>() / n,
             min_pair_distance: of_mode.iter().map(|r| r.min_pair_distance).fold(f64::INFINITY, f64::min),
+            contacts: of_mode.iter().map(|r| r.contacts).sum(),
             mean_messages: of_mode.iter().map(|r| r.messages_sent as f64).sum::<f64>() / n,
             mean_bytes: of_mode.iter().map(|r| r.bytes_sent as f64).sum::<f64>() / n,
         }
@@ -95,7 +98,8 @@ impl Comparison {
     /// The side-by-side table.
     pub fn table(&self) -> String {
         let opt = |v: Option<f64>| v.map_or("never".to_string(), |t| format!("{t:.2} s"));
-        let rows: [(&str, String, String); 8] = [
+        let contacts = |c: Option<u64>| c.map_or("-".to_string(), |c| c.to_string());
+        let rows: [(&str, String, String); 9] = [
             (
                 "converged runs",
                 format!("{}/{}", self.sync.converged_runs, self.seeds.len()),
@@ -122,6 +126,7 @@ impl Comparison {
                 format!("{:.4} m", self.sync.min_pair_distance),
                 format!("{:.4} m", self.r#async.min_pair_distance),
             ),
+            ("contacts (all runs)", contacts(self.sync.contacts), contacts(self.r#async.contacts)),
             (
                 "messages per run",
                 format!("{:.0}", self.sync.mean_messages),

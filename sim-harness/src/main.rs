@@ -53,6 +53,10 @@ enum Command {
         /// Override the scenario's seed.
         #[arg(long)]
         seed: Option<u64>,
+        /// Override a scenario field, `KEY=VALUE` with a dotted key and a TOML value
+        /// (`--set robot-radius-m=0.03 --set robots.random=50`); repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Multi-process sync runs: agent pacing.
         #[arg(long, value_enum, default_value = "as-fast-as-possible")]
         pacing: SyncPacing,
@@ -71,6 +75,10 @@ enum Command {
         /// Number of seeds, starting at the scenario's.
         #[arg(long, default_value_t = 1)]
         seeds: u32,
+        /// Override a scenario field, `KEY=VALUE` with a dotted key and a TOML value
+        /// (`--set robot-radius-m=0.03 --set robots.random=50`); repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Output folder for compare.json and compare.svg.
         #[arg(long, default_value = "out/compare")]
         out: PathBuf,
@@ -89,6 +97,10 @@ enum Command {
         /// Placements (seeds) per point, starting at the scenario's seed.
         #[arg(long, default_value_t = 3)]
         seeds: u32,
+        /// Override a scenario field, `KEY=VALUE` with a dotted key and a TOML value
+        /// (`--set robot-radius-m=0.03 --set robots.random=50`); repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Output folder for sweep.csv, sweep.json and sweep.svg.
         #[arg(long, default_value = "out/sweep")]
         out: PathBuf,
@@ -101,6 +113,10 @@ enum Command {
         /// Communication ranges, metres, comma separated.
         #[arg(long, value_delimiter = ',', default_value = "0.1,0.2,0.3,0.4,0.6,0.8,1.2")]
         ranges: Vec<f64>,
+        /// Override a scenario field, `KEY=VALUE` with a dotted key and a TOML value
+        /// (`--set robot-radius-m=0.03 --set robots.random=50`); repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Output folder for range-sweep.csv.
         #[arg(long, default_value = "out/range-sweep")]
         out: PathBuf,
@@ -133,13 +149,15 @@ fn main() -> anyhow::Result<()> {
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     match Cli::parse().command {
-        Command::Run { scenario, mode, transport, out, seed, pacing, bin_dir, sensor_rate_hz } => {
+        Command::Run { scenario, mode, transport, out, seed, set, pacing, bin_dir, sensor_rate_hz } => {
             let multi = MultiArgs { pacing, bin_dir, sensor_rate_hz };
-            run(&scenario, mode, transport, &out, seed, multi)
+            run(&scenario, &set, mode, transport, &out, seed, multi)
         }
-        Command::Compare { scenario, seeds, out } => compare(&scenario, seeds, &out),
-        Command::Sweep { scenario, sensors, noise, seeds, out } => sweep(&scenario, sensors, &noise, seeds, &out),
-        Command::RangeSweep { scenario, ranges, out } => range_sweep(&scenario, &ranges, &out),
+        Command::Compare { scenario, seeds, set, out } => compare(&scenario, &set, seeds, &out),
+        Command::Sweep { scenario, sensors, noise, seeds, set, out } => {
+            sweep(&scenario, &set, sensors, &noise, seeds, &out)
+        }
+        Command::RangeSweep { scenario, ranges, set, out } => range_sweep(&scenario, &set, &ranges, &out),
         Command::Scenarios => {
             for (name, text) in PRESETS {
                 let s = Scenario::from_str(text).with_context(|| format!("preset {name}"))?;
@@ -178,13 +196,14 @@ struct MultiArgs {
 
 fn run(
     name: &str,
+    set: &[String],
     mode: Mode,
     transport: TransportKind,
     out: &std::path::Path,
     seed: Option<u64>,
     multi: MultiArgs,
 ) -> anyhow::Result<()> {
-    let mut file = Scenario::load_file(name).with_context(|| format!("loading scenario {name:?}"))?;
+    let mut file = Scenario::load_file_with(name, set).with_context(|| format!("loading scenario {name:?}"))?;
     if let Some(seed) = seed {
         file.seed = seed;
     }
@@ -249,8 +268,8 @@ fn run(
     Ok(())
 }
 
-fn compare(name: &str, seeds: u32, out: &std::path::Path) -> anyhow::Result<()> {
-    let file = Scenario::load_file(name).with_context(|| format!("loading scenario {name:?}"))?;
+fn compare(name: &str, set: &[String], seeds: u32, out: &std::path::Path) -> anyhow::Result<()> {
+    let file = Scenario::load_file_with(name, set).with_context(|| format!("loading scenario {name:?}"))?;
     let seeds: Vec<u64> = (0..u64::from(seeds.max(1))).map(|k| file.seed + k).collect();
     let (comparison, sync, asynchronous) = sim_harness::compare::compare(&file, &seeds)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -273,6 +292,7 @@ fn parse_range(text: &str) -> Result<std::ops::RangeInclusive<u32>, String> {
 
 fn sweep(
     name: &str,
+    set: &[String],
     sensors: std::ops::RangeInclusive<u32>,
     noise: &[f64],
     seeds: u32,
@@ -284,7 +304,7 @@ fn sweep(
     if seeds == 0 {
         bail!("--seeds must be at least 1");
     }
-    let base = Scenario::load_file(name).with_context(|| format!("loading scenario {name:?}"))?;
+    let base = Scenario::load_file_with(name, set).with_context(|| format!("loading scenario {name:?}"))?;
     Scenario::from_file(base.clone()).with_context(|| format!("validating scenario {name:?}"))?;
     let total = (sensors.end() - sensors.start() + 1) as u64 * noise.len() as u64 * 2 * u64::from(seeds);
     let bar = indicatif::ProgressBar::new(total);
@@ -313,11 +333,11 @@ fn sweep(
     Ok(())
 }
 
-fn range_sweep(name: &str, ranges: &[f64], out: &std::path::Path) -> anyhow::Result<()> {
+fn range_sweep(name: &str, set: &[String], ranges: &[f64], out: &std::path::Path) -> anyhow::Result<()> {
     if let Some(r) = ranges.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
         bail!("--ranges: every range must be positive and finite, got {r}");
     }
-    let base = Scenario::load_file(name).with_context(|| format!("loading scenario {name:?}"))?;
+    let base = Scenario::load_file_with(name, set).with_context(|| format!("loading scenario {name:?}"))?;
     Scenario::from_file(base.clone()).with_context(|| format!("validating scenario {name:?}"))?;
     let bar = indicatif::ProgressBar::new(ranges.len() as u64 + 1);
     let runs = sim_harness::sweep::range_sweep(&base, ranges, || bar.inc(1))?;

@@ -2,7 +2,7 @@
 //! a real bus (iceoryx2 or zenoh), the harness playing the light and observing the bus.
 //!
 //! [`run`] spawns the children, publishes [`Message::LightTruth`] on the light topic
-//! (moving per the scenario's [`crate::light::LightMotion::state_at`]), subscribes to every
+//! (moving per the scenario's [`crate::light::LightPath::state_at`]), subscribes to every
 //! robot's pose topic, every sensor's reading topic and the membership topic, and when the
 //! agents have finished (or on a stop request) writes the same records as an in-process
 //! run. The records are rebuilt from the observed poses by the pure [`reconstruct`]:
@@ -396,15 +396,17 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
         light_estimate_final: None,
         converged_at_s: None,
         min_pair_distance: f64::INFINITY,
+        contacts: None,
         mean_tracking_error: 0.0,
         messages_sent: 0,
         bytes_sent: 0,
         rejections: agent::core::Rejections::default(),
     };
-    let light_at = |t: f64| scenario.file.light.motion.state_at(scenario.light.position, t).0;
+    let light_at = |t: f64| scenario.light_path.state_at(t).0;
     // Sync targets by (robot, round), for the trace.
     let mut targets: BTreeMap<(u32, u64), Point> = BTreeMap::new();
     let mut tracking_sum = 0.0;
+    let mut proximity = crate::simulate::Proximity::new(scenario.file.robot_radius_m);
     let last_index = snaps.len().saturating_sub(1);
     for (index, snap) in snaps.iter().enumerate() {
         let until_s = all_heard_s.map_or(snap.readings_until_s, |a| snap.readings_until_s.max(a));
@@ -442,7 +444,7 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
                 targets.insert((i as u32, p.stamp), r.target.point());
             }
         }
-        out.min_pair_distance = out.min_pair_distance.min(min_pair(&points));
+        proximity.observe(&points.iter().enumerate().map(|(i, p)| (i as u32, *p)).collect::<Vec<_>>());
         let light = light_at(snap.t_s);
         let mean = points.iter().map(|p| p.coords).sum::<Vector>() / n as f64;
         tracking_sum += (mean - light.coords).norm();
@@ -453,7 +455,8 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
             if out.converged_at_s.is_none() && max_residual < scenario.file.convergence_tolerance {
                 out.converged_at_s = Some(snap.t_s);
             }
-            out.rounds.push(RoundRecord::at(snap.t_s, cost_h, max_residual, light, estimate, fallbacks));
+            let mean = Point::from(mean);
+            out.rounds.push(RoundRecord::at(snap.t_s, cost_h, max_residual, light, estimate, fallbacks, Some(mean)));
         }
         if index == last_index {
             out.final_positions = points;
@@ -461,6 +464,8 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
         }
     }
     out.mean_tracking_error = tracking_sum / snaps.len().max(1) as f64;
+    out.min_pair_distance = proximity.min_pair_distance;
+    out.contacts = proximity.contacts;
     if out.final_positions.is_empty() {
         // No complete snapshot: each robot's last pose heard (or its start).
         out.final_positions = scenario.robots.clone();
@@ -499,16 +504,6 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
     steps.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.robot.cmp(&b.robot)));
     out.steps = steps;
     Ok(out)
-}
-
-fn min_pair(points: &[Point]) -> f64 {
-    let mut best = f64::INFINITY;
-    for i in 0..points.len() {
-        for j in i + 1..points.len() {
-            best = best.min((points[i] - points[j]).norm());
-        }
-    }
-    best
 }
 
 /// Sums the `rejections` objects of agent reports.
@@ -674,6 +669,8 @@ struct AgentToml {
     tracking: agent::tracking::Tracking,
     #[serde(skip_serializing_if = "Option::is_none")]
     communication_range_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cell_buffer: Option<agent::safety::CellBuffer>,
     gains: agent::control::ControlGains,
     sync: SyncToml,
 }
@@ -840,6 +837,12 @@ const SLICE: Duration = Duration::from_millis(20);
 /// # Errors
 /// Missing binaries, transport start-up, spawn and I/O errors.
 pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -> anyhow::Result<(Summary, RunFacts)> {
+    if !scenario.file.events.is_empty() {
+        anyhow::bail!(
+            "scenario `events` (robots that die or join) run in-process only (--transport mem); \
+             real processes are killed and started by the agent and harness tests"
+        );
+    }
     let (agent_bin, sensor_bin) = locate_binaries(opts.bin_dir.as_deref())?;
     let mut stale_files_removed = 0;
     if opts.backend == Backend::Ipc {
@@ -924,7 +927,7 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
     // Generous: start-up plus the run (real time) plus slack for a loaded host.
     let watchdog_s = 60.0 + 4.0 * duration;
     let light_frame = |t: f64| {
-        let (p, v) = scenario.file.light.motion.state_at(scenario.light.position, t);
+        let (p, v) = scenario.light_path.state_at(t);
         Message::LightTruth(LightTruthMsg {
             position: [p.x, p.y],
             velocity: [v.x, v.y],
@@ -987,6 +990,7 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
             centroid_method: scenario.file.centroid_method,
             tracking: scenario.file.tracking,
             communication_range_m: scenario.file.communication_range_m,
+            cell_buffer: scenario.cell_buffer(),
             gains: scenario.file.gains,
             sync: SyncToml { peer_timeout_s: 2.0, start_quorum: n },
         };

@@ -48,6 +48,12 @@ pub struct Summary {
     pub cost_h_increases: u32,
     /// Smallest distance between two robots over the run, metres.
     pub min_pair_distance: f64,
+    /// The robots' radius (`robot-radius-m`), metres, if they have one.
+    pub robot_radius_m: Option<f64>,
+    /// Whether they retargeted in buffered cells.
+    pub buffered_cells: bool,
+    /// Times two robots came closer than twice the radius (null for point robots).
+    pub contacts: Option<u64>,
     /// Time mean of |mean robot position - true light|, metres.
     pub mean_tracking_error: f64,
     /// Messages broadcast.
@@ -91,6 +97,9 @@ impl Summary {
             residual_band_m,
             cost_h_increases,
             min_pair_distance: sim.min_pair_distance,
+            robot_radius_m: scenario.file.robot_radius_m,
+            buffered_cells: scenario.file.buffered_cells,
+            contacts: sim.contacts,
             mean_tracking_error: sim.mean_tracking_error,
             messages_sent: sim.messages_sent,
             bytes_sent: sim.bytes_sent,
@@ -130,6 +139,10 @@ impl Summary {
             self.min_pair_distance,
             self.mean_tracking_error
         );
+        if let (Some(r), Some(c)) = (self.robot_radius_m, self.contacts) {
+            let cells = if self.buffered_cells { "buffered cells" } else { "plain cells" };
+            s += &format!("contacts (robots of radius {r} m, {cells}) {c}\n");
+        }
         if self.robots <= 16 {
             s +=
                 &format!("final positions {}\n", self.final_positions.iter().map(fmt_pt).collect::<Vec<_>>().join(" "));

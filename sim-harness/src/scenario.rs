@@ -20,6 +20,8 @@
 //! [light]                            # position, c = 1, sigma = 0.3; motion = static
 //! position = [0.0, 0.0]
 //! motion = { kind = "circle", center = [0.5, 0.5], radius = 0.3, period-s = 20.0 }
+//! # or { kind = "line", to = [x, y], period-s }, or
+//! # { kind = "random-walk", speed-m-per-s = 0.03, turn-std-rad = 0.5, step-s = 0.5 }
 //! [robots]                           # grid = [nx, ny], or positions = [[x, y], ...], or random = n
 //! grid = [2, 2]
 //! [sensors]                          # the same three forms; noise-std, ambient
@@ -36,7 +38,7 @@ use agent::geometry::{ConvexPolygon, Point};
 use rand::{Rng, SeedableRng};
 use serde::Deserialize;
 
-use crate::light::LightMotion;
+use crate::light::{LightMotion, LightPath};
 
 /// Shipped presets: name and TOML text.
 pub const PRESETS: &[(&str, &str)] = &[
@@ -47,9 +49,13 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("circle", include_str!("../scenarios/circle.toml")),
     ("circle-feed-forward", include_str!("../scenarios/circle-feed-forward.toml")),
     ("line", include_str!("../scenarios/line.toml")),
+    ("random-walk", include_str!("../scenarios/random-walk.toml")),
     ("swarm-100", include_str!("../scenarios/swarm-100.toml")),
     ("straggler", include_str!("../scenarios/straggler.toml")),
     ("lossy-network", include_str!("../scenarios/lossy-network.toml")),
+    ("crowded", include_str!("../scenarios/crowded.toml")),
+    ("robot-dies", include_str!("../scenarios/robot-dies.toml")),
+    ("robot-joins", include_str!("../scenarios/robot-joins.toml")),
     ("range-limited", include_str!("../scenarios/range-limited.toml")),
     ("swarm-1000", include_str!("../scenarios/swarm-1000.toml")),
     ("swarm32", include_str!("../scenarios/swarm32.toml")),
@@ -67,6 +73,9 @@ pub enum ScenarioLoadError {
     /// A field has a value out of range.
     #[error("scenario field `{field}`: {problem}")]
     Invalid { field: &'static str, problem: String },
+    /// A `KEY=VALUE` override is malformed.
+    #[error("override {text:?}: {problem}")]
+    Override { text: String, problem: String },
 }
 
 fn invalid(field: &'static str, problem: impl Into<String>) -> ScenarioLoadError {
@@ -184,6 +193,15 @@ pub struct ScenarioFile {
     /// Cortés, Martínez and Bullo (its cell intersected with the disk of radius R/2).
     #[serde(default)]
     pub communication_range_m: Option<f64>,
+    /// The robots' radius, metres (default: point robots). Two robots closer than twice
+    /// it are in contact; runs count contacts.
+    #[serde(default)]
+    pub robot_radius_m: Option<f64>,
+    /// Retarget in buffered cells (the cell shrunk by the robot radius plus the distance a
+    /// neighbour may have moved since its pose was sent, `agent::safety`). Needs
+    /// `robot-radius-m`. Default false.
+    #[serde(default)]
+    pub buffered_cells: bool,
     /// Control gains (default kp = kd = 3).
     #[serde(default)]
     pub gains: ControlGains,
@@ -200,6 +218,58 @@ pub struct ScenarioFile {
     /// The simulated network (default: no delay, no loss).
     #[serde(default)]
     pub network: NetworkSpec,
+    /// Robots that die or join during the run, `[[events]]` (default: none).
+    #[serde(default)]
+    pub events: Vec<SwarmEvent>,
+}
+
+/// A change of the swarm during a run.
+///
+/// ```toml
+/// [[events]]
+/// kind = "dies"       # robot 3 stops for good at 4 s: no more poses, its body stays
+/// at-s = 4.0
+/// robot = 3
+/// [[events]]
+/// kind = "joins"      # a new robot (the next id) starts at rest at (0.9, 0.9) at 2 s
+/// at-s = 2.0
+/// position = [0.9, 0.9]
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", rename_all_fields = "kebab-case", tag = "kind", deny_unknown_fields)]
+pub enum SwarmEvent {
+    /// Robot `robot` stops at `at-s`: it sends nothing more and stands where it stopped.
+    Dies {
+        /// When, seconds.
+        at_s: f64,
+        /// Its id.
+        robot: u32,
+    },
+    /// A new robot starts at `at-s`, at rest at `position`; it takes the next free id
+    /// (after the `[robots]` and the earlier joiners, in the order written).
+    Joins {
+        /// When, seconds.
+        at_s: f64,
+        /// Where, metres.
+        position: [f64; 2],
+    },
+}
+
+/// When a robot is part of the swarm: from `joins_at_s` until `dies_at_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lifetime {
+    /// Start, seconds (0 for the `[robots]`).
+    pub joins_at_s: f64,
+    /// End, seconds, if it dies.
+    pub dies_at_s: Option<f64>,
+}
+
+impl Lifetime {
+    /// Whether the robot is running at `t_s`.
+    pub fn alive_at(&self, t_s: f64) -> bool {
+        const EPS: f64 = 1e-9;
+        self.joins_at_s <= t_s + EPS && self.dies_at_s.is_none_or(|d| t_s + EPS < d)
+    }
 }
 
 /// Async mode: each robot's clock.
@@ -248,12 +318,16 @@ pub struct Scenario {
     pub file: ScenarioFile,
     /// The region.
     pub region: ConvexPolygon,
-    /// Robot start positions, by id.
+    /// Robot start positions, by id (the `[robots]`, then the joiners).
     pub robots: Vec<Point>,
+    /// When each robot runs, by id.
+    pub lifetimes: Vec<Lifetime>,
     /// Sensor positions, by id.
     pub sensors: Vec<Point>,
     /// The light at t = 0.
     pub light: LightSource,
+    /// Where the light is at any time.
+    pub light_path: LightPath,
     /// Steps of `dt-s` between retargets.
     pub steps_per_retarget: u32,
     /// Total steps.
@@ -285,17 +359,42 @@ impl Scenario {
     /// # Errors
     /// [`ScenarioLoadError::NotFound`] or a TOML error.
     pub fn load_file(name_or_path: &str) -> Result<ScenarioFile, ScenarioLoadError> {
-        match std::fs::read_to_string(Path::new(name_or_path)) {
-            Ok(text) => Ok(toml::from_str(&text)?),
+        Self::load_file_with(name_or_path, &[])
+    }
+
+    /// [`Scenario::load_file`] with `KEY=VALUE` overrides applied to the TOML before it is
+    /// read: `KEY` is a dotted path (`seed`, `robots.random`, `async.jitter-s`), `VALUE`
+    /// a TOML value (`3`, `true`, `[0.5, 0.5]`, `{ kind = "feed-forward" }`; anything
+    /// else is a string).
+    ///
+    /// ```
+    /// use sim_harness::scenario::Scenario;
+    /// let file = Scenario::load_file_with("paper", &["seed=7".into(), "robots.random=6".into()]).unwrap();
+    /// assert_eq!((file.seed, file.robots.random), (7, Some(6)));
+    /// ```
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError::NotFound`], a TOML error, or
+    /// [`ScenarioLoadError::Override`] for a malformed override.
+    pub fn load_file_with(name_or_path: &str, overrides: &[String]) -> Result<ScenarioFile, ScenarioLoadError> {
+        let text = match std::fs::read_to_string(Path::new(name_or_path)) {
+            Ok(text) => text,
             Err(io) => match PRESETS.iter().find(|(n, _)| *n == name_or_path) {
-                Some((_, text)) => Ok(toml::from_str(text)?),
-                None => Err(ScenarioLoadError::NotFound {
-                    name: name_or_path.to_string(),
-                    io,
-                    presets: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
-                }),
+                Some((_, text)) => (*text).to_string(),
+                None => {
+                    return Err(ScenarioLoadError::NotFound {
+                        name: name_or_path.to_string(),
+                        io,
+                        presets: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+                    });
+                }
             },
+        };
+        let mut table: toml::Table = toml::from_str(&text)?;
+        for text in overrides {
+            apply_override(&mut table, text)?;
         }
+        Ok(table.try_into()?)
     }
 
     /// Validates a parsed scenario.
@@ -332,6 +431,12 @@ impl Scenario {
         if let Some(r) = file.communication_range_m {
             positive("communication-range-m", r)?;
         }
+        if let Some(r) = file.robot_radius_m {
+            positive("robot-radius-m", r)?;
+        }
+        if file.buffered_cells && file.robot_radius_m.is_none() {
+            return Err(invalid("buffered-cells", "needs robot-radius-m"));
+        }
         let ratio = file.retarget_period_s / file.dt_s;
         let steps_per_retarget = ratio.round();
         if (ratio - steps_per_retarget).abs() > 1e-9 * ratio || steps_per_retarget < 1.0 {
@@ -350,7 +455,7 @@ impl Scenario {
         }
         file.light.motion.validate().map_err(|p| invalid("light.motion", p))?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(file.seed);
-        let robots = place("robots", &file.robots, &region, &mut rng)?;
+        let mut robots = place("robots", &file.robots, &region, &mut rng)?;
         let sensors = place("sensors", &file.sensors, &region, &mut rng)?;
         if robots.is_empty() {
             return Err(invalid("robots", "no robots"));
@@ -400,10 +505,15 @@ impl Scenario {
         if !(n.loss >= 0.0 && n.loss < 1.0) {
             return Err(invalid("network.loss", format!("must be in [0, 1), got {}", n.loss)));
         }
+        let lifetimes = lifetimes(&file, &region, &mut robots)?;
         let light = LightSource { position: light_position, c: file.light.c, sigma: file.light.sigma };
+        let light_path =
+            LightPath::new(file.light.motion, light_position, region.bounding_box(), file.duration_s, file.seed);
         Ok(Self {
+            light_path,
             region,
             robots,
+            lifetimes,
             sensors,
             light,
             steps_per_retarget: steps_per_retarget as u32,
@@ -423,8 +533,98 @@ impl Scenario {
             centroid_method: self.file.centroid_method,
             tracking: self.file.tracking,
             range_m: self.file.communication_range_m,
+            cell_buffer: self.cell_buffer(),
         }
     }
+
+    /// The time of the last `[[events]]` entry (0 without events): convergence counts from
+    /// there.
+    pub fn settled_from_s(&self) -> f64 {
+        self.file
+            .events
+            .iter()
+            .map(|e| match *e {
+                SwarmEvent::Dies { at_s, .. } | SwarmEvent::Joins { at_s, .. } => at_s,
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// The robots' cell buffer: their radius when `buffered-cells` is on.
+    pub fn cell_buffer(&self) -> Option<agent::safety::CellBuffer> {
+        self.file
+            .robot_radius_m
+            .filter(|_| self.file.buffered_cells)
+            .map(|robot_radius_m| agent::safety::CellBuffer { robot_radius_m })
+    }
+}
+
+/// Sets `a.b.c=VALUE` in `table`. Setting one form of a placement (`robots.random`)
+/// drops the others (`grid`, `positions`), which would conflict.
+fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), ScenarioLoadError> {
+    let bad = |problem: &str| ScenarioLoadError::Override { text: text.to_string(), problem: problem.to_string() };
+    let (key, value) = text.split_once('=').ok_or_else(|| bad("expected KEY=VALUE"))?;
+    let path: Vec<&str> = key.trim().split('.').map(str::trim).collect();
+    if path.iter().any(|k| k.is_empty()) {
+        return Err(bad("empty key"));
+    }
+    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {}", value.trim())) {
+        Ok(mut t) => t.remove("v").ok_or_else(|| bad("no value"))?,
+        Err(_) => toml::Value::String(value.trim().to_string()),
+    };
+    let (last, parents) = path.split_last().ok_or_else(|| bad("empty key"))?;
+    let mut here = table;
+    for k in parents {
+        let entry = here.entry((*k).to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        here = entry.as_table_mut().ok_or_else(|| bad(&format!("`{k}` is not a table")))?;
+    }
+    if matches!(parents, ["robots"] | ["sensors"]) && ["grid", "positions", "random"].contains(last) {
+        for other in ["grid", "positions", "random"] {
+            here.remove(other);
+        }
+    }
+    here.insert((*last).to_string(), value);
+    Ok(())
+}
+
+/// Appends the joiners to `robots` and returns every robot's lifetime.
+fn lifetimes(
+    file: &ScenarioFile,
+    region: &ConvexPolygon,
+    robots: &mut Vec<Point>,
+) -> Result<Vec<Lifetime>, ScenarioLoadError> {
+    let mut lifetimes = vec![Lifetime { joins_at_s: 0.0, dies_at_s: None }; robots.len()];
+    let in_run = |at_s: f64| at_s.is_finite() && (0.0..=file.duration_s).contains(&at_s);
+    for event in &file.events {
+        if let SwarmEvent::Joins { at_s, position } = *event {
+            let p = Point::new(position[0], position[1]);
+            if !in_run(at_s) {
+                return Err(invalid("events.at-s", format!("{at_s} is not within the run (0..={})", file.duration_s)));
+            }
+            if !(p.x.is_finite() && p.y.is_finite() && region.contains(p)) {
+                return Err(invalid("events.position", format!("({}, {}) is not in the region", p.x, p.y)));
+            }
+            robots.push(p);
+            lifetimes.push(Lifetime { joins_at_s: at_s, dies_at_s: None });
+        }
+    }
+    for event in &file.events {
+        if let SwarmEvent::Dies { at_s, robot } = *event {
+            if !in_run(at_s) {
+                return Err(invalid("events.at-s", format!("{at_s} is not within the run (0..={})", file.duration_s)));
+            }
+            let Some(life) = lifetimes.get_mut(robot as usize) else {
+                return Err(invalid("events.robot", format!("robot {robot} does not exist ({} robots)", robots.len())));
+            };
+            if life.dies_at_s.is_some() || at_s <= life.joins_at_s {
+                return Err(invalid("events.robot", format!("robot {robot} dies twice or before it joins")));
+            }
+            life.dies_at_s = Some(at_s);
+        }
+    }
+    if !(0..robots.len()).any(|i| lifetimes[i].dies_at_s.is_none()) {
+        return Err(invalid("events", "every robot dies"));
+    }
+    Ok(lifetimes)
 }
 
 fn place(
@@ -541,6 +741,55 @@ mod tests {
             matches!(s.file.estimator, Estimator::ZoomingGrid { min_step_fraction, .. } if min_step_fraction == 1e-4)
         );
         assert_eq!((s.file.gains.kp, s.file.gains.kd), (3.0, 2.0));
+    }
+
+    #[test]
+    fn overrides_set_nested_keys_replace_placements_and_name_bad_ones() {
+        let file = Scenario::load_file_with(
+            "paper",
+            &["async.jitter-s=0.01".into(), "tracking={ kind = \"feed-forward\" }".into(), "name=other".into()],
+        )
+        .unwrap();
+        assert_eq!(file.async_clock.jitter_s, 0.01);
+        assert!(matches!(file.tracking, agent::tracking::Tracking::FeedForward { .. }));
+        assert_eq!(file.name, "other");
+        // `robots.random` replaces the preset's grid instead of conflicting with it.
+        let s = Scenario::from_file(Scenario::load_file_with("paper", &["robots.random=7".into()]).unwrap()).unwrap();
+        assert_eq!(s.robots.len(), 7);
+        let err = Scenario::load_file_with("paper", &["seed".into()]).unwrap_err();
+        assert!(matches!(err, ScenarioLoadError::Override { .. }), "{err}");
+        let err = Scenario::load_file_with("paper", &["seed.x=1".into()]).unwrap_err();
+        assert!(err.to_string().contains("not a table"), "{err}");
+        let err = Scenario::load_file_with("paper", &["no-such-key=1".into()]).unwrap_err();
+        assert!(err.to_string().contains("no-such-key"), "{err}");
+    }
+
+    #[test]
+    fn events_add_joiners_after_the_robots_and_end_lifetimes() {
+        let text = format!(
+            "{MINIMAL}\n[[events]]\nkind = \"joins\"\nat-s = 2.0\nposition = [0.9, 0.9]\n[[events]]\nkind = \"dies\"\nat-s = 3.0\nrobot = 0\n"
+        );
+        let s = Scenario::from_str(&text).unwrap();
+        assert_eq!(s.robots, vec![Point::new(0.5, 0.5), Point::new(0.9, 0.9)]);
+        assert!(s.lifetimes[0].alive_at(2.95) && !s.lifetimes[0].alive_at(3.0));
+        assert!(!s.lifetimes[1].alive_at(1.95) && s.lifetimes[1].alive_at(2.0));
+        assert_eq!(s.settled_from_s(), 3.0);
+        for (bad, field) in [
+            ("kind = \"dies\"\nat-s = 3.0\nrobot = 5", "events.robot"),
+            ("kind = \"dies\"\nat-s = 30.0\nrobot = 0", "events.at-s"),
+            ("kind = \"joins\"\nat-s = 1.0\nposition = [2.0, 0.5]", "events.position"),
+        ] {
+            let err = Scenario::from_str(&format!("{MINIMAL}\n[[events]]\n{bad}\n")).unwrap_err().to_string();
+            assert!(err.contains(field), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn buffered_cells_need_a_radius() {
+        let err = Scenario::from_str(&MINIMAL.replace("region", "buffered-cells = true\nregion")).unwrap_err();
+        assert!(err.to_string().contains("buffered-cells"), "{err}");
+        let ok = Scenario::from_str(&MINIMAL.replace("region", "buffered-cells = true\nrobot-radius-m = 0.05\nregion"));
+        assert_eq!(ok.unwrap().cell_buffer(), Some(agent::safety::CellBuffer { robot_radius_m: 0.05 }));
     }
 
     #[test]

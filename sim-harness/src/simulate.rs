@@ -75,11 +75,14 @@ pub struct RoundRecord {
     pub estimate_y: f64,
     /// Robots whose target is a fallback instead of a centroid.
     pub fallbacks: u32,
+    /// |mean robot position - true light|, metres.
+    pub tracking_error: f64,
 }
 
 impl RoundRecord {
-    /// The record at `t_s`: the swarm's cost and largest residual, the true light, and the
-    /// estimate in use (NaN when there is none yet).
+    /// The record at `t_s`: the swarm's cost and largest residual, the true light, the
+    /// estimate in use (NaN when there is none yet) and the swarm's mean position (for the
+    /// tracking error).
     pub fn at(
         t_s: f64,
         cost_h: f64,
@@ -87,8 +90,10 @@ impl RoundRecord {
         light: Point,
         estimate: Option<Point>,
         fallbacks: u32,
+        mean_position: Option<Point>,
     ) -> Self {
         let e = estimate.unwrap_or(Point::new(f64::NAN, f64::NAN));
+        let tracking_error = mean_position.map_or(f64::NAN, |m| (m - light).norm());
         Self {
             t_s,
             cost_h,
@@ -98,6 +103,7 @@ impl RoundRecord {
             estimate_x: e.x,
             estimate_y: e.y,
             fallbacks,
+            tracking_error,
         }
     }
 }
@@ -119,6 +125,9 @@ pub struct Simulation {
     pub converged_at_s: Option<f64>,
     /// Smallest distance between two robots over the run, metres.
     pub min_pair_distance: f64,
+    /// With `robot-radius-m`: how many times two robots came into contact (closer than
+    /// twice the radius; a pair that stays in contact counts once).
+    pub contacts: Option<u64>,
     /// Time mean of |mean robot position - true light|, metres.
     pub mean_tracking_error: f64,
     /// Messages the run's robots and sensors broadcast.
@@ -192,13 +201,17 @@ impl Network {
         self.queue.push(std::cmp::Reverse(key));
     }
 
-    /// Delivers everything due by `now_s`.
-    fn deliver(&mut self, now_s: f64, robots: &mut [AgentCore]) {
+    /// Delivers everything due by `now_s` to the robots that are `alive` (the others
+    /// are not listening).
+    fn deliver(&mut self, now_s: f64, robots: &mut [AgentCore], alive: &[bool]) {
         while let Some(std::cmp::Reverse((OrderedTime(at), _, to, k))) = self.queue.peek().copied() {
             if at > now_s + 1e-12 {
                 break;
             }
             self.queue.pop();
+            if !alive.get(to as usize).copied().unwrap_or(false) {
+                continue;
+            }
             if let Some(robot) = robots.get_mut(to as usize) {
                 // Refused input is counted by the core.
                 let _ = match self.payloads[k] {
@@ -218,6 +231,10 @@ type IndexedPoint = GeomWithData<[f64; 2], u32>;
 /// Runs a scenario to its end in virtual time. Deterministic for a scenario (its seed
 /// drives the sensor noise).
 ///
+/// Robots that die (`[[events]]`) stop sending and stand still; joiners start at rest at
+/// their time. Only the running robots count in the metrics, and convergence counts from
+/// the last event ([`Scenario::settled_from_s`]).
+///
 /// # Errors
 /// [`SimulateError`] if an agent core cannot be built.
 pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateError> {
@@ -233,6 +250,7 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.file.seed);
     let dt = scenario.file.dt_s;
     let tolerance = scenario.file.convergence_tolerance;
+    let settled_from_s = scenario.settled_from_s();
     let mut out = Simulation {
         steps: Vec::with_capacity(robots.len() * (scenario.steps as usize + 1)),
         rounds: Vec::new(),
@@ -241,6 +259,7 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
         light_estimate_final: None,
         converged_at_s: None,
         min_pair_distance: f64::INFINITY,
+        contacts: scenario.file.robot_radius_m.map(|_| 0),
         mean_tracking_error: 0.0,
         messages_sent: 0,
         bytes_sent: 0,
@@ -253,47 +272,55 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
     let spec = scenario.file.network;
     let clock = scenario.file.async_clock;
     let period = clock.period_s.unwrap_or(scenario.file.retarget_period_s);
-    let mut schedules: Vec<agent::schedule::AsyncSchedule> = Vec::new();
-    if mode == Mode::Async {
-        let spread = clock.phase_spread_s.unwrap_or(period);
-        for r in &robots {
-            let phase_s = rand::Rng::random_range(&mut rng, 0.0..spread);
-            let slowdown = clock.straggler.filter(|st| st.robot == r.id()).map_or(1.0, |st| st.slowdown);
-            let params = agent::schedule::AsyncParams {
-                period_s: period * slowdown,
-                jitter_s: clock.jitter_s,
-                phase_s,
-                max_pose_age_s: clock.max_pose_age_s,
-            };
-            schedules.push(agent::schedule::AsyncSchedule::new(params, 0.0));
-            // Every robot announces its start pose.
-            broadcast_pose(r.id(), r.body(), 0, 0.0, robots.len(), &mut network, &spec, &mut rng, &mut out);
-        }
-    }
+    let spread = clock.phase_spread_s.unwrap_or(period);
+    // Async: each robot's clock, from the moment it runs.
+    let mut schedules: Vec<Option<agent::schedule::AsyncSchedule>> = vec![None; robots.len()];
+    let mut proximity = Proximity::new(scenario.file.robot_radius_m);
     let mut sequences = vec![0_u64; robots.len()];
     for step in 0..=scenario.steps {
         let t = f64::from(step) * dt;
-        let (light_position, _) = scenario.file.light.motion.state_at(scenario.light.position, t);
+        let (light_position, _) = scenario.light_path.state_at(t);
         let light = agent::estimation::LightSource { position: light_position, ..scenario.light };
-        out.min_pair_distance = out.min_pair_distance.min(min_pair_distance(&robots));
+        let alive: Vec<bool> = scenario.lifetimes.iter().map(|l| l.alive_at(t)).collect();
+        let running: Vec<usize> = (0..robots.len()).filter(|&i| alive[i]).collect();
+        let retarget_instant = step % scenario.steps_per_retarget == 0 && step < scenario.steps;
+        proximity.observe(&running.iter().map(|&i| (robots[i].id(), robots[i].body().position)).collect::<Vec<_>>());
         if mode == Mode::Async {
-            network.deliver(t, &mut robots);
-            if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
+            for &i in &running {
+                if schedules[i].is_none() {
+                    let phase_s = rand::Rng::random_range(&mut rng, 0.0..spread);
+                    let id = robots[i].id();
+                    let slowdown = clock.straggler.filter(|st| st.robot == id).map_or(1.0, |st| st.slowdown);
+                    let params = agent::schedule::AsyncParams {
+                        period_s: period * slowdown,
+                        jitter_s: clock.jitter_s,
+                        phase_s,
+                        max_pose_age_s: clock.max_pose_age_s,
+                    };
+                    schedules[i] = Some(agent::schedule::AsyncSchedule::new(params, t));
+                    // A robot announces its start pose.
+                    let body = robots[i].body();
+                    broadcast_pose(id, body, 0, t, &alive, &mut network, &spec, &mut rng, &mut out);
+                }
+            }
+            network.deliver(t, &mut robots, &alive);
+            if retarget_instant {
                 read_sensors(scenario, &light, round, &mut rng, &mut out, |reading, rng| {
-                    for to in 0..robots.len() {
+                    for &to in &running {
                         network.send(&spec, rng, t, to as u32, InFlight::Reading(reading));
                     }
                 });
-                let record = true_swarm_metrics(&robots, scenario, t, light_position);
-                if out.converged_at_s.is_none() && record.max_centroid_residual < tolerance {
+                let record = true_swarm_metrics(&robots, &running, scenario, t, light_position);
+                if out.converged_at_s.is_none() && t >= settled_from_s && record.max_centroid_residual < tolerance {
                     out.converged_at_s = Some(t);
                 }
                 out.rounds.push(record);
                 round += 1;
             }
-            for i in 0..robots.len() {
-                if schedules[i].poll(t, &mut rng).is_some() {
-                    if let Some(oldest) = schedules[i].forget_before_s(t) {
+            for &i in &running {
+                let Some(schedule) = schedules[i].as_mut() else { continue };
+                if schedule.poll(t, &mut rng).is_some() {
+                    if let Some(oldest) = schedule.forget_before_s(t) {
                         robots[i].forget_neighbours_older_than(oldest);
                     }
                     if scenario.file.onboard_sensors {
@@ -302,40 +329,41 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
                     robots[i].retarget();
                     sequences[i] += 1;
                     let (id, body) = (robots[i].id(), robots[i].body());
-                    broadcast_pose(id, body, sequences[i], t, robots.len(), &mut network, &spec, &mut rng, &mut out);
+                    broadcast_pose(id, body, sequences[i], t, &alive, &mut network, &spec, &mut rng, &mut out);
                 }
             }
         }
-        if mode == Mode::Sync && step % scenario.steps_per_retarget == 0 && step < scenario.steps {
+        if mode == Mode::Sync && retarget_instant {
             // Sensors read the light and broadcast.
             read_sensors(scenario, &light, round, &mut rng, &mut out, |reading, _| {
-                for robot in &mut robots {
+                for &i in &running {
                     // Refusals (a glitching sensor) are counted by the core.
-                    let _ = robot.on_reading(reading);
+                    let _ = robots[i].on_reading(reading);
                 }
             });
             if scenario.file.onboard_sensors {
-                for robot in &mut robots {
-                    read_onboard(scenario, &light, robot, round, &mut rng);
+                for &i in &running {
+                    read_onboard(scenario, &light, &mut robots[i], round, &mut rng);
                 }
             }
-            let mut record = retarget_all(&mut robots, t, light_position, round, &mut out);
-            if scenario.file.communication_range_m.is_some() {
-                // The robots' own cells are range-limited: H is the coverage of the whole
-                // region, over full cells.
-                record.cost_h = true_swarm_metrics(&robots, scenario, t, light_position).cost_h;
+            let mut record = retarget_all(&mut robots, &running, t, light_position, round, &mut out);
+            if scenario.file.communication_range_m.is_some() || scenario.file.buffered_cells {
+                // The robots' own cells are range-limited or buffered: H is the coverage
+                // of the whole region, over full cells.
+                record.cost_h = true_swarm_metrics(&robots, &running, scenario, t, light_position).cost_h;
             }
-            if out.converged_at_s.is_none() && record.max_centroid_residual < tolerance {
+            if out.converged_at_s.is_none() && t >= settled_from_s && record.max_centroid_residual < tolerance {
                 out.converged_at_s = Some(t);
             }
             out.rounds.push(record);
             round += 1;
         }
-        let mean =
-            robots.iter().map(|r| r.body().position.coords).sum::<agent::geometry::Vector>() / robots.len() as f64;
-        tracking_sum += (mean - light_position.coords).norm();
-        tracking_samples += 1;
-        for r in &robots {
+        if let Some(mean) = mean_position(&robots, &running) {
+            tracking_sum += (mean - light_position).norm();
+            tracking_samples += 1;
+        }
+        for &i in &running {
+            let r = &robots[i];
             let b = r.body();
             let target = r.target();
             out.steps.push(StepRecord {
@@ -351,18 +379,35 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
         }
         out.light_true_final = light_position;
         if step < scenario.steps {
-            for r in &mut robots {
-                r.step(dt);
+            for &i in &running {
+                robots[i].step(dt);
             }
         }
     }
     out.mean_tracking_error = tracking_sum / tracking_samples.max(1) as f64;
+    out.min_pair_distance = proximity.min_pair_distance;
+    out.contacts = proximity.contacts;
     out.final_positions = robots.iter().map(|r| r.body().position).collect();
-    out.light_estimate_final = robots.first().and_then(|r| r.light_estimate()).map(|e| e.position);
+    let last_t = f64::from(scenario.steps) * dt;
+    out.light_estimate_final = reporter(&robots, scenario, last_t).and_then(|r| r.light_estimate()).map(|e| e.position);
     for r in &robots {
         out.rejections = add_rejections(out.rejections, r.rejections());
     }
     Ok(out)
+}
+
+/// The robot whose estimate a run reports: the lowest id running at `t_s`.
+fn reporter<'a>(robots: &'a [AgentCore], scenario: &Scenario, t_s: f64) -> Option<&'a AgentCore> {
+    robots.iter().zip(&scenario.lifetimes).find(|(_, l)| l.alive_at(t_s)).map(|(r, _)| r)
+}
+
+/// The mean position of the running robots.
+fn mean_position(robots: &[AgentCore], running: &[usize]) -> Option<Point> {
+    if running.is_empty() {
+        return None;
+    }
+    let sum = running.iter().map(|&i| robots[i].body().position.coords).sum::<agent::geometry::Vector>();
+    Some(Point::from(sum / running.len() as f64))
 }
 
 /// Every sensor reads the light (eq. 5, log-normal noise, ambient light), broadcasts, and
@@ -433,14 +478,14 @@ fn count_frame(out: &mut Simulation, frame: &Message) {
     out.bytes_sent += bus_schema::encode(frame).len() as u64;
 }
 
-/// Async: robot `r` broadcasts its pose to every other robot through the network.
+/// Async: robot `r` broadcasts its pose to every other running robot through the network.
 #[allow(clippy::too_many_arguments)]
 fn broadcast_pose(
     id: u32,
     b: agent::control::BodyState,
     sequence: u64,
     t: f64,
-    robots: usize,
+    alive: &[bool],
     network: &mut Network,
     spec: &crate::scenario::NetworkSpec,
     rng: &mut impl rand::Rng,
@@ -458,21 +503,29 @@ fn broadcast_pose(
     );
     let pose =
         agent::core::NeighbourPose { id, position: b.position, velocity: b.velocity, stamp: sequence, sent_at_s: t };
-    for other in (0..robots as u32).filter(|&o| o != id) {
+    for other in (0..alive.len() as u32).filter(|&o| o != id && alive[o as usize]) {
         network.send(spec, rng, t, other, InFlight::Pose(pose));
     }
 }
 
 /// Async: H and the centroid residuals of the *true* configuration (cells from the true
 /// positions, density at robot 0's estimate, or the true light before it has one).
-fn true_swarm_metrics(robots: &[AgentCore], scenario: &Scenario, t: f64, light: Point) -> RoundRecord {
-    let estimate = robots.first().and_then(|r| r.light_estimate()).map(|e| e.position);
+fn true_swarm_metrics(
+    robots: &[AgentCore],
+    running: &[usize],
+    scenario: &Scenario,
+    t: f64,
+    light: Point,
+) -> RoundRecord {
+    let estimate = running.first().and_then(|&i| robots[i].light_estimate()).map(|e| e.position);
     let density = agent::density::Gaussian::new(estimate.unwrap_or(light), scenario.file.coverage_sigma);
-    let points: Vec<IndexedPoint> =
-        robots.iter().map(|r| GeomWithData::new([r.body().position.x, r.body().position.y], r.id())).collect();
+    let points: Vec<IndexedPoint> = running
+        .iter()
+        .map(|&i| GeomWithData::new([robots[i].body().position.x, robots[i].body().position.y], robots[i].id()))
+        .collect();
     let tree = RTree::bulk_load(points);
     let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
-    for r in robots {
+    for r in running.iter().map(|&i| &robots[i]) {
         let p = r.body().position;
         let me = Site { id: r.id(), position: p };
         let nearest = tree
@@ -482,31 +535,44 @@ fn true_swarm_metrics(robots: &[AgentCore], scenario: &Scenario, t: f64, light: 
         let cell = agent::geometry::voronoi_cell_from_nearest(&me, nearest.iter().copied(), &scenario.region);
         let (target, moments) = agent::density::cell_target(&density, &cell, p, scenario.file.centroid_method, None);
         // H is the coverage of the whole region (full cells); the residual is measured
-        // against the cells the robots use, so range-limited swarms converge to theirs.
+        // against the cells the robots use (range-limited, buffered with fresh poses), so
+        // such swarms converge to theirs.
         cost_h += moments.cost_about(p);
-        let target = match scenario.file.communication_range_m {
-            Some(range) => {
-                let own = agent::geometry::range_limited_cell(&me, nearest.iter().copied(), &scenario.region, range);
-                agent::density::cell_target(&density, &own, p, scenario.file.centroid_method, None).0
+        let margin = scenario.cell_buffer().map_or(0.0, |b| b.robot_radius_m);
+        let target = if scenario.file.communication_range_m.is_some() || margin > 0.0 {
+            let range = scenario.file.communication_range_m.unwrap_or(f64::INFINITY);
+            let heard = nearest.iter().take_while(|o| (o.position - p).norm() <= range).map(|&o| (o, margin));
+            let mut own = agent::geometry::buffered_voronoi_cell(&me, heard, &scenario.region, margin);
+            if let Some(range) = scenario.file.communication_range_m {
+                own = agent::geometry::within_range_disk(own, &me, range);
             }
-            None => target,
+            agent::density::cell_target(&density, &own, p, scenario.file.centroid_method, None).0
+        } else {
+            target
         };
         max_residual = max_residual.max((target.point() - p).norm());
         fallbacks += u32::from(!matches!(target, CellTarget::Centroid(_)));
     }
-    RoundRecord::at(t, cost_h, max_residual, light, estimate, fallbacks)
+    RoundRecord::at(t, cost_h, max_residual, light, estimate, fallbacks, mean_position(robots, running))
 }
 
-/// Every robot broadcasts its pose and retargets against the instant's poses.
-fn retarget_all(robots: &mut [AgentCore], t: f64, light: Point, round: u64, out: &mut Simulation) -> RoundRecord {
-    let points: Vec<IndexedPoint> = robots
+/// Every running robot broadcasts its pose and retargets against the instant's poses.
+fn retarget_all(
+    robots: &mut [AgentCore],
+    running: &[usize],
+    t: f64,
+    light: Point,
+    round: u64,
+    out: &mut Simulation,
+) -> RoundRecord {
+    let points: Vec<IndexedPoint> = running
         .iter()
-        .map(|r| {
-            let p = r.body().position;
-            GeomWithData::new([p.x, p.y], r.id())
+        .map(|&i| {
+            let p = robots[i].body().position;
+            GeomWithData::new([p.x, p.y], robots[i].id())
         })
         .collect();
-    for r in robots.iter() {
+    for r in running.iter().map(|&i| &robots[i]) {
         let b = r.body();
         let pose = Message::Pose(PoseMsg {
             robot_id: r.id(),
@@ -519,7 +585,8 @@ fn retarget_all(robots: &mut [AgentCore], t: f64, light: Point, round: u64, out:
     }
     let tree = RTree::bulk_load(points);
     let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
-    for r in robots.iter_mut() {
+    for &i in running {
+        let r = &mut robots[i];
         let p = r.body().position;
         let nearest = tree
             .nearest_neighbor_iter(&[p.x, p.y])
@@ -531,33 +598,61 @@ fn retarget_all(robots: &mut [AgentCore], t: f64, light: Point, round: u64, out:
             fallbacks += 1;
         }
     }
-    let estimate = robots.first().and_then(|r| r.light_estimate()).map(|e| e.position);
-    RoundRecord::at(t, cost_h, max_residual, light, estimate, fallbacks)
+    let estimate = running.first().and_then(|&i| robots[i].light_estimate()).map(|e| e.position);
+    RoundRecord::at(t, cost_h, max_residual, light, estimate, fallbacks, mean_position(robots, running))
 }
 
-/// Smallest distance between two robots (R-tree nearest neighbours for large swarms).
-fn min_pair_distance(robots: &[AgentCore]) -> f64 {
-    let pts: Vec<Point> = robots.iter().map(|r| r.body().position).collect();
-    if pts.len() < 2 {
-        return f64::INFINITY;
+/// How close the robots came: the smallest pair distance and, for robots of a radius,
+/// the contacts (a pair closer than twice the radius; counted when it comes into contact,
+/// once however long it stays). Fed one configuration at a time.
+#[derive(Debug, Clone)]
+pub struct Proximity {
+    radius_m: Option<f64>,
+    in_contact: std::collections::BTreeSet<(u32, u32)>,
+    /// Smallest distance between two robots so far, metres.
+    pub min_pair_distance: f64,
+    /// Contacts so far (`Some` for robots of a radius).
+    pub contacts: Option<u64>,
+}
+
+impl Proximity {
+    /// For robots of `radius_m` (`None`: points, no contacts).
+    pub fn new(radius_m: Option<f64>) -> Self {
+        Self {
+            radius_m,
+            in_contact: std::collections::BTreeSet::new(),
+            min_pair_distance: f64::INFINITY,
+            contacts: radius_m.map(|_| 0),
+        }
     }
-    if pts.len() <= 64 {
-        let mut best = f64::INFINITY;
-        for i in 0..pts.len() {
-            for j in i + 1..pts.len() {
-                best = best.min((pts[i] - pts[j]).norm());
+
+    /// Takes in the robots' positions at one instant, by id.
+    pub fn observe(&mut self, robots: &[(u32, Point)]) {
+        let points: Vec<IndexedPoint> = robots.iter().map(|(id, p)| GeomWithData::new([p.x, p.y], *id)).collect();
+        let tree = RTree::bulk_load(points.clone());
+        for p in &points {
+            if let Some(q) = tree.nearest_neighbor_iter(p.geom()).find(|q| q.data != p.data) {
+                self.min_pair_distance = self.min_pair_distance.min(distance(p, q));
             }
         }
-        return best;
+        if let (Some(radius), Some(contacts)) = (self.radius_m, self.contacts.as_mut()) {
+            let reach = 2.0 * radius;
+            let mut now = std::collections::BTreeSet::new();
+            for p in &points {
+                for q in tree.locate_within_distance(*p.geom(), reach * reach) {
+                    if p.data < q.data && distance(p, q) < reach {
+                        now.insert((p.data, q.data));
+                    }
+                }
+            }
+            *contacts += now.difference(&self.in_contact).count() as u64;
+            self.in_contact = now;
+        }
     }
-    let tree = RTree::bulk_load(pts.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>());
-    pts.iter()
-        .map(|p| {
-            tree.nearest_neighbor_iter(&[p.x, p.y])
-                .nth(1)
-                .map_or(f64::INFINITY, |q| (Point::new(q[0], q[1]) - p).norm())
-        })
-        .fold(f64::INFINITY, f64::min)
+}
+
+fn distance(p: &IndexedPoint, q: &IndexedPoint) -> f64 {
+    (Point::new(p.geom()[0], p.geom()[1]) - Point::new(q.geom()[0], q.geom()[1])).norm()
 }
 
 fn add_rejections(a: agent::core::Rejections, b: agent::core::Rejections) -> agent::core::Rejections {

@@ -97,7 +97,7 @@ pub fn run(
                         Scenario::from_file(file).map_err(|source| SweepError::Scenario { sensors: n, source })?;
                     let sim = simulate(&scenario, Mode::Sync)?;
                     let t_end = scenario.file.duration_s;
-                    let (light, _) = scenario.file.light.motion.state_at(scenario.light.position, t_end);
+                    let (light, _) = scenario.light_path.state_at(t_end);
                     let estimate_error_m = sim.light_estimate_final.map(|e| (e - light).norm());
                     let success =
                         estimate_error_m.is_some_and(|e| e < SUCCESS_RADIUS_M) && sim.converged_at_s.is_some();

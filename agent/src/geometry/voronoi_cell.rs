@@ -48,18 +48,51 @@ pub fn voronoi_cell_from_nearest<I>(site: &Site, nearest: I, region: &ConvexPoly
 where
     I: IntoIterator<Item = Site>,
 {
+    buffered_voronoi_cell(site, nearest.into_iter().map(|s| (s, 0.0)), region, 0.0)
+}
+
+/// The buffered Voronoi cell (Zhou, Wang, Bandyopadhyay and Schwager, 2017): `site`'s
+/// cell with the bisector against each neighbour moved toward `site` by that neighbour's
+/// margin, metres. With the robot radius as every margin, two robots that each stay in
+/// their buffered cell cannot touch; a robot that adds the distance a neighbour may have
+/// moved since its pose was sent keeps that guarantee against stale poses.
+///
+/// Neighbours come as `(site, margin)` in order of non-decreasing distance, as for
+/// [`voronoi_cell_from_nearest`]; margins are clamped to `[0, max_margin]`, and no
+/// neighbour farther than twice the cell's radius plus `max_margin` can cut the cell, so
+/// reading stops there. A neighbour closer than twice its margin moves the line past the
+/// site: the cell lies beyond it, away from that neighbour (and is degenerate when
+/// nothing is left).
+///
+/// ```
+/// use agent::geometry::{ConvexPolygon, Point, Site, buffered_voronoi_cell};
+/// let unit = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+/// let me = Site { id: 0, position: Point::new(0.25, 0.5) };
+/// let other = Site { id: 1, position: Point::new(0.75, 0.5) };
+/// // The bisector x = 0.5 moved 0.1 toward me: the strip x <= 0.4.
+/// let cell = buffered_voronoi_cell(&me, [(other, 0.1)], &unit, 0.1);
+/// assert!((cell.area() - 0.4).abs() < 1e-12);
+/// ```
+pub fn buffered_voronoi_cell<I>(site: &Site, nearest: I, region: &ConvexPolygon, max_margin: f64) -> ConvexPolygon
+where
+    I: IntoIterator<Item = (Site, f64)>,
+{
+    let max_margin = if max_margin.is_finite() { max_margin.max(0.0) } else { 0.0 };
     let scale = region.diameter_bound().max((site.position.coords).norm()).max(f64::MIN_POSITIVE);
     let mut cell = region.clone();
     let mut radius = cell.max_vertex_distance(site.position);
-    for other in nearest {
+    for (other, margin) in nearest {
         if other.id == site.id {
             continue;
         }
         let distance = (other.position - site.position).norm();
-        if cell.is_degenerate() || distance > 2.0 * radius {
+        if cell.is_degenerate() || distance > 2.0 * (radius + max_margin) {
             break;
         }
-        cell = clip_half_plane(&cell, &kept_half_plane(site, &other, scale));
+        let mut half_plane = kept_half_plane(site, &other, scale);
+        let margin = if margin.is_finite() { margin.clamp(0.0, max_margin) } else { max_margin };
+        half_plane.offset -= margin * half_plane.normal.norm();
+        cell = clip_half_plane(&cell, &half_plane);
         radius = cell.max_vertex_distance(site.position);
     }
     cell
@@ -91,7 +124,13 @@ where
     I: IntoIterator<Item = Site>,
 {
     let heard = nearest.into_iter().take_while(|o| (o.position - site.position).norm() <= range);
-    let mut cell = voronoi_cell_from_nearest(site, heard, region);
+    within_range_disk(voronoi_cell_from_nearest(site, heard, region), site, range)
+}
+
+/// `cell` intersected with the [`RANGE_DISK_SIDES`]-gon inscribed in the disk of radius
+/// `range / 2` about `site`: the last step of [`range_limited_cell`], for cells built
+/// otherwise (a buffered cell, say).
+pub fn within_range_disk(mut cell: ConvexPolygon, site: &Site, range: f64) -> ConvexPolygon {
     let n = f64::from(RANGE_DISK_SIDES);
     let apothem = 0.5 * range * (std::f64::consts::PI / n).cos();
     for k in 0..RANGE_DISK_SIDES {
