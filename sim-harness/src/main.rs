@@ -13,7 +13,7 @@ use std::sync::atomic::AtomicBool;
 use anyhow::{Context, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use sim_harness::multiprocess::{Backend, Options, SyncPacing};
-use sim_harness::report::{Summary, write_run};
+use sim_harness::report::Summary;
 use sim_harness::scenario::{PRESETS, Scenario};
 use sim_harness::simulate::{Mode, simulate};
 
@@ -261,10 +261,9 @@ fn run(
     let started = std::time::Instant::now();
     let sim = simulate(&scenario, mode)?;
     let summary = Summary::of(&scenario, mode, &sim, started.elapsed().as_secs_f64());
-    write_run(out, &summary, &sim)?;
-    sim_harness::plot::write_plots(out, &scenario, &sim)?;
+    sim_harness::report::write_report(out, &scenario, &summary, &sim)?;
     println!("{}", summary.human());
-    println!("records and plots (paths.svg, metrics.svg) in {}", out.display());
+    println!("records, plots (paths, metrics: SVG and PNG) and index.html in {}", out.display());
     Ok(())
 }
 
@@ -274,9 +273,12 @@ fn compare(name: &str, set: &[String], seeds: u32, out: &std::path::Path) -> any
     let (comparison, sync, asynchronous) = sim_harness::compare::compare(&file, &seeds)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     sim_harness::report::write_atomically(&out.join("compare.json"), &serde_json::to_vec_pretty(&comparison)?)?;
-    sim_harness::plot::write_compare_plot(out, &sync, &asynchronous)?;
+    let first = Scenario::from_file(file.clone())?;
+    let figures = sim_harness::plot::write_compare_plot(out, &first, &sync, &asynchronous)?;
+    let title = format!("{}: sync against async", comparison.scenario);
+    sim_harness::report::write_index(out, &title, &comparison.table(), &figures, &["compare.json"])?;
     print!("{}", comparison.table());
-    println!("compare.json and compare.svg in {}", out.display());
+    println!("compare.json, plots (compare, paths-sync, paths-async: SVG and PNG) and index.html in {}", out.display());
     Ok(())
 }
 
@@ -318,18 +320,21 @@ fn sweep(
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     sim_harness::report::write_atomically(&out.join("sweep.csv"), sim_harness::sweep::csv(&runs).as_bytes())?;
     sim_harness::report::write_atomically(&out.join("sweep.json"), &serde_json::to_vec_pretty(&lines)?)?;
-    sim_harness::plot::write_sweep_plot(out, &lines)?;
-    println!("{name}: {} runs ({} seeds per point)", runs.len(), seeds);
-    println!(
-        "| noise | onboard readings | least static sensors (from there on, {:.0} % of placements succeed) |",
+    let figures = sim_harness::plot::write_sweep_plot(out, &lines)?;
+    let mut table = format!("{name}: {} runs ({} seeds per point)\n", runs.len(), seeds);
+    table += &format!(
+        "| noise | onboard readings | least static sensors (from there on, {:.0} % of placements succeed) |\n",
         sim_harness::sweep::ENOUGH_RATE * 100.0
     );
-    println!("|---|---|---|");
+    table += "|---|---|---|\n";
     for l in &lines {
         let least = l.least_sensors.map_or("none in range".to_owned(), |n| n.to_string());
-        println!("| {} | {} | {least} |", l.noise_std, if l.onboard { "yes" } else { "no" });
+        table += &format!("| {} | {} | {least} |\n", l.noise_std, if l.onboard { "yes" } else { "no" });
     }
-    println!("sweep.csv, sweep.json and sweep.svg in {}", out.display());
+    let title = format!("{name}: how few static sensors");
+    sim_harness::report::write_index(out, &title, &table, &figures, &["sweep.csv", "sweep.json"])?;
+    print!("{table}");
+    println!("sweep.csv, sweep.json, sweep.svg|png and index.html in {}", out.display());
     Ok(())
 }
 

@@ -50,7 +50,7 @@ use bus_schema::topic::{SwarmName, TopicKind};
 use bus_schema::transport::{Bus, Received, Transport};
 use serde::Serialize;
 
-use crate::report::{Summary, write_atomically, write_run};
+use crate::report::{Summary, write_atomically};
 use crate::scenario::Scenario;
 use crate::simulate::{Mode, RoundRecord, SimulateError, Simulation, StepRecord};
 
@@ -1177,8 +1177,8 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
         stale_files_removed,
         stop: stop_reason,
     };
-    write_run(out, &summary, &sim)?;
     write_atomically(&out.join("multiprocess.json"), &serde_json::to_vec_pretty(&facts)?)?;
+    crate::report::write_report(out, scenario, &summary, &sim)?;
     if !all_ok && !summary.partial {
         tracing::warn!("a child exited unsuccessfully; see {}", children_dir.display());
     }

@@ -165,6 +165,14 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
     tmp.write_all(bytes).with_context(|| format!("writing {}", path.display()))?;
     tmp.as_file().sync_all().with_context(|| format!("syncing {}", path.display()))?;
+    // Records are for reading and sharing: rw-r--r-- rather than the temporary's rw-------.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644))
+            .with_context(|| format!("setting the mode of {}", path.display()))?;
+    }
     tmp.persist(path).with_context(|| format!("renaming into {}", path.display()))?;
     Ok(())
 }
@@ -191,4 +199,47 @@ pub fn write_run(dir: &Path, summary: &Summary, sim: &Simulation) -> anyhow::Res
     write_atomically(&dir.join("trace.csv"), &csv_bytes(&sim.steps)?)?;
     write_atomically(&dir.join("rounds.csv"), &csv_bytes(&sim.rounds)?)?;
     Ok(())
+}
+
+/// Writes a run's records ([`write_run`]), its plots ([`crate::plot::write_plots`]) and
+/// an `index.html` that shows them together.
+///
+/// # Errors
+/// I/O, serialisation and drawing errors, with the path.
+pub fn write_report(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &Simulation) -> anyhow::Result<()> {
+    write_run(dir, summary, sim)?;
+    let figures = crate::plot::write_plots(dir, scenario, sim)?;
+    let title = format!("{} ({:?}, {})", summary.scenario, summary.mode, summary.transport);
+    write_index(dir, &title, &summary.human(), &figures, &["summary.json", "trace.csv", "rounds.csv"])
+}
+
+/// Writes `index.html` into `dir`: a title, a text block (a summary or a table), each
+/// figure as its PNG linking to its SVG, and links to the record files.
+///
+/// # Errors
+/// I/O errors.
+pub fn write_index(dir: &Path, title: &str, text: &str, figures: &[&str], files: &[&str]) -> anyhow::Result<()> {
+    let mut html = String::from("<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
+    html += &format!("<title>{}</title>\n", escape_html(title));
+    html += "<style>body{font-family:sans-serif;margin:2em;max-width:1300px}pre{background:#f4f4f4;padding:1em;overflow-x:auto}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}</style>\n";
+    html += "</head>\n<body>\n";
+    html += &format!("<h1>{}</h1>\n<pre>{}</pre>\n", escape_html(title), escape_html(text));
+    for name in figures {
+        let name = escape_html(name);
+        html += &format!("<h2>{name}</h2>\n<a href=\"{name}.svg\"><img src=\"{name}.png\" alt=\"{name}\"></a>\n");
+    }
+    if !files.is_empty() {
+        html += "<h2>records</h2>\n<ul>\n";
+        for f in files {
+            let f = escape_html(f);
+            html += &format!("<li><a href=\"{f}\">{f}</a></li>\n");
+        }
+        html += "</ul>\n";
+    }
+    html += "</body>\n</html>\n";
+    write_atomically(&dir.join("index.html"), html.as_bytes())
+}
+
+fn escape_html(text: &str) -> String {
+    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
