@@ -48,9 +48,14 @@ fn start(scenario: &str, args: &[&str]) -> Run {
 
 /// `start` with `RUST_LOG` set for the harness and its children.
 fn start_with_log(scenario: &str, args: &[&str], log: &str) -> Run {
+    start_command("run", scenario, args, log)
+}
+
+/// `sim-harness COMMAND SCENARIO --out TMP ARGS...`.
+fn start_command(command: &str, scenario: &str, args: &[&str], log: &str) -> Run {
     let out = tempfile::tempdir().expect("tempdir");
     let child = Command::new(harness())
-        .args(["run", scenario, "--out"])
+        .args([command, scenario, "--out"])
         .arg(out.path())
         .args(args)
         .env("CVT_BIN_DIR", bin_dir())
@@ -71,6 +76,20 @@ fn start_with_log(scenario: &str, args: &[&str], log: &str) -> Run {
 
 /// Waits for the run (killing it when the watchdog fires) and returns `summary.json`.
 fn finish(run: Run) -> (serde_json::Value, tempfile::TempDir) {
+    let (output, out) = wait_for(run);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "sim-harness failed: {:?}\n{stdout}\n{stderr}", output.status);
+    eprintln!("{stdout}");
+    let text = std::fs::read_to_string(out.path().join("summary.json")).expect("summary.json");
+    let summary: serde_json::Value = serde_json::from_str(&text).expect("summary JSON");
+    let facts = run_facts(out.path());
+    assert_no_process_left(facts["swarm"].as_str().expect("swarm"));
+    (summary, out)
+}
+
+/// Waits for the harness (killing it when the watchdog fires): its output and folder.
+fn wait_for(run: Run) -> (Output, tempfile::TempDir) {
     let output = match run.done.recv_timeout(WATCHDOG) {
         Ok(o) => o.expect("wait for sim-harness"),
         Err(_) => {
@@ -79,15 +98,7 @@ fn finish(run: Run) -> (serde_json::Value, tempfile::TempDir) {
             panic!("sim-harness still running after {WATCHDOG:?}");
         }
     };
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(output.status.success(), "sim-harness failed: {:?}\n{stdout}\n{stderr}", output.status);
-    eprintln!("{stdout}");
-    let text = std::fs::read_to_string(run.out.path().join("summary.json")).expect("summary.json");
-    let summary: serde_json::Value = serde_json::from_str(&text).expect("summary JSON");
-    let facts = run_facts(run.out.path());
-    assert_no_process_left(facts["swarm"].as_str().expect("swarm"));
-    (summary, run.out)
+    (output, run.out)
 }
 
 /// Sends `signal` (by name, as `kill -NAME`) to process `pid`.
@@ -183,6 +194,36 @@ fn paper_over_iceoryx2_in_async_heads_for_the_corner() {
     }
     let min_pair = summary["min_pair_distance"].as_f64().expect("min pair");
     assert!(min_pair > 0.01, "robots collapsed: {got:?}");
+}
+
+#[test]
+fn compare_over_iceoryx2_runs_both_modes_as_processes_and_writes_the_report() {
+    let (output, out) =
+        wait_for(start_command("compare", "paper", &["--transport", "ipc", "--set", "duration-s=4.0"], "info"));
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "compare failed: {stdout}\n{}", String::from_utf8_lossy(&output.stderr));
+    assert!(stdout.contains("| converged runs"), "the table is printed: {stdout}");
+    let text = std::fs::read_to_string(out.path().join("compare.json")).expect("compare.json");
+    let comparison: serde_json::Value = serde_json::from_str(&text).expect("compare JSON");
+    let runs = comparison["runs"].as_array().expect("runs");
+    let modes: Vec<&str> = runs.iter().map(|r| r["mode"].as_str().expect("mode")).collect();
+    assert_eq!(modes, ["sync", "async"]);
+    for r in runs {
+        assert_eq!(r["transport"], "ipc", "{r}");
+        assert_eq!(r["partial"], false, "{r}");
+        assert_eq!(r["duration_s"], 4.0);
+    }
+    for (mode, run) in [("sync", &runs[0]), ("async", &runs[1])] {
+        let dir = out.path().join(format!("seed-0-{mode}"));
+        let facts = run_facts(&dir);
+        assert_eq!(facts["backend"], "ipc", "{facts}");
+        assert_no_process_left(facts["swarm"].as_str().expect("swarm"));
+        // Every robot moved toward the light at the corner in 4 s.
+        assert!(positions(run).iter().all(|p| p[0].hypot(p[1]) < 0.6), "{mode}: {run}");
+    }
+    for file in ["index.html", "compare.png", "compare.svg", "paths-sync.png", "paths-async.png"] {
+        assert!(out.path().join(file).is_file(), "{file} written");
+    }
 }
 
 #[test]

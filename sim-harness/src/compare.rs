@@ -46,20 +46,36 @@ pub struct Comparison {
     pub runs: Vec<Summary>,
 }
 
-/// Runs `file` with each seed in both modes. Returns the comparison and, for plotting,
-/// the first seed's simulations (sync, async).
+/// Runs `file` with each seed in both modes, in-process. Returns the comparison and, for
+/// plotting, the first seed's simulations (sync, async).
 ///
 /// # Errors
 /// Scenario validation or simulation errors.
 pub fn compare(file: &ScenarioFile, seeds: &[u64]) -> anyhow::Result<(Comparison, Simulation, Simulation)> {
+    compare_with(file, seeds, |scenario, mode| {
+        let sim = simulate(scenario, mode)?;
+        Ok((Summary::of(scenario, mode, &sim, 0.0), sim))
+    })
+}
+
+/// [`compare`] with each run made by `run` (a multi-process run, say), which returns its
+/// summary and its records.
+///
+/// # Errors
+/// Scenario validation errors and whatever `run` returns.
+pub fn compare_with(
+    file: &ScenarioFile,
+    seeds: &[u64],
+    mut run: impl FnMut(&Scenario, Mode) -> anyhow::Result<(Summary, Simulation)>,
+) -> anyhow::Result<(Comparison, Simulation, Simulation)> {
     let mut runs = Vec::new();
     let mut first: Option<(Simulation, Simulation)> = None;
     for &seed in seeds {
         let scenario = Scenario::from_file(ScenarioFile { seed, ..file.clone() })?;
-        let sync = simulate(&scenario, Mode::Sync)?;
-        let asynchronous = simulate(&scenario, Mode::Async)?;
-        runs.push(Summary::of(&scenario, Mode::Sync, &sync, 0.0));
-        runs.push(Summary::of(&scenario, Mode::Async, &asynchronous, 0.0));
+        let (sync_summary, sync) = run(&scenario, Mode::Sync)?;
+        let (async_summary, asynchronous) = run(&scenario, Mode::Async)?;
+        runs.push(sync_summary);
+        runs.push(async_summary);
         first.get_or_insert((sync, asynchronous));
     }
     let (sync, asynchronous) = first.ok_or_else(|| anyhow::anyhow!("no seeds"))?;

@@ -15,7 +15,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use sim_harness::multiprocess::{Backend, Options, SyncPacing};
 use sim_harness::report::Summary;
 use sim_harness::scenario::{PRESETS, Scenario};
-use sim_harness::simulate::{Mode, simulate};
+use sim_harness::simulate::{Mode, simulate_with_progress};
 
 #[derive(Debug, Parser)]
 #[command(name = "sim-harness", version, about = "CVT phototaxis swarm: scenarios, simulator, reports")]
@@ -57,16 +57,8 @@ enum Command {
         /// (`--set robot-radius-m=0.03 --set robots.random=50`); repeatable.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// Multi-process sync runs: agent pacing.
-        #[arg(long, value_enum, default_value = "as-fast-as-possible")]
-        pacing: SyncPacing,
-        /// Multi-process runs: folder holding `agent` and `sensor-node` (default: next to
-        /// this executable, or $CVT_BIN_DIR).
-        #[arg(long)]
-        bin_dir: Option<PathBuf>,
-        /// Multi-process runs: readings per second of each sensor-node.
-        #[arg(long, default_value_t = 50.0)]
-        sensor_rate_hz: f64,
+        #[command(flatten)]
+        multi: MultiArgs,
     },
     /// The same scenario and seeds in sync and async mode, in-process, side by side.
     Compare {
@@ -79,9 +71,15 @@ enum Command {
         /// (`--set robot-radius-m=0.03 --set robots.random=50`); repeatable.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// Output folder for compare.json and compare.svg.
+        /// Transport: in-process (default), or one process per robot and sensor.
+        #[arg(long, value_enum, default_value = "mem")]
+        transport: TransportKind,
+        /// Output folder for compare.json, the plots and index.html (multi-process runs
+        /// keep each run's records in `seed-S-sync`, `seed-S-async` below it).
         #[arg(long, default_value = "out/compare")]
         out: PathBuf,
+        #[command(flatten)]
+        multi: MultiArgs,
     },
     /// How few static sensors still find the light: a sweep over the number of static
     /// sensors (random placements), reading noise, and robots' onboard readings off and on.
@@ -149,11 +147,12 @@ fn main() -> anyhow::Result<()> {
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     match Cli::parse().command {
-        Command::Run { scenario, mode, transport, out, seed, set, pacing, bin_dir, sensor_rate_hz } => {
-            let multi = MultiArgs { pacing, bin_dir, sensor_rate_hz };
+        Command::Run { scenario, mode, transport, out, seed, set, multi } => {
             run(&scenario, &set, mode, transport, &out, seed, multi)
         }
-        Command::Compare { scenario, seeds, set, out } => compare(&scenario, &set, seeds, &out),
+        Command::Compare { scenario, seeds, set, transport, out, multi } => {
+            compare(&scenario, &set, seeds, transport, &out, multi)
+        }
         Command::Sweep { scenario, sensors, noise, seeds, set, out } => {
             sweep(&scenario, &set, sensors, &noise, seeds, &out)
         }
@@ -188,10 +187,49 @@ fn stdin() -> anyhow::Result<String> {
 }
 
 /// Settings only multi-process runs use.
+#[derive(Debug, Clone, clap::Args)]
 struct MultiArgs {
+    /// Multi-process sync runs: agent pacing.
+    #[arg(long, value_enum, default_value = "as-fast-as-possible")]
     pacing: SyncPacing,
+    /// Multi-process runs: folder holding `agent` and `sensor-node` (default: next to
+    /// this executable, or $CVT_BIN_DIR).
+    #[arg(long)]
     bin_dir: Option<PathBuf>,
+    /// Multi-process runs: readings per second of each sensor-node.
+    #[arg(long, default_value_t = 50.0)]
     sensor_rate_hz: f64,
+}
+
+impl MultiArgs {
+    /// The multi-process options for `transport` (`None` for in-process runs).
+    fn options(&self, transport: TransportKind, mode: Mode) -> anyhow::Result<Option<Options>> {
+        let backend = match transport {
+            TransportKind::Mem => return Ok(None),
+            TransportKind::Ipc => Backend::Ipc,
+            TransportKind::Zenoh => Backend::Zenoh,
+        };
+        if !(self.sensor_rate_hz.is_finite() && self.sensor_rate_hz > 0.0) {
+            bail!("--sensor-rate-hz must be a positive number, got {}", self.sensor_rate_hz);
+        }
+        Ok(Some(Options {
+            backend,
+            mode,
+            pacing: self.pacing,
+            bin_dir: self.bin_dir.clone(),
+            sensor_rate_hz: self.sensor_rate_hz,
+        }))
+    }
+}
+
+/// SIGINT/SIGTERM set the returned flag: multi-process runs then stop their children and
+/// write partial records.
+fn stop_on_signals() -> anyhow::Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing the signal handler")?;
+    }
+    Ok(stop)
 }
 
 fn run(
@@ -208,28 +246,9 @@ fn run(
         file.seed = seed;
     }
     let scenario = Scenario::from_file(file).with_context(|| format!("validating scenario {name:?}"))?;
-    let backend = match transport {
-        TransportKind::Mem => None,
-        TransportKind::Ipc => Some(Backend::Ipc),
-        TransportKind::Zenoh => Some(Backend::Zenoh),
-    };
-    if let Some(backend) = backend {
-        if !(multi.sensor_rate_hz.is_finite() && multi.sensor_rate_hz > 0.0) {
-            bail!("--sensor-rate-hz must be a positive number, got {}", multi.sensor_rate_hz);
-        }
-        // SIGINT/SIGTERM stop the children and write a partial summary.
-        let stop = Arc::new(AtomicBool::new(false));
-        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing the signal handler")?;
-        }
-        let opts = Options {
-            backend,
-            mode,
-            pacing: multi.pacing,
-            bin_dir: multi.bin_dir,
-            sensor_rate_hz: multi.sensor_rate_hz,
-        };
-        let (summary, facts) = sim_harness::multiprocess::run(&scenario, &opts, out, &stop)?;
+    if let Some(opts) = multi.options(transport, mode)? {
+        let stop = stop_on_signals()?;
+        let (summary, facts, _) = sim_harness::multiprocess::run(&scenario, &opts, out, &stop)?;
         println!("{}", summary.human());
         let ms = |v: Option<f64>| v.map_or("n/a".to_owned(), |v| format!("{v:.2} ms"));
         println!(
@@ -259,7 +278,18 @@ fn run(
     // The harness times the run on the wall clock; the simulation itself is virtual time.
     #[allow(clippy::disallowed_methods)]
     let started = std::time::Instant::now();
-    let sim = simulate(&scenario, mode)?;
+    // A progress bar for long runs (hidden when stderr is not a terminal).
+    let bar = indicatif::ProgressBar::new(u64::from(scenario.steps) + 1);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {eta} left")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let sim = simulate_with_progress(&scenario, mode, |step, _| {
+        if step % 64 == 0 {
+            bar.set_position(u64::from(step));
+        }
+    })?;
+    bar.finish_and_clear();
     let summary = Summary::of(&scenario, mode, &sim, started.elapsed().as_secs_f64());
     sim_harness::report::write_report(out, &scenario, &summary, &sim)?;
     println!("{}", summary.human());
@@ -267,10 +297,31 @@ fn run(
     Ok(())
 }
 
-fn compare(name: &str, set: &[String], seeds: u32, out: &std::path::Path) -> anyhow::Result<()> {
+fn compare(
+    name: &str,
+    set: &[String],
+    seeds: u32,
+    transport: TransportKind,
+    out: &std::path::Path,
+    multi: MultiArgs,
+) -> anyhow::Result<()> {
     let file = Scenario::load_file_with(name, set).with_context(|| format!("loading scenario {name:?}"))?;
     let seeds: Vec<u64> = (0..u64::from(seeds.max(1))).map(|k| file.seed + k).collect();
-    let (comparison, sync, asynchronous) = sim_harness::compare::compare(&file, &seeds)?;
+    let (comparison, sync, asynchronous) = if transport == TransportKind::Mem {
+        sim_harness::compare::compare(&file, &seeds)?
+    } else {
+        let stop = stop_on_signals()?;
+        sim_harness::compare::compare_with(&file, &seeds, |scenario, mode| {
+            let opts = multi.options(transport, mode)?.context("a multi-process transport")?;
+            let mode_name = if mode == Mode::Sync { "sync" } else { "async" };
+            let dir = out.join(format!("seed-{}-{mode_name}", scenario.file.seed));
+            let (summary, _, sim) = sim_harness::multiprocess::run(scenario, &opts, &dir, &stop)?;
+            if summary.partial {
+                bail!("the {mode_name} run stopped early; partial records in {}", dir.display());
+            }
+            Ok((summary, sim))
+        })?
+    };
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     sim_harness::report::write_atomically(&out.join("compare.json"), &serde_json::to_vec_pretty(&comparison)?)?;
     let first = Scenario::from_file(file.clone())?;

@@ -836,7 +836,12 @@ const SLICE: Duration = Duration::from_millis(20);
 ///
 /// # Errors
 /// Missing binaries, transport start-up, spawn and I/O errors.
-pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -> anyhow::Result<(Summary, RunFacts)> {
+pub fn run(
+    scenario: &Scenario,
+    opts: &Options,
+    out: &Path,
+    stop: &AtomicBool,
+) -> anyhow::Result<(Summary, RunFacts, Simulation)> {
     if !scenario.file.events.is_empty() {
         anyhow::bail!(
             "scenario `events` (robots that die or join) run in-process only (--transport mem); \
@@ -1182,7 +1187,7 @@ pub fn run(scenario: &Scenario, opts: &Options, out: &Path, stop: &AtomicBool) -
     if !all_ok && !summary.partial {
         tracing::warn!("a child exited unsuccessfully; see {}", children_dir.display());
     }
-    Ok((summary, facts))
+    Ok((summary, facts, sim))
 }
 
 #[cfg(test)]

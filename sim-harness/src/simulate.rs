@@ -238,6 +238,19 @@ type IndexedPoint = GeomWithData<[f64; 2], u32>;
 /// # Errors
 /// [`SimulateError`] if an agent core cannot be built.
 pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateError> {
+    simulate_with_progress(scenario, mode, |_, _| {})
+}
+
+/// [`simulate`], calling `progress(step, steps)` after every integration step (for a
+/// progress bar on long runs).
+///
+/// # Errors
+/// [`SimulateError`] if an agent core cannot be built.
+pub fn simulate_with_progress(
+    scenario: &Scenario,
+    mode: Mode,
+    mut progress: impl FnMut(u32, u32),
+) -> Result<Simulation, SimulateError> {
     let mut robots: Vec<AgentCore> = scenario
         .robots
         .iter()
@@ -383,6 +396,7 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
                 robots[i].step(dt);
             }
         }
+        progress(step, scenario.steps);
     }
     out.mean_tracking_error = tracking_sum / tracking_samples.max(1) as f64;
     out.min_pair_distance = proximity.min_pair_distance;
