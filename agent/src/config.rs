@@ -159,6 +159,10 @@ pub struct RawConfig {
     /// cell (see `agent::safety`).
     #[serde(default)]
     pub cell_buffer: Option<crate::safety::CellBuffer>,
+    /// Default `{ max-speed-m-per-s = 10, source-hold-s = 2 }`: poses reporting a faster
+    /// speed are refused, and a robot id belongs to one publisher at a time.
+    #[serde(default)]
+    pub pose_limits: crate::core::PoseLimits,
     /// Default 0.05 s.
     #[serde(default = "default_dt")]
     pub dt_s: f64,
@@ -363,6 +367,7 @@ impl RawConfig {
         if let Some(b) = self.cell_buffer {
             b.validate().map_err(|e| invalid("cell-buffer.robot-radius-m", e))?;
         }
+        self.pose_limits.validate().map_err(|e| invalid("pose-limits", e))?;
         let dt_s = positive("dt-s", self.dt_s)?;
         let retarget_period_s = positive("retarget-period-s", self.retarget_period_s)?;
         let ratio = retarget_period_s / dt_s;
@@ -414,6 +419,7 @@ impl RawConfig {
             tracking: self.tracking,
             range_m: self.communication_range_m,
             cell_buffer: self.cell_buffer,
+            pose_limits: self.pose_limits,
         };
         Ok(AgentParams {
             core,

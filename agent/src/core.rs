@@ -43,6 +43,42 @@ pub struct AgentConfig {
     /// cell shrunk by the radius plus the distance each neighbour may have moved since its
     /// pose was sent; `None` (default) is the paper's point robots.
     pub cell_buffer: Option<CellBuffer>,
+    /// What a pose off the network may claim ([`PoseLimits::default`]: 10 m/s, 2 s).
+    pub pose_limits: PoseLimits,
+}
+
+/// Sanity limits on the poses a robot takes in.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct PoseLimits {
+    /// A pose reporting a faster speed is absurd and refused, m/s (default 10: no robot
+    /// of a lab swarm goes that fast).
+    pub max_speed_m_per_s: f64,
+    /// A robot id belongs to the source (publisher) whose pose was accepted for it last;
+    /// another source's pose with that id is refused until the owner has been silent this
+    /// long, or was dropped, seconds (default 2: a restarted robot takes its id back).
+    pub source_hold_s: f64,
+}
+
+impl Default for PoseLimits {
+    fn default() -> Self {
+        Self { max_speed_m_per_s: 10.0, source_hold_s: 2.0 }
+    }
+}
+
+impl PoseLimits {
+    /// Checks that both limits are positive and finite.
+    ///
+    /// # Errors
+    /// A description naming the field.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [("max-speed-m-per-s", self.max_speed_m_per_s), ("source-hold-s", self.source_hold_s)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} must be positive and finite, got {v}"));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Why an agent cannot be built.
@@ -66,6 +102,9 @@ pub enum AgentBuildError {
     /// The cell buffer's robot radius is not a positive finite distance.
     #[error("cell-buffer: {0}")]
     BadCellBuffer(String),
+    /// A pose limit is not a positive finite number.
+    #[error("pose-limits: {0}")]
+    BadPoseLimits(String),
 }
 
 /// A neighbour's broadcast pose as the robot holds it.
@@ -111,6 +150,12 @@ pub enum PoseRejectError {
     /// Older than the pose already held for that robot.
     #[error("pose of robot {id} with stamp {stamp} is older than the held stamp {held}")]
     Stale { id: u32, stamp: u64, held: u64 },
+    /// Faster than [`PoseLimits::max_speed_m_per_s`].
+    #[error("pose of robot {id} reports an absurd speed of {speed} m/s")]
+    AbsurdVelocity { id: u32, speed: f64 },
+    /// Claims a robot id that another source (publisher) holds.
+    #[error("pose of robot {id} from source {from:x}, but source {owner:x} holds that id")]
+    ForeignSource { id: u32, from: u64, owner: u64 },
 }
 
 /// Why a reading was refused.
@@ -128,7 +173,8 @@ pub enum ReadingRejectError {
 }
 
 /// Counts of refused input, by kind.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Rejections {
     /// Poses claiming this robot's id.
     pub pose_own_id: u64,
@@ -138,6 +184,10 @@ pub struct Rejections {
     pub pose_outside_region: u64,
     /// Poses older than the one held.
     pub pose_stale: u64,
+    /// Poses reporting an absurd speed ([`PoseLimits::max_speed_m_per_s`]).
+    pub pose_absurd_velocity: u64,
+    /// Poses claiming an id that another source holds ([`PoseLimits::source_hold_s`]).
+    pub pose_foreign_source: u64,
     /// Readings with NaN or infinite values.
     pub reading_non_finite: u64,
     /// Readings with intensity <= 0.
@@ -146,6 +196,26 @@ pub struct Rejections {
     pub reading_stale: u64,
     /// Retargets whose light estimate failed.
     pub estimate_failed: u64,
+}
+
+impl std::ops::Add for Rejections {
+    type Output = Self;
+
+    /// Field by field: the counts of several robots.
+    fn add(self, o: Self) -> Self {
+        Self {
+            pose_own_id: self.pose_own_id + o.pose_own_id,
+            pose_non_finite: self.pose_non_finite + o.pose_non_finite,
+            pose_outside_region: self.pose_outside_region + o.pose_outside_region,
+            pose_stale: self.pose_stale + o.pose_stale,
+            pose_absurd_velocity: self.pose_absurd_velocity + o.pose_absurd_velocity,
+            pose_foreign_source: self.pose_foreign_source + o.pose_foreign_source,
+            reading_non_finite: self.reading_non_finite + o.reading_non_finite,
+            reading_non_positive: self.reading_non_positive + o.reading_non_positive,
+            reading_stale: self.reading_stale + o.reading_stale,
+            estimate_failed: self.estimate_failed + o.estimate_failed,
+        }
+    }
 }
 
 /// Where the density of a retarget came from.
@@ -193,6 +263,8 @@ pub struct AgentCore {
     body: BodyState,
     target: Point,
     neighbours: BTreeMap<u32, NeighbourPose>,
+    /// Which source holds each neighbour id, and when it was last heard (screening).
+    sources: BTreeMap<u32, (u64, f64)>,
     readings: BTreeMap<u32, SensorReading>,
     readings_changed: bool,
     estimate: Option<LightEstimate>,
@@ -231,6 +303,7 @@ impl AgentCore {
         if let Some(b) = config.cell_buffer {
             b.validate().map_err(AgentBuildError::BadCellBuffer)?;
         }
+        config.pose_limits.validate().map_err(AgentBuildError::BadPoseLimits)?;
         let samples = match config.centroid_method {
             CentroidMethod::Sampled { points_per_side } => Some(SampleGrid::new(&config.region, points_per_side)),
             CentroidMethod::Exact => None,
@@ -241,6 +314,7 @@ impl AgentCore {
             body: BodyState::at_rest(start),
             target: start,
             neighbours: BTreeMap::new(),
+            sources: BTreeMap::new(),
             readings: BTreeMap::new(),
             readings_changed: false,
             estimate: None,
@@ -304,17 +378,66 @@ impl AgentCore {
     /// [`PoseRejectError`] (also counted) for this robot's own id, non-finite values, a
     /// position outside the region, or a stamp older than the one held.
     pub fn on_neighbour_pose(&mut self, pose: NeighbourPose) -> Result<(), PoseRejectError> {
-        let result = self.check_pose(&pose);
-        match result {
-            Ok(()) => {
-                self.neighbours.insert(pose.id, pose);
+        let result = self.check_pose(&pose).and_then(|()| self.check_fresh(&pose));
+        if result.is_ok() {
+            self.neighbours.insert(pose.id, pose);
+        }
+        self.count(result)
+    }
+
+    /// Screens a pose as it comes off the network, before a driver lets anything act on
+    /// it (the sync barrier counts a robot as ready on its pose): the checks of
+    /// [`AgentCore::on_neighbour_pose`] but staleness, and the pose's `source` (the
+    /// publisher, as the transport names it) must be the one that holds the
+    /// id, unless that one has been silent for [`PoseLimits::source_hold_s`] at `now_s` or
+    /// was forgotten. An accepted pose binds the id to its source. The pose is not stored.
+    ///
+    /// # Errors
+    /// [`PoseRejectError`] (also counted).
+    pub fn screen_pose(
+        &mut self,
+        pose: &NeighbourPose,
+        source: Option<u64>,
+        now_s: f64,
+    ) -> Result<(), PoseRejectError> {
+        let mut result = self.check_pose(pose);
+        if result.is_ok()
+            && let Some(source) = source
+        {
+            match self.sources.get(&pose.id) {
+                Some(&(owner, last_s)) if owner != source && now_s - last_s < self.config.pose_limits.source_hold_s => {
+                    result = Err(PoseRejectError::ForeignSource { id: pose.id, from: source, owner });
+                }
+                _ => {
+                    self.sources.insert(pose.id, (source, now_s));
+                }
             }
-            Err(PoseRejectError::OwnId(_)) => self.rejections.pose_own_id += 1,
-            Err(PoseRejectError::NonFinite(_)) => self.rejections.pose_non_finite += 1,
-            Err(PoseRejectError::OutsideRegion { .. }) => self.rejections.pose_outside_region += 1,
-            Err(PoseRejectError::Stale { .. }) => self.rejections.pose_stale += 1,
+        }
+        self.count(result)
+    }
+
+    /// Counts a refusal by kind and passes the result on.
+    fn count(&mut self, result: Result<(), PoseRejectError>) -> Result<(), PoseRejectError> {
+        let r = &mut self.rejections;
+        match result {
+            Ok(()) => {}
+            Err(PoseRejectError::OwnId(_)) => r.pose_own_id += 1,
+            Err(PoseRejectError::NonFinite(_)) => r.pose_non_finite += 1,
+            Err(PoseRejectError::OutsideRegion { .. }) => r.pose_outside_region += 1,
+            Err(PoseRejectError::Stale { .. }) => r.pose_stale += 1,
+            Err(PoseRejectError::AbsurdVelocity { .. }) => r.pose_absurd_velocity += 1,
+            Err(PoseRejectError::ForeignSource { .. }) => r.pose_foreign_source += 1,
         }
         result
+    }
+
+    fn check_fresh(&self, pose: &NeighbourPose) -> Result<(), PoseRejectError> {
+        if let Some(held) = self.neighbours.get(&pose.id)
+            && pose.stamp < held.stamp
+        {
+            return Err(PoseRejectError::Stale { id: pose.id, stamp: pose.stamp, held: held.stamp });
+        }
+        Ok(())
     }
 
     fn check_pose(&self, pose: &NeighbourPose) -> Result<(), PoseRejectError> {
@@ -330,16 +453,17 @@ impl AgentCore {
         if !self.config.region.contains(pose.position) {
             return Err(PoseRejectError::OutsideRegion { id: pose.id, x: pose.position.x, y: pose.position.y });
         }
-        if let Some(held) = self.neighbours.get(&pose.id)
-            && pose.stamp < held.stamp
-        {
-            return Err(PoseRejectError::Stale { id: pose.id, stamp: pose.stamp, held: held.stamp });
+        let speed = pose.velocity.norm();
+        if speed > self.config.pose_limits.max_speed_m_per_s {
+            return Err(PoseRejectError::AbsurdVelocity { id: pose.id, speed });
         }
         Ok(())
     }
 
-    /// Forgets a neighbour (it left, or its pose is too old to trust).
+    /// Forgets a neighbour (it left, or its pose is too old to trust), and which source
+    /// held its id.
     pub fn forget_neighbour(&mut self, id: u32) -> Option<NeighbourPose> {
+        self.sources.remove(&id);
         self.neighbours.remove(&id)
     }
 
@@ -348,6 +472,7 @@ impl AgentCore {
         let old: Vec<u32> = self.neighbours.values().filter(|p| p.sent_at_s < oldest_s).map(|p| p.id).collect();
         for id in &old {
             self.neighbours.remove(id);
+            self.sources.remove(id);
         }
         old
     }
@@ -557,6 +682,7 @@ mod tests {
             tracking: Tracking::Lloyd,
             range_m: None,
             cell_buffer: None,
+            pose_limits: PoseLimits::default(),
         }
     }
 
@@ -607,6 +733,34 @@ mod tests {
         assert!((right_edge(&b.retarget_at(1.2).cell) - 0.40).abs() < 1e-12);
         let bad = AgentConfig { cell_buffer: Some(CellBuffer { robot_radius_m: f64::NAN }), ..config(0) };
         assert!(matches!(AgentCore::new(bad, Point::new(0.5, 0.5)), Err(AgentBuildError::BadCellBuffer(_))));
+    }
+
+    #[test]
+    fn absurd_speeds_and_foreign_sources_are_refused_and_counted() {
+        let mut a = AgentCore::new(config(0), Point::new(0.25, 0.25)).unwrap();
+        let fast = NeighbourPose { velocity: Vector::new(30.0, 0.0), ..pose(1, 0.5, 0.5, 1) };
+        assert!(matches!(a.on_neighbour_pose(fast), Err(PoseRejectError::AbsurdVelocity { id: 1, .. })));
+        assert!(matches!(a.screen_pose(&fast, None, 0.0), Err(PoseRejectError::AbsurdVelocity { .. })));
+        // Robot 1's id belongs to source 7 once a pose of 7 is accepted.
+        let p = pose(1, 0.5, 0.5, 1);
+        a.screen_pose(&p, Some(7), 10.0).unwrap();
+        assert!(matches!(
+            a.screen_pose(&p, Some(8), 11.0),
+            Err(PoseRejectError::ForeignSource { id: 1, from: 8, owner: 7 })
+        ));
+        a.screen_pose(&p, Some(7), 11.5).unwrap();
+        // Source 7 silent for the hold (2 s): 8 takes the id over.
+        a.screen_pose(&p, Some(8), 13.6).unwrap();
+        assert!(a.screen_pose(&p, Some(7), 13.7).is_err());
+        // Forgetting the robot frees its id at once.
+        a.forget_neighbour(1);
+        a.screen_pose(&p, Some(7), 13.8).unwrap();
+        let r = a.rejections();
+        assert_eq!((r.pose_absurd_velocity, r.pose_foreign_source), (2, 2));
+        // Screening stores nothing.
+        assert!(a.neighbours().is_empty());
+        let bad = AgentConfig { pose_limits: PoseLimits { max_speed_m_per_s: 0.0, source_hold_s: 2.0 }, ..config(0) };
+        assert!(matches!(AgentCore::new(bad, Point::new(0.5, 0.5)), Err(AgentBuildError::BadPoseLimits(_))));
     }
 
     #[test]

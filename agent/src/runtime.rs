@@ -130,6 +130,8 @@ pub struct BusCounters {
     pub frames_overflowed: u64,
     /// Frames dropped because they did not decode.
     pub malformed: u64,
+    /// Frames dropped because their message belongs on another topic.
+    pub misrouted: u64,
 }
 
 impl From<BusStats> for BusCounters {
@@ -141,6 +143,7 @@ impl From<BusStats> for BusCounters {
             bytes_received: s.transport.bytes_received,
             frames_overflowed: s.transport.frames_overflowed,
             malformed: s.malformed.total(),
+            misrouted: s.misrouted,
         }
     }
 }
@@ -259,6 +262,7 @@ impl<T: Transport> Agent<'_, T> {
         let timeout = Duration::from_secs_f64(timeout_s.clamp(MIN_BLOCK_S, MAX_BLOCK_S));
         self.inbox.clear();
         self.bus.receive(timeout, &mut self.inbox)?;
+        let now_s = self.clock.now_s();
         for r in std::mem::take(&mut self.inbox) {
             match r.message {
                 Message::Reading(ReadingMsg { sensor_id, position, intensity, sequence, .. }) => {
@@ -283,7 +287,12 @@ impl<T: Transport> Agent<'_, T> {
                         stamp: p.stamp.value(),
                         sent_at_s: p.timestamp_ns as f64 * 1e-9,
                     };
-                    heard.push(Heard::Pose(pose, p.stamp));
+                    // Out of the region, absurdly fast, or another publisher's id: refused
+                    // (and counted) before the barrier or the core act on it.
+                    match self.core.screen_pose(&pose, r.source, now_s) {
+                        Ok(()) => heard.push(Heard::Pose(pose, p.stamp)),
+                        Err(e) => tracing::debug!(error = %e, "pose refused"),
+                    }
                 }
                 Message::Join(j) if j.robot_id != self.id() => {
                     heard.push(Heard::Join { id: j.robot_id, round: j.round })

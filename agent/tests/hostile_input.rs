@@ -80,6 +80,7 @@ fn core(estimator: Estimator) -> AgentCore {
         tracking: agent::tracking::Tracking::feed_forward(),
         range_m: None,
         cell_buffer: None,
+        pose_limits: agent::core::PoseLimits::default(),
     };
     AgentCore::new(config, Point::new(0.5, 0.5)).expect("valid agent")
 }
@@ -134,7 +135,10 @@ proptest! {
         }
         let r = a.rejections();
         prop_assert_eq!(r.reading_non_finite + r.reading_non_positive + r.reading_stale, refused_readings);
-        prop_assert_eq!(r.pose_own_id + r.pose_non_finite + r.pose_outside_region + r.pose_stale, refused_poses);
+        prop_assert_eq!(
+            r.pose_own_id + r.pose_non_finite + r.pose_outside_region + r.pose_stale + r.pose_absurd_velocity,
+            refused_poses
+        );
         let out = a.retarget();
         let target = match out.target {
             CellTarget::Centroid(p) | CellTarget::NearestToPeak(p) | CellTarget::Hold(p) => p,

@@ -14,7 +14,8 @@ use std::io::Read;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use bus_schema::message::{Message, ReadingMsg};
+use bus_schema::clock;
+use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
 use bus_schema::topic::{SwarmName, TopicKind};
 use bus_schema::transport::{Bus, Received, Transport};
 
@@ -681,6 +682,60 @@ fn an_agent_restarted_with_the_same_id_rejoins_the_swarm() {
     assert!(entered > killed_at, "the new robot 2 computed round {entered}, the old one died at {killed_at}: {new}");
     // The survivors heard the newcomer's round-0 pose as older than the dead one's and
     // refused it as stale, or had dropped robot 2 by then; either way it is in now.
+    drop(bus);
+    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+}
+
+/// A second process (this test) publishes poses under robot 1's id, and absurdly fast
+/// ones under robot 3's, while the real four run in real time: every agent refuses and
+/// counts them, nobody is dropped, and the swarm reaches the light as usual.
+#[test]
+fn an_impostor_claiming_a_robots_id_from_another_source_is_refused_and_counted() {
+    let name = unique("pimp");
+    let mut bus = ipc_bus(&name);
+    bus.subscribe(TopicKind::Membership).expect("subscribe membership");
+    bus.subscribe(TopicKind::Pose { robot_id: 1 }).expect("subscribe pose 1");
+    publish_readings(&mut bus, 0);
+    let args = [real_time_args(&name, 60), strings(&["--start-quorum", "4"])].concat();
+    let mut children: Vec<Guard> = STARTS
+        .iter()
+        .enumerate()
+        .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
+        .collect();
+    // Every agent has taken robot 1's poses from robot 1 by round 3.
+    play_sensors_until(&mut bus, "robot 1 at round 3", |h| pose_round_seen(h, 1, 3));
+    let end = Instant::now() + WATCHDOG;
+    let mut statuses: Vec<Option<ExitStatus>> = vec![None; children.len()];
+    let mut sequence = 2_000_000_u64;
+    while statuses.iter().any(Option::is_none) {
+        assert!(Instant::now() < end, "agents still running after {WATCHDOG:?}: {statuses:?}");
+        sequence += 1;
+        publish_readings(&mut bus, sequence);
+        for (robot_id, position, velocity) in [(1, [0.02, 0.02], [0.0, 0.0]), (3, [0.1, 0.1], [400.0, 0.0])] {
+            let stamp = Stamp::Round(sequence);
+            let fake = PoseMsg { robot_id, stamp, position, velocity, timestamp_ns: clock::unix_ns() };
+            bus.publish(&Message::Pose(fake)).expect("publish the impostor's pose");
+        }
+        let mut heard = Vec::new();
+        bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
+        for (c, s) in children.iter_mut().zip(statuses.iter_mut()) {
+            if s.is_none() {
+                *s = c.0.try_wait().expect("try_wait");
+            }
+        }
+    }
+    assert!(statuses.iter().all(|s| s.is_some_and(|s| s.success())), "{statuses:?}");
+    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    let count = |key: &str| reports.iter().map(|r| r["rejections"][key].as_u64().expect(key)).sum::<u64>();
+    // Robot 1 refuses nothing of its own id (its own poses are not heard); the other three do.
+    assert!(count("pose_foreign_source") >= 3, "{reports:?}");
+    assert!(count("pose_absurd_velocity") >= 3, "{reports:?}");
+    for (id, r) in reports.iter().enumerate() {
+        assert_eq!(r["stop"], "max-rounds", "{r}");
+        assert_eq!(r["dropped"].as_array().map(Vec::len), Some(0), "robot {id} dropped a member: {r}");
+        let [x, y] = position(r);
+        assert!(x.hypot(y) < 0.2, "robot {id} ended at ({x}, {y}), not near the light");
+    }
     drop(bus);
     let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }

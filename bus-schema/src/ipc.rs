@@ -136,7 +136,9 @@ impl IpcSubscriber {
     /// Appends every sample waiting in shared memory (no system call).
     fn take_all(&self, topic: &Topic, out: &mut Vec<ReceivedFrame>) -> Result<(), TransportError> {
         while let Some(sample) = self.subscriber.receive().map_err(|e| io_err("receive", e))? {
-            out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec() });
+            let id = sample.header().publisher_id().value();
+            let source = Some((id as u64) ^ ((id >> 64) as u64));
+            out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec(), source });
         }
         Ok(())
     }

@@ -92,7 +92,7 @@ impl Transport for MemoryTransport {
         let mut st = self.hub.lock();
         let ts = st.topics.entry(topic.clone()).or_default();
         for inbox in ts.subscribers.values() {
-            inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.to_vec() });
+            inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.to_vec(), source: Some(self.id) });
         }
         ts.latest.insert(self.id, frame.to_vec());
         self.stats.count_sent(frame.len());
@@ -105,8 +105,8 @@ impl Transport for MemoryTransport {
         }
         let mut st = self.hub.lock();
         let ts = st.topics.entry(topic.clone()).or_default();
-        for frame in ts.latest.values() {
-            self.inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.clone() });
+        for (&publisher, frame) in &ts.latest {
+            self.inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.clone(), source: Some(publisher) });
         }
         ts.subscribers.insert(self.id, Arc::clone(&self.inbox));
         Ok(())

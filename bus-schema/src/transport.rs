@@ -28,6 +28,11 @@ pub struct ReceivedFrame {
     pub topic: Topic,
     /// The encoded frame (see [`codec`]).
     pub payload: Vec<u8>,
+    /// The publisher it came from, as the backend identifies it (iceoryx2: the publisher
+    /// port's unique id; zenoh: the publisher id of the frame's attachment; memory: the
+    /// endpoint), when it does. Two processes publishing the same robot's poses have two
+    /// sources.
+    pub source: Option<u64>,
 }
 
 /// Counters of one transport endpoint since it was created.
@@ -237,6 +242,9 @@ pub struct BusStats {
     pub transport: TransportStats,
     /// Frames dropped because they did not decode.
     pub malformed: MalformedCounts,
+    /// Frames dropped because their message belongs on another topic (a pose of robot 5
+    /// on robot 3's topic, say: [`Topic::for_message`] is the rule).
+    pub misrouted: u64,
 }
 
 /// A decoded message and the topic it came on.
@@ -246,6 +254,8 @@ pub struct Received {
     pub topic: Topic,
     /// The message.
     pub message: Message,
+    /// The publisher it came from ([`ReceivedFrame::source`]).
+    pub source: Option<u64>,
 }
 
 /// The typed layer: publishes [`Message`]s of one swarm and receives decoded ones.
@@ -274,12 +284,20 @@ pub struct Bus<T> {
     advertised: HashSet<Topic>,
     frames: Vec<ReceivedFrame>,
     malformed: MalformedCounts,
+    misrouted: u64,
 }
 
 impl<T: Transport> Bus<T> {
     /// Wraps `transport` for the swarm `swarm`.
     pub fn new(swarm: SwarmName, transport: T) -> Self {
-        Bus { swarm, transport, advertised: HashSet::new(), frames: Vec::new(), malformed: MalformedCounts::default() }
+        Bus {
+            swarm,
+            transport,
+            advertised: HashSet::new(),
+            frames: Vec::new(),
+            malformed: MalformedCounts::default(),
+            misrouted: 0,
+        }
     }
 
     /// The swarm this bus speaks for.
@@ -358,7 +376,11 @@ impl<T: Transport> Bus<T> {
         let before = out.len();
         for frame in self.frames.drain(..) {
             match codec::decode(&frame.payload) {
-                Ok(message) => out.push(Received { topic: frame.topic, message }),
+                Ok(message) if frame.topic != Topic::for_message(&self.swarm, &message) => {
+                    tracing::debug!(topic = %frame.topic, ?message, "dropping a message on another's topic");
+                    self.misrouted += 1;
+                }
+                Ok(message) => out.push(Received { topic: frame.topic, message, source: frame.source }),
                 Err(e) => {
                     tracing::debug!(topic = %frame.topic, error = %e, "dropping malformed frame");
                     self.malformed.count(e.kind());
@@ -370,7 +392,7 @@ impl<T: Transport> Bus<T> {
 
     /// Counters of this bus and its transport.
     pub fn stats(&self) -> BusStats {
-        BusStats { transport: self.transport.stats(), malformed: self.malformed }
+        BusStats { transport: self.transport.stats(), malformed: self.malformed, misrouted: self.misrouted }
     }
 
     /// The transport, e.g. for [`Transport::has_subscribers`] or raw frames.

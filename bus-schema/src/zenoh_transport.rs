@@ -158,7 +158,8 @@ type SeenSequences = Arc<Mutex<HashMap<u64, u64>>>;
 
 /// Pushes a frame unless it is a duplicate or older than one already taken.
 fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], att: Option<Vec<u8>>) {
-    if let Some((id, seq)) = att.as_deref().and_then(parse_attachment) {
+    let attached = att.as_deref().and_then(parse_attachment);
+    if let Some((id, seq)) = attached {
         // Poisoning can only come from a panic in this function, which has none.
         let mut seen = seen.lock().unwrap_or_else(PoisonError::into_inner);
         match seen.get(&id) {
@@ -168,7 +169,7 @@ fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], at
             }
         }
     }
-    inbox.push(ReceivedFrame { topic: topic.clone(), payload: payload.to_vec() });
+    inbox.push(ReceivedFrame { topic: topic.clone(), payload: payload.to_vec(), source: attached.map(|(id, _)| id) });
 }
 
 /// Latest frame of one publisher and its sequence.

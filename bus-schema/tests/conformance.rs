@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use bus_schema::codec::{FrameDecodeErrorKind, decode, encode};
-use bus_schema::message::{JoinMsg, Message};
+use bus_schema::message::{JoinMsg, Message, PoseMsg, Stamp};
 use bus_schema::topic::{SwarmName, Topic, TopicKind};
 use bus_schema::transport::{Bus, ReceivedFrame, Transport};
 
@@ -183,6 +183,43 @@ pub fn malformed_frames_are_counted_and_dropped<B: Backend>(mut b: B) {
     let _ = FrameDecodeErrorKind::Malformed;
 }
 
+/// Two publishers of robot 3's pose topic are two sources; a pose of robot 5 on robot 3's
+/// topic is dropped and counted.
+pub fn frames_name_their_source_and_misrouted_messages_are_dropped<B: Backend>(mut b: B) {
+    let swarm = b.swarm().clone();
+    let topic = Topic::pose(&swarm, 3);
+    let (mut first, mut second) = (b.endpoint(), b.endpoint());
+    let mut bus = Bus::new(swarm, b.endpoint());
+    bus.subscribe(TopicKind::Pose { robot_id: 3 }).unwrap();
+    let pose = |robot_id: u32, x: f64| {
+        encode(&Message::Pose(PoseMsg {
+            robot_id,
+            stamp: Stamp::Round(1),
+            position: [x, 0.5],
+            velocity: [0.0, 0.0],
+            timestamp_ns: 0,
+        }))
+    };
+    for raw in [&mut first, &mut second] {
+        raw.advertise(&topic).unwrap();
+        wait_for_subscriber(raw, &topic);
+    }
+    first.publish(&topic, &pose(5, 0.1)).unwrap();
+    first.publish(&topic, &pose(3, 0.2)).unwrap();
+    second.publish(&topic, &pose(3, 0.3)).unwrap();
+    let end = Instant::now() + DEADLINE;
+    let mut got = Vec::new();
+    while got.len() < 2 {
+        assert!(Instant::now() < end, "two poses not received: {got:?}");
+        bus.receive(Duration::from_millis(100), &mut got).unwrap();
+    }
+    assert_eq!(got.len(), 2, "{got:?}");
+    assert!(got.iter().all(|r| matches!(r.message, Message::Pose(PoseMsg { robot_id: 3, .. }))), "{got:?}");
+    let sources: Vec<u64> = got.iter().map(|r| r.source.expect("a source")).collect();
+    assert_ne!(sources[0], sources[1], "two publishers, two sources");
+    assert_eq!(bus.stats().misrouted, 1);
+}
+
 pub fn unsubscribed_topic_delivers_nothing_more<B: Backend>(mut b: B) {
     let x = Topic::pose(b.swarm(), 1);
     let y = Topic::pose(b.swarm(), 2);
@@ -313,6 +350,10 @@ macro_rules! conformance {
             #[test]
             fn malformed_frames_are_counted_and_dropped() {
                 super::malformed_frames_are_counted_and_dropped($backend)
+            }
+            #[test]
+            fn frames_name_their_source_and_misrouted_messages_are_dropped() {
+                super::frames_name_their_source_and_misrouted_messages_are_dropped($backend)
             }
             #[test]
             fn unsubscribed_topic_delivers_nothing_more() {
