@@ -7,8 +7,10 @@
 //! - [`simulate`]: the in-process simulator (virtual time, seeded).
 //! - [`multiprocess`]: multi-process runs: `agent` and `sensor-node` children on iceoryx2
 //!   or zenoh, the harness playing the light and rebuilding the records from the bus.
+//! - [`observe`]: watch a swarm that runs elsewhere (other hosts) and write the same
+//!   records; optionally play the simulated light for its sensor-nodes.
 //! - [`compare`]: sync against async on the same scenario and seeds.
-//! - [`plot`]: SVG plots of runs and comparisons.
+//! - [`plot`]: SVG and PNG plots of runs, comparisons and sweeps.
 //! - [`report`]: `summary.json`, trace and round CSVs, written atomically.
 //! - [`tools`]: the `cells` and `estimate` JSON tools.
 //! - [`study`]: the estimator study (how often the zooming grid misses the global minimum).
@@ -16,6 +18,7 @@
 pub mod compare;
 pub mod light;
 pub mod multiprocess;
+pub mod observe;
 pub mod plot;
 pub mod report;
 pub mod scenario;

@@ -119,6 +119,40 @@ enum Command {
         #[arg(long, default_value = "out/range-sweep")]
         out: PathBuf,
     },
+    /// Watch a swarm running elsewhere (its agents and sensor-nodes on other hosts) and
+    /// write the same records, plots and index.html; starts nothing.
+    Observe {
+        /// The scenario the swarm runs (robot and sensor counts, region, light).
+        scenario: String,
+        /// The swarm's coordination mode.
+        #[arg(long, value_enum, default_value = "sync")]
+        mode: Mode,
+        /// Longest observation, seconds (it also ends when every robot heard has left).
+        #[arg(long, default_value_t = 60.0)]
+        duration_s: f64,
+        /// Also play the scenario's light, for `sensor-node --source simulated`.
+        #[arg(long)]
+        publish_light: bool,
+        /// Override a scenario field, `KEY=VALUE` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out/observe")]
+        out: PathBuf,
+        #[command(flatten)]
+        transport: bus_schema::backend::TransportArgs,
+    },
+    /// A zenoh router for a swarm spread over hosts: agents, sensor-nodes and observers
+    /// connect to it as clients. Runs until SIGINT/SIGTERM.
+    Router {
+        /// Endpoints to listen on (repeatable), e.g. tcp/0.0.0.0:7447 or tls/0.0.0.0:7448.
+        #[arg(long, default_value = "tcp/0.0.0.0:7447")]
+        listen: Vec<String>,
+        /// A zenoh json5 config file (TLS, access control); `--listen` overrides its
+        /// endpoints.
+        #[arg(long)]
+        zenoh_config: Option<PathBuf>,
+    },
     /// List the shipped scenario presets.
     Scenarios,
     /// Voronoi cells, masses and centroids: JSON on stdin, JSON on stdout.
@@ -157,6 +191,10 @@ fn main() -> anyhow::Result<()> {
             sweep(&scenario, &set, sensors, &noise, seeds, &out)
         }
         Command::RangeSweep { scenario, ranges, set, out } => range_sweep(&scenario, &set, &ranges, &out),
+        Command::Observe { scenario, mode, duration_s, publish_light, set, out, transport } => {
+            observe(&scenario, &set, mode, duration_s, publish_light, &out, &transport)
+        }
+        Command::Router { listen, zenoh_config } => router(listen, zenoh_config),
         Command::Scenarios => {
             for (name, text) in PRESETS {
                 let s = Scenario::from_str(text).with_context(|| format!("preset {name}"))?;
@@ -330,6 +368,65 @@ fn compare(
     sim_harness::report::write_index(out, &title, &comparison.table(), &figures, &["compare.json"])?;
     print!("{}", comparison.table());
     println!("compare.json, plots (compare, paths-sync, paths-async: SVG and PNG) and index.html in {}", out.display());
+    Ok(())
+}
+
+fn observe(
+    name: &str,
+    set: &[String],
+    mode: Mode,
+    duration_s: f64,
+    publish_light: bool,
+    out: &std::path::Path,
+    transport: &bus_schema::backend::TransportArgs,
+) -> anyhow::Result<()> {
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        bail!("--duration-s must be positive, got {duration_s}");
+    }
+    let file = Scenario::load_file_with(name, set).with_context(|| format!("loading scenario {name:?}"))?;
+    let scenario = Scenario::from_file(file).with_context(|| format!("validating scenario {name:?}"))?;
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    let opts = sim_harness::observe::ObserveOptions {
+        mode,
+        swarm: transport.swarm_name()?,
+        backend: transport.backend("observer")?,
+        duration_s,
+        publish_light,
+    };
+    let stop = stop_on_signals()?;
+    let (summary, facts, _) = sim_harness::observe::observe(&scenario, &opts, out, &stop)?;
+    println!("{}", summary.human());
+    println!(
+        "observed {:.1} s ({}): robots {:?}, sensors {:?}, {} poses, {} readings",
+        facts.observed_s,
+        facts.stop,
+        facts.robots_heard,
+        facts.sensors_heard,
+        facts.poses_observed,
+        facts.readings_observed
+    );
+    println!("records, plots, observe.json and index.html in {}", out.display());
+    Ok(())
+}
+
+fn router(listen: Vec<String>, zenoh_config: Option<PathBuf>) -> anyhow::Result<()> {
+    use bus_schema::Transport;
+    use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport};
+    let config = ZenohConfig {
+        mode: ZenohMode::Router,
+        listen: listen.clone(),
+        config_file: zenoh_config,
+        ..ZenohConfig::default()
+    };
+    let mut router = ZenohTransport::new(&config).context("starting the zenoh router")?;
+    println!("zenoh router {} listening on {}", router.session().zid(), listen.join(", "));
+    let stop = stop_on_signals()?;
+    let mut nothing = Vec::new();
+    // Nothing is subscribed: receive only waits, in slices, for the stop flag.
+    while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+        router.receive(std::time::Duration::from_millis(200), &mut nothing)?;
+    }
+    println!("zenoh router stopped");
     Ok(())
 }
 

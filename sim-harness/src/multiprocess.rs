@@ -506,21 +506,24 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
     Ok(out)
 }
 
-/// Sums the `rejections` objects of agent reports.
+/// The simulated light at scenario time `t`, as the sensor-nodes hear it.
+pub fn light_truth(scenario: &Scenario, t: f64) -> Message {
+    let (p, v) = scenario.light_path.state_at(t);
+    Message::LightTruth(LightTruthMsg {
+        position: [p.x, p.y],
+        velocity: [v.x, v.y],
+        c: scenario.light.c,
+        sigma: scenario.light.sigma,
+        timestamp_ns: (t * 1e9) as u64,
+    })
+}
+
+/// Sums the `rejections` objects of agent reports (a report without one counts zero).
 pub fn sum_rejections<'a>(reports: impl IntoIterator<Item = &'a serde_json::Value>) -> agent::core::Rejections {
-    let mut s = agent::core::Rejections::default();
-    for r in reports {
-        let g = |k: &str| r["rejections"][k].as_u64().unwrap_or(0);
-        s.pose_own_id += g("pose_own_id");
-        s.pose_non_finite += g("pose_non_finite");
-        s.pose_outside_region += g("pose_outside_region");
-        s.pose_stale += g("pose_stale");
-        s.reading_non_finite += g("reading_non_finite");
-        s.reading_non_positive += g("reading_non_positive");
-        s.reading_stale += g("reading_stale");
-        s.estimate_failed += g("estimate_failed");
-    }
-    s
+    reports
+        .into_iter()
+        .map(|r| serde_json::from_value::<agent::core::Rejections>(r["rejections"].clone()).unwrap_or_default())
+        .fold(agent::core::Rejections::default(), |a, b| a + b)
 }
 
 /// Where the `agent` and `sensor-node` executables are: `bin_dir`, else `CVT_BIN_DIR`,
@@ -828,7 +831,7 @@ pub fn ensure_ipc_file_limit(robots: usize, sensors: usize) -> anyhow::Result<u6
 /// Longest wait for children to stop after SIGTERM before they are killed.
 const STOP_GRACE_S: f64 = 3.0;
 /// Longest single receive of the observer loop; the light is republished this often.
-const SLICE: Duration = Duration::from_millis(20);
+pub(crate) const SLICE: Duration = Duration::from_millis(20);
 
 /// Runs `scenario` as separate processes and writes `summary.json`, `trace.csv`,
 /// `rounds.csv` and `multiprocess.json` into `out`. `stop` (set by a SIGINT/SIGTERM
@@ -931,16 +934,7 @@ pub fn run(
     let sync_rounds = (duration / period).round().max(1.0) as u64;
     // Generous: start-up plus the run (real time) plus slack for a loaded host.
     let watchdog_s = 60.0 + 4.0 * duration;
-    let light_frame = |t: f64| {
-        let (p, v) = scenario.light_path.state_at(t);
-        Message::LightTruth(LightTruthMsg {
-            position: [p.x, p.y],
-            velocity: [v.x, v.y],
-            c: scenario.light.c,
-            sigma: scenario.light.sigma,
-            timestamp_ns: (t * 1e9) as u64,
-        })
-    };
+    let light_frame = |t: f64| light_truth(scenario, t);
     let mut light_frames_sent = 0_u64;
     bus.publish(&light_frame(0.0))?;
     light_frames_sent += 1;
@@ -1132,6 +1126,9 @@ pub fn run(
     summary.messages_sent = agent_frames_sent + obs.readings.len() as u64;
     summary.bytes_sent = agent_bytes_sent + obs.reading_bytes;
     summary.rejections = sum_rejections(&reports);
+    let bus_count = |key: &str| reports.iter().map(|r| r["bus"][key].as_u64().unwrap_or(0)).sum::<u64>();
+    summary.malformed_frames = bus_count("malformed");
+    summary.misrouted_frames = bus_count("misrouted");
     summary.partial = partial || reports.len() < n;
     if let Some(e) = reports.iter().find(|r| r["id"] == 0).and_then(|r| r["light_estimate"].as_array())
         && let (Some(x), Some(y)) = (e.first().and_then(serde_json::Value::as_f64), e.get(1).and_then(|v| v.as_f64()))

@@ -62,6 +62,11 @@ pub struct Summary {
     pub bytes_sent: u64,
     /// Input refused by the agent cores, summed.
     pub rejections: agent::core::Rejections,
+    /// Frames the agents' buses dropped undecoded (multi-process runs).
+    pub malformed_frames: u64,
+    /// Frames the agents' buses dropped for carrying another topic's message, such as a
+    /// pose claiming another robot's id (multi-process runs).
+    pub misrouted_frames: u64,
     /// Wall-clock time of the run, seconds.
     pub wall_time_s: f64,
     /// True when the run was interrupted and the records stop early.
@@ -104,6 +109,8 @@ impl Summary {
             messages_sent: sim.messages_sent,
             bytes_sent: sim.bytes_sent,
             rejections: sim.rejections,
+            malformed_frames: 0,
+            misrouted_frames: 0,
             wall_time_s,
             partial: false,
         }

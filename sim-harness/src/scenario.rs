@@ -534,6 +534,7 @@ impl Scenario {
             tracking: self.file.tracking,
             range_m: self.file.communication_range_m,
             cell_buffer: self.cell_buffer(),
+            pose_limits: agent::core::PoseLimits::default(),
         }
     }
 

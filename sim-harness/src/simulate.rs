@@ -405,7 +405,7 @@ pub fn simulate_with_progress(
     let last_t = f64::from(scenario.steps) * dt;
     out.light_estimate_final = reporter(&robots, scenario, last_t).and_then(|r| r.light_estimate()).map(|e| e.position);
     for r in &robots {
-        out.rejections = add_rejections(out.rejections, r.rejections());
+        out.rejections = out.rejections + r.rejections();
     }
     Ok(out)
 }
@@ -667,17 +667,4 @@ impl Proximity {
 
 fn distance(p: &IndexedPoint, q: &IndexedPoint) -> f64 {
     (Point::new(p.geom()[0], p.geom()[1]) - Point::new(q.geom()[0], q.geom()[1])).norm()
-}
-
-fn add_rejections(a: agent::core::Rejections, b: agent::core::Rejections) -> agent::core::Rejections {
-    agent::core::Rejections {
-        pose_own_id: a.pose_own_id + b.pose_own_id,
-        pose_non_finite: a.pose_non_finite + b.pose_non_finite,
-        pose_outside_region: a.pose_outside_region + b.pose_outside_region,
-        pose_stale: a.pose_stale + b.pose_stale,
-        reading_non_finite: a.reading_non_finite + b.reading_non_finite,
-        reading_non_positive: a.reading_non_positive + b.reading_non_positive,
-        reading_stale: a.reading_stale + b.reading_stale,
-        estimate_failed: a.estimate_failed + b.estimate_failed,
-    }
 }
