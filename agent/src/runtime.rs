@@ -109,9 +109,10 @@ pub struct RoundTiming {
 pub struct MemberDrop {
     /// The member.
     pub id: u32,
-    /// `true` for a Leave, `false` for silence past the peer timeout.
+    /// `true` for a Leave, `false` for silence past the peer timeout (sync) or for a pose
+    /// older than the max pose age (async).
     pub left: bool,
-    /// This robot's round when it happened.
+    /// This robot's round (sync) or update sequence (async) when it happened.
     pub at_round: u64,
 }
 
@@ -493,7 +494,10 @@ impl<T: Transport> Agent<'_, T> {
                 if let Some(age) = p.async_.max_pose_age_s {
                     let forgotten = self.core.forget_neighbours_older_than(started_unix_ns as f64 * 1e-9 - age);
                     if !forgotten.is_empty() {
-                        tracing::debug!(?forgotten, "poses too old, forgotten");
+                        tracing::info!(?forgotten, "poses too old, neighbours forgotten");
+                    }
+                    for id in forgotten {
+                        self.dropped.push(MemberDrop { id, left: false, at_round: self.stamp });
                     }
                 }
                 self.retarget_and_move(u.interval_s);

@@ -1,0 +1,381 @@
+//! Several hosts on one machine: network namespaces joined by a bridge, the swarm talking
+//! only through Zenoh over those links.
+//!
+//! The test builds, and removes when it ends (also on failure), four namespaces:
+//! - `…r`: the "router host", with the bridge; `sim-harness observe` runs there as the
+//!   swarm's zenoh router, plays the light and writes the records;
+//! - `…a`: robots 0 and 1 and sensors 0-4; `…b`: robot 2 and sensors 5-8; `…c`: robot 3.
+//!
+//! Every agent and sensor-node is a zenoh client of the router at `10.N.S.1:7447`. The
+//! test process itself joins the bridge from the root namespace (a fifth host) to watch
+//! the poses. Midway it cuts host c's link (`ip link set … down`): the other robots
+//! forget robot 3 and carry on; then it restores the link, and robot 3 comes back.
+//!
+//! Needs root (CAP_NET_ADMIN) and `ip`; without them the test says so and returns.
+// Deadlines read the clock (waits are on conditions, never sleeps).
+#![allow(clippy::disallowed_methods)]
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use bus_schema::message::Message;
+use bus_schema::topic::{SwarmName, TopicKind};
+use bus_schema::transport::Bus;
+use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport};
+
+fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("current_exe");
+    let dir = exe.parent().and_then(Path::parent).expect("target dir").to_path_buf();
+    let p = dir.join(name);
+    assert!(p.is_file(), "{name} not found in {}: run `cargo build --workspace`", dir.display());
+    p
+}
+
+fn ip(args: &[&str]) {
+    let out = Command::new("ip").args(args).output().expect("run ip");
+    assert!(out.status.success(), "ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
+}
+
+/// Whether this process may create network namespaces.
+fn can_make_namespaces() -> bool {
+    let probe = format!("cvtprobe{}", std::process::id());
+    let ok = Command::new("ip").args(["netns", "add", &probe]).output().is_ok_and(|o| o.status.success());
+    if ok {
+        let _ = Command::new("ip").args(["netns", "del", &probe]).status();
+    }
+    ok
+}
+
+/// The namespaces and links of one test; removed on drop.
+struct Hosts {
+    tag: String,
+    subnet: String,
+}
+
+impl Hosts {
+    const HOSTS: [&'static str; 3] = ["a", "b", "c"];
+
+    /// Namespaces named after this process, on the subnet `10.<net>.<pid % 250 + 1>.0/24`
+    /// (each test its own `net`: the root namespace routes every test's subnet).
+    fn new(net: u8) -> Self {
+        let pid = std::process::id();
+        let tag = format!("cvt{}", pid % 100_000);
+        let subnet = format!("10.{net}.{}", pid % 250 + 1);
+        let hosts = Hosts { tag, subnet };
+        let r = hosts.ns("r");
+        ip(&["netns", "add", &r]);
+        ip(&["-n", &r, "link", "set", "lo", "up"]);
+        ip(&["-n", &r, "link", "add", "br0", "type", "bridge"]);
+        ip(&["-n", &r, "addr", "add", &format!("{}.1/24", hosts.subnet), "dev", "br0"]);
+        ip(&["-n", &r, "link", "set", "br0", "up"]);
+        for (k, h) in Self::HOSTS.iter().enumerate() {
+            let ns = hosts.ns(h);
+            ip(&["netns", "add", &ns]);
+            ip(&["-n", &ns, "link", "set", "lo", "up"]);
+            let (inner, outer) = (hosts.veth(h), format!("{}p{h}", hosts.tag));
+            ip(&["link", "add", &inner, "netns", &ns, "type", "veth", "peer", "name", &outer, "netns", &r]);
+            ip(&["-n", &ns, "addr", "add", &format!("{}.{}/24", hosts.subnet, k + 2), "dev", &inner]);
+            ip(&["-n", &ns, "link", "set", &inner, "up"]);
+            ip(&["-n", &r, "link", "set", &outer, "master", "br0"]);
+            ip(&["-n", &r, "link", "set", &outer, "up"]);
+        }
+        // The test process's own link, from the root namespace.
+        let (inner, outer) = (format!("{}t", hosts.tag), format!("{}pt", hosts.tag));
+        ip(&["link", "add", &inner, "type", "veth", "peer", "name", &outer, "netns", &r]);
+        ip(&["addr", "add", &format!("{}.254/24", hosts.subnet), "dev", &inner]);
+        ip(&["link", "set", &inner, "up"]);
+        ip(&["-n", &r, "link", "set", &outer, "master", "br0"]);
+        ip(&["-n", &r, "link", "set", &outer, "up"]);
+        hosts
+    }
+
+    fn ns(&self, host: &str) -> String {
+        format!("{}{host}", self.tag)
+    }
+
+    fn veth(&self, host: &str) -> String {
+        format!("{}v{host}", self.tag)
+    }
+
+    fn router(&self) -> String {
+        format!("tcp/{}.1:7447", self.subnet)
+    }
+
+    /// `program args` inside host `host`'s namespace, output to `log`.
+    fn spawn(&self, host: &str, program: &Path, args: &[String], log: &Path) -> Proc {
+        let log_file = std::fs::File::create(log).expect("log file");
+        let child = Command::new("ip")
+            .args(["netns", "exec", &self.ns(host)])
+            .arg(program)
+            .args(args)
+            .env("RUST_LOG", "info")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(log_file)
+            .spawn()
+            .expect("spawn in namespace");
+        Proc(child)
+    }
+
+    fn set_link(&self, host: &str, up: bool) {
+        ip(&["-n", &self.ns(host), "link", "set", &self.veth(host), if up { "up" } else { "down" }]);
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        // Deleting a namespace kills nothing, but removes its links (and their peers).
+        let _ = Command::new("ip").args(["link", "del", &format!("{}t", self.tag)]).status();
+        for h in ["a", "b", "c", "r"] {
+            let _ = Command::new("ip").args(["netns", "del", &self.ns(h)]).status();
+        }
+    }
+}
+
+/// A child that is killed if the test fails before it exits.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Proc {
+    /// Waits for the exit (with a deadline) and returns stdout's last line as JSON.
+    fn report(&mut self, deadline: Instant) -> serde_json::Value {
+        loop {
+            if self.0.try_wait().expect("try_wait").is_some() {
+                break;
+            }
+            assert!(Instant::now() < deadline, "a process is still running past its deadline");
+            // Condition wait on the child's exit: the poll interval is not synchronisation.
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let mut text = String::new();
+        self.0.stdout.take().expect("stdout").read_to_string(&mut text).expect("stdout");
+        let line = text.lines().rev().find(|l| l.starts_with('{')).unwrap_or("null").to_owned();
+        serde_json::from_str(&line).unwrap_or(serde_json::Value::Null)
+    }
+}
+
+/// Robot id -> (latest sequence, when it arrived), as the test sees the bus.
+struct Watch {
+    bus: Bus<ZenohTransport>,
+    latest: std::collections::BTreeMap<u32, (u64, Instant)>,
+}
+
+impl Watch {
+    fn new(router: &str, swarm: &SwarmName) -> Self {
+        let t = ZenohTransport::new(&ZenohConfig {
+            mode: ZenohMode::Client,
+            connect: vec![router.to_owned()],
+            ..ZenohConfig::default()
+        })
+        .expect("the test's zenoh client");
+        let mut bus = Bus::new(swarm.clone(), t);
+        for id in 0..4 {
+            bus.subscribe(TopicKind::Pose { robot_id: id }).expect("subscribe");
+        }
+        Watch { bus, latest: Default::default() }
+    }
+
+    /// Receives until `done` holds or `within` passes (then fails, saying `what`).
+    fn until(&mut self, what: &str, within: Duration, mut done: impl FnMut(&Self) -> bool) {
+        let end = Instant::now() + within;
+        let mut heard = Vec::new();
+        while !done(self) {
+            assert!(Instant::now() < end, "{what}: not within {within:?}; latest {:?}", self.seqs());
+            heard.clear();
+            self.bus.receive(Duration::from_millis(50), &mut heard).expect("receive");
+            for r in &heard {
+                if let Message::Pose(p) = &r.message {
+                    self.latest.insert(p.robot_id, (p.stamp.value(), Instant::now()));
+                }
+            }
+        }
+    }
+
+    fn seq(&self, id: u32) -> u64 {
+        self.latest.get(&id).map_or(0, |l| l.0)
+    }
+
+    fn silent_for(&self, id: u32) -> Duration {
+        self.latest.get(&id).map_or(Duration::MAX, |l| l.1.elapsed())
+    }
+
+    fn seqs(&self) -> Vec<(u32, u64)> {
+        self.latest.iter().map(|(&id, l)| (id, l.0)).collect()
+    }
+}
+
+#[test]
+fn an_async_swarm_on_three_hosts_survives_a_cut_link_and_the_robot_rejoins() {
+    swarm_on_three_hosts_survives_a_cut_link("async", 77);
+}
+
+#[test]
+fn a_sync_swarm_on_three_hosts_resumes_after_the_timeout_and_the_robot_rejoins() {
+    swarm_on_three_hosts_survives_a_cut_link("sync", 78);
+}
+
+/// The scenario of the module docs, with the agents in `mode` (`sync`: real-time rounds of
+/// 0.2 s, a 1 s peer timeout; `async`: forgetting poses older than 1 s).
+fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
+    if !can_make_namespaces() {
+        eprintln!("skipped: creating network namespaces needs root (CAP_NET_ADMIN) and iproute2");
+        return;
+    }
+    let hosts = Hosts::new(net);
+    let logs = tempfile::tempdir().expect("tempdir");
+    let out = logs.path().join("observe");
+    let swarm_text = format!("hosts{}", std::process::id());
+    let swarm = SwarmName::new(&swarm_text).expect("swarm");
+    let router = hosts.router();
+    let duration_s = 40.0;
+    let client = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = ["--transport", "zenoh", "--zenoh-mode", "client", "--connect", &router]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        a.extend(["--swarm".to_owned(), swarm_text.clone()]);
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    // The router host: the observer is the zenoh router and plays the light.
+    let observer_args: Vec<String> = [
+        "observe",
+        "paper",
+        "--mode",
+        mode,
+        "--publish-light",
+        "--duration-s",
+        &(duration_s + 15.0).to_string(),
+        "--out",
+        out.to_str().expect("utf-8 path"),
+        "--transport",
+        "zenoh",
+        "--zenoh-mode",
+        "router",
+        "--listen",
+        &router,
+        "--swarm",
+        &swarm_text,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let mut observer = hosts.spawn("r", &bin("sim-harness"), &observer_args, &logs.path().join("observer.log"));
+    wait_for_router(&hosts.subnet, &logs.path().join("observer.log"));
+    let mut watch = Watch::new(&router, &swarm);
+    // Sensors 0-4 on host a, 5-8 on host b, on the paper's 3 x 3 grid.
+    let mut sensors = Vec::new();
+    for k in 0..9_u32 {
+        let (i, j) = (k % 3, k / 3);
+        let (x, y) = ((f64::from(i) + 0.5) / 3.0, (f64::from(j) + 0.5) / 3.0);
+        let args = client(&[
+            "--id",
+            &k.to_string(),
+            "--position",
+            &x.to_string(),
+            &y.to_string(),
+            "--rate-hz",
+            "20",
+            "--source",
+            "simulated",
+            "--duration-s",
+            &(duration_s + 10.0).to_string(),
+        ]);
+        let host = if k < 5 { "a" } else { "b" };
+        sensors.push(hosts.spawn(host, &bin("sensor-node"), &args, &logs.path().join(format!("sensor-{k}.log"))));
+    }
+    let starts = ["0.25,0.25", "0.75,0.25", "0.25,0.75", "0.75,0.75"];
+    let mut agents = Vec::new();
+    for (id, start) in starts.iter().enumerate() {
+        let rounds = ((duration_s / 0.2) as u64).to_string();
+        let phase = format!("{}", 0.05 * id as f64);
+        let by_mode: &[&str] = match mode {
+            "async" => &["--max-pose-age-s", "1.0", "--phase-s", &phase, "--duration-s", &duration_s.to_string()],
+            _ => &["--pacing", "real-time", "--peer-timeout-s", "1.0", "--start-quorum", "4", "--max-rounds", &rounds],
+        };
+        let mut args = client(&["--id", &id.to_string(), "--start", start, "--mode", mode]);
+        args.extend(["--max-robots", "4", "--max-sensors", "9", "--start-readings", "9"].map(String::from));
+        args.extend(by_mode.iter().map(|s| s.to_string()));
+        let host = ["a", "a", "b", "c"][id];
+        agents.push(hosts.spawn(host, &bin("agent"), &args, &logs.path().join(format!("agent-{id}.log"))));
+    }
+    let all_past = |w: &Watch, n: u64| (0..4).all(|id| w.seq(id) >= n);
+    watch.until("all four robots updating", Duration::from_secs(60), |w| all_past(w, 15));
+
+    // Cut host c off: robot 3 falls silent, the others go on without it (sync: once
+    // the barrier's peer timeout has dropped it).
+    hosts.set_link("c", false);
+    let at_cut: Vec<u64> = (0..3).map(|id| watch.seq(id)).collect();
+    watch.until("robot 3 silent while 0-2 go on", Duration::from_secs(20), |w| {
+        w.silent_for(3) > Duration::from_secs(3) && (0..3).all(|id| w.seq(id) >= at_cut[id as usize] + 15)
+    });
+    let silent_seq = watch.seq(3);
+
+    // Restore it: robot 3 is heard again.
+    hosts.set_link("c", true);
+    watch.until("robot 3 back", Duration::from_secs(30), |w| w.seq(3) > silent_seq + 5);
+
+    let deadline = Instant::now() + Duration::from_secs(90);
+    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(deadline)).collect();
+    let stop = if mode == "async" { "duration" } else { "max-rounds" };
+    for (id, r) in reports.iter().enumerate() {
+        assert_eq!(r["stop"], stop, "agent {id}: {r}");
+        if id < 3 {
+            let dropped: Vec<u64> =
+                r["dropped"].as_array().expect("dropped").iter().filter_map(|d| d["id"].as_u64()).collect();
+            assert!(dropped.contains(&3), "agent {id} never forgot the cut-off robot 3: {r}");
+        }
+    }
+    let finals: Vec<[f64; 2]> = reports
+        .iter()
+        .map(|r| [r["final_position"][0].as_f64().expect("x"), r["final_position"][1].as_f64().expect("y")])
+        .collect();
+    eprintln!("final positions {finals:?}");
+    assert_cvt_of_four(&finals);
+    drop(sensors);
+    // The observer ends once every robot has said Leave.
+    observer.report(Instant::now() + Duration::from_secs(60));
+    let text = std::fs::read_to_string(out.join("observe.json")).expect("observe.json");
+    let facts: serde_json::Value = serde_json::from_str(&text).expect("observe JSON");
+    assert_eq!(facts["robots_heard"], serde_json::json!([0, 1, 2, 3]), "{facts}");
+    assert_eq!(facts["sensors_heard"].as_array().map(Vec::len), Some(9), "{facts}");
+    for file in ["summary.json", "trace.csv", "index.html", "paths.png"] {
+        assert!(out.join(file).is_file(), "the observer wrote {file}");
+    }
+    drop(hosts);
+}
+
+/// Waits until the router accepts TCP connections (clients give up at once otherwise).
+fn wait_for_router(subnet: &str, log: &Path) {
+    let addr: std::net::SocketAddr = format!("{subnet}.1:7447").parse().expect("address");
+    let end = Instant::now() + Duration::from_secs(30);
+    while std::net::TcpStream::connect_timeout(&addr, Duration::from_millis(200)).is_err() {
+        let log = std::fs::read_to_string(log).unwrap_or_default();
+        assert!(Instant::now() < end, "the router at {addr} never listened:\n{log}");
+    }
+}
+
+/// The four robots sit at a CVT of the paper's light within 3 cm (async settles in a band).
+fn assert_cvt_of_four(positions: &[[f64; 2]]) {
+    use agent::density::{CentroidMethod, Gaussian, cell_target};
+    use agent::geometry::{ConvexPolygon, Point, Site, voronoi_cell};
+    let sites: Vec<Site> =
+        positions.iter().enumerate().map(|(id, &[x, y])| Site { id: id as u32, position: Point::new(x, y) }).collect();
+    let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).expect("unit square");
+    let density = Gaussian::new(Point::new(0.0, 0.0), 100.0);
+    for me in &sites {
+        let others: Vec<Site> = sites.iter().filter(|s| s.id != me.id).copied().collect();
+        let cell = voronoi_cell(me, &others, &region);
+        let (target, _) = cell_target(&density, &cell, me.position, CentroidMethod::Exact, None);
+        let residual = (target.point() - me.position).norm();
+        assert!(residual < 0.03, "robot {} is {residual} m from its centroid: {sites:?}", me.id);
+    }
+}
