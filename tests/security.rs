@@ -1,0 +1,277 @@
+//! Zenoh over TLS with mutual authentication and an access-control list: only swarm
+//! members may publish poses and readings.
+//!
+//! The test makes a certificate authority and certificates at run time (rcgen): the
+//! router's, one per member (robots `robot-0..2`, the test's `sensors` and `observer`
+//! clients), an `intruder` signed by the swarm's CA but outside the ACL, and a `robot-1`
+//! signed by a rogue CA. `sim-harness router` listens on TLS only, demands client
+//! certificates, and allows members every message on the swarm's keys; everything else
+//! is denied. Three real agents run as TLS clients while the test plays the sensors.
+//!
+//! Shown: a client with a rogue certificate, and a plain-TCP client, cannot connect; the
+//! intruder connects, yet none of its poses (robot 1's id, and robot 3's, which no member
+//! uses) nor its reading reaches anyone; a member publishing the same robot-3 pose does
+//! get through (the control that makes the test able to fail).
+// Deadlines read the clock (waits are on conditions, never sleeps).
+#![allow(clippy::disallowed_methods)]
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
+use bus_schema::topic::{SwarmName, TopicKind};
+use bus_schema::transport::{Bus, Received};
+use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport};
+use rcgen::{
+    BasicConstraints, CertificateParams, CertifiedIssuer, DnType, ExtendedKeyUsagePurpose, IsCa, KeyPair,
+    KeyUsagePurpose,
+};
+
+fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("current_exe");
+    let dir = exe.parent().and_then(Path::parent).expect("target dir").to_path_buf();
+    let p = dir.join(name);
+    assert!(p.is_file(), "{name} not found in {}: run `cargo build --workspace`", dir.display());
+    p
+}
+
+fn authority(name: &str) -> CertifiedIssuer<'static, KeyPair> {
+    let mut params = CertificateParams::new(Vec::<String>::new()).expect("CA params");
+    params.distinguished_name.push(DnType::CommonName, name);
+    params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    params.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign, KeyUsagePurpose::DigitalSignature];
+    CertifiedIssuer::self_signed(params, KeyPair::generate().expect("CA key")).expect("CA certificate")
+}
+
+/// Writes `<cn>.pem` and `<cn>.key`, signed by `ca`, valid for localhost.
+fn identity(dir: &Path, ca: &CertifiedIssuer<'static, KeyPair>, cn: &str, file: &str) {
+    let mut params = CertificateParams::new(vec!["localhost".to_owned()]).expect("params");
+    params.distinguished_name.push(DnType::CommonName, cn);
+    params.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth];
+    params.key_usages = vec![KeyUsagePurpose::DigitalSignature, KeyUsagePurpose::KeyEncipherment];
+    let key = KeyPair::generate().expect("key");
+    let cert = params.signed_by(&key, ca).expect("sign");
+    std::fs::write(dir.join(format!("{file}.pem")), cert.pem()).expect("write cert");
+    std::fs::write(dir.join(format!("{file}.key")), key.serialize_pem()).expect("write key");
+}
+
+/// A client's zenoh config: the swarm CA to check the router, its own certificate.
+fn client_config(dir: &Path, file: &str) -> PathBuf {
+    let p = |f: String| dir.join(f).display().to_string();
+    let text = format!(
+        "{{ transport: {{ link: {{ tls: {{ root_ca_certificate: {:?}, connect_certificate: {:?}, connect_private_key: {:?}, enable_mtls: true }} }} }} }}",
+        p("ca.pem".into()),
+        p(format!("{file}.pem")),
+        p(format!("{file}.key"))
+    );
+    let path = dir.join(format!("{file}.json5"));
+    std::fs::write(&path, text).expect("client config");
+    path
+}
+
+/// The router's config: TLS with client certificates, and the ACL.
+fn router_config(dir: &Path, swarm: &str, members: &[&str]) -> PathBuf {
+    let p = |f: &str| dir.join(f).display().to_string();
+    let messages = r#"["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable", "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"]"#;
+    let text = format!(
+        r#"{{
+  transport: {{ link: {{ tls: {{ root_ca_certificate: {ca:?}, listen_certificate: {cert:?}, listen_private_key: {key:?}, enable_mtls: true }} }} }},
+  access_control: {{
+    enabled: true,
+    default_permission: "deny",
+    rules: [{{ id: "swarm", messages: {messages}, flows: ["egress", "ingress"], permission: "allow", key_exprs: ["cvt/{swarm}/**"] }}],
+    subjects: [{{ id: "members", cert_common_names: {members:?} }}],
+    policies: [{{ rules: ["swarm"], subjects: ["members"] }}],
+  }},
+}}"#,
+        ca = p("ca.pem"),
+        cert = p("router.pem"),
+        key = p("router.key"),
+    );
+    let path = dir.join("router.json5");
+    std::fs::write(&path, text).expect("router config");
+    path
+}
+
+fn tls_client(config: &Path, endpoint: &str) -> Result<ZenohTransport, bus_schema::TransportError> {
+    ZenohTransport::new(&ZenohConfig {
+        mode: ZenohMode::Client,
+        connect: vec![endpoint.to_owned()],
+        config_file: Some(config.to_path_buf()),
+        ..ZenohConfig::default()
+    })
+}
+
+/// A child killed if the test ends before it exits.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn last_json_line(child: &mut Child) -> serde_json::Value {
+    let mut text = String::new();
+    child.stdout.take().expect("stdout").read_to_string(&mut text).expect("stdout");
+    let line = text.lines().rev().find(|l| l.starts_with('{')).unwrap_or("null").to_owned();
+    serde_json::from_str(&line).unwrap_or(serde_json::Value::Null)
+}
+
+fn pose(robot_id: u32, position: [f64; 2], round: u64) -> Message {
+    Message::Pose(PoseMsg { robot_id, stamp: Stamp::Sequence(round), position, velocity: [0.0, 0.0], timestamp_ns: 0 })
+}
+
+fn is_pose(r: &Received, id: u32, at: [f64; 2]) -> bool {
+    matches!(&r.message, Message::Pose(p) if p.robot_id == id && p.position == at)
+}
+
+#[test]
+fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let swarm_text = format!("sec{}", std::process::id());
+    let swarm = SwarmName::new(&swarm_text).expect("swarm");
+    let ca = authority("cvt swarm CA");
+    let rogue = authority("rogue CA");
+    std::fs::write(d.join("ca.pem"), ca.pem()).expect("ca.pem");
+    let members = ["robot-0", "robot-1", "robot-2", "sensors", "observer"];
+    identity(d, &ca, "router", "router");
+    for m in members {
+        identity(d, &ca, m, m);
+    }
+    identity(d, &ca, "intruder", "intruder");
+    identity(d, &rogue, "robot-1", "rogue");
+    let router_cfg = router_config(d, &swarm_text, &members);
+    let port = bus_schema::backend::free_loopback_port().expect("port");
+    let endpoint = format!("tls/localhost:{port}");
+    let mut router = Proc(
+        Command::new(bin("sim-harness"))
+            .args(["router", "--listen", &format!("tls/127.0.0.1:{port}"), "--zenoh-config"])
+            .arg(&router_cfg)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(d.join("router.log")).expect("log"))
+            .env("RUST_LOG", "info")
+            .spawn()
+            .expect("spawn the router"),
+    );
+    // Clients give up at once when nothing listens: wait for the port.
+    let end = Instant::now() + Duration::from_secs(30);
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(router.0.try_wait().expect("try_wait").is_none(), "the router exited");
+        assert!(Instant::now() < end, "the router never listened");
+    }
+
+    // Strangers: a rogue CA's certificate, and plain TCP, cannot connect at all.
+    let rogue_cfg = client_config(d, "rogue");
+    assert!(tls_client(&rogue_cfg, &endpoint).is_err(), "a rogue-CA certificate must not connect");
+    let plain = ZenohTransport::new(&ZenohConfig {
+        mode: ZenohMode::Client,
+        connect: vec![format!("tcp/127.0.0.1:{port}")],
+        ..ZenohConfig::default()
+    });
+    assert!(plain.is_err(), "a plain-TCP client must not connect to the TLS router");
+
+    // Members: the test's sensors and observer; three agents.
+    let member = tls_client(&client_config(d, "sensors"), &endpoint);
+    let member = member.unwrap_or_else(|e| {
+        panic!(
+            "a member cannot connect: {e}\nrouter log:\n{}",
+            std::fs::read_to_string(d.join("router.log")).unwrap_or_default()
+        )
+    });
+    let mut sensors = Bus::new(swarm.clone(), member);
+    let mut observer = Bus::new(swarm.clone(), tls_client(&client_config(d, "observer"), &endpoint).expect("observer"));
+    for id in 0..4 {
+        observer.subscribe(TopicKind::Pose { robot_id: id }).expect("subscribe");
+    }
+    observer.subscribe(TopicKind::Reading { sensor_id: 0 }).expect("subscribe");
+    let starts = ["0.25,0.25", "0.75,0.25", "0.25,0.75"];
+    let mut agents: Vec<Proc> = starts
+        .iter()
+        .enumerate()
+        .map(|(id, start)| {
+            let cfg = client_config(d, &format!("robot-{id}"));
+            let child = Command::new(bin("agent"))
+                .args(["--transport", "zenoh", "--zenoh-mode", "client", "--connect", &endpoint, "--zenoh-config"])
+                .arg(&cfg)
+                .args(["--swarm", &swarm_text, "--id", &id.to_string(), "--start", start, "--mode", "async"])
+                .args(["--duration-s", "8", "--max-pose-age-s", "1.0", "--phase-s", &format!("{}", 0.05 * id as f64)])
+                .args(["--max-robots", "4", "--max-sensors", "9", "--start-readings", "9"])
+                .env("RUST_LOG", "info")
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped())
+                .stderr(std::fs::File::create(d.join(format!("agent-{id}.log"))).expect("log"))
+                .spawn()
+                .expect("spawn agent");
+            Proc(child)
+        })
+        .collect();
+
+    // The intruder: a valid certificate of the swarm's CA, but not in the ACL.
+    let mut intruder = Bus::new(swarm.clone(), tls_client(&client_config(d, "intruder"), &endpoint).expect("intruder"));
+    let (fake_1, fake_3) = ([0.02, 0.02], [0.5, 0.5]);
+    let mut heard = Vec::new();
+    let end = Instant::now() + Duration::from_secs(60);
+    let mut sequence = 0_u64;
+    let mut running = agents.len();
+    while running > 0 {
+        assert!(Instant::now() < end, "agents still running after 60 s");
+        sequence += 1;
+        const GRID: [f64; 3] = [1.0 / 6.0, 0.5, 5.0 / 6.0];
+        for (k, q) in GRID.iter().flat_map(|&x| GRID.map(|y| [x, y])).enumerate() {
+            let intensity = q[0].hypot(q[1]).powf(-0.3);
+            let r = ReadingMsg { sensor_id: k as u32, position: q, intensity, sequence, timestamp_ns: 0 };
+            sensors.publish(&Message::Reading(r)).expect("publish reading");
+        }
+        for fake in [pose(1, fake_1, 1_000 + sequence), pose(3, fake_3, sequence)] {
+            intruder.publish(&fake).expect("the intruder's put is local; the router drops it");
+        }
+        let bogus = ReadingMsg {
+            sensor_id: 0,
+            position: [0.9, 0.9],
+            intensity: 1e6,
+            sequence: 1_000_000 + sequence,
+            timestamp_ns: 0,
+        };
+        intruder.publish(&Message::Reading(bogus)).expect("publish bogus reading");
+        observer.receive(Duration::from_millis(20), &mut heard).expect("receive");
+        running = agents.iter_mut().map(|a| a.0.try_wait().expect("try_wait").is_none()).filter(|&r| r).count();
+    }
+    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| last_json_line(&mut a.0)).collect();
+
+    // Nothing of the intruder reached a member.
+    assert!(!heard.iter().any(|r| is_pose(r, 1, fake_1) || is_pose(r, 3, fake_3)), "an intruder's pose got through");
+    assert!(
+        !heard.iter().any(|r| matches!(&r.message, Message::Reading(q) if q.intensity == 1e6)),
+        "the intruder's reading got through"
+    );
+    for id in 0..3 {
+        assert!(heard.iter().any(|r| matches!(&r.message, Message::Pose(p) if p.robot_id == id)), "robot {id} heard");
+    }
+    for (id, r) in reports.iter().enumerate() {
+        assert_eq!(r["stop"], "duration", "agent {id}: {r}");
+        let dropped: Vec<u64> =
+            r["dropped"].as_array().expect("dropped").iter().filter_map(|x| x["id"].as_u64()).collect();
+        assert!(!dropped.contains(&3), "agent {id} once held a robot 3 (the intruder's): {r}");
+        assert_eq!(r["rejections"]["pose_foreign_source"], 0, "agent {id} even saw the fakes: {r}");
+        let e = &r["light_estimate"];
+        let (ex, ey) = (e[0].as_f64().expect("estimate"), e[1].as_f64().expect("estimate"));
+        assert!(ex.hypot(ey) < 0.05, "agent {id} estimates the light at ({ex}, {ey}): a bogus reading counted");
+    }
+
+    // The control: the same robot-3 pose from a member gets through the router.
+    let control = [0.4, 0.4];
+    let end = Instant::now() + Duration::from_secs(10);
+    let mut got = Vec::new();
+    while !got.iter().any(|r| is_pose(r, 3, control)) {
+        assert!(Instant::now() < end, "a member's pose did not get through: the ACL blocks too much");
+        sensors.publish(&pose(3, control, 1)).expect("publish control");
+        observer.receive(Duration::from_millis(50), &mut got).expect("receive");
+    }
+    drop(router);
+}
