@@ -275,3 +275,64 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
     }
     drop(router);
 }
+
+/// The example configs in `deploy/zenoh` are valid zenoh configs.
+#[test]
+fn the_shipped_zenoh_configs_parse() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/zenoh");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).expect("deploy/zenoh") {
+        let path = entry.expect("entry").path();
+        let config = ZenohConfig { config_file: Some(path.clone()), ..ZenohConfig::default() };
+        config.to_zenoh().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        n += 1;
+    }
+    assert!(n >= 3, "router, client and peer configs shipped");
+}
+
+/// `deploy/make-certs.sh` makes certificates and configs that members can use: a robot's
+/// pose reaches the observer through a router started from the generated config.
+#[test]
+fn the_deploy_script_makes_certificates_and_configs_that_work() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let swarm_text = format!("dep{}", std::process::id());
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/make-certs.sh");
+    let made = Command::new("bash")
+        .arg(&script)
+        .arg(d)
+        .args([&swarm_text, "localhost", "robot-0", "observer"])
+        .output()
+        .expect("run make-certs.sh");
+    assert!(made.status.success(), "make-certs.sh: {}", String::from_utf8_lossy(&made.stderr));
+    let port = bus_schema::backend::free_loopback_port().expect("port");
+    let _router = Proc(
+        Command::new(bin("sim-harness"))
+            .args(["router", "--listen", &format!("tls/127.0.0.1:{port}"), "--zenoh-config"])
+            .arg(d.join("router.json5"))
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(d.join("router.log")).expect("log"))
+            .spawn()
+            .expect("spawn the router"),
+    );
+    let end = Instant::now() + Duration::from_secs(30);
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(Instant::now() < end, "the router never listened");
+    }
+    let endpoint = format!("tls/localhost:{port}");
+    let swarm = SwarmName::new(&swarm_text).expect("swarm");
+    let mut robot = Bus::new(swarm.clone(), tls_client(&d.join("robot-0.json5"), &endpoint).expect("robot-0"));
+    let mut observer = Bus::new(swarm, tls_client(&d.join("observer.json5"), &endpoint).expect("observer"));
+    observer.subscribe(TopicKind::Pose { robot_id: 0 }).expect("subscribe");
+    let at = [0.3, 0.3];
+    let mut got = Vec::new();
+    let end = Instant::now() + Duration::from_secs(10);
+    let mut k = 0;
+    while !got.iter().any(|r| is_pose(r, 0, at)) {
+        assert!(Instant::now() < end, "robot-0's pose did not reach the observer");
+        k += 1;
+        robot.publish(&pose(0, at, k)).expect("publish");
+        observer.receive(Duration::from_millis(50), &mut got).expect("receive");
+    }
+}

@@ -1,4 +1,5 @@
-//! zenoh backend (feature `zenoh`): TCP between processes and hosts.
+//! zenoh backend (feature `zenoh`): TCP or TLS (mutual authentication, see
+//! `deploy/make-certs.sh`) between processes and hosts.
 //!
 //! One zenoh session per endpoint, used synchronously through [`zenoh::Wait`] (no tokio
 //! runtime of ours). Topic names are used verbatim as key expressions (never wildcards).
