@@ -365,17 +365,11 @@ fn wait_for_router(subnet: &str, log: &Path) {
 
 /// The four robots sit at a CVT of the paper's light within 3 cm (async settles in a band).
 fn assert_cvt_of_four(positions: &[[f64; 2]]) {
-    use agent::density::{CentroidMethod, Gaussian, cell_target};
-    use agent::geometry::{ConvexPolygon, Point, Site, voronoi_cell};
+    use agent::geometry::{ConvexPolygon, Point, Site};
     let sites: Vec<Site> =
         positions.iter().enumerate().map(|(id, &[x, y])| Site { id: id as u32, position: Point::new(x, y) }).collect();
     let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).expect("unit square");
-    let density = Gaussian::new(Point::new(0.0, 0.0), 100.0);
-    for me in &sites {
-        let others: Vec<Site> = sites.iter().filter(|s| s.id != me.id).copied().collect();
-        let cell = voronoi_cell(me, &others, &region);
-        let (target, _) = cell_target(&density, &cell, me.position, CentroidMethod::Exact, None);
-        let residual = (target.point() - me.position).norm();
-        assert!(residual < 0.03, "robot {} is {residual} m from its centroid: {sites:?}", me.id);
-    }
+    let density = agent::density::Gaussian::new(Point::new(0.0, 0.0), 100.0);
+    let residual = agent::density::max_centroid_residual(&sites, &region, &density);
+    assert!(residual < 0.03, "a robot is {residual} m from its centroid: {sites:?}");
 }

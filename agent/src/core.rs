@@ -37,7 +37,7 @@ pub struct AgentConfig {
     /// How a moving light is followed ([`Tracking::Lloyd`], the paper's law, by default).
     pub tracking: Tracking,
     /// Communication range, metres: `Some(R)` ignores neighbours farther than `R` and
-    /// uses the range-limited cell ([`range_limited_cell`]); `None` (default) is unlimited.
+    /// uses the range-limited cell ([`crate::geometry::range_limited_cell`]); `None` (default) is unlimited.
     pub range_m: Option<f64>,
     /// Robots of a radius: `Some` retargets in the buffered cell ([`CellBuffer`]), the
     /// cell shrunk by the radius plus the distance each neighbour may have moved since its

@@ -505,20 +505,14 @@ fn six_agents_reconverge_to_a_cvt_of_five_after_one_is_killed() {
 /// each within 2 cm of the mass centroid of its own Voronoi cell among them (light at
 /// (0, 0), coverage sigma 100, unit square).
 fn assert_cvt(positions: &[[f64; 2]]) {
-    use agent::density::{CentroidMethod, Gaussian, cell_target};
-    use agent::geometry::{ConvexPolygon, Point, Site, voronoi_cell};
+    use agent::geometry::{ConvexPolygon, Point, Site};
 
     let sites: Vec<Site> =
         positions.iter().enumerate().map(|(id, &[x, y])| Site { id: id as u32, position: Point::new(x, y) }).collect();
     let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).expect("unit square");
-    let density = Gaussian::new(Point::new(0.0, 0.0), 100.0);
-    for me in &sites {
-        let others: Vec<Site> = sites.iter().filter(|s| s.id != me.id).copied().collect();
-        let cell = voronoi_cell(me, &others, &region);
-        let (target, _) = cell_target(&density, &cell, me.position, CentroidMethod::Exact, None);
-        let residual = (target.point() - me.position).norm();
-        assert!(residual < 0.02, "robot {} is {residual} m from its centroid: {sites:?}", me.id);
-    }
+    let density = agent::density::Gaussian::new(Point::new(0.0, 0.0), 100.0);
+    let residual = agent::density::max_centroid_residual(&sites, &region, &density);
+    assert!(residual < 0.02, "a robot is {residual} m from its centroid: {sites:?}");
 }
 
 #[test]

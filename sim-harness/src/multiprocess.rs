@@ -506,6 +506,28 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
     Ok(out)
 }
 
+/// The newest sync round that every robot has sent a pose for, as poses come in (the
+/// observer advances the simulated light with it).
+#[derive(Debug, Default)]
+pub struct CompleteRounds {
+    counts: BTreeMap<u64, usize>,
+    /// That round (0 before any is complete).
+    pub latest: u64,
+}
+
+impl CompleteRounds {
+    /// Counts newly observed poses of a swarm of `robots`.
+    pub fn add(&mut self, poses: &[ObservedPose], robots: usize) {
+        for p in poses {
+            let c = self.counts.entry(p.stamp).or_insert(0);
+            *c += 1;
+            if *c >= robots && p.stamp > self.latest {
+                self.latest = p.stamp;
+            }
+        }
+    }
+}
+
 /// The simulated light at scenario time `t`, as the sensor-nodes hear it.
 pub fn light_truth(scenario: &Scenario, t: f64) -> Message {
     let (p, v) = scenario.light_path.state_at(t);
@@ -1006,8 +1028,7 @@ pub fn run(
     let mut obs = Observations::default();
     let mut seen = std::collections::HashSet::new();
     let mut heard = Vec::new();
-    let mut round_counts: BTreeMap<u64, usize> = BTreeMap::new();
-    let mut complete_round = 0_u64;
+    let mut rounds = CompleteRounds::default();
     let mut light_t = 0.0;
     let mut last_light_s = 0.0;
     let stop_reason;
@@ -1022,7 +1043,7 @@ pub fn run(
             break;
         }
         let new_light_t = match opts.mode {
-            Mode::Sync => complete_round as f64 * period,
+            Mode::Sync => rounds.latest as f64 * period,
             Mode::Async => now,
         };
         if new_light_t != light_t || now - last_light_s >= SLICE.as_secs_f64() {
@@ -1035,13 +1056,7 @@ pub fn run(
         bus.receive(SLICE, &mut heard)?;
         let before = obs.poses.len();
         obs.record(&heard, started.now_s(), &mut seen);
-        for p in &obs.poses[before..] {
-            let c = round_counts.entry(p.stamp).or_insert(0);
-            *c += 1;
-            if *c >= n && p.stamp > complete_round {
-                complete_round = p.stamp;
-            }
-        }
+        rounds.add(&obs.poses[before..], n);
         let mut running = 0;
         for a in &mut agents {
             if a.poll()?.is_none() {

@@ -10,7 +10,7 @@
 //! the light advances with the rounds every robot completed; async: with the wall
 //! clock). It starts nothing and publishes no pose.
 
-use std::collections::{BTreeMap, BTreeSet, HashSet};
+use std::collections::{BTreeSet, HashSet};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -21,7 +21,7 @@ use bus_schema::message::Message;
 use bus_schema::topic::{SwarmName, TopicKind};
 use bus_schema::transport::Bus;
 
-use crate::multiprocess::{Observations, SLICE, light_truth, reconstruct};
+use crate::multiprocess::{CompleteRounds, Observations, SLICE, light_truth, reconstruct};
 use crate::report::Summary;
 use crate::scenario::Scenario;
 use crate::simulate::{Mode, Simulation};
@@ -87,8 +87,8 @@ pub fn observe(
     let mut seen = HashSet::new();
     let mut heard = Vec::new();
     let (mut robots, mut sensors, mut left) = (BTreeSet::new(), BTreeSet::new(), BTreeSet::new());
-    let mut round_counts: BTreeMap<u64, usize> = BTreeMap::new();
-    let (mut complete_round, mut light_t, mut last_light_s) = (0_u64, 0.0, 0.0);
+    let mut rounds = CompleteRounds::default();
+    let (mut light_t, mut last_light_s) = (0.0, 0.0);
     let stop_reason = loop {
         if stop.load(Ordering::SeqCst) {
             break "signal".to_owned();
@@ -99,7 +99,7 @@ pub fn observe(
         }
         if opts.publish_light {
             let t = match opts.mode {
-                Mode::Sync => complete_round as f64 * scenario.file.retarget_period_s,
+                Mode::Sync => rounds.latest as f64 * scenario.file.retarget_period_s,
                 Mode::Async => now,
             };
             if t != light_t || now - last_light_s >= SLICE.as_secs_f64() {
@@ -125,13 +125,7 @@ pub fn observe(
         }
         let before = obs.poses.len();
         obs.record(&heard, started.now_s(), &mut seen);
-        for p in &obs.poses[before..] {
-            let c = round_counts.entry(p.stamp).or_insert(0);
-            *c += 1;
-            if *c >= n && p.stamp > complete_round {
-                complete_round = p.stamp;
-            }
-        }
+        rounds.add(&obs.poses[before..], n);
         if !robots.is_empty() && robots.is_subset(&left) {
             break "every robot left".to_owned();
         }

@@ -19,15 +19,7 @@ fn final_residual(scenario: &Scenario, sim: &Simulation, running: &[u32]) -> f64
     let sites: Vec<agent::geometry::Site> =
         running.iter().map(|&id| agent::geometry::Site { id, position: sim.final_positions[id as usize] }).collect();
     let density = agent::density::Gaussian::new(sim.light_true_final, scenario.file.coverage_sigma);
-    sites
-        .iter()
-        .map(|me| {
-            let others: Vec<_> = sites.iter().filter(|o| o.id != me.id).copied().collect();
-            let cell = agent::geometry::voronoi_cell(me, &others, &scenario.region);
-            let c = agent::density::Density::cell_moments(&density, &cell).centroid().unwrap();
-            (c - me.position).norm()
-        })
-        .fold(0.0, f64::max)
+    agent::density::max_centroid_residual(&sites, &scenario.region, &density)
 }
 
 #[test]

@@ -151,6 +151,35 @@ pub fn cell_target<D: Density + ?Sized>(
     }
 }
 
+/// The largest distance from a generator to the mass centroid (exact) of its Voronoi cell
+/// among `sites` under `density`: zero at a centroidal Voronoi tessellation. For checking
+/// where a swarm ended.
+///
+/// ```
+/// use agent::density::{Uniform, max_centroid_residual};
+/// use agent::geometry::{ConvexPolygon, Point, Site};
+/// let unit = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+/// let at = |id, x, y| Site { id, position: Point::new(x, y) };
+/// // Two robots at the centroids of the halves of the square: a CVT.
+/// let r = max_centroid_residual(&[at(0, 0.25, 0.5), at(1, 0.75, 0.5)], &unit, &Uniform);
+/// assert!(r < 1e-12);
+/// ```
+pub fn max_centroid_residual<D: Density + ?Sized>(
+    sites: &[crate::geometry::Site],
+    region: &ConvexPolygon,
+    density: &D,
+) -> f64 {
+    sites
+        .iter()
+        .map(|me| {
+            let others: Vec<crate::geometry::Site> = sites.iter().filter(|s| s.id != me.id).copied().collect();
+            let cell = crate::geometry::voronoi_cell(me, &others, region);
+            let (target, _) = cell_target(density, &cell, me.position, CentroidMethod::Exact, None);
+            (target.point() - me.position).norm()
+        })
+        .fold(0.0, f64::max)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
