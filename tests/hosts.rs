@@ -15,23 +15,16 @@
 // Deadlines read the clock (waits are on conditions, never sleeps).
 #![allow(clippy::disallowed_methods)]
 
-use std::io::Read;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bus_schema::message::Message;
 use bus_schema::topic::{SwarmName, TopicKind};
 use bus_schema::transport::Bus;
 use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport};
-
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("current_exe");
-    let dir = exe.parent().and_then(Path::parent).expect("target dir").to_path_buf();
-    let p = dir.join(name);
-    assert!(p.is_file(), "{name} not found in {}: run `cargo build --workspace`", dir.display());
-    p
-}
 
 fn ip(args: &[&str]) {
     let out = Command::new("ip").args(args).output().expect("run ip");
@@ -104,7 +97,7 @@ impl Hosts {
     }
 
     /// `program args` inside host `host`'s namespace, output to `log`.
-    fn spawn(&self, host: &str, program: &Path, args: &[String], log: &Path) -> Proc {
+    fn spawn(&self, host: &str, program: &Path, args: &[String], log: &Path) -> common::Proc {
         let log_file = std::fs::File::create(log).expect("log file");
         let child = Command::new("ip")
             .args(["netns", "exec", &self.ns(host)])
@@ -116,7 +109,7 @@ impl Hosts {
             .stderr(log_file)
             .spawn()
             .expect("spawn in namespace");
-        Proc(child)
+        common::Proc(child)
     }
 
     fn set_link(&self, host: &str, up: bool) {
@@ -131,34 +124,6 @@ impl Drop for Hosts {
         for h in ["a", "b", "c", "r"] {
             let _ = Command::new("ip").args(["netns", "del", &self.ns(h)]).status();
         }
-    }
-}
-
-/// A child that is killed if the test fails before it exits.
-struct Proc(Child);
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-impl Proc {
-    /// Waits for the exit (with a deadline) and returns stdout's last line as JSON.
-    fn report(&mut self, deadline: Instant) -> serde_json::Value {
-        loop {
-            if self.0.try_wait().expect("try_wait").is_some() {
-                break;
-            }
-            assert!(Instant::now() < deadline, "a process is still running past its deadline");
-            // Condition wait on the child's exit: the poll interval is not synchronisation.
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        let mut text = String::new();
-        self.0.stdout.take().expect("stdout").read_to_string(&mut text).expect("stdout");
-        let line = text.lines().rev().find(|l| l.starts_with('{')).unwrap_or("null").to_owned();
-        serde_json::from_str(&line).unwrap_or(serde_json::Value::Null)
     }
 }
 
@@ -268,8 +233,9 @@ fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
     .iter()
     .map(|s| s.to_string())
     .collect();
-    let mut observer = hosts.spawn("r", &bin("sim-harness"), &observer_args, &logs.path().join("observer.log"));
-    wait_for_router(&hosts.subnet, &logs.path().join("observer.log"));
+    let mut observer = hosts.spawn("r", &common::bin("sim-harness"), &observer_args, &logs.path().join("observer.log"));
+    let router_addr = format!("{}.1:7447", hosts.subnet).parse().expect("address");
+    common::wait_for_listener(router_addr, &logs.path().join("observer.log"));
     let mut watch = Watch::new(&router, &swarm);
     // Sensors 0-4 on host a, 5-8 on host b, on the paper's 3 x 3 grid.
     let mut sensors = Vec::new();
@@ -290,7 +256,12 @@ fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
             &(duration_s + 10.0).to_string(),
         ]);
         let host = if k < 5 { "a" } else { "b" };
-        sensors.push(hosts.spawn(host, &bin("sensor-node"), &args, &logs.path().join(format!("sensor-{k}.log"))));
+        sensors.push(hosts.spawn(
+            host,
+            &common::bin("sensor-node"),
+            &args,
+            &logs.path().join(format!("sensor-{k}.log")),
+        ));
     }
     let starts = ["0.25,0.25", "0.75,0.25", "0.25,0.75", "0.75,0.75"];
     let mut agents = Vec::new();
@@ -305,7 +276,7 @@ fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
         args.extend(["--max-robots", "4", "--max-sensors", "9", "--start-readings", "9"].map(String::from));
         args.extend(by_mode.iter().map(|s| s.to_string()));
         let host = ["a", "a", "b", "c"][id];
-        agents.push(hosts.spawn(host, &bin("agent"), &args, &logs.path().join(format!("agent-{id}.log"))));
+        agents.push(hosts.spawn(host, &common::bin("agent"), &args, &logs.path().join(format!("agent-{id}.log"))));
     }
     let all_past = |w: &Watch, n: u64| (0..4).all(|id| w.seq(id) >= n);
     watch.until("all four robots updating", Duration::from_secs(60), |w| all_past(w, 15));
@@ -351,16 +322,6 @@ fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
         assert!(out.join(file).is_file(), "the observer wrote {file}");
     }
     drop(hosts);
-}
-
-/// Waits until the router accepts TCP connections (clients give up at once otherwise).
-fn wait_for_router(subnet: &str, log: &Path) {
-    let addr: std::net::SocketAddr = format!("{subnet}.1:7447").parse().expect("address");
-    let end = Instant::now() + Duration::from_secs(30);
-    while std::net::TcpStream::connect_timeout(&addr, Duration::from_millis(200)).is_err() {
-        let log = std::fs::read_to_string(log).unwrap_or_default();
-        assert!(Instant::now() < end, "the router at {addr} never listened:\n{log}");
-    }
 }
 
 /// The four robots sit at a CVT of the paper's light within 3 cm (async settles in a band).

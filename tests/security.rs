@@ -15,9 +15,10 @@
 // Deadlines read the clock (waits are on conditions, never sleeps).
 #![allow(clippy::disallowed_methods)]
 
-use std::io::Read;
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
@@ -28,14 +29,6 @@ use rcgen::{
     BasicConstraints, CertificateParams, CertifiedIssuer, DnType, ExtendedKeyUsagePurpose, IsCa, KeyPair,
     KeyUsagePurpose,
 };
-
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("current_exe");
-    let dir = exe.parent().and_then(Path::parent).expect("target dir").to_path_buf();
-    let p = dir.join(name);
-    assert!(p.is_file(), "{name} not found in {}: run `cargo build --workspace`", dir.display());
-    p
-}
 
 fn authority(name: &str) -> CertifiedIssuer<'static, KeyPair> {
     let mut params = CertificateParams::new(Vec::<String>::new()).expect("CA params");
@@ -104,23 +97,6 @@ fn tls_client(config: &Path, endpoint: &str) -> Result<ZenohTransport, bus_schem
     })
 }
 
-/// A child killed if the test ends before it exits.
-struct Proc(Child);
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn last_json_line(child: &mut Child) -> serde_json::Value {
-    let mut text = String::new();
-    child.stdout.take().expect("stdout").read_to_string(&mut text).expect("stdout");
-    let line = text.lines().rev().find(|l| l.starts_with('{')).unwrap_or("null").to_owned();
-    serde_json::from_str(&line).unwrap_or(serde_json::Value::Null)
-}
-
 fn pose(robot_id: u32, position: [f64; 2], round: u64) -> Message {
     Message::Pose(PoseMsg { robot_id, stamp: Stamp::Sequence(round), position, velocity: [0.0, 0.0], timestamp_ns: 0 })
 }
@@ -148,8 +124,8 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
     let router_cfg = router_config(d, &swarm_text, &members);
     let port = bus_schema::backend::free_loopback_port().expect("port");
     let endpoint = format!("tls/localhost:{port}");
-    let mut router = Proc(
-        Command::new(bin("sim-harness"))
+    let router = common::Proc(
+        Command::new(common::bin("sim-harness"))
             .args(["router", "--listen", &format!("tls/127.0.0.1:{port}"), "--zenoh-config"])
             .arg(&router_cfg)
             .stdin(Stdio::null())
@@ -159,12 +135,7 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
             .spawn()
             .expect("spawn the router"),
     );
-    // Clients give up at once when nothing listens: wait for the port.
-    let end = Instant::now() + Duration::from_secs(30);
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(router.0.try_wait().expect("try_wait").is_none(), "the router exited");
-        assert!(Instant::now() < end, "the router never listened");
-    }
+    common::wait_for_listener(([127, 0, 0, 1], port).into(), &d.join("router.log"));
 
     // Strangers: a rogue CA's certificate, and plain TCP, cannot connect at all.
     let rogue_cfg = client_config(d, "rogue");
@@ -191,12 +162,12 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
     }
     observer.subscribe(TopicKind::Reading { sensor_id: 0 }).expect("subscribe");
     let starts = ["0.25,0.25", "0.75,0.25", "0.25,0.75"];
-    let mut agents: Vec<Proc> = starts
+    let mut agents: Vec<common::Proc> = starts
         .iter()
         .enumerate()
         .map(|(id, start)| {
             let cfg = client_config(d, &format!("robot-{id}"));
-            let child = Command::new(bin("agent"))
+            let child = Command::new(common::bin("agent"))
                 .args(["--transport", "zenoh", "--zenoh-mode", "client", "--connect", &endpoint, "--zenoh-config"])
                 .arg(&cfg)
                 .args(["--swarm", &swarm_text, "--id", &id.to_string(), "--start", start, "--mode", "async"])
@@ -208,7 +179,7 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
                 .stderr(std::fs::File::create(d.join(format!("agent-{id}.log"))).expect("log"))
                 .spawn()
                 .expect("spawn agent");
-            Proc(child)
+            common::Proc(child)
         })
         .collect();
 
@@ -242,7 +213,7 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
         observer.receive(Duration::from_millis(20), &mut heard).expect("receive");
         running = agents.iter_mut().map(|a| a.0.try_wait().expect("try_wait").is_none()).filter(|&r| r).count();
     }
-    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| last_json_line(&mut a.0)).collect();
+    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(Instant::now())).collect();
 
     // Nothing of the intruder reached a member.
     assert!(!heard.iter().any(|r| is_pose(r, 1, fake_1) || is_pose(r, 3, fake_3)), "an intruder's pose got through");
@@ -306,8 +277,8 @@ fn the_deploy_script_makes_certificates_and_configs_that_work() {
         .expect("run make-certs.sh");
     assert!(made.status.success(), "make-certs.sh: {}", String::from_utf8_lossy(&made.stderr));
     let port = bus_schema::backend::free_loopback_port().expect("port");
-    let _router = Proc(
-        Command::new(bin("sim-harness"))
+    let _router = common::Proc(
+        Command::new(common::bin("sim-harness"))
             .args(["router", "--listen", &format!("tls/127.0.0.1:{port}"), "--zenoh-config"])
             .arg(d.join("router.json5"))
             .stdin(Stdio::null())
@@ -316,10 +287,7 @@ fn the_deploy_script_makes_certificates_and_configs_that_work() {
             .spawn()
             .expect("spawn the router"),
     );
-    let end = Instant::now() + Duration::from_secs(30);
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(Instant::now() < end, "the router never listened");
-    }
+    common::wait_for_listener(([127, 0, 0, 1], port).into(), &d.join("router.log"));
     let endpoint = format!("tls/localhost:{port}");
     let swarm = SwarmName::new(&swarm_text).expect("swarm");
     let mut robot = Bus::new(swarm.clone(), tls_client(&d.join("robot-0.json5"), &endpoint).expect("robot-0"));

@@ -74,6 +74,15 @@ fn publish_readings<T: Transport>(bus: &mut Bus<T>, sequence: u64) {
 /// Plays the sensors until every child has exited (or the watchdog fires, failing the
 /// test); returns the exit statuses and everything the bus delivered meanwhile.
 fn play_sensors_until_exit<T: Transport>(bus: &mut Bus<T>, children: &mut [Guard]) -> (Vec<ExitStatus>, Vec<Received>) {
+    play_sensors_until_exit_with(bus, children, |_, _| {})
+}
+
+/// [`play_sensors_until_exit`], calling `also(bus, sequence)` after each round of readings.
+fn play_sensors_until_exit_with<T: Transport>(
+    bus: &mut Bus<T>,
+    children: &mut [Guard],
+    mut also: impl FnMut(&mut Bus<T>, u64),
+) -> (Vec<ExitStatus>, Vec<Received>) {
     let end = Instant::now() + WATCHDOG;
     let mut statuses: Vec<Option<ExitStatus>> = vec![None; children.len()];
     let mut heard = Vec::new();
@@ -82,6 +91,7 @@ fn play_sensors_until_exit<T: Transport>(bus: &mut Bus<T>, children: &mut [Guard
         assert!(Instant::now() < end, "agents still running after {WATCHDOG:?}: {statuses:?}");
         sequence += 1;
         publish_readings(bus, sequence);
+        also(bus, sequence);
         // The receive timeout paces the sensors (one reading each per 20 ms).
         bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
         for (c, s) in children.iter_mut().zip(statuses.iter_mut()) {
@@ -698,27 +708,14 @@ fn an_impostor_claiming_a_robots_id_from_another_source_is_refused_and_counted()
         .collect();
     // Every agent has taken robot 1's poses from robot 1 by round 3.
     play_sensors_until(&mut bus, "robot 1 at round 3", |h| pose_round_seen(h, 1, 3));
-    let end = Instant::now() + WATCHDOG;
-    let mut statuses: Vec<Option<ExitStatus>> = vec![None; children.len()];
-    let mut sequence = 2_000_000_u64;
-    while statuses.iter().any(Option::is_none) {
-        assert!(Instant::now() < end, "agents still running after {WATCHDOG:?}: {statuses:?}");
-        sequence += 1;
-        publish_readings(&mut bus, sequence);
+    let (statuses, _) = play_sensors_until_exit_with(&mut bus, &mut children, |bus, sequence| {
         for (robot_id, position, velocity) in [(1, [0.02, 0.02], [0.0, 0.0]), (3, [0.1, 0.1], [400.0, 0.0])] {
-            let stamp = Stamp::Round(sequence);
+            let stamp = Stamp::Round(2_000_000 + sequence);
             let fake = PoseMsg { robot_id, stamp, position, velocity, timestamp_ns: clock::unix_ns() };
             bus.publish(&Message::Pose(fake)).expect("publish the impostor's pose");
         }
-        let mut heard = Vec::new();
-        bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
-        for (c, s) in children.iter_mut().zip(statuses.iter_mut()) {
-            if s.is_none() {
-                *s = c.0.try_wait().expect("try_wait");
-            }
-        }
-    }
-    assert!(statuses.iter().all(|s| s.is_some_and(|s| s.success())), "{statuses:?}");
+    });
+    assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
     let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
     let count = |key: &str| reports.iter().map(|r| r["rejections"][key].as_u64().expect(key)).sum::<u64>();
     // Robot 1 refuses nothing of its own id (its own poses are not heard); the other three do.

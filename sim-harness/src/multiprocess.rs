@@ -47,7 +47,7 @@ use anyhow::{Context, bail};
 use bus_schema::backend::{BackendConfig, open_transport};
 use bus_schema::message::{LightTruthMsg, Message};
 use bus_schema::topic::{SwarmName, TopicKind};
-use bus_schema::transport::{Bus, Received, Transport};
+use bus_schema::transport::{Bus, Received, Transport, TransportError};
 use serde::Serialize;
 
 use crate::report::{Summary, write_atomically};
@@ -528,6 +528,52 @@ impl CompleteRounds {
     }
 }
 
+/// Plays the simulated light for the sensor-nodes: once at the start, then whenever its
+/// scenario time moves (sync: with the newest round every robot completed; async: with
+/// the wall clock), and at least every 20 ms for late subscribers.
+#[derive(Debug)]
+pub struct LightPlayer {
+    mode: Mode,
+    t: f64,
+    last_sent_s: f64,
+    /// Light frames published.
+    pub frames_sent: u64,
+}
+
+impl LightPlayer {
+    /// Publishes the light at scenario time 0.
+    ///
+    /// # Errors
+    /// The bus's publish error.
+    pub fn start<T: Transport>(bus: &mut Bus<T>, scenario: &Scenario, mode: Mode) -> Result<Self, TransportError> {
+        bus.publish(&light_truth(scenario, 0.0))?;
+        Ok(Self { mode, t: 0.0, last_sent_s: 0.0, frames_sent: 1 })
+    }
+
+    /// Republishes the light if it is due at observer time `now_s`.
+    ///
+    /// # Errors
+    /// The bus's publish error.
+    pub fn tick<T: Transport>(
+        &mut self,
+        bus: &mut Bus<T>,
+        scenario: &Scenario,
+        rounds: &CompleteRounds,
+        now_s: f64,
+    ) -> Result<(), TransportError> {
+        let t = match self.mode {
+            Mode::Sync => rounds.latest as f64 * scenario.file.retarget_period_s,
+            Mode::Async => now_s,
+        };
+        if t != self.t || now_s - self.last_sent_s >= SLICE.as_secs_f64() {
+            (self.t, self.last_sent_s) = (t, now_s);
+            bus.publish(&light_truth(scenario, t))?;
+            self.frames_sent += 1;
+        }
+        Ok(())
+    }
+}
+
 /// The simulated light at scenario time `t`, as the sensor-nodes hear it.
 pub fn light_truth(scenario: &Scenario, t: f64) -> Message {
     let (p, v) = scenario.light_path.state_at(t);
@@ -956,10 +1002,7 @@ pub fn run(
     let sync_rounds = (duration / period).round().max(1.0) as u64;
     // Generous: start-up plus the run (real time) plus slack for a loaded host.
     let watchdog_s = 60.0 + 4.0 * duration;
-    let light_frame = |t: f64| light_truth(scenario, t);
-    let mut light_frames_sent = 0_u64;
-    bus.publish(&light_frame(0.0))?;
-    light_frames_sent += 1;
+    let mut light = LightPlayer::start(&mut bus, scenario, opts.mode)?;
 
     // Sensors first (they need the light), then the agents (they wait for readings).
     let mut sensors: Vec<ChildGuard> = Vec::with_capacity(m);
@@ -1029,8 +1072,6 @@ pub fn run(
     let mut seen = std::collections::HashSet::new();
     let mut heard = Vec::new();
     let mut rounds = CompleteRounds::default();
-    let mut light_t = 0.0;
-    let mut last_light_s = 0.0;
     let stop_reason;
     loop {
         if stop.load(Ordering::SeqCst) {
@@ -1042,16 +1083,7 @@ pub fn run(
             stop_reason = format!("watchdog ({watchdog_s} s)");
             break;
         }
-        let new_light_t = match opts.mode {
-            Mode::Sync => rounds.latest as f64 * period,
-            Mode::Async => now,
-        };
-        if new_light_t != light_t || now - last_light_s >= SLICE.as_secs_f64() {
-            light_t = new_light_t;
-            last_light_s = now;
-            bus.publish(&light_frame(light_t))?;
-            light_frames_sent += 1;
-        }
+        light.tick(&mut bus, scenario, &rounds, now)?;
         heard.clear();
         bus.receive(SLICE, &mut heard)?;
         let before = obs.poses.len();
@@ -1178,7 +1210,7 @@ pub fn run(
         readings_by_sensor: readings_by_sensor(m, &obs.readings),
         agent_frames_sent,
         agent_bytes_sent,
-        light_frames_sent,
+        light_frames_sent: light.frames_sent,
         round_latency_ms_p50: quantile(&latencies, 0.5),
         round_latency_ms_p99: quantile(&latencies, 0.99),
         round_latency_ms_max: quantile(&latencies, 1.0),

@@ -21,7 +21,7 @@ use bus_schema::message::Message;
 use bus_schema::topic::{SwarmName, TopicKind};
 use bus_schema::transport::Bus;
 
-use crate::multiprocess::{CompleteRounds, Observations, SLICE, light_truth, reconstruct};
+use crate::multiprocess::{CompleteRounds, LightPlayer, Observations, SLICE, reconstruct};
 use crate::report::Summary;
 use crate::scenario::Scenario;
 use crate::simulate::{Mode, Simulation};
@@ -78,17 +78,18 @@ pub fn observe(
     for id in 0..m as u32 {
         bus.subscribe(TopicKind::Reading { sensor_id: id })?;
     }
-    if opts.publish_light {
+    let mut light = if opts.publish_light {
         bus.advertise(TopicKind::Light)?;
-        bus.publish(&light_truth(scenario, 0.0))?;
-    }
+        Some(LightPlayer::start(&mut bus, scenario, opts.mode)?)
+    } else {
+        None
+    };
     let started = clock::Monotonic::start();
     let mut obs = Observations::default();
     let mut seen = HashSet::new();
     let mut heard = Vec::new();
     let (mut robots, mut sensors, mut left) = (BTreeSet::new(), BTreeSet::new(), BTreeSet::new());
     let mut rounds = CompleteRounds::default();
-    let (mut light_t, mut last_light_s) = (0.0, 0.0);
     let stop_reason = loop {
         if stop.load(Ordering::SeqCst) {
             break "signal".to_owned();
@@ -97,15 +98,8 @@ pub fn observe(
         if now >= opts.duration_s {
             break "duration".to_owned();
         }
-        if opts.publish_light {
-            let t = match opts.mode {
-                Mode::Sync => rounds.latest as f64 * scenario.file.retarget_period_s,
-                Mode::Async => now,
-            };
-            if t != light_t || now - last_light_s >= SLICE.as_secs_f64() {
-                (light_t, last_light_s) = (t, now);
-                bus.publish(&light_truth(scenario, t))?;
-            }
+        if let Some(light) = light.as_mut() {
+            light.tick(&mut bus, scenario, &rounds, now)?;
         }
         heard.clear();
         bus.receive(SLICE, &mut heard)?;

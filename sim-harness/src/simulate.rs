@@ -539,6 +539,7 @@ fn true_swarm_metrics(
         .collect();
     let tree = RTree::bulk_load(points);
     let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
+    let margin = scenario.cell_buffer().map_or(0.0, |b| b.robot_radius_m);
     for r in running.iter().map(|&i| &robots[i]) {
         let p = r.body().position;
         let me = Site { id: r.id(), position: p };
@@ -552,7 +553,6 @@ fn true_swarm_metrics(
         // against the cells the robots use (range-limited, buffered with fresh poses), so
         // such swarms converge to theirs.
         cost_h += moments.cost_about(p);
-        let margin = scenario.cell_buffer().map_or(0.0, |b| b.robot_radius_m);
         let target = if scenario.file.communication_range_m.is_some() || margin > 0.0 {
             let range = scenario.file.communication_range_m.unwrap_or(f64::INFINITY);
             let heard = nearest.iter().take_while(|o| (o.position - p).norm() <= range).map(|&o| (o, margin));
