@@ -261,6 +261,40 @@ fn the_shipped_zenoh_configs_parse() {
     assert!(n >= 3, "router, client and peer configs shipped");
 }
 
+/// Runs `deploy/make-certs.sh DIR SWARM localhost MEMBERS...`.
+fn make_certs(dir: &Path, swarm: &str, members: &[&str]) {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/make-certs.sh");
+    let made = Command::new("bash")
+        .arg(&script)
+        .arg(dir)
+        .args([swarm, "localhost"])
+        .args(members)
+        .output()
+        .expect("run make-certs.sh");
+    assert!(made.status.success(), "make-certs.sh: {}", String::from_utf8_lossy(&made.stderr));
+}
+
+/// `bus-probe bench --link tls` (the README's TLS latency figures) runs on the deployment's
+/// own configs: TLS, mutual authentication and the ACL. Every pose arrives.
+#[test]
+fn the_bus_bench_runs_over_tls_with_the_deployed_configs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let swarm = format!("tlsbench{}", std::process::id());
+    make_certs(d, &swarm, &["bench"]);
+    let out = Command::new(common::bin("bus-probe"))
+        .args(["--transport", "zenoh", "--swarm", &swarm, "--zenoh-config"])
+        .arg(d.join("router.json5"))
+        .args(["bench", "--link", "tls", "--count", "200", "--rate-hz", "400", "--publisher-zenoh-config"])
+        .arg(d.join("bench.json5"))
+        .output()
+        .expect("run bus-probe bench");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "bench failed: {text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("link=tls"), "not over TLS: {text}");
+    assert!(text.contains("received=200/200 lost=0"), "poses lost over TLS: {text}");
+}
+
 /// `deploy/make-certs.sh` makes certificates and configs that members can use: a robot's
 /// pose reaches the observer through a router started from the generated config.
 #[test]
@@ -268,14 +302,7 @@ fn the_deploy_script_makes_certificates_and_configs_that_work() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
     let swarm_text = format!("dep{}", std::process::id());
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/make-certs.sh");
-    let made = Command::new("bash")
-        .arg(&script)
-        .arg(d)
-        .args([&swarm_text, "localhost", "robot-0", "observer"])
-        .output()
-        .expect("run make-certs.sh");
-    assert!(made.status.success(), "make-certs.sh: {}", String::from_utf8_lossy(&made.stderr));
+    make_certs(d, &swarm_text, &["robot-0", "observer"]);
     let port = bus_schema::backend::free_loopback_port().expect("port");
     let _router = common::Proc(
         Command::new(common::bin("sim-harness"))

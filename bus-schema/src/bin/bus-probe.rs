@@ -8,6 +8,8 @@
 //! bus-probe --transport ipc bench --publishers 32 --rate-hz 50 --count 250
 //! bus-probe --transport ipc bench --count 5000 --rate-hz 1000 --wait busy
 //! bus-probe --transport zenoh bench --count 5000 --rate-hz 1000 --wait busy --peer
+//! bus-probe --transport zenoh --swarm bench --zenoh-config certs/router.json5 \
+//!     bench --link tls --publisher-zenoh-config certs/bench.json5
 //! bus-probe --transport ipc layout --robots 50 --neighbours 6
 //! ```
 
@@ -43,6 +45,24 @@ enum Layout {
     PerRobot,
     /// Every robot publishes to and subscribes from one shared topic.
     Shared,
+}
+
+/// The zenoh link a bench runs on.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum, Debug, Default)]
+enum Link {
+    #[default]
+    Tcp,
+    /// TLS; needs the certificates named in the zenoh configs.
+    Tls,
+}
+
+impl Link {
+    fn scheme(self) -> &'static str {
+        match self {
+            Link::Tcp => "tcp",
+            Link::Tls => "tls",
+        }
+    }
 }
 
 /// How the bench's subscriber waits for frames.
@@ -114,6 +134,15 @@ enum Cmd {
         /// instead of as clients of a router hosted by the subscriber's process.
         #[arg(long)]
         peer: bool,
+        /// zenoh link between publishers and subscriber: tcp or tls (loopback either way).
+        #[arg(long, value_enum, default_value = "tcp")]
+        link: Link,
+        /// zenoh config of the publisher processes; `--zenoh-config` is the subscriber's.
+        /// For `--link tls` these are a member's and the router's config written by
+        /// `deploy/make-certs.sh`. When given, the bench runs under `--swarm` as named (the
+        /// access-control list names the swarm's keys), not a fresh per-run swarm.
+        #[arg(long)]
+        publisher_zenoh_config: Option<std::path::PathBuf>,
     },
     /// (internal) One swarm member for `layout`: runs until stdin closes.
     Member {
@@ -169,8 +198,9 @@ fn main() -> Result<()> {
         }
         Cmd::Echo { robots, count, timeout_s } => echo(&cli.transport, &robots, count, timeout_s),
         Cmd::Router => router(&cli.transport),
-        Cmd::Bench { publishers, count, rate_hz, wait, peer } => {
-            bench(&cli.transport, BenchOpts { publishers, count, rate_hz, wait, peer })
+        Cmd::Bench { publishers, count, rate_hz, wait, peer, link, publisher_zenoh_config } => {
+            let topology = Topology { peer, link, publisher_zenoh_config };
+            bench(&cli.transport, BenchOpts { publishers, count, rate_hz, wait, topology })
         }
         Cmd::Member { robot_id, robots, neighbours, layout } => {
             member(&cli.transport, robot_id, robots, neighbours, layout)
@@ -330,6 +360,9 @@ fn child_args(args: &TransportArgs) -> Vec<String> {
         v.extend(["--connect".into(), c.clone()]);
     }
     v.extend(["--zenoh-mode".into(), format!("{:?}", args.zenoh_mode).to_lowercase()]);
+    if let Some(c) = &args.zenoh_config {
+        v.extend(["--zenoh-config".into(), c.display().to_string()]);
+    }
     v
 }
 
@@ -341,18 +374,36 @@ fn percentile(sorted: &[u64], q: f64) -> u64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
+/// How a bench or layout run connects its processes.
+#[derive(Default)]
+struct Topology {
+    /// zenoh peer-to-peer instead of clients of the parent's router.
+    peer: bool,
+    link: Link,
+    /// The children's zenoh config (the parent's is `--zenoh-config`).
+    publisher_zenoh_config: Option<std::path::PathBuf>,
+}
+
 /// For a bench or layout run: the parent's args (zenoh router on a fresh port, or with
 /// `peer` a zenoh peer listening on it; or a fresh iceoryx2 prefix) and the args its
 /// children use (zenoh clients of that router, or peers connecting to it).
-fn run_topology(args: &TransportArgs, peer: bool) -> Result<(TransportArgs, TransportArgs)> {
+fn run_topology(args: &TransportArgs, topology: &Topology) -> Result<(TransportArgs, TransportArgs)> {
+    let Topology { peer, link, publisher_zenoh_config } = topology;
     let mut parent = args.clone();
     let mut child = args.clone();
-    parent.swarm = format!("bench{}", std::process::id());
-    child.swarm = parent.swarm.clone();
+    if publisher_zenoh_config.is_none() {
+        parent.swarm = format!("bench{}", std::process::id());
+        child.swarm = parent.swarm.clone();
+    }
+    child.zenoh_config = publisher_zenoh_config.clone();
+    if args.transport != TransportKind::Zenoh && (*link != Link::Tcp || publisher_zenoh_config.is_some()) {
+        bail!("--link and --publisher-zenoh-config are zenoh options");
+    }
+    let peer = *peer;
     match args.transport {
         TransportKind::Zenoh => {
             let port = bus_schema::backend::free_loopback_port()?;
-            let ep = format!("tcp/127.0.0.1:{port}");
+            let ep = format!("{}/127.0.0.1:{port}", link.scheme());
             let (parent_mode, child_mode) = if peer {
                 (bus_schema::backend::ZenohModeArg::Peer, bus_schema::backend::ZenohModeArg::Peer)
             } else {
@@ -381,12 +432,12 @@ struct BenchOpts {
     count: u64,
     rate_hz: f64,
     wait: Wait,
-    peer: bool,
+    topology: Topology,
 }
 
 fn bench(args: &TransportArgs, opts: BenchOpts) -> Result<()> {
-    let BenchOpts { publishers, count, rate_hz, wait, peer } = opts;
-    let (parent, child) = run_topology(args, peer)?;
+    let BenchOpts { publishers, count, rate_hz, wait, topology } = opts;
+    let (parent, child) = run_topology(args, &topology)?;
     let mut bus = open_bus(&parent, "bench-sub")?;
     for id in 0..publishers {
         bus.subscribe(bus_schema::TopicKind::Pose { robot_id: id })?;
@@ -477,10 +528,10 @@ fn bench(args: &TransportArgs, opts: BenchOpts) -> Result<()> {
         "transport={:?}{} wait={wait:?} publishers={publishers} count={count} rate_hz={rate_hz} \
          received={received}/{expected} lost={lost} seq_gaps={gaps} latency_us p50={:.1} p90={:.1} p99={:.1} max={:.1} throughput_msg_s={:.0}",
         args.transport,
-        match (args.transport, peer) {
-            (TransportKind::Zenoh, true) => " zenoh=peer-to-peer",
-            (TransportKind::Zenoh, false) => " zenoh=client-via-router",
-            _ => "",
+        match (args.transport, topology.peer) {
+            (TransportKind::Zenoh, true) => format!(" zenoh=peer-to-peer link={}", topology.link.scheme()),
+            (TransportKind::Zenoh, false) => format!(" zenoh=client-via-router link={}", topology.link.scheme()),
+            _ => String::new(),
         },
         percentile(&latencies_ns, 0.50) as f64 / 1e3,
         percentile(&latencies_ns, 0.90) as f64 / 1e3,
@@ -579,7 +630,7 @@ fn measure_layout(args: &TransportArgs, robots: u32, k: u32, layout: Layout) -> 
     if args.transport != TransportKind::Ipc {
         bail!("layout measures iceoryx2 shared memory; use --transport ipc");
     }
-    let (_, mut child) = run_topology(args, false)?;
+    let (_, mut child) = run_topology(args, &Topology::default())?;
     child.swarm_size = robots as usize;
     let prefix = child.ipc_prefix.clone().unwrap_or_default();
     let exe = std::env::current_exe()?;
