@@ -380,3 +380,98 @@ fn a_killed_sensor_node_stops_reporting_and_the_swarm_still_finds_the_light() {
     assert!(e.iter().all(|v| v.as_f64().expect("coordinate").abs() < 1e-6), "{summary}");
     assert!(summary["converged_at_s"].is_number(), "{summary}");
 }
+
+/// The largest distance of `robots` (indices into `positions`) from the mass centroid of
+/// their Voronoi cell among themselves, under the scenario's true light.
+fn cvt_residual(scenario: &Scenario, positions: &[[f64; 2]], robots: &[u32]) -> f64 {
+    use agent::geometry::{ConvexPolygon, Point, Site};
+    let sites: Vec<Site> = robots
+        .iter()
+        .map(|&id| Site { id, position: Point::new(positions[id as usize][0], positions[id as usize][1]) })
+        .collect();
+    let [x0, y0, x1, y1] = scenario.file.region;
+    let region = ConvexPolygon::rectangle(x0, y0, x1, y1).expect("region");
+    let density = agent::density::Gaussian::new(scenario.light.position, scenario.file.coverage_sigma);
+    agent::density::max_centroid_residual(&sites, &region, &density)
+}
+
+/// The events `multiprocess.json` says were played, as (robot, kind).
+fn played_events(facts: &serde_json::Value) -> Vec<(u64, String)> {
+    let events = facts["events"].as_array().expect("events");
+    events.iter().map(|e| (e["robot"].as_u64().expect("robot"), e["kind"].as_str().expect("kind").to_owned())).collect()
+}
+
+/// The exit `multiprocess.json` records for child `name`.
+fn exit_of(facts: &serde_json::Value, name: &str) -> String {
+    let exits = facts["exits"].as_array().expect("exits");
+    let exit = exits.iter().find(|e| e[0] == name).unwrap_or_else(|| panic!("no exit of {name}: {facts}"));
+    exit[1].as_str().expect("exit text").to_owned()
+}
+
+/// Trace rows of `robot`: (time, x, y).
+fn trace_of(dir: &Path, robot: u32) -> Vec<(f64, f64, f64)> {
+    let text = std::fs::read_to_string(dir.join("trace.csv")).expect("trace.csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no {name} column"));
+    let (t, r, x, y) = (col("t_s"), col("robot"), col("x"), col("y"));
+    lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| f[r] == robot.to_string())
+        .map(|f| (f[t].parse().expect("t"), f[x].parse().expect("x"), f[y].parse().expect("y")))
+        .collect()
+}
+
+#[test]
+fn a_robot_that_dies_is_killed_and_the_four_left_reconverge_over_iceoryx2() {
+    let scenario = Scenario::load("robot-dies").expect("robot-dies");
+    let (summary, out) = finish(start("robot-dies", &["--transport", "ipc", "--mode", "sync"]));
+    assert_eq!(summary["partial"], false, "{summary}");
+    let facts = run_facts(out.path());
+    assert_eq!(played_events(&facts), [(4, "dies".to_owned())], "{facts}");
+    let exit = exit_of(&facts, "agent-4");
+    assert!(exit.contains("signal: 9"), "robot 4 was not killed: {exit}");
+    // Robot 4's last round is before its death at 4 s (round 80); the others go on.
+    let last_4 = trace_of(out.path(), 4).iter().map(|r| r.0).fold(0.0, f64::max);
+    assert!(last_4 < 4.2, "robot 4 heard at {last_4} s");
+    let last_0 = trace_of(out.path(), 0).iter().map(|r| r.0).fold(0.0, f64::max);
+    assert!(last_0 > 14.0, "robot 0 last heard at {last_0} s");
+    // Convergence counts from the death, and the four left sit at a CVT of four, where
+    // the in-process run puts them.
+    let converged = summary["converged_at_s"].as_f64().unwrap_or_else(|| panic!("not converged: {summary}"));
+    assert!(converged >= 4.0, "converged at {converged} s, before the death");
+    let got = positions(&summary);
+    let residual = cvt_residual(&scenario, &got, &[0, 1, 2, 3]);
+    assert!(residual < 0.02, "the four are {residual} m from a CVT of four: {got:?}");
+    let sim = simulate(&scenario, Mode::Sync).expect("in-process run");
+    for (i, (g, want)) in got.iter().zip(&sim.final_positions).take(4).enumerate() {
+        let d = distance(*g, [want.x, want.y]);
+        assert!(d < 0.02, "robot {i}: {g:?}, in-process ({}, {})", want.x, want.y);
+    }
+}
+
+#[test]
+fn a_robot_that_joins_is_started_at_its_time_and_the_five_converge_over_iceoryx2_in_async() {
+    let scenario = Scenario::load("robot-joins").expect("robot-joins");
+    // 20 s instead of 15: the far joiner's async approach gets 16 s to settle.
+    let (summary, out) =
+        finish(start("robot-joins", &["--transport", "ipc", "--mode", "async", "--set", "duration-s=20.0"]));
+    assert_eq!(summary["partial"], false, "{summary}");
+    let facts = run_facts(out.path());
+    assert_eq!(played_events(&facts), [(4, "joins".to_owned())], "{facts}");
+    let played_at = facts["events"][0]["played_at_s"].as_f64().expect("played_at_s");
+    assert!((4.0..4.5).contains(&played_at), "started at {played_at} s, joins at 4 s");
+    assert!(exit_of(&facts, "agent-4").contains("exit status: 0"), "{facts}");
+    // Robot 4 is heard only after its join, first at its start position.
+    let rows = trace_of(out.path(), 4);
+    let &(t0, x0, y0) = rows.first().unwrap_or_else(|| panic!("robot 4 never heard: {facts}"));
+    assert!(t0 >= 4.0, "robot 4 heard at {t0} s");
+    assert!(distance([x0, y0], [0.9, 0.9]) < 0.05, "robot 4 started at ({x0}, {y0})");
+    let got = positions(&summary);
+    assert_eq!(got.len(), 5);
+    let residual = cvt_residual(&scenario, &got, &[0, 1, 2, 3, 4]);
+    assert!(residual < 0.03, "the five are {residual} m from a CVT of five: {got:?}");
+    if let Some(converged) = summary["converged_at_s"].as_f64() {
+        assert!(converged >= t0, "converged at {converged} s, before robot 4 was heard at {t0} s");
+    }
+}

@@ -13,6 +13,14 @@
 //! - **async**: snapshots every `retarget-period-s` of observer wall time: each robot's
 //!   latest pose received by then.
 //!
+//! A snapshot holds a pose of every robot the [`Roster`] expects then: the scenario's
+//! `[[events]]` are played on real processes. A robot that dies is killed with SIGKILL
+//! (no clean stop, no report) once the scenario time reaches its death (sync: once the
+//! last round it is part of is complete), and is out of the snapshots from then; a joiner's
+//! process is started at its join time and counts from its first pose heard. Convergence
+//! counts from the last of these changes ([`Roster::settled_from_s`]). `multiprocess.json`
+//! lists the events as played.
+//!
 //! For each snapshot the harness runs one [`AgentCore`] per robot (the agents' own core
 //! functions): its body is set to the observed pose, it is fed the sensor readings the
 //! harness heard on the bus before the snapshot, and it retargets against the snapshot's
@@ -177,10 +185,89 @@ impl Observations {
     }
 }
 
+/// Which robots a multi-process run expects at a scenario time: those the scenario's
+/// lifetimes have running then, a joiner only from its first pose heard (its process
+/// starts when the harness spawns it at its join time, and takes a moment to come up).
+///
+/// A pose's scenario time is `stamp * retarget-period-s` in sync (its round) and the
+/// observer time it arrived in async.
+#[derive(Debug, Clone)]
+pub struct Roster {
+    mode: Mode,
+    period_s: f64,
+    lifetimes: Vec<crate::scenario::Lifetime>,
+    /// Scenario time of each robot's first pose heard (sync: rounds >= 1 only, a joiner's
+    /// round-0 pose is its start-up).
+    first_heard_s: Vec<Option<f64>>,
+}
+
+impl Roster {
+    /// The roster of `scenario`'s robots, none heard yet.
+    pub fn new(scenario: &Scenario, mode: Mode) -> Self {
+        Self {
+            mode,
+            period_s: scenario.file.retarget_period_s,
+            lifetimes: scenario.lifetimes.clone(),
+            first_heard_s: vec![None; scenario.lifetimes.len()],
+        }
+    }
+
+    /// The scenario time of `pose`.
+    pub fn time_of(&self, pose: &ObservedPose) -> f64 {
+        match self.mode {
+            Mode::Sync => pose.stamp as f64 * self.period_s,
+            Mode::Async => pose.received_s,
+        }
+    }
+
+    /// Takes in poses heard.
+    pub fn hear(&mut self, poses: &[ObservedPose]) {
+        for p in poses {
+            if self.mode == Mode::Sync && p.stamp == 0 {
+                continue;
+            }
+            let t = self.time_of(p);
+            if let Some(first) = self.first_heard_s.get_mut(p.robot as usize) {
+                *first = Some(first.map_or(t, |f: f64| f.min(t)));
+            }
+        }
+    }
+
+    /// Whether `robot` is expected to have a pose at scenario time `t_s`.
+    pub fn expects(&self, robot: u32, t_s: f64) -> bool {
+        let i = robot as usize;
+        self.lifetimes.get(i).is_some_and(|life| {
+            life.alive_at(t_s) && (life.joins_at_s <= 0.0 || self.first_heard_s[i].is_some_and(|f| f <= t_s + 1e-9))
+        })
+    }
+
+    /// The robots expected at `t_s`, in id order.
+    pub fn expected(&self, t_s: f64) -> impl Iterator<Item = u32> + '_ {
+        (0..self.lifetimes.len() as u32).filter(move |&r| self.expects(r, t_s))
+    }
+
+    /// How many robots are expected at `t_s`.
+    pub fn count(&self, t_s: f64) -> usize {
+        self.expected(t_s).count()
+    }
+
+    /// When the swarm's last change happened: the scenario's last event, or a joiner's
+    /// first pose if that came later (infinite if a joiner was never heard).
+    pub fn settled_from_s(&self, scenario: &Scenario) -> f64 {
+        self.lifetimes
+            .iter()
+            .zip(&self.first_heard_s)
+            .filter(|(life, _)| life.joins_at_s > 0.0)
+            .map(|(_, first)| first.unwrap_or(f64::INFINITY))
+            .fold(scenario.settled_from_s(), f64::max)
+    }
+}
+
 /// Per-round timings seen by the observer (sync): for round `k >= 1`, from the first
 /// `Round(k)` pose to the last robot's `Round(k + 1)` pose, seconds, over rounds every
-/// robot completed. Round 0 is left out: its span is the start-up of every process.
-pub fn sync_round_latencies(robots: usize, poses: &[ObservedPose]) -> Vec<f64> {
+/// robot completed (`robots(k)` of them in round `k`). Round 0 is left out: its span is
+/// the start-up of every process.
+pub fn sync_round_latencies(robots: impl Fn(u64) -> usize, poses: &[ObservedPose]) -> Vec<f64> {
     let mut first: BTreeMap<u64, f64> = BTreeMap::new();
     let mut last: BTreeMap<u64, (usize, f64)> = BTreeMap::new();
     for p in poses {
@@ -195,7 +282,7 @@ pub fn sync_round_latencies(robots: usize, poses: &[ObservedPose]) -> Vec<f64> {
         .filter(|(k, _)| **k >= 1)
         .filter_map(|(k, &t0)| {
             let &(n, t1) = last.get(&(k + 1))?;
-            (n >= robots).then_some(t1 - t0)
+            (n >= robots(k + 1)).then_some(t1 - t0)
         })
         .collect()
 }
@@ -262,11 +349,11 @@ pub fn reported_rounds(report: &serde_json::Value) -> Vec<ReportedRound> {
 
 /// Sync round latency as the agents measured it: for round `k >= 1`, from the first
 /// robot publishing its round-`k` pose to the last robot's barrier opening for round
-/// `k + 1`, seconds, over rounds that all `robots` reported. This is the cost of the
+/// `k + 1`, seconds, over rounds that all robots reported (`robots(k)` in round `k`). This is the cost of the
 /// barrier itself: it leaves out the computing of round `k + 1` and, with `real-time`
 /// pacing, the deliberate wait between rounds. One host's clock (`CLOCK_REALTIME`) stamps
 /// both ends.
-pub fn barrier_latencies(robots: usize, rounds: &[ReportedRound]) -> Vec<f64> {
+pub fn barrier_latencies(robots: impl Fn(u64) -> usize, rounds: &[ReportedRound]) -> Vec<f64> {
     let mut first_published: BTreeMap<u64, (usize, u64)> = BTreeMap::new();
     let mut last_ready: BTreeMap<u64, (usize, u64)> = BTreeMap::new();
     for r in rounds {
@@ -279,10 +366,10 @@ pub fn barrier_latencies(robots: usize, rounds: &[ReportedRound]) -> Vec<f64> {
     }
     first_published
         .iter()
-        .filter(|(k, (n, _))| **k >= 1 && *n >= robots)
+        .filter(|(k, (n, _))| **k >= 1 && *n >= robots(**k))
         .filter_map(|(k, &(_, t0))| {
             let &(n, t1) = last_ready.get(&(k + 1))?;
-            (n >= robots).then(|| t1.saturating_sub(t0) as f64 * 1e-9)
+            (n >= robots(k + 1)).then(|| t1.saturating_sub(t0) as f64 * 1e-9)
         })
         .collect()
 }
@@ -306,9 +393,20 @@ struct Snapshot {
     poses: Vec<ObservedPose>,
 }
 
-fn snapshots(scenario: &Scenario, mode: Mode, obs: &Observations) -> Vec<Snapshot> {
+/// The snapshots of a run: each holds a pose of every robot the [`Roster`] expects then
+/// (instants missing one are left out), in robot id order.
+fn snapshots(scenario: &Scenario, mode: Mode, roster: &Roster, obs: &Observations) -> Vec<Snapshot> {
     let n = scenario.robots.len();
     let period = scenario.file.retarget_period_s;
+    let snapshot_of = |t_s: f64, readings_until_s: Option<f64>, pose_of: &dyn Fn(u32) -> Option<ObservedPose>| {
+        let poses: Vec<ObservedPose> = roster.expected(t_s).map(pose_of).collect::<Option<_>>()?;
+        if poses.is_empty() {
+            return None;
+        }
+        let readings_until_s =
+            readings_until_s.unwrap_or_else(|| poses.iter().map(|p| p.received_s).fold(f64::INFINITY, f64::min));
+        Some(Snapshot { t_s, readings_until_s, poses })
+    };
     match mode {
         Mode::Sync => {
             let mut by_round: BTreeMap<u64, Vec<Option<ObservedPose>>> = BTreeMap::new();
@@ -317,14 +415,7 @@ fn snapshots(scenario: &Scenario, mode: Mode, obs: &Observations) -> Vec<Snapsho
                     by_round.entry(p.stamp).or_insert_with(|| vec![None; n])[p.robot as usize] = Some(*p);
                 }
             }
-            by_round
-                .into_iter()
-                .filter_map(|(k, v)| {
-                    let poses: Vec<ObservedPose> = v.into_iter().collect::<Option<_>>()?;
-                    let readings_until_s = poses.iter().map(|p| p.received_s).fold(f64::INFINITY, f64::min);
-                    Some(Snapshot { t_s: k as f64 * period, readings_until_s, poses })
-                })
-                .collect()
+            by_round.into_iter().filter_map(|(k, v)| snapshot_of(k as f64 * period, None, &|r| v[r as usize])).collect()
         }
         Mode::Async => {
             let end = obs.poses.iter().map(|p| p.received_s).fold(0.0, f64::max);
@@ -343,8 +434,8 @@ fn snapshots(scenario: &Scenario, mode: Mode, obs: &Observations) -> Vec<Snapsho
                     }
                     next += 1;
                 }
-                if let Some(poses) = latest.iter().copied().collect::<Option<Vec<_>>>() {
-                    out.push(Snapshot { t_s: t, readings_until_s: t, poses });
+                if let Some(snap) = snapshot_of(t, Some(t), &|r| latest[r as usize]) {
+                    out.push(snap);
                 }
                 if t > end {
                     break;
@@ -387,7 +478,9 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
             (heard.len() >= scenario.sensors.len()).then_some(r.received_s)
         })
     };
-    let snaps = snapshots(scenario, mode, obs);
+    let mut roster = Roster::new(scenario, mode);
+    roster.hear(&obs.poses);
+    let snaps = snapshots(scenario, mode, &roster, obs);
     let mut out = Simulation {
         steps: Vec::with_capacity(obs.poses.len()),
         rounds: Vec::with_capacity(snaps.len()),
@@ -408,6 +501,8 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
     let mut tracking_sum = 0.0;
     let mut proximity = crate::simulate::Proximity::new(scenario.file.robot_radius_m);
     let last_index = snaps.len().saturating_sub(1);
+    let settled_from_s = roster.settled_from_s(scenario);
+    let mut last_snapshot: Vec<Site> = Vec::new();
     for (index, snap) in snaps.iter().enumerate() {
         let until_s = all_heard_s.map_or(snap.readings_until_s, |a| snap.readings_until_s.max(a));
         while next_reading < readings.len() && readings[next_reading].received_s <= until_s {
@@ -423,59 +518,73 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
             }
             next_reading += 1;
         }
-        let points: Vec<Point> = snap.poses.iter().map(|p| Point::new(p.position[0], p.position[1])).collect();
+        // The robots running at this snapshot (a dead one's last pose and a joiner not yet
+        // started are out, as in the in-process run).
+        let sites: Vec<Site> = snap
+            .poses
+            .iter()
+            .map(|p| Site { id: p.robot, position: Point::new(p.position[0], p.position[1]) })
+            .collect();
         let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
-        for (i, core) in cores.iter_mut().enumerate() {
-            let p = snap.poses[i];
+        for (p, me) in snap.poses.iter().zip(&sites) {
+            let core = &mut cores[p.robot as usize];
             core.set_body(agent::control::BodyState {
-                position: points[i],
+                position: me.position,
                 velocity: Vector::new(p.velocity[0], p.velocity[1]),
             });
-            let mut others: Vec<Site> =
-                (0..n).filter(|&j| j != i).map(|j| Site { id: j as u32, position: points[j] }).collect::<Vec<_>>();
-            others.sort_by(|a, b| (a.position - points[i]).norm().total_cmp(&(b.position - points[i]).norm()));
+            let mut others: Vec<Site> = sites.iter().filter(|s| s.id != me.id).copied().collect();
+            others.sort_by(|a, b| (a.position - me.position).norm().total_cmp(&(b.position - me.position).norm()));
             let r = core.retarget_with(others);
             cost_h += r.cost;
-            max_residual = max_residual.max((r.target.point() - points[i]).norm());
+            max_residual = max_residual.max((r.target.point() - me.position).norm());
             if !matches!(r.target, CellTarget::Centroid(_)) {
                 fallbacks += 1;
             }
             if mode == Mode::Sync {
-                targets.insert((i as u32, p.stamp), r.target.point());
+                targets.insert((p.robot, p.stamp), r.target.point());
             }
         }
-        proximity.observe(&points.iter().enumerate().map(|(i, p)| (i as u32, *p)).collect::<Vec<_>>());
+        proximity.observe(&sites.iter().map(|s| (s.id, s.position)).collect::<Vec<_>>());
         let light = light_at(snap.t_s);
-        let mean = points.iter().map(|p| p.coords).sum::<Vector>() / n as f64;
+        let mean = sites.iter().map(|s| s.position.coords).sum::<Vector>() / sites.len() as f64;
         tracking_sum += (mean - light.coords).norm();
-        let estimate = cores.first().and_then(|c| c.light_estimate()).map(|e| e.position);
+        let estimate = snap.poses.first().and_then(|p| cores[p.robot as usize].light_estimate()).map(|e| e.position);
         // Sync: the last snapshot is the final state, after the last move (the in-process
         // run has no round record there either).
         if mode == Mode::Async || index < last_index {
-            if out.converged_at_s.is_none() && max_residual < scenario.file.convergence_tolerance {
+            if out.converged_at_s.is_none()
+                && snap.t_s >= settled_from_s
+                && max_residual < scenario.file.convergence_tolerance
+            {
                 out.converged_at_s = Some(snap.t_s);
             }
             let mean = Point::from(mean);
             out.rounds.push(RoundRecord::at(snap.t_s, cost_h, max_residual, light, estimate, fallbacks, Some(mean)));
         }
         if index == last_index {
-            out.final_positions = points;
+            last_snapshot = sites;
             out.light_true_final = light;
         }
     }
     out.mean_tracking_error = tracking_sum / snaps.len().max(1) as f64;
     out.min_pair_distance = proximity.min_pair_distance;
     out.contacts = proximity.contacts;
-    if out.final_positions.is_empty() {
-        // No complete snapshot: each robot's last pose heard (or its start).
-        out.final_positions = scenario.robots.clone();
-        for p in &obs.poses {
-            if (p.robot as usize) < n {
-                out.final_positions[p.robot as usize] = Point::new(p.position[0], p.position[1]);
-            }
+    // Every robot's last pose heard (or its start: a joiner never heard), then the last
+    // snapshot's poses: a dead robot stays where it was last heard.
+    out.final_positions = scenario.robots.clone();
+    for p in &obs.poses {
+        if (p.robot as usize) < n {
+            out.final_positions[p.robot as usize] = Point::new(p.position[0], p.position[1]);
         }
     }
-    out.light_estimate_final = cores.first().and_then(|c| c.light_estimate()).map(|e| e.position);
+    for s in &last_snapshot {
+        out.final_positions[s.id as usize] = s.position;
+    }
+    out.light_estimate_final = last_snapshot
+        .first()
+        .map_or(cores.first(), |s| cores.get(s.id as usize))
+        .and_then(|c| c.light_estimate())
+        .map(|e| e.position);
     let period = scenario.file.retarget_period_s;
     let mut steps: Vec<StepRecord> = obs
         .poses
@@ -506,24 +615,53 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
     Ok(out)
 }
 
-/// The newest sync round that every robot has sent a pose for, as poses come in (the
-/// observer advances the simulated light with it).
-#[derive(Debug, Default)]
+/// The newest sync round that every robot the [`Roster`] expects has sent a pose for, as
+/// poses come in (the observer advances the simulated light, and plays the scenario's
+/// events, with it).
+#[derive(Debug)]
 pub struct CompleteRounds {
-    counts: BTreeMap<u64, usize>,
+    roster: Roster,
+    /// Robots heard per round not yet complete.
+    heard: BTreeMap<u64, std::collections::BTreeSet<u32>>,
     /// That round (0 before any is complete).
     pub latest: u64,
 }
 
 impl CompleteRounds {
-    /// Counts newly observed poses of a swarm of `robots`.
-    pub fn add(&mut self, poses: &[ObservedPose], robots: usize) {
-        for p in poses {
-            let c = self.counts.entry(p.stamp).or_insert(0);
-            *c += 1;
-            if *c >= robots && p.stamp > self.latest {
-                self.latest = p.stamp;
-            }
+    /// None complete yet, for `scenario`'s sync run.
+    pub fn new(scenario: &Scenario) -> Self {
+        Self { roster: Roster::new(scenario, Mode::Sync), heard: BTreeMap::new(), latest: 0 }
+    }
+
+    /// The roster, with every pose added so far heard.
+    pub fn roster(&self) -> &Roster {
+        &self.roster
+    }
+
+    /// Takes in newly observed poses.
+    pub fn add(&mut self, poses: &[ObservedPose]) {
+        self.roster.hear(poses);
+        for p in poses.iter().filter(|p| p.stamp > self.latest) {
+            self.heard.entry(p.stamp).or_default().insert(p.robot);
+        }
+        self.advance();
+    }
+
+    /// Re-checks the open rounds (the roster may expect fewer robots once one has died).
+    pub fn advance(&mut self) {
+        let period = self.roster.period_s;
+        let complete = self
+            .heard
+            .iter()
+            .rev()
+            .find(|(k, robots)| {
+                let mut expected = self.roster.expected(**k as f64 * period).peekable();
+                expected.peek().is_some() && expected.all(|r| robots.contains(&r))
+            })
+            .map(|(k, _)| *k);
+        if let Some(k) = complete {
+            self.latest = k;
+            self.heard = self.heard.split_off(&(k + 1));
         }
     }
 }
@@ -679,6 +817,14 @@ impl ChildGuard {
         Ok(self.status)
     }
 
+    /// SIGKILL (a robot that dies: no clean stop, no report) and reap, if it still runs.
+    pub fn kill(&mut self) {
+        if self.status.is_none() {
+            let _ = self.child.kill();
+            self.status = self.child.wait().ok();
+        }
+    }
+
     /// Sends SIGTERM (a clean stop) if it is still running.
     pub fn terminate(&mut self) {
         if self.status.is_none() {
@@ -753,11 +899,28 @@ struct SyncToml {
     start_quorum: usize,
 }
 
+/// A scenario event as a multi-process run played it.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlayedEvent {
+    /// The robot.
+    pub robot: u32,
+    /// `dies` (its process was killed with SIGKILL) or `joins` (its process was started).
+    pub kind: &'static str,
+    /// The event's scenario time, seconds.
+    pub at_s: f64,
+    /// The scenario time it was played at (sync: the newest complete round's), seconds.
+    pub played_at_s: f64,
+    /// Observer time it was played at, seconds since the agents started.
+    pub wall_s: f64,
+}
+
 /// Extra facts of a multi-process run, written to `multiprocess.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunFacts {
     /// Swarm name used.
     pub swarm: String,
+    /// The scenario's `[[events]]` as played: robots killed and started.
+    pub events: Vec<PlayedEvent>,
     /// Bus.
     pub backend: Backend,
     /// Sync pacing of the agents (async: real time).
@@ -913,12 +1076,6 @@ pub fn run(
     out: &Path,
     stop: &AtomicBool,
 ) -> anyhow::Result<(Summary, RunFacts, Simulation)> {
-    if !scenario.file.events.is_empty() {
-        anyhow::bail!(
-            "scenario `events` (robots that die or join) run in-process only (--transport mem); \
-             real processes are killed and started by the agent and harness tests"
-        );
-    }
     let (agent_bin, sensor_bin) = locate_binaries(opts.bin_dir.as_deref())?;
     let mut stale_files_removed = 0;
     if opts.backend == Backend::Ipc {
@@ -1018,8 +1175,10 @@ pub fn run(
         sensors.push(ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))?);
     }
     let [x0, y0, x1, y1] = scenario.file.region;
-    let mut agents: Vec<ChildGuard> = Vec::with_capacity(n);
-    for (i, p) in scenario.robots.iter().enumerate() {
+    // Robot `i`'s process, started at scenario time `t_s` after sync round `round`: it
+    // waits to know every robot running then (itself included) and runs to the end.
+    let spawn_agent = |i: usize, t_s: f64, round: u64| -> anyhow::Result<ChildGuard> {
+        let p = scenario.robots[i];
         let (mode, pacing, max_rounds, duration_s) = match opts.mode {
             Mode::Sync => (
                 agent::config::Mode::Sync,
@@ -1027,10 +1186,12 @@ pub fn run(
                     SyncPacing::AsFastAsPossible => agent::config::Pacing::AsFastAsPossible,
                     SyncPacing::RealTime => agent::config::Pacing::RealTime,
                 },
-                Some(sync_rounds),
+                Some(sync_rounds.saturating_sub(round).max(1)),
                 None,
             ),
-            Mode::Async => (agent::config::Mode::Async, agent::config::Pacing::RealTime, None, Some(duration)),
+            Mode::Async => {
+                (agent::config::Mode::Async, agent::config::Pacing::RealTime, None, Some((duration - t_s).max(period)))
+            }
         };
         let cfg = AgentToml {
             id: i as u32,
@@ -1056,22 +1217,46 @@ pub fn run(
             communication_range_m: scenario.file.communication_range_m,
             cell_buffer: scenario.cell_buffer(),
             gains: scenario.file.gains,
-            sync: SyncToml { peer_timeout_s: 2.0, start_quorum: n },
+            sync: SyncToml {
+                peer_timeout_s: 2.0,
+                start_quorum: scenario.lifetimes.iter().filter(|l| l.alive_at(t_s)).count().max(1),
+            },
         };
         let path = children_dir.join(format!("agent-{i}.toml"));
         write_atomically(&path, toml::to_string(&cfg).context("agent config TOML")?.as_bytes())?;
         let mut cmd = Command::new(&agent_bin);
         cmd.arg("--config").arg(&path).args(&child_transport);
         let name = format!("agent-{i}");
-        agents.push(ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))?);
+        ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))
+    };
+    // The robots of the start; joiners are started, and the dying killed, as the run's
+    // scenario time reaches their events (sync: the newest complete round's time).
+    let mut agents: Vec<ChildGuard> = Vec::with_capacity(n);
+    let mut agent_ids: Vec<usize> = Vec::with_capacity(n);
+    let initial: Vec<usize> = (0..n).filter(|&i| scenario.lifetimes[i].joins_at_s <= 0.0).collect();
+    for &i in &initial {
+        agents.push(spawn_agent(i, 0.0, 0)?);
+        agent_ids.push(i);
     }
+    if opts.mode == Mode::Sync
+        && opts.pacing == SyncPacing::AsFastAsPossible
+        && scenario.lifetimes.iter().any(|l| l.joins_at_s > 0.0)
+    {
+        tracing::warn!(
+            "sync as fast as possible: a joiner enters when its process is up, many rounds after its \
+             join time; `--pacing real-time` keeps the join near its time"
+        );
+    }
+    let mut killed = vec![false; n];
+    let mut played: Vec<PlayedEvent> = Vec::new();
+    let mut joiners_stopped = false;
     let started = clock::Monotonic::start();
 
     // Observe until every agent has exited, a stop request, or the watchdog.
     let mut obs = Observations::default();
     let mut seen = std::collections::HashSet::new();
     let mut heard = Vec::new();
-    let mut rounds = CompleteRounds::default();
+    let mut rounds = CompleteRounds::new(scenario);
     let stop_reason;
     loop {
         if stop.load(Ordering::SeqCst) {
@@ -1083,17 +1268,54 @@ pub fn run(
             stop_reason = format!("watchdog ({watchdog_s} s)");
             break;
         }
+        // Scenario events. Sync: a robot dies once the last round it is part of is
+        // complete, and joins once the swarm's round reaches its time.
+        let (t_now, t_last) = match opts.mode {
+            Mode::Sync => (rounds.latest as f64 * period, (rounds.latest + 1) as f64 * period),
+            Mode::Async => (now, now),
+        };
+        for (i, life) in scenario.lifetimes.iter().enumerate() {
+            let event = |kind, at_s| PlayedEvent { robot: i as u32, kind, at_s, played_at_s: t_now, wall_s: now };
+            if let Some(d) = life.dies_at_s
+                && !killed[i]
+                && t_last + 1e-9 >= d
+                && let Some(k) = agent_ids.iter().position(|&a| a == i)
+            {
+                agents[k].kill();
+                killed[i] = true;
+                played.push(event("dies", d));
+                tracing::info!(robot = i, at_s = d, "killed (the scenario's death)");
+                rounds.advance();
+            }
+            if life.joins_at_s > 0.0 && !agent_ids.contains(&i) && t_now + 1e-9 >= life.joins_at_s {
+                agents.push(spawn_agent(i, t_now, rounds.latest)?);
+                agent_ids.push(i);
+                played.push(event("joins", life.joins_at_s));
+                tracing::info!(robot = i, at_s = life.joins_at_s, "started (the scenario's join)");
+            }
+        }
         light.tick(&mut bus, scenario, &rounds, now)?;
         heard.clear();
         bus.receive(SLICE, &mut heard)?;
         let before = obs.poses.len();
         obs.record(&heard, started.now_s(), &mut seen);
-        rounds.add(&obs.poses[before..], n);
-        let mut running = 0;
-        for a in &mut agents {
+        rounds.add(&obs.poses[before..]);
+        let (mut running, mut initial_running) = (0, 0);
+        for (a, &i) in agents.iter_mut().zip(&agent_ids) {
             if a.poll()?.is_none() {
                 running += 1;
+                initial_running += usize::from(initial.contains(&i));
             }
+        }
+        // Joiners end with the robots of the start (a joiner that entered late would run
+        // its last rounds alone).
+        if initial_running == 0 && running > 0 && !joiners_stopped {
+            for (a, i) in agents.iter_mut().zip(&agent_ids) {
+                if !initial.contains(i) {
+                    a.terminate();
+                }
+            }
+            joiners_stopped = true;
         }
         if running == 0 {
             stop_reason = "agents finished".to_owned();
@@ -1137,8 +1359,12 @@ pub fn run(
 
     let mut reports = Vec::new();
     let mut exits = Vec::new();
-    for a in &mut agents {
+    for (a, &i) in agents.iter_mut().zip(&agent_ids) {
         let text = a.finish();
+        if killed[i] {
+            exits.push((a.name().to_owned(), format!("{} (killed: the scenario's death)", exit_text(a.status))));
+            continue;
+        }
         exits.push((a.name().to_owned(), exit_text(a.status)));
         if let Some(line) = text.lines().rev().find(|l| l.trim_start().starts_with('{')) {
             match serde_json::from_str::<serde_json::Value>(line) {
@@ -1153,7 +1379,14 @@ pub fn run(
         s.finish();
         exits.push((s.name().to_owned(), exit_text(s.status)));
     }
-    let all_ok = agents.iter().chain(sensors.iter()).all(|c| c.status.is_some_and(|s| s.success()));
+    let all_ok = agents
+        .iter()
+        .zip(&agent_ids)
+        .filter(|(_, i)| !killed[**i])
+        .map(|(a, _)| a)
+        .chain(sensors.iter())
+        .all(|c| c.status.is_some_and(|s| s.success()));
+    let reports_expected = agent_ids.iter().filter(|&&i| !killed[i]).count();
     drop(agents);
     drop(sensors);
     let children_cpu_s = cpu_s(libc::RUSAGE_CHILDREN);
@@ -1176,8 +1409,8 @@ pub fn run(
     let bus_count = |key: &str| reports.iter().map(|r| r["bus"][key].as_u64().unwrap_or(0)).sum::<u64>();
     summary.malformed_frames = bus_count("malformed");
     summary.misrouted_frames = bus_count("misrouted");
-    summary.partial = partial || reports.len() < n;
-    if let Some(e) = reports.iter().find(|r| r["id"] == 0).and_then(|r| r["light_estimate"].as_array())
+    summary.partial = partial || reports.len() < reports_expected;
+    if let Some(e) = reports.iter().min_by_key(|r| r["id"].as_u64()).and_then(|r| r["light_estimate"].as_array())
         && let (Some(x), Some(y)) = (e.first().and_then(serde_json::Value::as_f64), e.get(1).and_then(|v| v.as_f64()))
     {
         summary.light_estimate_final = Some([x, y]);
@@ -1185,9 +1418,12 @@ pub fn run(
     let (latencies, spans): (Vec<f64>, Vec<f64>) = match opts.mode {
         Mode::Sync => {
             let rounds: Vec<ReportedRound> = reports.iter().flat_map(reported_rounds).collect();
+            let mut roster = Roster::new(scenario, Mode::Sync);
+            roster.hear(&obs.poses);
+            let expected = |k: u64| roster.count(k as f64 * period);
             (
-                barrier_latencies(n, &rounds).into_iter().map(|s| s * 1e3).collect(),
-                sync_round_latencies(n, &obs.poses).into_iter().map(|s| s * 1e3).collect(),
+                barrier_latencies(expected, &rounds).into_iter().map(|s| s * 1e3).collect(),
+                sync_round_latencies(expected, &obs.poses).into_iter().map(|s| s * 1e3).collect(),
             )
         }
         Mode::Async => (Vec::new(), Vec::new()),
@@ -1195,12 +1431,15 @@ pub fn run(
     let startup_s = {
         let mut first: BTreeMap<u32, f64> = BTreeMap::new();
         for p in obs.poses.iter().filter(|p| opts.mode == Mode::Async || p.stamp >= 1) {
-            first.entry(p.robot).or_insert(p.received_s);
+            if initial.contains(&(p.robot as usize)) {
+                first.entry(p.robot).or_insert(p.received_s);
+            }
         }
-        (first.len() == n).then(|| first.values().copied().fold(0.0, f64::max))
+        (first.len() == initial.len()).then(|| first.values().copied().fold(0.0, f64::max))
     };
     let facts = RunFacts {
         swarm: swarm_text,
+        events: played,
         backend: opts.backend,
         pacing: opts.pacing,
         router: router_endpoint,
@@ -1304,14 +1543,69 @@ mod tests {
         assert_eq!(r.rounds.len(), 1, "round 1 is the final state, round 2 is incomplete");
         assert_eq!(r.final_positions[3], Point::new(0.74, 0.74));
         // Round 0 (start-up) is not measured; round 1 has no complete round 2.
-        assert!(sync_round_latencies(4, &obs.poses).is_empty());
+        assert!(sync_round_latencies(|_| 4, &obs.poses).is_empty());
         let mut more = obs.poses.clone();
         more.extend((1..4).map(|r| pose(r, 2, 0.2, 0.2, 0.9)));
-        let lat = sync_round_latencies(4, &more);
+        let lat = sync_round_latencies(|_| 4, &more);
         assert_eq!(lat.len(), 1);
         assert!((lat[0] - 0.6).abs() < 1e-12, "{lat:?}");
         assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.5), Some(2.0));
         assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.99), Some(3.0));
+    }
+
+    /// Poses of `robots` in round `k`, all at (0.5, 0.5) but robot 4 at `at4`.
+    fn round_of(k: u64, robots: std::ops::Range<u32>, at4: [f64; 2]) -> Vec<ObservedPose> {
+        robots
+            .map(|r| {
+                if r == 4 {
+                    pose(r, k, at4[0], at4[1], k as f64)
+                } else {
+                    pose(r, k, 0.2 * f64::from(r) + 0.1, 0.5, k as f64)
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_dead_robot_is_not_waited_for_after_its_death_and_stays_where_it_was_last_heard() {
+        let scenario = Scenario::load("robot-dies").unwrap(); // robot 4 dies at 4 s
+        let k_death = (4.0 / scenario.file.retarget_period_s).round() as u64;
+        let at4 = [0.5, 0.9];
+        let mut rounds = CompleteRounds::new(&scenario);
+        rounds.add(&round_of(k_death - 1, 0..4, at4));
+        assert_eq!(rounds.latest, 0, "robot 4 is expected before its death");
+        rounds.add(&round_of(k_death - 1, 4..5, at4));
+        assert_eq!(rounds.latest, k_death - 1);
+        rounds.add(&round_of(k_death, 0..4, at4));
+        assert_eq!(rounds.latest, k_death, "from its death the four complete a round");
+
+        let mut poses: Vec<ObservedPose> = (0..k_death).flat_map(|k| round_of(k, 0..5, at4)).collect();
+        poses.extend((k_death..k_death + 3).flat_map(|k| round_of(k, 0..4, at4)));
+        let r = reconstruct(&scenario, Mode::Sync, &Observations { poses, ..Observations::default() }).unwrap();
+        // Rounds 0..=k_death+1 are records (the last round is the final state).
+        assert_eq!(r.rounds.len() as u64, k_death + 2);
+        assert_eq!(r.final_positions.len(), 5);
+        assert_eq!(r.final_positions[4], Point::new(at4[0], at4[1]));
+    }
+
+    #[test]
+    fn a_joiner_is_waited_for_from_its_first_pose_heard_and_convergence_counts_from_there() {
+        let scenario = Scenario::load("robot-joins").unwrap(); // robot 4 joins at 4 s
+        let period = scenario.file.retarget_period_s;
+        let k_join = (4.0 / period).round() as u64;
+        let at4 = [0.9, 0.9];
+        let mut rounds = CompleteRounds::new(&scenario);
+        rounds.add(&round_of(k_join + 2, 0..4, at4));
+        assert_eq!(rounds.latest, k_join + 2, "a joiner not yet heard is not waited for");
+        // Its start-up pose (round 0) does not count as heard.
+        rounds.add(&[pose(4, 0, at4[0], at4[1], 0.0)]);
+        rounds.add(&round_of(k_join + 3, 0..4, at4));
+        assert_eq!(rounds.latest, k_join + 3);
+        rounds.add(&round_of(k_join + 4, 4..5, at4));
+        rounds.add(&round_of(k_join + 5, 0..4, at4));
+        assert_eq!(rounds.latest, k_join + 3, "once heard, the joiner is waited for");
+        assert_eq!(rounds.roster().settled_from_s(&scenario), (k_join + 4) as f64 * period);
+        assert_eq!(Roster::new(&scenario, Mode::Sync).settled_from_s(&scenario), f64::INFINITY, "never heard");
     }
 
     #[test]
@@ -1331,8 +1625,8 @@ mod tests {
             round(0, 3, 20, 21),
         ];
         // Round 1: first published at 11 ms, last ready for round 2 at 17 ms.
-        assert_eq!(barrier_latencies(2, &rounds), vec![0.006]);
-        assert!(barrier_latencies(3, &rounds).is_empty(), "a third robot never reported");
+        assert_eq!(barrier_latencies(|_| 2, &rounds), vec![0.006]);
+        assert!(barrier_latencies(|_| 3, &rounds).is_empty(), "a third robot never reported");
         let report = serde_json::json!({
             "id": 4,
             "timings": [

@@ -89,7 +89,7 @@ pub fn observe(
     let mut seen = HashSet::new();
     let mut heard = Vec::new();
     let (mut robots, mut sensors, mut left) = (BTreeSet::new(), BTreeSet::new(), BTreeSet::new());
-    let mut rounds = CompleteRounds::default();
+    let mut rounds = CompleteRounds::new(scenario);
     let stop_reason = loop {
         if stop.load(Ordering::SeqCst) {
             break "signal".to_owned();
@@ -119,7 +119,7 @@ pub fn observe(
         }
         let before = obs.poses.len();
         obs.record(&heard, started.now_s(), &mut seen);
-        rounds.add(&obs.poses[before..], n);
+        rounds.add(&obs.poses[before..]);
         if !robots.is_empty() && robots.is_subset(&left) {
             break "every robot left".to_owned();
         }

@@ -104,20 +104,3 @@ fn the_swarm_follows_a_random_walk_and_feed_forward_halves_the_error() {
         a.mean_tracking_error
     );
 }
-
-#[test]
-fn events_are_refused_by_multi_process_runs() {
-    let scenario = Scenario::load("robot-dies").unwrap();
-    let opts = sim_harness::multiprocess::Options {
-        backend: sim_harness::multiprocess::Backend::Ipc,
-        mode: Mode::Sync,
-        pacing: sim_harness::multiprocess::SyncPacing::AsFastAsPossible,
-        bin_dir: None,
-        sensor_rate_hz: 50.0,
-    };
-    let dir = tempfile::tempdir().unwrap();
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    let err = sim_harness::multiprocess::run(&scenario, &opts, dir.path(), &stop).unwrap_err();
-    assert!(err.to_string().contains("events"), "{err}");
-    assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "nothing written");
-}
