@@ -7,13 +7,14 @@
 //! agents have finished (or on a stop request) writes the same records as an in-process
 //! run. The records are rebuilt from the observed poses by the pure [`reconstruct`]:
 //!
-//! - **sync**: the snapshot of round `k` is every robot's first `Round(k)` pose, at body
+//! - **sync**: the snapshot of round `k` is the robots' first `Round(k)` poses, at body
 //!   time `k * retarget-period-s`; a pose `Round(k)` is the pose after round `k`'s move,
 //!   so `Round(0)` is the start and the last round's poses are the final positions.
 //! - **async**: snapshots every `retarget-period-s` of observer wall time: each robot's
-//!   latest pose received by then.
+//!   latest pose received by then, unless older than `[async] max-pose-age-s`.
 //!
-//! A snapshot holds a pose of every robot the [`Roster`] expects then: the scenario's
+//! Which robots a snapshot needs is the [`Roster`]'s, and which rounds count is
+//! `snapshots`' rule (a robot the swarm went on without is excused). The scenario's
 //! `[[events]]` are played on real processes. A robot that dies is killed with SIGKILL
 //! (no clean stop, no report) once the scenario time reaches its death (sync: once the
 //! last round it is part of is complete), and is out of the snapshots from then; a joiner's
@@ -31,7 +32,7 @@
 //! `light_true_final` and the tracking error.
 //!
 //! Light time: sync runs publish the light at `k * retarget-period-s` for the latest round
-//! `k` every robot has reached (body time, so `as-fast-as-possible` runs see the light
+//! `k` complete (body time, so `as-fast-as-possible` runs see the light
 //! move at body speed); async runs publish it at the wall time since the agents started.
 //!
 //! Children: every child gets `prctl(PR_SET_PDEATHSIG, SIGKILL)` before `exec`, so none
@@ -233,6 +234,11 @@ impl Roster {
         }
     }
 
+    /// Whether the scenario has `robot` running at `t_s` (heard or not).
+    pub fn lives(&self, robot: u32, t_s: f64) -> bool {
+        self.lifetimes.get(robot as usize).is_some_and(|life| life.alive_at(t_s))
+    }
+
     /// Whether `robot` is expected to have a pose at scenario time `t_s`.
     pub fn expects(&self, robot: u32, t_s: f64) -> bool {
         let i = robot as usize;
@@ -393,20 +399,20 @@ struct Snapshot {
     poses: Vec<ObservedPose>,
 }
 
-/// The snapshots of a run: each holds a pose of every robot the [`Roster`] expects then
-/// (instants missing one are left out), in robot id order.
+/// The snapshots of a run, each with its robots' poses in id order.
+///
+/// - **sync**: round `k` holds every robot that sent a `Round(k)` pose and is alive by
+///   the scenario. It is a snapshot when every robot the [`Roster`] expects is in it, or
+///   when round `k + 1` was heard and each expected robot missing from `k` is missing
+///   from `k + 1` too: the barrier let the others go on without it (cut off, or dead
+///   without a scenario event). A robot missing from `k` alone (a pose the observer did
+///   not hear) leaves the round out.
+/// - **async**: every `retarget-period-s` of observer time, each robot's latest pose,
+///   leaving out a robot whose latest pose is older than `[async] max-pose-age-s` (the
+///   agents have forgotten it too). A snapshot needs a pose of every robot expected.
 fn snapshots(scenario: &Scenario, mode: Mode, roster: &Roster, obs: &Observations) -> Vec<Snapshot> {
     let n = scenario.robots.len();
     let period = scenario.file.retarget_period_s;
-    let snapshot_of = |t_s: f64, readings_until_s: Option<f64>, pose_of: &dyn Fn(u32) -> Option<ObservedPose>| {
-        let poses: Vec<ObservedPose> = roster.expected(t_s).map(pose_of).collect::<Option<_>>()?;
-        if poses.is_empty() {
-            return None;
-        }
-        let readings_until_s =
-            readings_until_s.unwrap_or_else(|| poses.iter().map(|p| p.received_s).fold(f64::INFINITY, f64::min));
-        Some(Snapshot { t_s, readings_until_s, poses })
-    };
     match mode {
         Mode::Sync => {
             let mut by_round: BTreeMap<u64, Vec<Option<ObservedPose>>> = BTreeMap::new();
@@ -415,9 +421,26 @@ fn snapshots(scenario: &Scenario, mode: Mode, roster: &Roster, obs: &Observation
                     by_round.entry(p.stamp).or_insert_with(|| vec![None; n])[p.robot as usize] = Some(*p);
                 }
             }
-            by_round.into_iter().filter_map(|(k, v)| snapshot_of(k as f64 * period, None, &|r| v[r as usize])).collect()
+            let mut out = Vec::new();
+            for (&k, round) in &by_round {
+                let t_s = k as f64 * period;
+                let next = by_round.get(&(k + 1));
+                let excused = |r: u32| next.is_some_and(|next| next[r as usize].is_none());
+                if !roster.expected(t_s).all(|r| round[r as usize].is_some() || excused(r)) {
+                    continue;
+                }
+                let poses: Vec<ObservedPose> =
+                    round.iter().flatten().filter(|p| roster.lives(p.robot, t_s)).copied().collect();
+                if poses.is_empty() {
+                    continue;
+                }
+                let readings_until_s = poses.iter().map(|p| p.received_s).fold(f64::INFINITY, f64::min);
+                out.push(Snapshot { t_s, readings_until_s, poses });
+            }
+            out
         }
         Mode::Async => {
+            let max_age_s = scenario.file.async_clock.max_pose_age_s.unwrap_or(f64::INFINITY);
             let end = obs.poses.iter().map(|p| p.received_s).fold(0.0, f64::max);
             let mut out = Vec::new();
             let mut latest: Vec<Option<ObservedPose>> = vec![None; n];
@@ -434,8 +457,14 @@ fn snapshots(scenario: &Scenario, mode: Mode, roster: &Roster, obs: &Observation
                     }
                     next += 1;
                 }
-                if let Some(snap) = snapshot_of(t, Some(t), &|r| latest[r as usize]) {
-                    out.push(snap);
+                let fresh = |r: u32| latest[r as usize].filter(|p| t - p.received_s <= max_age_s);
+                let forgotten = |r: u32| latest[r as usize].is_some() && fresh(r).is_none();
+                if roster.expected(t).all(|r| fresh(r).is_some() || forgotten(r)) {
+                    let poses: Vec<ObservedPose> =
+                        (0..n as u32).filter(|&r| roster.lives(r, t)).filter_map(fresh).collect();
+                    if !poses.is_empty() {
+                        out.push(Snapshot { t_s: t, readings_until_s: t, poses });
+                    }
                 }
                 if t > end {
                     break;
@@ -615,9 +644,9 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
     Ok(out)
 }
 
-/// The newest sync round that every robot the [`Roster`] expects has sent a pose for, as
-/// poses come in (the observer advances the simulated light, and plays the scenario's
-/// events, with it).
+/// The newest sync round that every robot the [`Roster`] expects has sent a pose for, or
+/// that the swarm went on from without the missing (as in [`reconstruct`]), as poses come
+/// in. The observer advances the simulated light, and plays the scenario's events, with it.
 #[derive(Debug)]
 pub struct CompleteRounds {
     roster: Roster,
@@ -650,13 +679,17 @@ impl CompleteRounds {
     /// Re-checks the open rounds (the roster may expect fewer robots once one has died).
     pub fn advance(&mut self) {
         let period = self.roster.period_s;
+        // As the snapshots: a robot missing from round k is excused when round k + 1
+        // was heard without it too.
         let complete = self
             .heard
             .iter()
             .rev()
             .find(|(k, robots)| {
+                let next = self.heard.get(&(**k + 1));
                 let mut expected = self.roster.expected(**k as f64 * period).peekable();
-                expected.peek().is_some() && expected.all(|r| robots.contains(&r))
+                expected.peek().is_some()
+                    && expected.all(|r| robots.contains(&r) || next.is_some_and(|next| !next.contains(&r)))
             })
             .map(|(k, _)| *k);
         if let Some(k) = complete {
@@ -667,7 +700,7 @@ impl CompleteRounds {
 }
 
 /// Plays the simulated light for the sensor-nodes: once at the start, then whenever its
-/// scenario time moves (sync: with the newest round every robot completed; async: with
+/// scenario time moves (sync: with the newest [`CompleteRounds`] round; async: with
 /// the wall clock), and at least every 20 ms for late subscribers.
 #[derive(Debug)]
 pub struct LightPlayer {
@@ -890,6 +923,18 @@ struct AgentToml {
     cell_buffer: Option<agent::safety::CellBuffer>,
     gains: agent::control::ControlGains,
     sync: SyncToml,
+    #[serde(rename = "async")]
+    async_clock: AsyncToml,
+}
+
+/// The agent's `[async]` table: the scenario's async clock for one robot.
+#[derive(Debug, Serialize)]
+#[serde(rename_all = "kebab-case")]
+struct AsyncToml {
+    period_s: f64,
+    jitter_s: f64,
+    phase_s: f64,
+    max_pose_age_s: Option<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -1175,6 +1220,16 @@ pub fn run(
         sensors.push(ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))?);
     }
     let [x0, y0, x1, y1] = scenario.file.region;
+    // Async clocks as in the in-process run: the scenario's period, jitter, pose age and
+    // straggler, and phases drawn uniformly over the spread (from the seed).
+    let clock = scenario.file.async_clock;
+    let clock_period = clock.period_s.unwrap_or(period);
+    let phases: Vec<f64> = {
+        use rand::{Rng, SeedableRng};
+        let spread = clock.phase_spread_s.unwrap_or(clock_period);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.file.seed);
+        (0..n).map(|_| if spread > 0.0 { rng.random_range(0.0..spread) } else { 0.0 }).collect()
+    };
     // Robot `i`'s process, started at scenario time `t_s` after sync round `round`: it
     // waits to know every robot running then (itself included) and runs to the end.
     let spawn_agent = |i: usize, t_s: f64, round: u64| -> anyhow::Result<ChildGuard> {
@@ -1220,6 +1275,13 @@ pub fn run(
             sync: SyncToml {
                 peer_timeout_s: 2.0,
                 start_quorum: scenario.lifetimes.iter().filter(|l| l.alive_at(t_s)).count().max(1),
+            },
+            async_clock: AsyncToml {
+                period_s: clock_period
+                    * clock.straggler.filter(|st| st.robot == i as u32).map_or(1.0, |st| st.slowdown),
+                jitter_s: clock.jitter_s,
+                phase_s: phases[i],
+                max_pose_age_s: clock.max_pose_age_s,
             },
         };
         let path = children_dir.join(format!("agent-{i}.toml"));
@@ -1606,6 +1668,50 @@ mod tests {
         assert_eq!(rounds.latest, k_join + 3, "once heard, the joiner is waited for");
         assert_eq!(rounds.roster().settled_from_s(&scenario), (k_join + 4) as f64 * period);
         assert_eq!(Roster::new(&scenario, Mode::Sync).settled_from_s(&scenario), f64::INFINITY, "never heard");
+    }
+
+    #[test]
+    fn sync_rounds_the_swarm_went_on_without_a_cut_off_robot_are_records_and_a_lost_pose_is_not() {
+        let scenario = Scenario::load("paper").unwrap();
+        let mut poses: Vec<ObservedPose> = Vec::new();
+        for k in 0..=10 {
+            // Robot 3 is cut off in rounds 4..=6 and back at 7; the observer lost robot
+            // 2's round-8 pose.
+            let missing = |r: u32| (r == 3 && (4..=6).contains(&k)) || (r == 2 && k == 8);
+            poses.extend((0..4).filter(|&r| !missing(r)).map(|r| pose(r, k, 0.2 * f64::from(r) + 0.1, 0.5, k as f64)));
+        }
+        let r = reconstruct(&scenario, Mode::Sync, &Observations { poses, ..Observations::default() }).unwrap();
+        let times: Vec<f64> = r.rounds.iter().map(|x| (x.t_s / 0.2).round()).collect();
+        // Rounds 4 and 5 without robot 3 (it is missing from the next round too); round 6
+        // is left out (robot 3 is back at 7, so its round-6 pose was lost, not skipped),
+        // and so is round 8; round 10 is the final state.
+        assert_eq!(times, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 7.0, 9.0]);
+        let mut rounds = CompleteRounds::new(&scenario);
+        rounds.add(&round_of(1, 0..3, [0.0, 0.0]));
+        assert_eq!(rounds.latest, 0, "robot 3's round-1 pose may still come");
+        rounds.add(&round_of(2, 0..1, [0.0, 0.0]));
+        assert_eq!(rounds.latest, 1, "the swarm went on from round 1 without robot 3");
+    }
+
+    #[test]
+    fn async_snapshots_leave_out_a_robot_the_agents_have_forgotten() {
+        let file = Scenario::load_file_with("paper", &["async.max-pose-age-s=1.0".to_owned()]).unwrap();
+        let scenario = Scenario::from_file(file).unwrap();
+        // Robot 3 is last heard at 1.0 s; the others every 0.2 s until 4 s.
+        let mut poses: Vec<ObservedPose> = (0..=20)
+            .flat_map(|j| (0..3).map(move |r| pose(r, j, 0.2 * f64::from(r) + 0.1, 0.5, 0.2 * j as f64)))
+            .collect();
+        poses.extend((0..=5).map(|j| pose(3, j, 0.8, 0.8, 0.2 * j as f64)));
+        let r = reconstruct(&scenario, Mode::Async, &Observations { poses, ..Observations::default() }).unwrap();
+        assert_eq!(r.rounds.len(), 22, "a snapshot every 0.2 s from 0 s to 4.2 s, one past the last pose");
+        let frozen = Scenario::load("paper").unwrap(); // poses never forgotten
+        let poses_again: Vec<ObservedPose> = r.steps.iter().map(|s| pose(s.robot, 0, s.x, s.y, s.t_s)).collect();
+        let kept =
+            reconstruct(&frozen, Mode::Async, &Observations { poses: poses_again, ..Observations::default() }).unwrap();
+        // With robot 3 forgotten after 2 s, the cost of the three differs from the four's.
+        let at = |sim: &Simulation, t: f64| sim.rounds.iter().find(|x| (x.t_s - t).abs() < 1e-9).unwrap().cost_h;
+        assert!((at(&r, 3.0) - at(&kept, 3.0)).abs() > 1e-9, "robot 3 still counted at 3 s");
+        assert!((at(&r, 0.6) - at(&kept, 0.6)).abs() < 1e-12, "robot 3 counted while fresh");
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! pose, reading and membership message of the scenario's robots and sensors, and stops
 //! at `duration`, on SIGINT/SIGTERM, or once every robot it heard has said Leave. With
 //! `publish_light` it also plays the scenario's light for simulated sensor-nodes (sync:
-//! the light advances with the rounds every robot completed; async: with the wall
+//! the light advances with the complete rounds, `CompleteRounds`; async: with the wall
 //! clock). It starts nothing and publishes no pose.
 
 use std::collections::{BTreeSet, HashSet};
