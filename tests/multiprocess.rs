@@ -425,15 +425,22 @@ fn trace_of(dir: &Path, robot: u32) -> Vec<(f64, f64, f64)> {
 #[test]
 fn a_robot_that_dies_is_killed_and_the_four_left_reconverge_over_iceoryx2() {
     let scenario = Scenario::load("robot-dies").expect("robot-dies");
-    let (summary, out) = finish(start("robot-dies", &["--transport", "ipc", "--mode", "sync"]));
+    // Real-time rounds (0.2 s): the kill lands between robot 4's last round and the next.
+    // As fast as possible it may run a few rounds past its death before the kill lands.
+    let (summary, out) =
+        finish(start("robot-dies", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"]));
     assert_eq!(summary["partial"], false, "{summary}");
     let facts = run_facts(out.path());
     assert_eq!(played_events(&facts), [(4, "dies".to_owned())], "{facts}");
     let exit = exit_of(&facts, "agent-4");
     assert!(exit.contains("signal: 9"), "robot 4 was not killed: {exit}");
-    // Robot 4's last round is before its death at 4 s (round 80); the others go on.
+    // Killed once round 19 (3.8 s), its last before the death at 4 s, was complete (a
+    // round later if the observer lagged); the barrier keeps it at most one round ahead
+    // of the newest complete one. The others go on.
+    let played_at = facts["events"][0]["played_at_s"].as_f64().expect("played_at_s");
+    assert!((3.8 - 1e-9..=4.0 + 1e-9).contains(&played_at), "killed after the round at {played_at} s");
     let last_4 = trace_of(out.path(), 4).iter().map(|r| r.0).fold(0.0, f64::max);
-    assert!(last_4 < 4.2, "robot 4 heard at {last_4} s");
+    assert!(last_4 <= played_at + 0.2 + 1e-9, "robot 4 heard at {last_4} s, killed at {played_at} s");
     let last_0 = trace_of(out.path(), 0).iter().map(|r| r.0).fold(0.0, f64::max);
     assert!(last_0 > 14.0, "robot 0 last heard at {last_0} s");
     // Convergence counts from the death, and the four left sit at a CVT of four, where

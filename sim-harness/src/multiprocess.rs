@@ -422,7 +422,9 @@ fn snapshots(scenario: &Scenario, mode: Mode, roster: &Roster, obs: &Observation
                 }
             }
             let mut out = Vec::new();
-            for (&k, round) in &by_round {
+            // A joiner that entered late may compute rounds alone after the others' last:
+            // they are past the run.
+            for (&k, round) in by_round.range(..=sync_rounds(scenario)) {
                 let t_s = k as f64 * period;
                 let next = by_round.get(&(k + 1));
                 let excused = |r: u32| next.is_some_and(|next| next[r as usize].is_none());
@@ -474,6 +476,11 @@ fn snapshots(scenario: &Scenario, mode: Mode, roster: &Roster, obs: &Observation
             out
         }
     }
+}
+
+/// The last sync round of a run of `scenario`: its duration in rounds.
+pub fn sync_rounds(scenario: &Scenario) -> u64 {
+    (scenario.file.duration_s / scenario.file.retarget_period_s).round().max(1.0) as u64
 }
 
 /// Rebuilds a run's records from what the observer heard, with the agent core functions
@@ -676,8 +683,8 @@ impl CompleteRounds {
         self.advance();
     }
 
-    /// Re-checks the open rounds (the roster may expect fewer robots once one has died).
-    pub fn advance(&mut self) {
+    /// Moves `latest` to the newest open round that is complete.
+    fn advance(&mut self) {
         let period = self.roster.period_s;
         // As the snapshots: a robot missing from round k is excused when round k + 1
         // was heard without it too.
@@ -1201,7 +1208,7 @@ pub fn run(
 
     let period = scenario.file.retarget_period_s;
     let duration = scenario.file.duration_s;
-    let sync_rounds = (duration / period).round().max(1.0) as u64;
+    let sync_rounds = sync_rounds(scenario);
     // Generous: start-up plus the run (real time) plus slack for a loaded host.
     let watchdog_s = 60.0 + 4.0 * duration;
     let mut light = LightPlayer::start(&mut bus, scenario, opts.mode)?;
@@ -1231,8 +1238,8 @@ pub fn run(
         (0..n).map(|_| if spread > 0.0 { rng.random_range(0.0..spread) } else { 0.0 }).collect()
     };
     // Robot `i`'s process, started at scenario time `t_s` after sync round `round`: it
-    // waits to know every robot running then (itself included) and runs to the end.
-    let spawn_agent = |i: usize, t_s: f64, round: u64| -> anyhow::Result<ChildGuard> {
+    // waits to know `quorum` robots (itself included) and runs to the end.
+    let spawn_agent = |i: usize, t_s: f64, round: u64, quorum: usize| -> anyhow::Result<ChildGuard> {
         let p = scenario.robots[i];
         let (mode, pacing, max_rounds, duration_s) = match opts.mode {
             Mode::Sync => (
@@ -1272,10 +1279,7 @@ pub fn run(
             communication_range_m: scenario.file.communication_range_m,
             cell_buffer: scenario.cell_buffer(),
             gains: scenario.file.gains,
-            sync: SyncToml {
-                peer_timeout_s: 2.0,
-                start_quorum: scenario.lifetimes.iter().filter(|l| l.alive_at(t_s)).count().max(1),
-            },
+            sync: SyncToml { peer_timeout_s: 2.0, start_quorum: quorum },
             async_clock: AsyncToml {
                 period_s: clock_period
                     * clock.straggler.filter(|st| st.robot == i as u32).map_or(1.0, |st| st.slowdown),
@@ -1297,7 +1301,7 @@ pub fn run(
     let mut agent_ids: Vec<usize> = Vec::with_capacity(n);
     let initial: Vec<usize> = (0..n).filter(|&i| scenario.lifetimes[i].joins_at_s <= 0.0).collect();
     for &i in &initial {
-        agents.push(spawn_agent(i, 0.0, 0)?);
+        agents.push(spawn_agent(i, 0.0, 0, initial.len())?);
         agent_ids.push(i);
     }
     if opts.mode == Mode::Sync
@@ -1336,8 +1340,8 @@ pub fn run(
             Mode::Sync => (rounds.latest as f64 * period, (rounds.latest + 1) as f64 * period),
             Mode::Async => (now, now),
         };
+        let event = |i: usize, kind, at_s| PlayedEvent { robot: i as u32, kind, at_s, played_at_s: t_now, wall_s: now };
         for (i, life) in scenario.lifetimes.iter().enumerate() {
-            let event = |kind, at_s| PlayedEvent { robot: i as u32, kind, at_s, played_at_s: t_now, wall_s: now };
             if let Some(d) = life.dies_at_s
                 && !killed[i]
                 && t_last + 1e-9 >= d
@@ -1345,14 +1349,19 @@ pub fn run(
             {
                 agents[k].kill();
                 killed[i] = true;
-                played.push(event("dies", d));
+                played.push(event(i, "dies", d));
                 tracing::info!(robot = i, at_s = d, "killed (the scenario's death)");
-                rounds.advance();
             }
+        }
+        // Joins after every death of this instant, so a joiner's start quorum counts only
+        // the robots still running.
+        for (i, life) in scenario.lifetimes.iter().enumerate() {
             if life.joins_at_s > 0.0 && !agent_ids.contains(&i) && t_now + 1e-9 >= life.joins_at_s {
-                agents.push(spawn_agent(i, t_now, rounds.latest)?);
+                // It waits to know every robot running (and itself) before computing.
+                let quorum = agent_ids.iter().filter(|&&a| !killed[a]).count() + 1;
+                agents.push(spawn_agent(i, t_now, rounds.latest, quorum)?);
                 agent_ids.push(i);
-                played.push(event("joins", life.joins_at_s));
+                played.push(event(i, "joins", life.joins_at_s));
                 tracing::info!(robot = i, at_s = life.joins_at_s, "started (the scenario's join)");
             }
         }
@@ -1369,9 +1378,10 @@ pub fn run(
                 initial_running += usize::from(initial.contains(&i));
             }
         }
-        // Joiners end with the robots of the start (a joiner that entered late would run
-        // its last rounds alone).
-        if initial_running == 0 && running > 0 && !joiners_stopped {
+        // Joiners end with the robots of the start that did not die (a joiner that
+        // entered late would run its last rounds alone).
+        let initial_survive = initial.iter().any(|&i| !killed[i]);
+        if initial_survive && initial_running == 0 && running > 0 && !joiners_stopped {
             for (a, i) in agents.iter_mut().zip(&agent_ids) {
                 if !initial.contains(i) {
                     a.terminate();
@@ -1472,7 +1482,8 @@ pub fn run(
     summary.malformed_frames = bus_count("malformed");
     summary.misrouted_frames = bus_count("misrouted");
     summary.partial = partial || reports.len() < reports_expected;
-    if let Some(e) = reports.iter().min_by_key(|r| r["id"].as_u64()).and_then(|r| r["light_estimate"].as_array())
+    let lowest_id = reports.iter().filter_map(|r| Some((r["id"].as_u64()?, r))).min_by_key(|(id, _)| *id);
+    if let Some(e) = lowest_id.and_then(|(_, r)| r["light_estimate"].as_array())
         && let (Some(x), Some(y)) = (e.first().and_then(serde_json::Value::as_f64), e.get(1).and_then(|v| v.as_f64()))
     {
         summary.light_estimate_final = Some([x, y]);
@@ -1483,8 +1494,10 @@ pub fn run(
             let mut roster = Roster::new(scenario, Mode::Sync);
             roster.hear(&obs.poses);
             let expected = |k: u64| roster.count(k as f64 * period);
+            // A killed robot printed no report: the agents' rounds are the others'.
+            let reported = |k: u64| roster.expected(k as f64 * period).filter(|&r| !killed[r as usize]).count();
             (
-                barrier_latencies(expected, &rounds).into_iter().map(|s| s * 1e3).collect(),
+                barrier_latencies(reported, &rounds).into_iter().map(|s| s * 1e3).collect(),
                 sync_round_latencies(expected, &obs.poses).into_iter().map(|s| s * 1e3).collect(),
             )
         }
@@ -1691,6 +1704,18 @@ mod tests {
         assert_eq!(rounds.latest, 0, "robot 3's round-1 pose may still come");
         rounds.add(&round_of(2, 0..1, [0.0, 0.0]));
         assert_eq!(rounds.latest, 1, "the swarm went on from round 1 without robot 3");
+    }
+
+    #[test]
+    fn rounds_past_the_runs_last_are_not_records() {
+        let scenario = Scenario::load("paper").unwrap();
+        let last = sync_rounds(&scenario);
+        let mut poses: Vec<ObservedPose> = (0..=last).flat_map(|k| round_of(k, 0..4, [0.0, 0.0])).collect();
+        // A late joiner's rounds alone after the others have left.
+        poses.extend((last + 1..last + 4).map(|k| pose(0, k, 0.9, 0.9, k as f64)));
+        let r = reconstruct(&scenario, Mode::Sync, &Observations { poses, ..Observations::default() }).unwrap();
+        assert_eq!(r.rounds.len() as u64, last, "rounds 0..last, the last one the final state");
+        assert_eq!(r.final_positions[0], Point::new(0.1, 0.5));
     }
 
     #[test]

@@ -379,6 +379,7 @@ fn percentile(sorted: &[u64], q: f64) -> u64 {
 struct Topology {
     /// zenoh peer-to-peer instead of clients of the parent's router.
     peer: bool,
+    /// tcp or tls between the processes.
     link: Link,
     /// The children's zenoh config (the parent's is `--zenoh-config`).
     publisher_zenoh_config: Option<std::path::PathBuf>,
@@ -398,6 +399,12 @@ fn run_topology(args: &TransportArgs, topology: &Topology) -> Result<(TransportA
     child.zenoh_config = publisher_zenoh_config.clone();
     if args.transport != TransportKind::Zenoh && (*link != Link::Tcp || publisher_zenoh_config.is_some()) {
         bail!("--link and --publisher-zenoh-config are zenoh options");
+    }
+    if *link == Link::Tls && (publisher_zenoh_config.is_none() || args.zenoh_config.is_none()) {
+        bail!(
+            "--link tls needs the certificates: --zenoh-config ROUTER.json5 and \
+             --publisher-zenoh-config MEMBER.json5 (deploy/make-certs.sh writes both)"
+        );
     }
     let peer = *peer;
     match args.transport {
