@@ -153,6 +153,7 @@ pub fn estimate_json(input: &str) -> Result<String, ToolInputError> {
         "c": est.c,
         "sigma": est.sigma,
         "residual": est.residual,
+        "evaluations": est.evaluations,
     }))?)
 }
 

@@ -81,18 +81,34 @@ pub(super) fn search(
     let min_step = min_step_fraction.clamp(1e-12, 1.0) * side;
     // Every candidate descends into its basin with Levenberg-Marquardt (a Gauss-Newton
     // method follows the narrow curved valleys of E that defeat pattern searches), then a
-    // compass search frees descents that stalled on the region's boundary; the deepest
-    // basin wins.
+    // compass search frees descents that stalled, on the region's boundary or where the
+    // model's steps stopped lowering E; the deepest basin wins. A descent that converged
+    // inside the region is a minimum already, and its compass search (some 160
+    // evaluations of E, halving the step down to `min_step`) would find nothing.
     let mut best: Option<(Point, f64)> = None;
     for (e, q, step) in candidates {
-        let (q, e) = levenberg_marquardt(readings, region, q, e, min_step, &mut evaluations);
-        let (q, e) = compass_search(q, e, (step / 16.0).max(min_step), min_step, |p| eval(p, &mut evaluations));
+        let (q, e, converged) = levenberg_marquardt(readings, region, q, e, min_step, &mut evaluations);
+        let compass_step = (step / 16.0).max(min_step);
+        let (q, e) = if converged && !near_boundary(region, q, compass_step) {
+            (q, e)
+        } else {
+            compass_search(q, e, compass_step, min_step, |p| eval(p, &mut evaluations))
+        };
         if best.is_none_or(|(_, b)| e < b) {
             best = Some((q, e));
         }
     }
     let (q, _) = best.ok_or(LightEstimateError::NoFiniteResidual)?;
     readings.estimate_at(q, evaluations)
+}
+
+/// Whether `q` lies within `distance` of the region's boundary.
+fn near_boundary(region: &ConvexPolygon, q: Point, distance: f64) -> bool {
+    region.edges().any(|(a, b)| {
+        let ab = b - a;
+        let t = ((q - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
+        (a + ab * t - q).norm() < distance
+    })
 }
 
 /// Compass search: try the four axis moves of the current step (and the four diagonal
@@ -128,7 +144,8 @@ fn compass_search(
 /// Levenberg-Marquardt polish of the variable-projection problem `min |r(q)|^2`, with a
 /// forward-difference Jacobian. Converges fast where the compass search crawls along a
 /// narrow valley of `E`. Steps are projected onto the region; those that do not lower
-/// `E` are refused.
+/// `E` are refused. Also says whether it converged (the last accepted step moved or
+/// gained next to nothing), rather than stopping on a refused step or its iteration cap.
 fn levenberg_marquardt(
     readings: &PreparedReadings,
     region: &ConvexPolygon,
@@ -136,7 +153,7 @@ fn levenberg_marquardt(
     mut e: f64,
     min_step: f64,
     evaluations: &mut u32,
-) -> (Point, f64) {
+) -> (Point, f64, bool) {
     let h = (min_step * 1e-2).max(1e-10);
     let (mut r, mut rx, mut ry) = (Vec::new(), Vec::new(), Vec::new());
     let mut mu = 1e-3;
@@ -178,7 +195,7 @@ fn levenberg_marquardt(
                 (q, e, improved) = (candidate, ec, true);
                 mu = (mu * 0.3).max(1e-12);
                 if tiny {
-                    return (q, e);
+                    return (q, e, true);
                 }
                 break;
             }
@@ -188,5 +205,5 @@ fn levenberg_marquardt(
             break;
         }
     }
-    (q, e)
+    (q, e, false)
 }
