@@ -85,21 +85,38 @@ pub(super) fn search(
     // model's steps stopped lowering E; the deepest basin wins. A descent that converged
     // inside the region is a minimum already, and its compass search (some 160
     // evaluations of E, halving the step down to `min_step`) would find nothing.
+    // Many starts fall into one basin: a descent that comes within `merge` of a minimum
+    // already found ends there (distinct minima of E a thousandth of the region apart do
+    // not occur in this model's basins, which are the size of the sensor spacing).
+    let merge = 1e-3 * side;
+    let mut minima: Vec<Point> = Vec::new();
     let mut best: Option<(Point, f64)> = None;
     for (e, q, step) in candidates {
-        let (q, e, converged) = levenberg_marquardt(readings, region, q, e, min_step, &mut evaluations);
+        let (q, e, descent) = levenberg_marquardt(readings, region, q, e, min_step, &minima, merge, &mut evaluations);
         let compass_step = (step / 16.0).max(min_step);
-        let (q, e) = if converged && !near_boundary(region, q, compass_step) {
-            (q, e)
-        } else {
-            compass_search(q, e, compass_step, min_step, |p| eval(p, &mut evaluations))
+        let (q, e) = match descent {
+            Descent::Known => continue,
+            Descent::Converged if !near_boundary(region, q, compass_step) => (q, e),
+            _ => compass_search(q, e, compass_step, min_step, |p| eval(p, &mut evaluations)),
         };
+        minima.push(q);
         if best.is_none_or(|(_, b)| e < b) {
             best = Some((q, e));
         }
     }
     let (q, _) = best.ok_or(LightEstimateError::NoFiniteResidual)?;
     readings.estimate_at(q, evaluations)
+}
+
+/// How a Levenberg-Marquardt descent ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Descent {
+    /// The last accepted step moved or gained next to nothing.
+    Converged,
+    /// A refused step, a singular model or the iteration cap.
+    Stalled,
+    /// It came within the merge radius of a minimum already found.
+    Known,
 }
 
 /// Whether `q` lies within `distance` of the region's boundary.
@@ -141,39 +158,38 @@ fn compass_search(
     (q, e)
 }
 
-/// Levenberg-Marquardt polish of the variable-projection problem `min |r(q)|^2`, with a
-/// forward-difference Jacobian. Converges fast where the compass search crawls along a
+/// Levenberg-Marquardt polish of the variable-projection problem `min |r(q)|^2`, with the
+/// exact Jacobian ([`PreparedReadings::residual_and_jacobian`]). Converges fast where the compass search crawls along a
 /// narrow valley of `E`. Steps are projected onto the region; those that do not lower
-/// `E` are refused. Also says whether it converged (the last accepted step moved or
-/// gained next to nothing), rather than stopping on a refused step or its iteration cap.
+/// `E` are refused. It stops early as [`Descent::Known`] within `merge` of one of
+/// `minima`.
+#[allow(clippy::too_many_arguments)]
 fn levenberg_marquardt(
     readings: &PreparedReadings,
     region: &ConvexPolygon,
     mut q: Point,
     mut e: f64,
     min_step: f64,
+    minima: &[Point],
+    merge: f64,
     evaluations: &mut u32,
-) -> (Point, f64, bool) {
+) -> (Point, f64, Descent) {
     let h = (min_step * 1e-2).max(1e-10);
-    let (mut r, mut rx, mut ry) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut r, mut jx, mut jy) = (Vec::new(), Vec::new(), Vec::new());
     let mut mu = 1e-3;
     for _ in 0..25 {
-        *evaluations += 3;
-        if !(readings.residual_vector(q, &mut r)
-            && readings.residual_vector(q + Vector::new(h, 0.0), &mut rx)
-            && readings.residual_vector(q + Vector::new(0.0, h), &mut ry))
-        {
+        *evaluations += 1;
+        if !readings.residual_and_jacobian(q, &mut r, &mut jx, &mut jy) {
             break;
         }
-        // J^T J and J^T r from the forward differences.
+        // J^T J and J^T r.
         let (mut a, mut b, mut c, mut gx, mut gy) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for i in 0..r.len() {
-            let (jx, jy) = ((rx[i] - r[i]) / h, (ry[i] - r[i]) / h);
-            a += jx * jx;
-            b += jx * jy;
-            c += jy * jy;
-            gx += jx * r[i];
-            gy += jy * r[i];
+            a += jx[i] * jx[i];
+            b += jx[i] * jy[i];
+            c += jy[i] * jy[i];
+            gx += jx[i] * r[i];
+            gy += jy[i] * r[i];
         }
         let mut improved = false;
         for _ in 0..8 {
@@ -195,7 +211,10 @@ fn levenberg_marquardt(
                 (q, e, improved) = (candidate, ec, true);
                 mu = (mu * 0.3).max(1e-12);
                 if tiny {
-                    return (q, e, true);
+                    return (q, e, Descent::Converged);
+                }
+                if minima.iter().any(|m| (m - q).norm() < merge) {
+                    return (q, e, Descent::Known);
                 }
                 break;
             }
@@ -205,5 +224,5 @@ fn levenberg_marquardt(
             break;
         }
     }
-    (q, e, false)
+    (q, e, Descent::Stalled)
 }

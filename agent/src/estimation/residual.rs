@@ -108,14 +108,54 @@ impl PreparedReadings {
         Some(LightFit { residual, log_c: l_mean - sigma * u_mean, sigma })
     }
 
-    /// The residual vector `lambda - A(q) b(q)` of the fit at `q` (its squared norm is
-    /// `E(q)`), written into `out`; `false` where `q` is a sensor position.
-    pub fn residual_vector(&self, q: Point, out: &mut Vec<f64>) -> bool {
-        let Some(fit) = self.fit_at(q) else { return false };
-        out.clear();
-        for (p, &l) in self.positions.iter().zip(&self.log_intensity) {
-            let u = -0.5 * (p - q).norm_squared().ln();
-            out.push(l - fit.log_c - fit.sigma * u);
+    /// The residual vector `r(q) = lambda - A(q) b(q)` of the fit at `q` (its squared
+    /// norm is `E(q)`) and its exact Jacobian columns `dr/dq_x`, `dr/dq_y`, written into
+    /// `r`, `jx`, `jy`; `false` where `q` is a sensor position or `sigma` is not
+    /// identifiable (every `u_j` equal).
+    ///
+    /// In centred terms `r_j = l_j - sigma du_j` with `du_j = u_j - mean(u)` and
+    /// `sigma = (du . l) / (du . du)`. With `g_j = du_j/dq = (q_j - q) / |q_j - q|^2`
+    /// centred to `dg`, `dsigma = (dg . l - 2 sigma du . dg) / (du . du)` and
+    /// `dr_j = -dsigma du_j - sigma dg_j`: one logarithm per reading, where forward
+    /// differences would take three.
+    pub fn residual_and_jacobian(&self, q: Point, r: &mut Vec<f64>, jx: &mut Vec<f64>, jy: &mut Vec<f64>) -> bool {
+        let n = self.positions.len();
+        r.clear();
+        jx.clear();
+        jy.clear();
+        // r holds u, jx and jy hold g until the sums are known.
+        for p in &self.positions {
+            let d = p - q;
+            let d2 = d.norm_squared();
+            if d2 <= 0.0 {
+                return false;
+            }
+            r.push(-0.5 * d2.ln());
+            jx.push(d.x / d2);
+            jy.push(d.y / d2);
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64;
+        let (u_mean, gx_mean, gy_mean) = (mean(r), mean(jx), mean(jy));
+        let (mut suu, mut sul, mut sgxl, mut sgyl, mut sugx, mut sugy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for j in 0..n {
+            let (du, dgx, dgy, l) = (r[j] - u_mean, jx[j] - gx_mean, jy[j] - gy_mean, self.centred_log_intensity[j]);
+            suu += du * du;
+            sul += du * l;
+            sgxl += dgx * l;
+            sgyl += dgy * l;
+            sugx += du * dgx;
+            sugy += du * dgy;
+        }
+        if suu <= 1e-300 {
+            return false;
+        }
+        let sigma = sul / suu;
+        let (dsx, dsy) = ((sgxl - 2.0 * sigma * sugx) / suu, (sgyl - 2.0 * sigma * sugy) / suu);
+        for j in 0..n {
+            let (du, dgx, dgy) = (r[j] - u_mean, jx[j] - gx_mean, jy[j] - gy_mean);
+            r[j] = self.centred_log_intensity[j] - sigma * du;
+            jx[j] = -dsx * du - sigma * dgx;
+            jy[j] = -dsy * du - sigma * dgy;
         }
         true
     }
@@ -222,6 +262,41 @@ mod tests {
         let fit = PreparedReadings::new(&r).unwrap().fit_at(light).unwrap();
         assert!(fit.residual < 1e-24);
         assert!((fit.sigma - 2.0).abs() < 1e-12 && (fit.log_c.exp() - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_jacobian_matches_finite_differences_and_the_residual_is_e() {
+        let r: Vec<Reading> = [(0.1, 0.2, 3.0), (0.9, 0.1, 1.2), (0.2, 0.8, 0.7), (0.7, 0.9, 2.2), (0.5, 0.5, 1.9)]
+            .iter()
+            .map(|&(x, y, i)| reading(x, y, i))
+            .collect();
+        let prepared = PreparedReadings::new(&r).unwrap();
+        let (mut res, mut jx, mut jy) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut rx, mut ry, mut scratch) = (Vec::new(), Vec::new(), (Vec::new(), Vec::new()));
+        for q in [Point::new(0.3, 0.4), Point::new(0.05, 0.95), Point::new(0.6, 0.2)] {
+            assert!(prepared.residual_and_jacobian(q, &mut res, &mut jx, &mut jy));
+            let e: f64 = res.iter().map(|v| v * v).sum();
+            let fit = prepared.fit_at(q).unwrap();
+            assert!((e - fit.residual).abs() < 1e-12 * fit.residual.max(1.0), "{e} vs {}", fit.residual);
+            let h = 1e-6;
+            assert!(prepared.residual_and_jacobian(
+                q + crate::geometry::Vector::new(h, 0.0),
+                &mut rx,
+                &mut scratch.0,
+                &mut scratch.1
+            ));
+            assert!(prepared.residual_and_jacobian(
+                q + crate::geometry::Vector::new(0.0, h),
+                &mut ry,
+                &mut scratch.0,
+                &mut scratch.1
+            ));
+            for j in 0..res.len() {
+                let (fx, fy) = ((rx[j] - res[j]) / h, (ry[j] - res[j]) / h);
+                assert!((fx - jx[j]).abs() < 1e-4 * (1.0 + fx.abs()), "dx {j} at {q:?}: {fx} vs {}", jx[j]);
+                assert!((fy - jy[j]).abs() < 1e-4 * (1.0 + fy.abs()), "dy {j} at {q:?}: {fy} vs {}", jy[j]);
+            }
+        }
     }
 
     #[test]
