@@ -243,7 +243,7 @@ impl Roster {
     pub fn expects(&self, robot: u32, t_s: f64) -> bool {
         let i = robot as usize;
         self.lifetimes.get(i).is_some_and(|life| {
-            life.alive_at(t_s) && (life.joins_at_s <= 0.0 || self.first_heard_s[i].is_some_and(|f| f <= t_s + 1e-9))
+            life.alive_at(t_s) && (!life.joins_mid_run() || self.first_heard_s[i].is_some_and(|f| f <= t_s + 1e-9))
         })
     }
 
@@ -263,7 +263,7 @@ impl Roster {
         self.lifetimes
             .iter()
             .zip(&self.first_heard_s)
-            .filter(|(life, _)| life.joins_at_s > 0.0)
+            .filter(|(life, _)| life.joins_mid_run())
             .map(|(_, first)| first.unwrap_or(f64::INFINITY))
             .fold(scenario.settled_from_s(), f64::max)
     }
@@ -877,10 +877,7 @@ impl ChildGuard {
 
     /// Kills (if running), reaps, and returns everything it wrote on stdout.
     pub fn finish(&mut self) -> String {
-        if self.status.is_none() {
-            let _ = self.child.kill();
-            self.status = self.child.wait().ok();
-        }
+        self.kill();
         self.stdout.take().and_then(|h| h.join().ok()).unwrap_or_default()
     }
 
@@ -1299,14 +1296,15 @@ pub fn run(
     // scenario time reaches their events (sync: the newest complete round's time).
     let mut agents: Vec<ChildGuard> = Vec::with_capacity(n);
     let mut agent_ids: Vec<usize> = Vec::with_capacity(n);
-    let initial: Vec<usize> = (0..n).filter(|&i| scenario.lifetimes[i].joins_at_s <= 0.0).collect();
+    let is_initial = |i: usize| !scenario.lifetimes[i].joins_mid_run();
+    let initial: Vec<usize> = (0..n).filter(|&i| is_initial(i)).collect();
     for &i in &initial {
         agents.push(spawn_agent(i, 0.0, 0, initial.len())?);
         agent_ids.push(i);
     }
     if opts.mode == Mode::Sync
         && opts.pacing == SyncPacing::AsFastAsPossible
-        && scenario.lifetimes.iter().any(|l| l.joins_at_s > 0.0)
+        && scenario.lifetimes.iter().any(|l| l.joins_mid_run())
     {
         tracing::warn!(
             "sync as fast as possible: a joiner enters when its process is up, many rounds after its \
@@ -1356,7 +1354,7 @@ pub fn run(
         // Joins after every death of this instant, so a joiner's start quorum counts only
         // the robots still running.
         for (i, life) in scenario.lifetimes.iter().enumerate() {
-            if life.joins_at_s > 0.0 && !agent_ids.contains(&i) && t_now + 1e-9 >= life.joins_at_s {
+            if life.joins_mid_run() && !agent_ids.contains(&i) && t_now + 1e-9 >= life.joins_at_s {
                 // It waits to know every robot running (and itself) before computing.
                 let quorum = agent_ids.iter().filter(|&&a| !killed[a]).count() + 1;
                 agents.push(spawn_agent(i, t_now, rounds.latest, quorum)?);
@@ -1375,7 +1373,7 @@ pub fn run(
         for (a, &i) in agents.iter_mut().zip(&agent_ids) {
             if a.poll()?.is_none() {
                 running += 1;
-                initial_running += usize::from(initial.contains(&i));
+                initial_running += usize::from(is_initial(i));
             }
         }
         // Joiners end with the robots of the start that did not die (a joiner that
@@ -1383,7 +1381,7 @@ pub fn run(
         let initial_survive = initial.iter().any(|&i| !killed[i]);
         if initial_survive && initial_running == 0 && running > 0 && !joiners_stopped {
             for (a, i) in agents.iter_mut().zip(&agent_ids) {
-                if !initial.contains(i) {
+                if !is_initial(*i) {
                     a.terminate();
                 }
             }
@@ -1506,7 +1504,7 @@ pub fn run(
     let startup_s = {
         let mut first: BTreeMap<u32, f64> = BTreeMap::new();
         for p in obs.poses.iter().filter(|p| opts.mode == Mode::Async || p.stamp >= 1) {
-            if initial.contains(&(p.robot as usize)) {
+            if (p.robot as usize) < n && is_initial(p.robot as usize) {
                 first.entry(p.robot).or_insert(p.received_s);
             }
         }

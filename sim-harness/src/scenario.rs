@@ -265,6 +265,12 @@ pub struct Lifetime {
 }
 
 impl Lifetime {
+    /// Whether the robot joins after the start (a `joins` event), rather than being one
+    /// of the `[robots]`.
+    pub fn joins_mid_run(&self) -> bool {
+        self.joins_at_s > 0.0
+    }
+
     /// Whether the robot is running at `t_s`.
     pub fn alive_at(&self, t_s: f64) -> bool {
         const EPS: f64 = 1e-9;
