@@ -23,8 +23,8 @@ use std::time::{Duration, Instant};
 
 use bus_schema::message::Message;
 use bus_schema::topic::{SwarmName, TopicKind};
-use bus_schema::transport::Bus;
-use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport};
+use bus_transport::transport::Bus;
+use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
 
 fn ip(args: &[&str]) {
     let out = Command::new("ip").args(args).output().expect("run ip");
@@ -326,11 +326,11 @@ fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
 
 /// The four robots sit at a CVT of the paper's light within 3 cm (async settles in a band).
 fn assert_cvt_of_four(positions: &[[f64; 2]]) {
-    use agent::geometry::{ConvexPolygon, Point, Site};
+    use robot::geometry::{ConvexPolygon, Point, Site};
     let sites: Vec<Site> =
         positions.iter().enumerate().map(|(id, &[x, y])| Site { id: id as u32, position: Point::new(x, y) }).collect();
     let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).expect("unit square");
-    let density = agent::density::Gaussian::new(Point::new(0.0, 0.0), 100.0);
-    let residual = agent::density::max_centroid_residual(&sites, &region, &density);
+    let density = robot::density::Gaussian::new(Point::new(0.0, 0.0), 100.0);
+    let residual = robot::density::max_centroid_residual(&sites, &region, &density);
     assert!(residual < 0.03, "a robot is {residual} m from its centroid: {sites:?}");
 }

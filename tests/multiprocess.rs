@@ -1,6 +1,6 @@
 //! Multi-process runs of the real `sim-harness` binary: one `agent` process per robot
 //! and one `sensor-node` per sensor over iceoryx2 and zenoh, checked against the
-//! in-process simulator (`sim_harness::simulate`).
+//! in-process simulator (`harness::simulate`).
 //!
 //! Needs the workspace binaries next to this test's executable (`target/debug`): run
 //! `cargo build --workspace` first (or `cargo test --workspace`, which builds them).
@@ -15,8 +15,8 @@ use std::process::{Command, Output, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use sim_harness::scenario::Scenario;
-use sim_harness::simulate::{Mode, simulate};
+use harness::scenario::Scenario;
+use harness::simulate::{Mode, simulate};
 
 /// Longest one harness run may take.
 const WATCHDOG: Duration = Duration::from_secs(120);
@@ -229,7 +229,7 @@ fn compare_over_iceoryx2_runs_both_modes_as_processes_and_writes_the_report() {
 #[test]
 fn two_concurrent_runs_on_one_host_do_not_mix() {
     // The second swarm chases a light in the opposite corner: mixing would show.
-    let paper = sim_harness::scenario::PRESETS.iter().find(|(n, _)| *n == "paper").expect("paper").1;
+    let paper = harness::scenario::PRESETS.iter().find(|(n, _)| *n == "paper").expect("paper").1;
     let far =
         paper.replace("position = [0.0, 0.0]", "position = [1.0, 1.0]").replace("name = \"paper\"", "name = \"far\"");
     let far_scenario = Scenario::from_str(&far).expect("far scenario");
@@ -384,15 +384,15 @@ fn a_killed_sensor_node_stops_reporting_and_the_swarm_still_finds_the_light() {
 /// The largest distance of `robots` (indices into `positions`) from the mass centroid of
 /// their Voronoi cell among themselves, under the scenario's true light.
 fn cvt_residual(scenario: &Scenario, positions: &[[f64; 2]], robots: &[u32]) -> f64 {
-    use agent::geometry::{ConvexPolygon, Point, Site};
+    use robot::geometry::{ConvexPolygon, Point, Site};
     let sites: Vec<Site> = robots
         .iter()
         .map(|&id| Site { id, position: Point::new(positions[id as usize][0], positions[id as usize][1]) })
         .collect();
     let [x0, y0, x1, y1] = scenario.file.region;
     let region = ConvexPolygon::rectangle(x0, y0, x1, y1).expect("region");
-    let density = agent::density::Gaussian::new(scenario.light.position, scenario.file.coverage_sigma);
-    agent::density::max_centroid_residual(&sites, &region, &density)
+    let density = robot::density::Gaussian::new(scenario.light.position, scenario.file.coverage_sigma);
+    robot::density::max_centroid_residual(&sites, &region, &density)
 }
 
 /// The events `multiprocess.json` says were played, as (robot, kind).

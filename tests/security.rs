@@ -23,8 +23,8 @@ use std::time::{Duration, Instant};
 
 use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
 use bus_schema::topic::{SwarmName, TopicKind};
-use bus_schema::transport::{Bus, Received};
-use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport};
+use bus_transport::transport::{Bus, Received};
+use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
 use rcgen::{
     BasicConstraints, CertificateParams, CertifiedIssuer, DnType, ExtendedKeyUsagePurpose, IsCa, KeyPair,
     KeyUsagePurpose,
@@ -88,7 +88,7 @@ fn router_config(dir: &Path, swarm: &str, members: &[&str]) -> PathBuf {
     path
 }
 
-fn tls_client(config: &Path, endpoint: &str) -> Result<ZenohTransport, bus_schema::TransportError> {
+fn tls_client(config: &Path, endpoint: &str) -> Result<ZenohTransport, bus_transport::TransportError> {
     ZenohTransport::new(&ZenohConfig {
         mode: ZenohMode::Client,
         connect: vec![endpoint.to_owned()],
@@ -122,7 +122,7 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
     identity(d, &ca, "intruder", "intruder");
     identity(d, &rogue, "robot-1", "rogue");
     let router_cfg = router_config(d, &swarm_text, &members);
-    let port = bus_schema::backend::free_loopback_port().expect("port");
+    let port = bus_transport::backend::free_loopback_port().expect("port");
     let endpoint = format!("tls/localhost:{port}");
     let router = common::Proc(
         Command::new(common::bin("sim-harness"))
@@ -302,7 +302,7 @@ fn the_deploy_script_makes_certificates_and_configs_that_work() {
     let d = dir.path();
     let swarm_text = format!("dep{}", std::process::id());
     make_certs(d, &swarm_text, &["robot-0", "observer"]);
-    let port = bus_schema::backend::free_loopback_port().expect("port");
+    let port = bus_transport::backend::free_loopback_port().expect("port");
     let _router = common::Proc(
         Command::new(common::bin("sim-harness"))
             .args(["router", "--listen", &format!("tls/127.0.0.1:{port}"), "--zenoh-config"])

@@ -7,7 +7,7 @@
 //!
 //! Parses the flags (and `--config FILE`, flags override it), validates them once
 //! (exit code 2 and a message naming the field on bad configuration), opens the
-//! transport, runs [`agent::runtime::run`] until the round limit, the duration or
+//! transport, runs [`runtime::run`] until the round limit, the duration or
 //! SIGINT/SIGTERM, and prints one JSON line to stdout with the final state:
 //! `{"id":0,"stop":"max-rounds","rounds":50,"final_position":[x,y],"rejections":{...},...}`.
 //! Logs go to stderr through tracing (`RUST_LOG`, default `info`).
@@ -16,10 +16,13 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use agent::config::{Cli, CommandLine};
+mod cli;
+mod runtime;
+
 use anyhow::{Context, Result};
-use bus_schema::backend::{BackendConfig, open_transport};
 use bus_schema::topic::{SwarmName, Topic};
+use bus_transport::backend::{BackendConfig, open_transport};
+use cli::{Cli, CommandLine};
 
 /// Exit code for a configuration the agent refuses.
 const EXIT_BAD_CONFIG: u8 = 2;
@@ -52,7 +55,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: &Cli, params: &agent::config::AgentParams) -> Result<()> {
+fn run(cli: &Cli, params: &robot::config::AgentParams) -> Result<()> {
     let shutdown = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         // The first signal asks the loop to stop (it publishes a Leave and exits 0); a
@@ -71,7 +74,7 @@ fn run(cli: &Cli, params: &agent::config::AgentParams) -> Result<()> {
         z.liveliness_token = Some(Topic::alive(&swarm, &node)?);
     }
     let transport = open_transport(&backend).context("opening the transport")?;
-    let report = agent::runtime::run(params, transport, &shutdown)?;
+    let report = runtime::run(params, transport, &shutdown)?;
     let line = serde_json::to_string(&report).context("encoding the report")?;
     println!("{line}");
     Ok(())

@@ -40,14 +40,14 @@ use std::time::Duration;
 
 use bus_schema::message::{JoinMsg, LeaveMsg, Message, PoseMsg, ReadingMsg, Stamp};
 use bus_schema::topic::{SwarmName, SwarmNameParseError, TopicKind};
-use bus_schema::transport::{Bus, BusStats, Received, Transport, TransportError};
+use bus_transport::transport::{Bus, BusStats, Received, Transport, TransportError};
 use rand::SeedableRng;
 
-use crate::config::{AgentParams, Mode, Pacing};
-use crate::core::{AgentBuildError, AgentCore, NeighbourPose, Rejections, SensorReading};
-use crate::geometry::{Point, Vector};
-use crate::membership::{BarrierDecision, DropReason, PoseVerdict, SyncBarrier};
-use crate::schedule::{AsyncSchedule, next_boundary_s};
+use robot::config::{AgentParams, Mode, Pacing};
+use robot::core::{AgentBuildError, AgentCore, NeighbourPose, Rejections, SensorReading};
+use robot::geometry::{Point, Vector};
+use robot::membership::{BarrierDecision, DropReason, PoseVerdict, SyncBarrier};
+use robot::schedule::{AsyncSchedule, next_boundary_s};
 
 /// Longest single block in `receive`, seconds: bounds the reaction time to a shutdown.
 pub const MAX_BLOCK_S: f64 = 0.05;
@@ -58,7 +58,7 @@ const MIN_BLOCK_S: f64 = 0.000_2;
 /// How long the final drain after the Leave waits for the transport to send, seconds.
 const FINAL_DRAIN_S: f64 = 0.1;
 
-use bus_schema::clock;
+use bus_transport::clock;
 
 /// Why a run could not start or went wrong.
 #[derive(Debug, thiserror::Error)]
@@ -180,17 +180,6 @@ pub struct RunReport {
     pub wrong_mode_poses: u64,
     /// Wall time of the run, seconds.
     pub wall_time_s: f64,
-}
-
-impl RunReport {
-    /// Mean of the sync barrier waits, seconds (0 with no rounds).
-    pub fn mean_wait_s(&self) -> f64 {
-        if self.timings.is_empty() {
-            0.0
-        } else {
-            self.timings.iter().map(|t| t.wait_s).sum::<f64>() / self.timings.len() as f64
-        }
-    }
 }
 
 /// The loop's state shared by both modes.
@@ -596,7 +585,7 @@ pub fn run<T: Transport>(params: &AgentParams, transport: T, shutdown: &AtomicBo
 #[cfg(test)]
 mod tests {
     use super::*;
-    use bus_schema::memory::MemoryHub;
+    use bus_transport::memory::MemoryHub;
 
     fn params(id: u32, x: f64, y: f64, extra: &str) -> AgentParams {
         AgentParams::from_toml_str(&format!(

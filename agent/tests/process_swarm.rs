@@ -6,7 +6,6 @@
 //! (0, 0), sensors at 1/6, 1/2, 5/6): it publishes a `Reading` on each sensor's topic
 //! every 20 ms, and watches the membership topic. Every wait is on a condition (a child's
 //! exit, a message) with a deadline; children are killed and reaped when a test fails.
-#![cfg(feature = "runtime")]
 // Watchdog deadlines read the clock (never to synchronise: every wait is on a condition).
 #![allow(clippy::disallowed_methods)]
 
@@ -14,10 +13,10 @@ use std::io::Read;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use bus_schema::clock;
 use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
 use bus_schema::topic::{SwarmName, TopicKind};
-use bus_schema::transport::{Bus, Received, Transport};
+use bus_transport::clock;
+use bus_transport::transport::{Bus, Received, Transport};
 
 const AGENT: &str = env!("CARGO_BIN_EXE_agent");
 
@@ -191,13 +190,13 @@ fn report_round_latency(reports: &[serde_json::Value], rounds: u64) {
     }
 }
 
-fn ipc_bus(name: &str) -> Bus<bus_schema::ipc::IpcTransport> {
+fn ipc_bus(name: &str) -> Bus<bus_transport::ipc::IpcTransport> {
     // Keep iceoryx2's own logger to errors ("No config file was loaded" otherwise).
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    let mut cfg = bus_schema::ipc::IpcConfig::new(16);
+    let mut cfg = bus_transport::ipc::IpcConfig::new(16);
     cfg.prefix = Some(format!("{name}_"));
     cfg.node_name = "light".to_owned();
-    let t = bus_schema::ipc::IpcTransport::new(cfg).expect("iceoryx2 endpoint");
+    let t = bus_transport::ipc::IpcTransport::new(cfg).expect("iceoryx2 endpoint");
     Bus::new(SwarmName::new(name).expect("swarm"), t)
 }
 
@@ -209,12 +208,12 @@ fn ipc_args(name: &str) -> Vec<String> {
 fn four_agents_over_iceoryx2_reach_the_corner_light() {
     let name = unique("pa");
     four_agents_reach_the_corner_light(ipc_bus(&name), &ipc_args(&name));
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
 #[test]
 fn four_agents_over_zenoh_reach_the_corner_light() {
-    use bus_schema::zenoh_transport::{ZenohConfig, ZenohMode, ZenohTransport, free_loopback_port};
+    use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport, free_loopback_port};
     let name = unique("pz");
     let endpoint = format!("tcp/127.0.0.1:{}", free_loopback_port().expect("free port"));
     // The test hosts the router; the robots and the sensor player are its clients.
@@ -315,7 +314,7 @@ fn sigterm_stops_an_agent_cleanly_with_a_leave() {
     assert!(exit.success(), "{exit:?}");
     assert_eq!(final_report(&mut child)["stop"], "shutdown");
     drop(bus);
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
 /// Plays the sensors until `done` says so about what the bus delivered (or the watchdog
@@ -388,7 +387,7 @@ fn a_killed_agent_is_dropped_after_the_peer_timeout_and_the_rest_carry_on() {
         );
     }
     drop(bus);
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
 #[test]
@@ -430,7 +429,7 @@ fn an_agent_joining_mid_run_enters_at_the_next_round() {
         assert!(dropped.iter().any(|d| d["id"] == 2 && d["left"] == true), "{r}");
     }
     drop(bus);
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
 #[test]
@@ -468,7 +467,7 @@ fn four_async_agents_over_iceoryx2_head_for_the_light() {
         assert!(d1 < 0.5 * d0, "robot {id}: distance to the light {d0:.3} -> {d1:.3}");
     }
     drop(bus);
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
 #[test]
@@ -508,20 +507,20 @@ fn six_agents_reconverge_to_a_cvt_of_five_after_one_is_killed() {
     let positions: Vec<[f64; 2]> = reports.iter().map(position).collect();
     assert_cvt(&positions);
     drop(bus);
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
 /// Asserts that robots at `positions` (ids in order) sit at a CVT of the paper's light:
 /// each within 2 cm of the mass centroid of its own Voronoi cell among them (light at
 /// (0, 0), coverage sigma 100, unit square).
 fn assert_cvt(positions: &[[f64; 2]]) {
-    use agent::geometry::{ConvexPolygon, Point, Site};
+    use robot::geometry::{ConvexPolygon, Point, Site};
 
     let sites: Vec<Site> =
         positions.iter().enumerate().map(|(id, &[x, y])| Site { id: id as u32, position: Point::new(x, y) }).collect();
     let region = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).expect("unit square");
-    let density = agent::density::Gaussian::new(Point::new(0.0, 0.0), 100.0);
-    let residual = agent::density::max_centroid_residual(&sites, &region, &density);
+    let density = robot::density::Gaussian::new(Point::new(0.0, 0.0), 100.0);
+    let residual = robot::density::max_centroid_residual(&sites, &region, &density);
     assert!(residual < 0.02, "a robot is {residual} m from its centroid: {sites:?}");
 }
 
@@ -579,7 +578,7 @@ fn a_robot_started_mid_run_joins_and_the_swarm_reconverges_to_a_cvt_of_five() {
     // A CVT of five at round 200, not of four: the joiner's cell counts.
     assert_cvt(&positions);
     drop(bus);
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
 /// Sends `signal` (by name, as `kill -NAME`) to a child.
@@ -613,7 +612,7 @@ fn three_robot_args(name: &str, max_rounds: u64) -> Vec<String> {
 
 /// Starts three robots for 150 rounds (quorum 3) with the test watching their poses and
 /// playing the sensors; returns once robot 2 reached round 10, with what was heard.
-fn three_robots_at_round_10(name: &str) -> (Bus<bus_schema::ipc::IpcTransport>, Vec<Guard>, Vec<Received>) {
+fn three_robots_at_round_10(name: &str) -> (Bus<bus_transport::ipc::IpcTransport>, Vec<Guard>, Vec<Received>) {
     let mut bus = ipc_bus(name);
     for robot_id in 0..3 {
         bus.subscribe(TopicKind::Pose { robot_id }).expect("subscribe");
@@ -656,7 +655,7 @@ fn a_frozen_agent_is_dropped_and_rejoins_at_the_swarms_round_when_resumed() {
     assert_eq!(jumps.len(), 1, "rounds of the frozen robot: {rounds:?}");
     assert!(jumps[0].0 <= frozen_at + 1 && jumps[0].1 > frozen_at + 20, "{jumps:?}, frozen at {frozen_at}");
     drop(bus);
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
 #[test]
@@ -687,7 +686,7 @@ fn an_agent_restarted_with_the_same_id_rejoins_the_swarm() {
     // The survivors heard the newcomer's round-0 pose as older than the dead one's and
     // refused it as stale, or had dropped robot 2 by then; either way it is in now.
     drop(bus);
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
 /// A second process (this test) publishes poses under robot 1's id, and absurdly fast
@@ -728,5 +727,5 @@ fn an_impostor_claiming_a_robots_id_from_another_source_is_refused_and_counted()
         assert!(x.hypot(y) < 0.2, "robot {id} ended at ({x}, {y}), not near the light");
     }
     drop(bus);
-    let _ = bus_schema::ipc::remove_prefix_leftovers(&format!("{name}_"));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }

@@ -1,22 +1,12 @@
-//! Wire schema, topic names and transports of the CVT swarm.
+//! The wire of the CVT swarm: what robots, sensors and the harness say to each other.
 //!
-//! Robots, sensors and the simulator talk through this crate only: a versioned postcard
-//! [`codec`] of the [`message`] types, per-swarm [`topic`] names, and one
-//! [`transport::Transport`] trait with an in-memory backend (always), an iceoryx2 backend
-//! (feature `ipc`, one host, shared memory) and a zenoh backend (feature `zenoh`, TCP,
-//! across hosts). [`transport::Bus`] is the typed layer a process loop uses.
+//! A versioned postcard [`codec`] of the [`message`] types and every per-swarm [`topic`]
+//! name. Pure: no transport, no clock (the `bus-transport` crate moves these frames).
 //!
 //! # Layout
 //! - [`message`]: the message structs; their field order is the wire.
-//! - [`clock`]: the monotonic and wall clocks of the runtimes (`timestamp_ns`).
 //! - [`codec`]: `SCHEMA_VERSION`, the envelope and the only `encode`/`decode` pair.
 //! - [`topic`]: swarm name validation and every topic name.
-//! - [`transport`]: the `Transport` trait, its errors and stats, and the typed `Bus`.
-//! - [`memory`]: in-process hub backend for tests and the simulator.
-//! - [`backend`]: pick and open a backend at run time; shared clap `TransportArgs`.
-//! - `inbox` (private): bounded blocking frame queue shared by backends.
-//! - [`ipc`]: iceoryx2 backend (feature `ipc`).
-//! - [`zenoh_transport`]: zenoh backend (feature `zenoh`).
 //!
 //! # Wire format (schema version 1)
 //!
@@ -61,20 +51,10 @@
 //! A decoder must reject a version other than 1 (read it first), a frame that ends inside
 //! a field, and trailing bytes. `python/subscribe_poses.py` decodes poses this way.
 
-pub mod backend;
-pub mod clock;
 pub mod codec;
-mod inbox;
-#[cfg(feature = "ipc")]
-pub mod ipc;
-pub mod memory;
 pub mod message;
 pub mod topic;
-pub mod transport;
-#[cfg(feature = "zenoh")]
-pub mod zenoh_transport;
 
 pub use codec::{FrameDecodeError, MAX_FRAME_LEN, SCHEMA_VERSION, decode, encode};
 pub use message::{JoinMsg, LeaveMsg, LightTruthMsg, Message, PoseMsg, ReadingMsg, Stamp};
 pub use topic::{SwarmName, Topic, TopicKind};
-pub use transport::{Bus, BusStats, Received, ReceivedFrame, Transport, TransportError, TransportStats};

@@ -20,13 +20,18 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result, bail};
-use bus_schema::backend::{TransportArgs, open_transport};
 use bus_schema::topic::SwarmName;
-use bus_schema::transport::Bus;
+use bus_transport::backend::open_transport;
+use bus_transport::transport::Bus;
 use clap::parser::ValueSource;
 use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, ValueEnum};
-use sensor_node::config::{AtEnd, IioConfig, ReplayConfig, SensorConfig, SimulatedConfig, SourceConfig};
-use sensor_node::runtime::{RunReport, StopWhen, WallClock, open_source, run};
+use runtime::{RunReport, StopWhen, WallClock, open_source, run};
+use sensor::config::{AtEnd, IioConfig, ReplayConfig, SensorConfig, SimulatedConfig, SourceConfig};
+use transport_args::{TransportArgs, parse_from_str};
+
+mod runtime;
+#[path = "../../bus-schema/transport/cli/transport_args.rs"]
+mod transport_args;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum SourceKind {
@@ -41,7 +46,7 @@ enum SourceKind {
 #[derive(Debug, Parser)]
 #[command(name = "sensor-node", about = "One static light sensor: publishes intensity readings on the CVT bus")]
 struct Cli {
-    /// TOML configuration file (see the sensor_node::config docs); inline flags override it.
+    /// TOML configuration file (see the sensor::config docs); inline flags override it.
     #[arg(long)]
     config: Option<PathBuf>,
     /// Sensor id, unique within the swarm (required without --config).
@@ -78,7 +83,7 @@ struct Cli {
     #[arg(long)]
     replay_path: Option<PathBuf>,
     /// replay: what happens after the last row (default stop: the node exits).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = parse_from_str::<AtEnd>, value_name = "stop|loop")]
     replay_at_end: Option<AtEnd>,
     /// Stop after this many seconds.
     #[arg(long)]
@@ -152,7 +157,7 @@ impl Cli {
                 position: [0.0, 0.0],
                 swarm: None,
                 swarm_size: None,
-                rate_hz: sensor_node::config::DEFAULT_RATE_HZ,
+                rate_hz: sensor::config::DEFAULT_RATE_HZ,
                 source: SourceConfig::default(),
             },
         };

@@ -14,12 +14,12 @@ use std::time::{Duration, Instant};
 
 use bus_schema::message::Message;
 use bus_schema::topic::TopicKind;
-use bus_schema::transport::{Bus, BusStats, Received, Transport, TransportError};
+use bus_transport::transport::{Bus, BusStats, Received, Transport, TransportError};
 
-use crate::config::{SensorParams, SourceParams};
-use crate::iio::{IIO_DEVICES_DIR, find_illuminance_file};
-use crate::replay::{ReplayParseError, ReplayTrack, parse_replay_csv};
-use crate::sensor::{ReadingSource, SensorCore, SensorCounts, SensorReadError};
+use sensor::config::{SensorParams, SourceParams};
+use sensor::iio::{IIO_DEVICES_DIR, find_illuminance_file};
+use sensor::replay::{ReplayParseError, ReplayTrack, parse_replay_csv};
+use sensor::sensor::{ReadingSource, SensorCore, SensorCounts, SensorReadError};
 
 /// Longest single wait in `receive`: bounds how late a shutdown request is seen.
 pub const MAX_WAIT: Duration = Duration::from_millis(100);
@@ -57,7 +57,7 @@ impl Clock for WallClock {
         self.origin.elapsed().as_secs_f64()
     }
     fn timestamp_ns(&self) -> u64 {
-        bus_schema::clock::unix_ns()
+        bus_transport::clock::unix_ns()
     }
 }
 
@@ -244,10 +244,10 @@ pub fn run<T: Transport>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::SensorConfig;
-    use bus_schema::memory::MemoryHub;
     use bus_schema::message::LightTruthMsg;
     use bus_schema::topic::SwarmName;
+    use bus_transport::memory::MemoryHub;
+    use sensor::config::SensorConfig;
 
     #[test]
     fn run_over_memory_publishes_eq5_readings_of_the_truth_until_shutdown() {

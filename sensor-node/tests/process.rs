@@ -14,10 +14,10 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use bus_schema::ipc::{IpcConfig, IpcTransport, remove_prefix_leftovers};
 use bus_schema::message::{LightTruthMsg, Message, ReadingMsg};
 use bus_schema::topic::{SwarmName, TopicKind};
-use bus_schema::transport::Bus;
+use bus_transport::ipc::{IpcConfig, IpcTransport, remove_prefix_leftovers};
+use bus_transport::transport::Bus;
 
 const SENSOR: &str = env!("CARGO_BIN_EXE_sensor-node");
 const SWARM_SIZE: usize = 8;

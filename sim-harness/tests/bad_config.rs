@@ -9,7 +9,7 @@ const HARNESS: &str = env!("CARGO_BIN_EXE_sim-harness");
 
 /// The paper preset with `from` replaced by `to` (each must occur).
 fn paper_with(from: &str, to: &str) -> String {
-    let paper = sim_harness::scenario::PRESETS.iter().find(|(n, _)| *n == "paper").expect("paper").1;
+    let paper = harness::scenario::PRESETS.iter().find(|(n, _)| *n == "paper").expect("paper").1;
     assert!(paper.contains(from), "the paper preset has no {from:?}");
     paper.replacen(from, to, 1)
 }

@@ -1,0 +1,694 @@
+//! The `agent` process configuration: TOML (or command-line flags) in, validated
+//! [`AgentParams`] out, once, at the edge.
+//!
+//! Parsing ([`RawConfig::from_str`], [`AgentParams::from_toml_str`]) is pure and tested on
+//! literals; [`load`] only reads the file. Every key is kebab-case, unknown keys are
+//! refused, and every key but `id` and `start` has a default:
+//!
+//! ```toml
+//! id = 0                          # required, unique in the swarm
+//! start = [0.25, 0.25]            # required, metres, inside the region
+//! swarm = "cvt"                   # topics live under cvt/<swarm>/
+//! swarm-size = 64                 # processes on the bus (iceoryx2 QoS, same in every process)
+//! max-robots = 64                 # pose topics 0..max-robots are subscribed (default swarm-size)
+//! max-sensors = 16                # reading topics 0..max-sensors are subscribed
+//! mode = "sync"                   # "sync" (barrier rounds) or "async" (own clock)
+//! region = [0.0, 0.0, 1.0, 1.0]   # rectangle [x0, y0, x1, y1], metres
+//! coverage-sigma = 100.0          # drop-off of the coverage Gaussian (eq. 4), 1/m^2
+//! dt-s = 0.05                     # body integration step, seconds (> 0)
+//! retarget-period-s = 0.2         # body time per round / update, a multiple of dt-s
+//! pacing = "real-time"            # or "as-fast-as-possible" (sync only)
+//! # duration-s = 10.0             # stop after this much wall time (optional)
+//! # max-rounds = 50               # stop after this many rounds / updates (optional)
+//! # seed = 0                      # async jitter RNG seed (default: the id)
+//! start-readings = 0              # sensors to hear from before the first round / update
+//! start-timeout-s = 10.0          # longest wait for start-readings and sync.start-quorum
+//! estimator = { kind = "global" } # or { kind = "zooming-grid" }, see robot::estimation
+//! centroid-method = { kind = "exact" }  # or { kind = "sampled", points-per-side = 100 }
+//!
+//! [gains]                         # see robot::control::ControlGains
+//! kp = 3.0
+//! kd = 3.0
+//!
+//! [sync]
+//! peer-timeout-s = 1.0            # a silent member is dropped after this long
+//! start-quorum = 1                # robots (self included) to know before round 1
+//!
+//! [async]
+//! # period-s = 0.2                # default retarget-period-s
+//! jitter-s = 0.0                  # uniform in [-jitter, +jitter], < period
+//! phase-s = 0.0                   # first update this long after the start
+//! # max-pose-age-s = 1.0          # forget older poses (optional)
+//! ```
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::control::ControlGains;
+use crate::core::AgentConfig;
+use crate::density::CentroidMethod;
+use crate::estimation::Estimator;
+use crate::geometry::{ConvexPolygon, Point};
+use crate::membership::BarrierParams;
+use crate::schedule::AsyncParams;
+
+/// Coordination mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Rounds behind a decentralised barrier.
+    #[default]
+    Sync,
+    /// Every robot on its own clock, with the latest poses it holds.
+    Async,
+}
+
+/// How rounds or updates are paced against the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Pacing {
+    /// One round (sync) or one update period (async) per retarget period of wall time.
+    #[default]
+    RealTime,
+    /// Sync only: the next round as soon as the barrier opens. Body time still advances
+    /// by `retarget-period-s` per round.
+    AsFastAsPossible,
+}
+
+/// A mode or pacing name that is not one of the documented ones.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} {given:?}: expected {expected}")]
+pub struct NameParseError {
+    what: &'static str,
+    given: String,
+    expected: &'static str,
+}
+
+impl Mode {
+    /// The name used in configuration files and on command lines.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Sync => "sync",
+            Mode::Async => "async",
+        }
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = NameParseError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "sync" => Ok(Mode::Sync),
+            "async" => Ok(Mode::Async),
+            other => Err(NameParseError { what: "mode", given: other.to_owned(), expected: "sync or async" }),
+        }
+    }
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl Pacing {
+    /// The name used in configuration files and on command lines.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Pacing::RealTime => "real-time",
+            Pacing::AsFastAsPossible => "as-fast-as-possible",
+        }
+    }
+}
+
+impl std::str::FromStr for Pacing {
+    type Err = NameParseError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "real-time" => Ok(Pacing::RealTime),
+            "as-fast-as-possible" => Ok(Pacing::AsFastAsPossible),
+            other => Err(NameParseError {
+                what: "pacing",
+                given: other.to_owned(),
+                expected: "real-time or as-fast-as-possible",
+            }),
+        }
+    }
+}
+
+impl std::fmt::Display for Pacing {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The `[sync]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct RawSync {
+    /// Default 1.0 s.
+    pub peer_timeout_s: f64,
+    /// Default 1.
+    pub start_quorum: usize,
+}
+
+impl Default for RawSync {
+    fn default() -> Self {
+        let b = BarrierParams::default();
+        Self { peer_timeout_s: b.peer_timeout_s, start_quorum: b.start_quorum }
+    }
+}
+
+/// The `[async]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct RawAsync {
+    /// Default: `retarget-period-s`.
+    pub period_s: Option<f64>,
+    /// Default 0.
+    pub jitter_s: f64,
+    /// Default 0.
+    pub phase_s: f64,
+    /// Default: none (poses are never forgotten for age).
+    pub max_pose_age_s: Option<f64>,
+}
+
+/// The configuration as written (TOML keys, or command-line flags laid over them).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct RawConfig {
+    /// Robot id (required).
+    pub id: Option<u32>,
+    /// Start position `[x, y]`, metres (required).
+    pub start: Option<[f64; 2]>,
+    /// Swarm name. Default `cvt`.
+    #[serde(default = "default_swarm")]
+    pub swarm: String,
+    /// Processes expected on the bus. Default 64.
+    #[serde(default = "default_swarm_size")]
+    pub swarm_size: usize,
+    /// Pose topics `0..max-robots` are subscribed. Default: `swarm-size`.
+    #[serde(default)]
+    pub max_robots: Option<u32>,
+    /// Reading topics `0..max-sensors` are subscribed. Default 16.
+    #[serde(default = "default_max_sensors")]
+    pub max_sensors: u32,
+    /// Default sync.
+    #[serde(default)]
+    pub mode: Mode,
+    /// `[x0, y0, x1, y1]`. Default the unit square.
+    #[serde(default = "default_region")]
+    pub region: [f64; 4],
+    /// Default 100.
+    #[serde(default = "default_coverage_sigma")]
+    pub coverage_sigma: f64,
+    /// Default kp = kd = 3.
+    #[serde(default)]
+    pub gains: ControlGains,
+    /// Default [`Estimator::global`].
+    #[serde(default)]
+    pub estimator: Estimator,
+    /// Default exact.
+    #[serde(default)]
+    pub centroid_method: CentroidMethod,
+    /// Default `{ kind = "lloyd" }` (the paper's law); `{ kind = "feed-forward" }` follows
+    /// a moving light (see `robot::tracking`).
+    #[serde(default)]
+    pub tracking: crate::tracking::Tracking,
+    /// Default none (unlimited): neighbours farther than this are ignored and the cell is
+    /// range-limited (see `robot::geometry::range_limited_cell`), metres.
+    #[serde(default)]
+    pub communication_range_m: Option<f64>,
+    /// Default none (point robots): `{ robot-radius-m = r }` retargets in the buffered
+    /// cell (see `robot::safety`).
+    #[serde(default)]
+    pub cell_buffer: Option<crate::safety::CellBuffer>,
+    /// Default `{ max-speed-m-per-s = 10, source-hold-s = 2 }`: poses reporting a faster
+    /// speed are refused, and a robot id belongs to one publisher at a time.
+    #[serde(default)]
+    pub pose_limits: crate::core::PoseLimits,
+    /// Default 0.05 s.
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    /// Default 0.2 s.
+    #[serde(default = "default_retarget_period")]
+    pub retarget_period_s: f64,
+    /// Default real-time.
+    #[serde(default)]
+    pub pacing: Pacing,
+    /// Default none.
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// Default none.
+    #[serde(default)]
+    pub max_rounds: Option<u64>,
+    /// Default: the id.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// Sensors to hear from before the first round / update. Default 0.
+    #[serde(default)]
+    pub start_readings: u32,
+    /// Longest wait for `start-readings` and `sync.start-quorum`, seconds. Default 10.
+    #[serde(default = "default_start_timeout")]
+    pub start_timeout_s: f64,
+    /// The `[sync]` table.
+    #[serde(default)]
+    pub sync: RawSync,
+    /// The `[async]` table.
+    #[serde(default, rename = "async")]
+    pub async_: RawAsync,
+}
+
+fn default_swarm() -> String {
+    "cvt".to_owned()
+}
+fn default_swarm_size() -> usize {
+    64
+}
+fn default_max_sensors() -> u32 {
+    16
+}
+fn default_region() -> [f64; 4] {
+    [0.0, 0.0, 1.0, 1.0]
+}
+fn default_coverage_sigma() -> f64 {
+    100.0
+}
+fn default_start_timeout() -> f64 {
+    10.0
+}
+fn default_dt() -> f64 {
+    0.05
+}
+fn default_retarget_period() -> f64 {
+    0.2
+}
+
+impl Default for RawConfig {
+    /// Every default; `id` and `start` unset.
+    fn default() -> Self {
+        // An empty document parses: every field has a default or is optional.
+        toml::from_str("").unwrap_or_else(|e| unreachable!("the empty config parses: {e}"))
+    }
+}
+
+/// Why a configuration is unusable; names the offending field (kebab-case, as in TOML).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct ConfigValidateError {
+    /// The field, e.g. `dt-s` or `gains.kp`.
+    pub field: &'static str,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+fn invalid(field: &'static str, reason: impl Into<String>) -> ConfigValidateError {
+    ConfigValidateError { field, reason: reason.into() }
+}
+
+/// Why a configuration could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigLoadError {
+    /// The file could not be read.
+    #[error("cannot read {path}")]
+    Read {
+        /// The path.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, or a key is unknown or has the wrong type (the message names it).
+    #[error(transparent)]
+    Parse(#[from] toml::de::Error),
+    /// A value is out of range.
+    #[error(transparent)]
+    Invalid(#[from] ConfigValidateError),
+}
+
+/// Validated parameters of one `agent` process.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentParams {
+    /// What the core needs (id, region, gains, sigma, estimator, centroid method).
+    pub core: AgentConfig,
+    /// Start position, metres.
+    pub start: Point,
+    /// Swarm name.
+    pub swarm: String,
+    /// Processes expected on the bus.
+    pub swarm_size: usize,
+    /// Pose topics of robots `0..max_robots` are subscribed.
+    pub max_robots: u32,
+    /// Reading topics of sensors `0..max_sensors` are subscribed.
+    pub max_sensors: u32,
+    /// Coordination mode.
+    pub mode: Mode,
+    /// Body integration step, seconds.
+    pub dt_s: f64,
+    /// Body time per round (sync) or default update period (async), seconds.
+    pub retarget_period_s: f64,
+    /// `retarget_period_s / dt_s`, an integer.
+    pub steps_per_retarget: u32,
+    /// Pacing against the wall clock.
+    pub pacing: Pacing,
+    /// Stop after this much wall time, seconds.
+    pub duration_s: Option<f64>,
+    /// Stop after this many rounds (sync) or updates (async).
+    pub max_rounds: Option<u64>,
+    /// Seed of the async jitter RNG.
+    pub seed: u64,
+    /// Sensors to hear from before the first round / update (waiting at most
+    /// `sync.start_timeout_s`, which the config's top-level `start-timeout-s` sets).
+    pub start_readings: u32,
+    /// Barrier parameters (sync).
+    pub sync: BarrierParams,
+    /// Clock parameters (async).
+    pub async_: AsyncParams,
+}
+
+fn positive(field: &'static str, v: f64) -> Result<f64, ConfigValidateError> {
+    if v.is_finite() && v > 0.0 { Ok(v) } else { Err(invalid(field, format!("must be a positive number, got {v}"))) }
+}
+
+fn non_negative(field: &'static str, v: f64) -> Result<f64, ConfigValidateError> {
+    if v.is_finite() && v >= 0.0 { Ok(v) } else { Err(invalid(field, format!("must be a number >= 0, got {v}"))) }
+}
+
+impl RawConfig {
+    /// Parses TOML; unknown keys and wrong types are refused (the error names the key).
+    ///
+    /// # Errors
+    /// [`toml::de::Error`].
+    #[allow(clippy::should_implement_trait)] // mirrors `toml::from_str`; FromStr would hide the error type
+    pub fn from_str(text: &str) -> Result<Self, toml::de::Error> {
+        toml::from_str(text)
+    }
+
+    /// Checks every value and builds the parameters.
+    ///
+    /// # Errors
+    /// [`ConfigValidateError`] naming the first offending field.
+    pub fn validate(&self) -> Result<AgentParams, ConfigValidateError> {
+        let id = self.id.ok_or_else(|| invalid("id", "is required"))?;
+        let [sx, sy] = self.start.ok_or_else(|| invalid("start", "is required ([x, y], metres)"))?;
+        if !validate_swarm_name(&self.swarm) {
+            return Err(invalid(
+                "swarm",
+                format!("{:?} must be 1 to 64 characters of A-Z, a-z, 0-9, '_' and '-'", self.swarm),
+            ));
+        }
+        if self.swarm_size == 0 {
+            return Err(invalid("swarm-size", "must be at least 1"));
+        }
+        let max_robots = self.max_robots.unwrap_or(u32::try_from(self.swarm_size).unwrap_or(u32::MAX));
+        if id >= max_robots {
+            return Err(invalid(
+                "max-robots",
+                format!("must exceed the id {id} (pose topics 0..max-robots are subscribed), got {max_robots}"),
+            ));
+        }
+        let [x0, y0, x1, y1] = self.region;
+        let region = ConvexPolygon::rectangle(x0, y0, x1, y1).map_err(|e| invalid("region", e.to_string()))?;
+        let start = Point::new(sx, sy);
+        if !(sx.is_finite() && sy.is_finite() && region.contains(start)) {
+            return Err(invalid("start", format!("({sx}, {sy}) is not a point of the region {:?}", self.region)));
+        }
+        non_negative("coverage-sigma", self.coverage_sigma)?;
+        self.gains.validate().map_err(|e| {
+            let field = match &e {
+                crate::control::GainsValidateError::NonPositiveGain { name: "kp", .. } => "gains.kp",
+                crate::control::GainsValidateError::NonPositiveGain { .. } => "gains.kd",
+                crate::control::GainsValidateError::NonPositiveLimit { name: "max-speed-m-per-s", .. } => {
+                    "gains.max-speed-m-per-s"
+                }
+                crate::control::GainsValidateError::NonPositiveLimit { .. } => "gains.max-accel-m-per-s2",
+            };
+            invalid(field, e.to_string())
+        })?;
+        self.tracking.validate().map_err(|e| invalid("tracking", e))?;
+        if let Some(r) = self.communication_range_m {
+            positive("communication-range-m", r)?;
+        }
+        if let Some(b) = self.cell_buffer {
+            b.validate().map_err(|e| invalid("cell-buffer.robot-radius-m", e))?;
+        }
+        self.pose_limits.validate().map_err(|e| invalid("pose-limits", e))?;
+        let dt_s = positive("dt-s", self.dt_s)?;
+        let retarget_period_s = positive("retarget-period-s", self.retarget_period_s)?;
+        let ratio = retarget_period_s / dt_s;
+        let steps = ratio.round();
+        if (ratio - steps).abs() > 1e-9 * ratio.max(1.0) || steps < 1.0 || steps > f64::from(u32::MAX) {
+            return Err(invalid(
+                "retarget-period-s",
+                format!("must be a whole multiple of dt-s = {dt_s}, got {retarget_period_s}"),
+            ));
+        }
+        if self.mode == Mode::Async && self.pacing == Pacing::AsFastAsPossible {
+            return Err(invalid(
+                "pacing",
+                "as-fast-as-possible needs mode = \"sync\" (async robots run on the wall clock)",
+            ));
+        }
+        if let Some(d) = self.duration_s {
+            positive("duration-s", d)?;
+        }
+        if self.max_rounds == Some(0) {
+            return Err(invalid("max-rounds", "must be at least 1"));
+        }
+        let sync = BarrierParams {
+            peer_timeout_s: positive("sync.peer-timeout-s", self.sync.peer_timeout_s)?,
+            start_quorum: self.sync.start_quorum,
+            start_timeout_s: non_negative("start-timeout-s", self.start_timeout_s)?,
+        };
+        let period_s = positive("async.period-s", self.async_.period_s.unwrap_or(retarget_period_s))?;
+        let jitter_s = non_negative("async.jitter-s", self.async_.jitter_s)?;
+        if jitter_s >= period_s {
+            return Err(invalid(
+                "async.jitter-s",
+                format!("must be below async.period-s = {period_s}, got {jitter_s}"),
+            ));
+        }
+        let async_ = AsyncParams {
+            period_s,
+            jitter_s,
+            phase_s: non_negative("async.phase-s", self.async_.phase_s)?,
+            max_pose_age_s: self.async_.max_pose_age_s.map(|a| positive("async.max-pose-age-s", a)).transpose()?,
+        };
+        let core = AgentConfig {
+            id,
+            region,
+            gains: self.gains,
+            coverage_sigma: self.coverage_sigma,
+            estimator: self.estimator,
+            centroid_method: self.centroid_method,
+            tracking: self.tracking,
+            range_m: self.communication_range_m,
+            cell_buffer: self.cell_buffer,
+            pose_limits: self.pose_limits,
+        };
+        Ok(AgentParams {
+            core,
+            start,
+            swarm: self.swarm.clone(),
+            swarm_size: self.swarm_size,
+            max_robots,
+            max_sensors: self.max_sensors,
+            mode: self.mode,
+            dt_s,
+            retarget_period_s,
+            steps_per_retarget: steps as u32,
+            pacing: self.pacing,
+            duration_s: self.duration_s,
+            max_rounds: self.max_rounds,
+            seed: self.seed.unwrap_or(u64::from(id)),
+            start_readings: self.start_readings,
+            sync,
+            async_,
+        })
+    }
+}
+
+/// The rule of `bus_schema::topic::SwarmName` (checked here so config validation stays
+/// pure; the runtime builds the real name from it).
+fn validate_swarm_name(s: &str) -> bool {
+    !s.is_empty() && s.len() <= 64 && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+impl AgentParams {
+    /// Parses and validates a TOML document.
+    ///
+    /// # Errors
+    /// [`ConfigLoadError::Parse`] or [`ConfigLoadError::Invalid`].
+    ///
+    /// ```
+    /// use robot::config::{AgentParams, Mode};
+    /// let p = AgentParams::from_toml_str("id = 2\nstart = [0.25, 0.75]").unwrap();
+    /// assert_eq!((p.core.id, p.mode, p.steps_per_retarget), (2, Mode::Sync, 4)); // 0.2 / 0.05
+    /// ```
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigLoadError> {
+        Ok(RawConfig::from_str(text)?.validate()?)
+    }
+}
+
+/// Reads a TOML file into a [`RawConfig`] (validate it after laying flags over it).
+///
+/// # Errors
+/// [`ConfigLoadError::Read`] or [`ConfigLoadError::Parse`].
+pub fn load(path: &Path) -> Result<RawConfig, ConfigLoadError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| ConfigLoadError::Read { path: path.display().to_string(), source })?;
+    Ok(RawConfig::from_str(&text)?)
+}
+
+/// Parses `N` comma-separated numbers, e.g. `0.25,0.75`.
+///
+/// # Errors
+/// A message saying what was expected.
+pub fn parse_numbers<const N: usize>(text: &str) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!("expected {N} comma-separated numbers, got {text:?}"));
+    }
+    let mut out = [0.0; N];
+    for (slot, part) in out.iter_mut().zip(parts) {
+        *slot = part.parse().map_err(|e| format!("{part:?}: {e}"))?;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field_of(text: &str) -> &'static str {
+        match AgentParams::from_toml_str(text) {
+            Err(ConfigLoadError::Invalid(e)) => e.field,
+            other => panic!("expected a validation error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn minimal_config_takes_the_documented_defaults() {
+        let p = AgentParams::from_toml_str("id = 0\nstart = [0.25, 0.25]").unwrap();
+        assert_eq!(p.swarm, "cvt");
+        assert_eq!((p.swarm_size, p.max_robots, p.max_sensors), (64, 64, 16));
+        assert_eq!((p.mode, p.pacing), (Mode::Sync, Pacing::RealTime));
+        assert_eq!((p.dt_s, p.retarget_period_s, p.steps_per_retarget), (0.05, 0.2, 4));
+        assert_eq!(p.core.coverage_sigma, 100.0);
+        assert_eq!((p.core.gains.kp, p.core.gains.kd), (3.0, 3.0));
+        assert_eq!(p.core.estimator, Estimator::global());
+        assert_eq!(p.core.centroid_method, CentroidMethod::Exact);
+        assert_eq!(p.sync, BarrierParams::default());
+        assert_eq!(p.async_, AsyncParams { period_s: 0.2, jitter_s: 0.0, phase_s: 0.0, max_pose_age_s: None });
+        assert_eq!((p.duration_s, p.max_rounds, p.seed, p.start_readings), (None, None, 0, 0));
+    }
+
+    #[test]
+    fn full_config_is_read() {
+        let p = AgentParams::from_toml_str(
+            r#"
+            id = 3
+            start = [1.5, 0.5]
+            swarm = "lab-1"
+            swarm-size = 16
+            max-robots = 4
+            max-sensors = 9
+            mode = "async"
+            region = [0.0, 0.0, 2.0, 1.0]
+            coverage-sigma = 50.0
+            dt-s = 0.01
+            retarget-period-s = 0.1
+            duration-s = 5.0
+            max-rounds = 20
+            seed = 42
+            estimator = { kind = "zooming-grid" }
+            centroid-method = { kind = "sampled", points-per-side = 50 }
+            [gains]
+            kp = 2.0
+            kd = 1.0
+            [sync]
+            peer-timeout-s = 0.5
+            [async]
+            period-s = 0.15
+            jitter-s = 0.05
+            phase-s = 0.02
+            max-pose-age-s = 1.0
+            "#,
+        )
+        .unwrap();
+        assert_eq!((p.core.id, p.start, p.swarm.as_str()), (3, Point::new(1.5, 0.5), "lab-1"));
+        assert_eq!((p.max_robots, p.max_sensors, p.mode, p.steps_per_retarget), (4, 9, Mode::Async, 10));
+        assert_eq!(p.core.estimator, Estimator::zooming_grid());
+        assert_eq!(p.core.centroid_method, CentroidMethod::Sampled { points_per_side: 50 });
+        assert_eq!(p.sync.peer_timeout_s, 0.5);
+        assert_eq!(p.async_, AsyncParams { period_s: 0.15, jitter_s: 0.05, phase_s: 0.02, max_pose_age_s: Some(1.0) });
+        assert_eq!((p.duration_s, p.max_rounds, p.seed), (Some(5.0), Some(20), 42));
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_by_name() {
+        let e = AgentParams::from_toml_str("id = 0\nstart = [0.5, 0.5]\ndt = 0.1").unwrap_err();
+        assert!(e.to_string().contains("dt"), "{e}");
+        let e = AgentParams::from_toml_str("id = 0\nstart = [0.5, 0.5]\n[sync]\ntimeout = 1").unwrap_err();
+        assert!(e.to_string().contains("timeout"), "{e}");
+    }
+
+    #[test]
+    fn missing_id_and_start_are_named() {
+        assert_eq!(field_of("start = [0.5, 0.5]"), "id");
+        assert_eq!(field_of("id = 1"), "start");
+    }
+
+    #[test]
+    fn out_of_range_values_are_named() {
+        let base = "id = 1\nstart = [0.5, 0.5]\n";
+        assert_eq!(field_of(&format!("{base}dt-s = 0.0")), "dt-s");
+        assert_eq!(field_of(&format!("{base}dt-s = -1.0")), "dt-s");
+        // 0.2 / 0.03 = 6.67 steps: not a whole multiple.
+        assert_eq!(field_of(&format!("{base}dt-s = 0.03")), "retarget-period-s");
+        assert_eq!(field_of(&format!("{base}region = [1.0, 0.0, 0.0, 1.0]")), "region");
+        assert_eq!(field_of("id = 1\nstart = [1.5, 0.5]"), "start");
+        assert_eq!(field_of(&format!("{base}coverage-sigma = -1.0")), "coverage-sigma");
+        assert_eq!(field_of(&format!("{base}swarm = \"a/b\"")), "swarm");
+        assert_eq!(field_of(&format!("{base}max-robots = 1")), "max-robots");
+        assert_eq!(field_of(&format!("{base}max-rounds = 0")), "max-rounds");
+        assert_eq!(field_of(&format!("{base}[gains]\nkp = 0.0\nkd = 3.0")), "gains.kp");
+        assert_eq!(field_of(&format!("{base}[sync]\npeer-timeout-s = 0.0")), "sync.peer-timeout-s");
+        assert_eq!(field_of(&format!("{base}[async]\njitter-s = 0.3")), "async.jitter-s");
+        assert_eq!(field_of(&format!("{base}mode = \"async\"\npacing = \"as-fast-as-possible\"")), "pacing");
+    }
+
+    #[test]
+    fn comma_separated_numbers_parse_with_their_count() {
+        assert_eq!(parse_numbers::<2>("0.25, -0.75"), Ok([0.25, -0.75]));
+        assert!(parse_numbers::<2>("0.25").is_err());
+        assert!(parse_numbers::<4>("0,0,1,x").is_err());
+    }
+
+    #[test]
+    fn the_documented_example_parses_to_the_defaults() {
+        // The module docs' TOML block, with `id` and `start` set and every other key at its
+        // documented default: it must mean exactly what an empty file means.
+        let source = include_str!("config.rs");
+        let block: String = source
+            .lines()
+            .skip_while(|l| !l.starts_with("//! ```toml"))
+            .skip(1)
+            .take_while(|l| !l.starts_with("//! ```"))
+            .map(|l| l.trim_start_matches("//!").trim_start())
+            .collect::<Vec<_>>()
+            .join("\n");
+        let documented = RawConfig::from_str(&block).unwrap_or_else(|e| panic!("{e}\n{block}"));
+        let defaults =
+            RawConfig { id: Some(0), start: Some([0.25, 0.25]), max_robots: Some(64), ..RawConfig::default() };
+        assert_eq!(documented, defaults);
+    }
+
+    #[test]
+    fn bad_mode_is_refused() {
+        let e = AgentParams::from_toml_str("id = 0\nstart = [0.5, 0.5]\nmode = \"lockstep\"").unwrap_err();
+        assert!(e.to_string().contains("lockstep") || e.to_string().contains("mode"), "{e}");
+    }
+}

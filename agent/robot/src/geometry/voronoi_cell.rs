@@ -1,0 +1,294 @@
+//! The Voronoi cell of one generator (eq. 1), exact, clipped to a convex region.
+
+use super::{ConvexPolygon, HalfPlane, Point, Vector, clip_half_plane};
+
+/// A generator of the tessellation: a robot's id and position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Site {
+    /// Robot id, unique within the swarm; breaks ties between coincident robots.
+    pub id: u32,
+    /// Position, metres.
+    pub position: Point,
+}
+
+/// Relative distance under which two generators count as coincident.
+const COINCIDENT_RELATIVE: f64 = 1e-12;
+
+/// The half-plane that `site` keeps against `other`.
+///
+/// For distinct positions it is the side of the perpendicular bisector that holds `site`.
+/// Coincident robots have no bisector; the tie is broken by id with a vertical line
+/// through the shared point: the lower id keeps the half `x <= p.x`, the higher id the
+/// half `x >= p.x`. Two coincident robots thus split their common cell in two, and the
+/// cells still tile the region (a third coincident robot gets a cell of zero area).
+fn kept_half_plane(site: &Site, other: &Site, scale: f64) -> HalfPlane {
+    let d = other.position - site.position;
+    if d.norm() > COINCIDENT_RELATIVE * scale {
+        return HalfPlane::closer_to(site.position, other.position);
+    }
+    let sign = if site.id < other.id { 1.0 } else { -1.0 };
+    let normal = Vector::new(sign, 0.0);
+    HalfPlane { normal, offset: normal.dot(&site.position.coords) }
+}
+
+/// The Voronoi cell of `site` within `region`, given neighbours in order of
+/// non-decreasing distance from `site`.
+///
+/// Stops reading neighbours at the first one farther than twice the current cell's
+/// radius around the site: no farther generator can cut the cell, so the result equals the
+/// cell against *all* neighbours while reading only the nearby ones (an iterator over a
+/// spatial index makes a round of N cells O(N log N)). Neighbours with the site's own id
+/// are skipped.
+///
+/// The cell is `{ q in region : |q - p| <= |q - p_j| for all j }` (closed, so shared
+/// edges belong to both neighbours). It is degenerate when the site lies outside the
+/// region far enough that a neighbour owns all of it, or is the middle of three
+/// coincident robots.
+pub fn voronoi_cell_from_nearest<I>(site: &Site, nearest: I, region: &ConvexPolygon) -> ConvexPolygon
+where
+    I: IntoIterator<Item = Site>,
+{
+    buffered_voronoi_cell(site, nearest.into_iter().map(|s| (s, 0.0)), region, 0.0)
+}
+
+/// The buffered Voronoi cell (Zhou, Wang, Bandyopadhyay and Schwager, 2017): `site`'s
+/// cell with the bisector against each neighbour moved toward `site` by that neighbour's
+/// margin, metres. With the robot radius as every margin, two robots that each stay in
+/// their buffered cell cannot touch; a robot that adds the distance a neighbour may have
+/// moved since its pose was sent keeps that guarantee against stale poses.
+///
+/// Neighbours come as `(site, margin)` in order of non-decreasing distance, as for
+/// [`voronoi_cell_from_nearest`]; margins are clamped to `[0, max_margin]`, and no
+/// neighbour farther than twice the cell's radius plus `max_margin` can cut the cell, so
+/// reading stops there. A neighbour closer than twice its margin moves the line past the
+/// site: the cell lies beyond it, away from that neighbour (and is degenerate when
+/// nothing is left).
+///
+/// ```
+/// use robot::geometry::{ConvexPolygon, Point, Site, buffered_voronoi_cell};
+/// let unit = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+/// let me = Site { id: 0, position: Point::new(0.25, 0.5) };
+/// let other = Site { id: 1, position: Point::new(0.75, 0.5) };
+/// // The bisector x = 0.5 moved 0.1 toward me: the strip x <= 0.4.
+/// let cell = buffered_voronoi_cell(&me, [(other, 0.1)], &unit, 0.1);
+/// assert!((cell.area() - 0.4).abs() < 1e-12);
+/// ```
+pub fn buffered_voronoi_cell<I>(site: &Site, nearest: I, region: &ConvexPolygon, max_margin: f64) -> ConvexPolygon
+where
+    I: IntoIterator<Item = (Site, f64)>,
+{
+    let max_margin = if max_margin.is_finite() { max_margin.max(0.0) } else { 0.0 };
+    let scale = region.diameter_bound().max((site.position.coords).norm()).max(f64::MIN_POSITIVE);
+    let mut cell = region.clone();
+    let mut radius = cell.max_vertex_distance(site.position);
+    for (other, margin) in nearest {
+        if other.id == site.id {
+            continue;
+        }
+        let distance = (other.position - site.position).norm();
+        if cell.is_degenerate() || distance > 2.0 * (radius + max_margin) {
+            break;
+        }
+        let mut half_plane = kept_half_plane(site, &other, scale);
+        let margin = if margin.is_finite() { margin.clamp(0.0, max_margin) } else { max_margin };
+        half_plane.offset -= margin * half_plane.normal.norm();
+        cell = clip_half_plane(&cell, &half_plane);
+        radius = cell.max_vertex_distance(site.position);
+    }
+    cell
+}
+
+/// Sides of the regular polygon that stands for the disk of a range-limited cell
+/// (inscribed: its area is 99.4 % of the disk's, and every point of it is in range).
+pub const RANGE_DISK_SIDES: u32 = 32;
+
+/// The range-limited Voronoi cell of Cortés, Martínez and Bullo (2005): `site`'s cell
+/// against the neighbours within `range` of it, intersected with the disk of radius
+/// `range / 2` about it. A neighbour farther than `range` cannot cut the cell inside that
+/// disk, so a robot that hears only the neighbours within its communication range
+/// `range` computes it exactly, with no global knowledge. The disk is the regular
+/// [`RANGE_DISK_SIDES`]-gon inscribed in it. Neighbours come in order of non-decreasing
+/// distance, as for [`voronoi_cell_from_nearest`].
+///
+/// ```
+/// use robot::geometry::{ConvexPolygon, Point, Site, range_limited_cell};
+/// let unit = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+/// let me = Site { id: 0, position: Point::new(0.5, 0.5) };
+/// // Alone with a range of 0.4: the inscribed 32-gon of radius 0.2.
+/// let cell = range_limited_cell(&me, [], &unit, 0.4);
+/// let disk = std::f64::consts::PI * 0.2 * 0.2;
+/// assert!(cell.area() < disk && cell.area() > 0.99 * disk);
+/// ```
+pub fn range_limited_cell<I>(site: &Site, nearest: I, region: &ConvexPolygon, range: f64) -> ConvexPolygon
+where
+    I: IntoIterator<Item = Site>,
+{
+    let heard = nearest.into_iter().take_while(|o| (o.position - site.position).norm() <= range);
+    within_range_disk(voronoi_cell_from_nearest(site, heard, region), site, range)
+}
+
+/// `cell` intersected with the [`RANGE_DISK_SIDES`]-gon inscribed in the disk of radius
+/// `range / 2` about `site`: the last step of [`range_limited_cell`], for cells built
+/// otherwise (a buffered cell, say).
+pub fn within_range_disk(mut cell: ConvexPolygon, site: &Site, range: f64) -> ConvexPolygon {
+    let n = f64::from(RANGE_DISK_SIDES);
+    let apothem = 0.5 * range * (std::f64::consts::PI / n).cos();
+    for k in 0..RANGE_DISK_SIDES {
+        if cell.is_degenerate() {
+            break;
+        }
+        let theta = 2.0 * std::f64::consts::PI * f64::from(k) / n;
+        let normal = Vector::new(theta.cos(), theta.sin());
+        cell = clip_half_plane(&cell, &HalfPlane { normal, offset: normal.dot(&site.position.coords) + apothem });
+    }
+    cell
+}
+
+/// The Voronoi cell of `site` within `region` against `neighbours` in any order.
+///
+/// Sorts a copy of the neighbours by distance and calls [`voronoi_cell_from_nearest`].
+///
+/// ```
+/// use robot::geometry::{ConvexPolygon, Point, Site, voronoi_cell};
+/// let unit = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+/// let me = Site { id: 0, position: Point::new(0.25, 0.5) };
+/// let other = Site { id: 1, position: Point::new(0.75, 0.5) };
+/// // The bisector x = 0.5 halves the square: area 0.5, centroid (0.25, 0.5).
+/// let cell = voronoi_cell(&me, &[other], &unit);
+/// assert!((cell.area() - 0.5).abs() < 1e-15);
+/// let c = cell.centroid().unwrap();
+/// assert!((c.x - 0.25).abs() < 1e-15 && (c.y - 0.5).abs() < 1e-15);
+/// ```
+pub fn voronoi_cell(site: &Site, neighbours: &[Site], region: &ConvexPolygon) -> ConvexPolygon {
+    let mut sorted: Vec<Site> = neighbours.to_vec();
+    sorted.sort_by(|a, b| {
+        let da = (a.position - site.position).norm_squared();
+        let db = (b.position - site.position).norm_squared();
+        da.total_cmp(&db).then(a.id.cmp(&b.id))
+    });
+    voronoi_cell_from_nearest(site, sorted, region)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit() -> ConvexPolygon {
+        ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap()
+    }
+
+    fn site(id: u32, x: f64, y: f64) -> Site {
+        Site { id, position: Point::new(x, y) }
+    }
+
+    #[test]
+    fn one_robot_alone_owns_the_whole_region() {
+        let cell = voronoi_cell(&site(0, 0.3, 0.3), &[], &unit());
+        assert_eq!(cell.area(), 1.0);
+    }
+
+    #[test]
+    fn zero_robots_means_no_neighbours_to_clip_by() {
+        // An empty neighbour list is the "alone" case; the region is returned as is.
+        let cell = voronoi_cell_from_nearest(&site(0, 0.9, 0.1), std::iter::empty(), &unit());
+        assert_eq!(cell.vertices(), unit().vertices());
+    }
+
+    #[test]
+    fn two_robots_split_along_the_bisector() {
+        // Robots at (0.2, 0.2) and (0.8, 0.8): the bisector x + y = 1 halves the square.
+        let a = site(0, 0.2, 0.2);
+        let b = site(1, 0.8, 0.8);
+        let ca = voronoi_cell(&a, &[b], &unit());
+        let cb = voronoi_cell(&b, &[a], &unit());
+        assert!((ca.area() - 0.5).abs() < 1e-15);
+        assert!((cb.area() - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn coincident_robots_split_their_cell_by_id() {
+        let a = site(3, 0.5, 0.5);
+        let b = site(7, 0.5, 0.5);
+        let ca = voronoi_cell(&a, &[b], &unit());
+        let cb = voronoi_cell(&b, &[a], &unit());
+        // Lower id keeps x <= 0.5, higher id x >= 0.5: halves of area 0.5.
+        assert!((ca.area() - 0.5).abs() < 1e-15);
+        assert!((cb.area() - 0.5).abs() < 1e-15);
+        assert!(ca.centroid().unwrap().x < 0.5 && cb.centroid().unwrap().x > 0.5);
+    }
+
+    #[test]
+    fn three_coincident_robots_still_tile_the_region() {
+        let s = [site(0, 0.4, 0.4), site(1, 0.4, 0.4), site(2, 0.4, 0.4)];
+        let total: f64 = s
+            .iter()
+            .map(|me| {
+                let others: Vec<Site> = s.iter().filter(|o| o.id != me.id).copied().collect();
+                voronoi_cell(me, &others, &unit()).area()
+            })
+            .sum();
+        assert!((total - 1.0).abs() < 1e-12, "total area {total}");
+    }
+
+    #[test]
+    fn robot_on_the_boundary_has_a_proper_cell() {
+        // (0, 0.5) and (1, 0.5) on opposite edges: each owns a half.
+        let a = site(0, 0.0, 0.5);
+        let b = site(1, 1.0, 0.5);
+        let ca = voronoi_cell(&a, &[b], &unit());
+        assert!((ca.area() - 0.5).abs() < 1e-15);
+        assert!(ca.contains(a.position));
+    }
+
+    #[test]
+    fn robot_in_a_corner_has_a_proper_cell() {
+        let a = site(0, 0.0, 0.0);
+        let b = site(1, 1.0, 1.0);
+        let ca = voronoi_cell(&a, &[b], &unit());
+        assert!((ca.area() - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn collinear_robots_get_strips() {
+        // Robots at x = 0.1, 0.3, 0.5 on y = 0.5: the middle one owns 0.2 <= x <= 0.4.
+        let s = [site(0, 0.1, 0.5), site(1, 0.3, 0.5), site(2, 0.5, 0.5)];
+        let middle = voronoi_cell(&s[1], &[s[0], s[2]], &unit());
+        assert!((middle.area() - 0.2).abs() < 1e-14);
+        let c = middle.centroid().unwrap();
+        assert!((c.x - 0.3).abs() < 1e-14 && (c.y - 0.5).abs() < 1e-14);
+        let last = voronoi_cell(&s[2], &[s[0], s[1]], &unit());
+        assert!((last.area() - 0.6).abs() < 1e-14);
+    }
+
+    #[test]
+    fn distant_neighbours_are_not_read() {
+        // Four neighbours at distance 0.02 box the site into the square 0.49..0.51
+        // (radius ~0.0141). The next one, at distance ~0.57 > 2 * 0.0141, is read and
+        // ends the scan; the item after it must never be pulled.
+        let me = site(0, 0.5, 0.5);
+        let mut items =
+            vec![site(1, 0.52, 0.5), site(2, 0.48, 0.5), site(3, 0.5, 0.52), site(4, 0.5, 0.48), site(5, 0.9, 0.9)]
+                .into_iter();
+        let mut reads = 0;
+        let counted = std::iter::from_fn(|| {
+            reads += 1;
+            assert!(reads <= 5, "read past the security radius");
+            items.next().or(Some(site(6, 0.1, 0.1)))
+        });
+        let cell = voronoi_cell_from_nearest(&me, counted, &unit());
+        assert!((cell.area() - 0.0004).abs() < 1e-15);
+        assert_eq!(reads, 5);
+    }
+
+    #[test]
+    fn cell_against_sorted_iterator_equals_cell_against_slice() {
+        let me = site(0, 0.3, 0.6);
+        let others = [site(1, 0.9, 0.1), site(2, 0.35, 0.65), site(3, 0.1, 0.1), site(4, 0.6, 0.6)];
+        let a = voronoi_cell(&me, &others, &unit());
+        let mut brute = unit();
+        for o in &others {
+            brute = clip_half_plane(&brute, &HalfPlane::closer_to(me.position, o.position));
+        }
+        assert!((a.area() - brute.area()).abs() < 1e-15);
+    }
+}

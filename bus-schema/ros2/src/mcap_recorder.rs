@@ -1,0 +1,244 @@
+//! [`McapRecorder`]: writes typed ROS 2 messages to an MCAP file (profile `ros2`, schemas
+//! `ros2msg`, messages `cdr`), the format of rosbag2 and of Foxglove, Lichtblick and Rerun.
+//!
+//! Files are chunked and uncompressed (the `mcap` crate's compression features compile C).
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{self, BufWriter, Seek, Write};
+use std::marker::PhantomData;
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::RosMessage;
+use crate::cdr::{self, CdrEncodeError};
+
+/// MCAP profile of ROS 2 recordings.
+pub const PROFILE: &str = "ros2";
+/// MCAP schema encoding of `.msg` text.
+pub const SCHEMA_ENCODING: &str = "ros2msg";
+/// MCAP message encoding of CDR payloads.
+pub const MESSAGE_ENCODING: &str = "cdr";
+/// The `library` field of the MCAP header.
+const LIBRARY: &str = concat!("ros2-wire ", env!("CARGO_PKG_VERSION"));
+
+/// Gives each recorder an id so a channel handle from another recorder is refused.
+static NEXT_RECORDER_ID: AtomicU64 = AtomicU64::new(0);
+
+/// The file's metadata record: a name and key/value strings.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct FileMetadata {
+    /// Record name (`run`).
+    pub name: String,
+    /// Key/value pairs, written in key order.
+    pub entries: BTreeMap<String, String>,
+}
+
+/// Why recording failed.
+#[derive(Debug, thiserror::Error)]
+pub enum McapRecordError {
+    /// The file could not be created, written or flushed.
+    #[error("MCAP file I/O failed: {0}")]
+    Io(#[from] io::Error),
+    /// The MCAP writer refused a record.
+    #[error("MCAP writer failed: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// The message could not be CDR encoded.
+    #[error("CDR encoding failed: {0}")]
+    Encode(#[from] CdrEncodeError),
+    /// The channel handle belongs to another recorder.
+    #[error("channel {topic:?} belongs to another recorder")]
+    ForeignChannel {
+        /// The channel's topic.
+        topic: String,
+    },
+}
+
+/// A typed channel of one recorder: messages of type `T` on one topic.
+#[derive(Debug)]
+pub struct McapChannel<T> {
+    recorder_id: u64,
+    channel_id: u16,
+    topic: String,
+    message_type: PhantomData<fn(&T)>,
+}
+
+impl<T> McapChannel<T> {
+    /// The topic.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+
+    /// The MCAP channel id.
+    pub fn channel_id(&self) -> u16 {
+        self.channel_id
+    }
+}
+
+/// Writes one MCAP file.
+///
+/// ```
+/// use ros2_wire::mcap_recorder::{FileMetadata, McapRecorder};
+/// use ros2_wire::msgs::std_msgs::Float64;
+///
+/// let dir = tempfile::tempdir().unwrap();
+/// let metadata = FileMetadata { name: "run".into(), entries: [("seed".into(), "0".into())].into() };
+/// let mut recorder = McapRecorder::create(dir.path().join("run.mcap"), &metadata).unwrap();
+/// let channel = recorder.channel::<Float64>("/cost").unwrap();
+/// recorder.write(&channel, 1_000_000_000, &Float64 { data: 0.5 }).unwrap();
+/// recorder.finish().unwrap();
+/// ```
+pub struct McapRecorder<W: Write + Seek = BufWriter<File>> {
+    writer: mcap::Writer<W>,
+    recorder_id: u64,
+    /// Schema id per ROS type name: each schema is written once.
+    schema_ids: HashMap<&'static str, u16>,
+    /// Messages written so far per channel id (the next MCAP `sequence`).
+    sequences: HashMap<u16, u32>,
+    /// Reused CDR buffer.
+    payload: Vec<u8>,
+}
+
+impl McapRecorder<BufWriter<File>> {
+    /// Creates (or truncates) the file at `path` and writes the header and `metadata`.
+    ///
+    /// # Errors
+    /// [`McapRecordError::Io`] if the file cannot be created, [`McapRecordError::Mcap`] if a
+    /// record cannot be written.
+    pub fn create(path: impl AsRef<Path>, metadata: &FileMetadata) -> Result<Self, McapRecordError> {
+        Self::new(BufWriter::new(File::create(path)?), metadata)
+    }
+}
+
+impl<W: Write + Seek> McapRecorder<W> {
+    /// Starts an MCAP stream on `writer` (a file, or an `io::Cursor<Vec<u8>>`) and writes
+    /// the header and `metadata`.
+    ///
+    /// # Errors
+    /// [`McapRecordError::Mcap`] if a record cannot be written.
+    pub fn new(writer: W, metadata: &FileMetadata) -> Result<Self, McapRecordError> {
+        let mut writer =
+            mcap::WriteOptions::new().profile(PROFILE).library(LIBRARY).compression(None).create(writer)?;
+        writer.write_metadata(&mcap::records::Metadata {
+            name: metadata.name.clone(),
+            metadata: metadata.entries.clone(),
+        })?;
+        Ok(Self {
+            writer,
+            recorder_id: NEXT_RECORDER_ID.fetch_add(1, Ordering::Relaxed),
+            schema_ids: HashMap::new(),
+            sequences: HashMap::new(),
+            payload: Vec::new(),
+        })
+    }
+
+    /// A channel for messages of type `T` on `topic`. The type's `ros2msg` schema is
+    /// written the first time the type is used; asking twice for the same topic and type
+    /// gives the same MCAP channel.
+    ///
+    /// # Errors
+    /// [`McapRecordError::Mcap`] if a record cannot be written.
+    pub fn channel<T: RosMessage>(&mut self, topic: &str) -> Result<McapChannel<T>, McapRecordError> {
+        let description = &T::DESCRIPTION;
+        let schema_id = match self.schema_ids.get(description.ros_name) {
+            Some(&id) => id,
+            None => {
+                let schema = description.ros2msg_schema();
+                let id = self.writer.add_schema(description.ros_name, SCHEMA_ENCODING, schema.as_bytes())?;
+                self.schema_ids.insert(description.ros_name, id);
+                id
+            }
+        };
+        let channel_id = self.writer.add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())?;
+        Ok(McapChannel {
+            recorder_id: self.recorder_id,
+            channel_id,
+            topic: topic.to_owned(),
+            message_type: PhantomData,
+        })
+    }
+
+    /// Writes `message` on `channel`, logged (and published) at `log_time_ns`, ns since the
+    /// Unix epoch (or since the start of a simulated run).
+    ///
+    /// # Errors
+    /// [`McapRecordError::ForeignChannel`] for a channel of another recorder,
+    /// [`McapRecordError::Encode`] or [`McapRecordError::Mcap`] otherwise.
+    pub fn write<T: RosMessage>(
+        &mut self,
+        channel: &McapChannel<T>,
+        log_time_ns: u64,
+        message: &T,
+    ) -> Result<(), McapRecordError> {
+        if channel.recorder_id != self.recorder_id {
+            return Err(McapRecordError::ForeignChannel { topic: channel.topic.clone() });
+        }
+        cdr::encode_into(message, &mut self.payload)?;
+        let sequence = self.sequences.entry(channel.channel_id).or_insert(0);
+        let header = mcap::records::MessageHeader {
+            channel_id: channel.channel_id,
+            sequence: *sequence,
+            log_time: log_time_ns,
+            publish_time: log_time_ns,
+        };
+        *sequence = sequence.wrapping_add(1);
+        self.writer.write_to_known_channel(&header, &self.payload)?;
+        Ok(())
+    }
+
+    /// Writes the summary and footer, flushes, and returns the underlying writer.
+    ///
+    /// Dropping a recorder without calling this still finishes the file, but errors are
+    /// then lost.
+    ///
+    /// # Errors
+    /// [`McapRecordError::Mcap`] or [`McapRecordError::Io`].
+    pub fn finish(mut self) -> Result<W, McapRecordError> {
+        self.writer.finish()?;
+        let mut inner = self.writer.into_inner();
+        inner.flush()?;
+        Ok(inner)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::geometry_msgs::{Point, PointStamped};
+    use crate::msgs::std_msgs::Float64;
+    use std::io::Cursor;
+
+    fn metadata() -> FileMetadata {
+        FileMetadata { name: "run".into(), entries: [("scenario".to_owned(), "paper".to_owned())].into() }
+    }
+
+    #[test]
+    fn schema_is_written_once_per_type() {
+        let mut recorder = McapRecorder::new(Cursor::new(Vec::new()), &metadata()).unwrap();
+        let a = recorder.channel::<Float64>("/a").unwrap();
+        let b = recorder.channel::<Float64>("/b").unwrap();
+        let c = recorder.channel::<PointStamped>("/c").unwrap();
+        assert_eq!(recorder.schema_ids.len(), 2);
+        assert_ne!(a.channel_id(), b.channel_id());
+        let again = recorder.channel::<Float64>("/a").unwrap();
+        assert_eq!(again.channel_id(), a.channel_id());
+        recorder.write(&a, 1, &Float64 { data: 1.0 }).unwrap();
+        recorder.write(&c, 2, &PointStamped { point: Point { x: 1.0, y: 2.0, z: 3.0 }, ..Default::default() }).unwrap();
+        let bytes = recorder.finish().unwrap().into_inner();
+        // MCAP magic at both ends.
+        assert_eq!(&bytes[..8], b"\x89MCAP0\r\n");
+        assert_eq!(&bytes[bytes.len() - 8..], b"\x89MCAP0\r\n");
+    }
+
+    #[test]
+    fn channel_of_another_recorder_is_refused() {
+        let mut first = McapRecorder::new(Cursor::new(Vec::new()), &metadata()).unwrap();
+        let mut second = McapRecorder::new(Cursor::new(Vec::new()), &metadata()).unwrap();
+        let channel = first.channel::<Float64>("/a").unwrap();
+        let _ = second.channel::<Float64>("/a").unwrap();
+        assert!(matches!(
+            second.write(&channel, 0, &Float64 { data: 0.0 }),
+            Err(McapRecordError::ForeignChannel { .. })
+        ));
+    }
+}

@@ -1,0 +1,104 @@
+//! The bus flags every binary shares (`agent`, `sensor-node`, `sim-harness`, `bus-probe`),
+//! flattened into each binary's clap parser. This file is not part of the `bus-transport`
+//! library (no library depends on clap): each binary includes it with
+//! `#[path = ".../bus-schema/transport/cli/transport_args.rs"] mod transport_args;`.
+// Not every binary uses every helper.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use bus_schema::topic::{SwarmName, SwarmNameParseError};
+use bus_transport::backend::{BackendConfig, TransportKind};
+use bus_transport::memory::MemoryHub;
+use bus_transport::zenoh::ZenohMode;
+
+/// Why command-line transport arguments were refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TransportArgsParseError {
+    /// Bad `--swarm`.
+    #[error("--swarm: {0}")]
+    Swarm(#[from] SwarmNameParseError),
+    /// Bad `--ipc-prefix`.
+    #[error("--ipc-prefix: {0}")]
+    IpcPrefix(String),
+}
+
+/// Parses a flag's value with the type's `FromStr`, its error as the message.
+pub fn parse_from_str<T: std::str::FromStr>(text: &str) -> Result<T, String>
+where
+    T::Err: std::fmt::Display,
+{
+    text.parse().map_err(|e: T::Err| e.to_string())
+}
+
+/// Transport arguments shared by every binary (flatten with `#[command(flatten)]`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct TransportArgs {
+    /// Backend: ipc (iceoryx2, one host) or zenoh (hosts).
+    #[arg(long, default_value = "ipc", value_parser = parse_from_str::<TransportKind>, value_name = "ipc|zenoh")]
+    pub transport: TransportKind,
+    /// Swarm name; topics live under `cvt/<swarm>/`.
+    #[arg(long, default_value = "cvt")]
+    pub swarm: String,
+    /// Processes on the bus (iceoryx2 QoS; identical in every process of a swarm).
+    #[arg(long, default_value_t = 64)]
+    pub swarm_size: usize,
+    /// iceoryx2 file prefix isolating this run (default iceoryx2's `iox2_`).
+    #[arg(long)]
+    pub ipc_prefix: Option<String>,
+    /// zenoh mode.
+    #[arg(long, default_value = "peer", value_parser = parse_from_str::<ZenohMode>, value_name = "peer|client|router")]
+    pub zenoh_mode: ZenohMode,
+    /// zenoh endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    pub listen: Vec<String>,
+    /// zenoh endpoint to connect to (repeatable).
+    #[arg(long)]
+    pub connect: Vec<String>,
+    /// zenoh json5 config file (the flags above override it).
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// Enable zenoh multicast scouting (off by default).
+    #[arg(long)]
+    pub zenoh_multicast: bool,
+}
+
+impl TransportArgs {
+    /// The validated swarm name.
+    ///
+    /// # Errors
+    /// [`TransportArgsParseError::Swarm`].
+    pub fn swarm_name(&self) -> Result<SwarmName, TransportArgsParseError> {
+        Ok(SwarmName::new(&self.swarm)?)
+    }
+
+    /// The backend these arguments describe; `node_name` names the iceoryx2 node.
+    ///
+    /// # Errors
+    /// [`TransportArgsParseError`] for a bad prefix.
+    pub fn backend(&self, node_name: &str) -> Result<BackendConfig, TransportArgsParseError> {
+        match self.transport {
+            TransportKind::Mem => Ok(BackendConfig::Mem(MemoryHub::new())),
+            TransportKind::Ipc => {
+                let mut c = bus_transport::ipc::IpcConfig::new(self.swarm_size);
+                if let Some(p) = &self.ipc_prefix {
+                    bus_transport::ipc::validate_prefix(p).map_err(TransportArgsParseError::IpcPrefix)?;
+                }
+                c.prefix = self.ipc_prefix.clone();
+                node_name.clone_into(&mut c.node_name);
+                Ok(BackendConfig::Ipc(c))
+            }
+            TransportKind::Zenoh => {
+                use bus_transport::zenoh::{Scouting, ZenohConfig};
+                Ok(BackendConfig::Zenoh(ZenohConfig {
+                    mode: self.zenoh_mode,
+                    listen: self.listen.clone(),
+                    connect: self.connect.clone(),
+                    config_file: self.zenoh_config.clone(),
+                    scouting: if self.zenoh_multicast { Scouting::Multicast } else { Scouting::Off },
+                    ..ZenohConfig::default()
+                }))
+            }
+        }
+    }
+}

@@ -1,0 +1,727 @@
+//! iceoryx2 backend (feature `ipc`): shared memory between processes on one host.
+//!
+//! Each topic is one `[u8]` publish-subscribe service. Wake-ups go through one event
+//! service per **topic family** (the topic's parent path: `cvt/<swarm>/pose` for every
+//! robot's pose, `cvt/<swarm>/reading` for every sensor, `cvt/<swarm>` for the light and
+//! membership), see [`wake_family`]. A publisher notifies its family with the topic's own
+//! event id ([`wake_event_id`]) after every send, and [`IpcTransport::receive`] blocks in
+//! `ppoll(2)` on one listener socket per family, then takes samples only from the topics
+//! whose ids fired. An agent that hears 32 robots and 9 sensors so polls 3 sockets instead
+//! of 42 and reads only the subscriptions with traffic. A zero timeout polls shared memory
+//! only (no system call unless samples arrived since the last poll), which is what a
+//! busy-waiting latency benchmark needs.
+//!
+//! Sizing: the **creator of a service fixes its QoS**, and an opener that explicitly asks
+//! for more fails. Every process of a swarm must therefore use the same [`IpcConfig`]
+//! (same `swarm_size`, `buffer_depth`, `max_frame_len`). Ports per service are
+//! `swarm_size + IPC_SPARE_PORTS`, so `swarm_size` counts every process on the bus
+//! (robots, sensors, observers), except the publishers of a topic owned by one robot or
+//! sensor ([`owned_by_one`]): `1 + IPC_SPARE_PORTS`. Payloads use `AllocationStrategy::Static` with
+//! `initial_max_slice_len = max_frame_len`: dynamic reallocation multiplies the shared
+//! memory footprint (about 20x at 50 robots, see BUS_NOTES).
+//!
+//! Late joiners: history depth 1 is delivered by the *publisher* when it next updates its
+//! connections, which this backend does on every `publish`, `receive` and
+//! `has_subscribers` call, notifying new subscribers so they wake.
+//!
+//! Crash leftovers: [`IpcTransport::new`] removes the resources of dead nodes (processes
+//! that died without cleaning up) before it creates its own node. Children must be reaped
+//! (`wait`ed) or their lock files keep them alive.
+//!
+//! Signals: the node is created with `SignalHandlingMode::Disabled`; the
+//! process handles SIGINT/SIGTERM itself.
+
+use std::collections::{BTreeMap, HashMap};
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+use crate::transport::{ReceivedFrame, Transport, TransportError, TransportStats};
+use bus_schema::codec::MAX_FRAME_LEN;
+use bus_schema::topic::Topic;
+
+const BACKEND: &str = "iceoryx2";
+
+/// Ports (publishers, subscribers, nodes) each service allows beyond `swarm_size`, for
+/// observers, probes and a restarting process whose old port is not yet cleaned up.
+pub const IPC_SPARE_PORTS: usize = 8;
+
+/// Subscriptions up to which a zero-timeout `receive` looks at every one in shared memory
+/// instead of asking the kernel which fired. A look walks every publisher slot of the
+/// service; in a `perf` profile of 32 agents with 41 subscriptions each, looking at all of
+/// them after every round was the agents' largest single cost.
+pub const SCAN_SUBSCRIPTIONS: usize = 4;
+
+/// Settings of the iceoryx2 backend. Must be identical in every process of a swarm.
+///
+/// Deserialises from TOML/JSON with kebab-case keys; missing keys take the defaults of
+/// [`IpcConfig::default`] (`swarm-size = 64`, `buffer-depth = 32`, ...).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct IpcConfig {
+    /// Processes expected on the bus (robots + sensors + observers). Default 64.
+    pub swarm_size: usize,
+    /// Frames buffered per publisher->subscriber connection; older ones are overwritten.
+    /// Default 32: how far a subscriber may fall behind a publisher, e.g. an observer
+    /// descheduled for 30 ms while agents run rounds of 3.5 ms as fast as they can (4 lost
+    /// a pose under a loaded test run). Frames are small: at 50 robots all-to-all, 32
+    /// costs 11.7 MB of `/dev/shm` against 11.3 MB for 4 (`bus-probe layout`).
+    pub buffer_depth: usize,
+    /// Largest frame, bytes. Default [`MAX_FRAME_LEN`].
+    pub max_frame_len: usize,
+    /// iceoryx2 `global.prefix` for every file this process creates; processes with
+    /// different prefixes never see each other (isolates tests and runs). `None` keeps
+    /// iceoryx2's default (`iox2_`). At most ~40 bytes of `[A-Za-z0-9_.-]`.
+    pub prefix: Option<String>,
+    /// Node name shown by iceoryx2 tools, e.g. `robot-7`.
+    pub node_name: String,
+}
+
+impl IpcConfig {
+    /// Defaults for a swarm of `swarm_size` processes.
+    #[must_use]
+    pub fn new(swarm_size: usize) -> Self {
+        IpcConfig {
+            swarm_size,
+            buffer_depth: 32,
+            max_frame_len: MAX_FRAME_LEN,
+            prefix: None,
+            node_name: "cvt".to_owned(),
+        }
+    }
+
+    fn ports(&self) -> usize {
+        self.swarm_size + IPC_SPARE_PORTS
+    }
+
+    /// Largest wake event id: one per port, so the robot and sensor ids of a swarm of
+    /// this size map to distinct ids.
+    fn max_event_id(&self) -> usize {
+        self.ports()
+    }
+}
+
+impl Default for IpcConfig {
+    fn default() -> Self {
+        IpcConfig::new(64)
+    }
+}
+
+struct IpcPublisher {
+    pubsub: PubSubFactory<ipc::Service, [u8], ()>,
+    publisher: Publisher<ipc::Service, [u8], ()>,
+    /// Index into `IpcTransport::families`.
+    family: usize,
+    event_id: EventId,
+    subscribers_seen: usize,
+}
+
+struct IpcSubscriber {
+    subscriber: Subscriber<ipc::Service, [u8], ()>,
+    /// Index into `IpcTransport::families`.
+    family: usize,
+    event_id: usize,
+    /// Subscribed with `subscribe_polled`: no listener wakes for it; every `receive`
+    /// looks at it.
+    polled: bool,
+}
+
+impl IpcSubscriber {
+    /// Appends every sample waiting in shared memory (no system call).
+    fn take_all(&self, topic: &Topic, out: &mut Vec<ReceivedFrame>) -> Result<(), TransportError> {
+        while let Some(sample) = self.subscriber.receive().map_err(|e| io_err("receive", e))? {
+            let id = sample.header().publisher_id().value();
+            let source = Some((id as u64) ^ ((id >> 64) as u64));
+            out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec(), source });
+        }
+        Ok(())
+    }
+}
+
+/// One topic family's event service: the notifier this process wakes it with (when it
+/// publishes a topic of the family) and the listener it wakes on (when it subscribes).
+struct WakeFamily {
+    name: String,
+    notifier: Option<Notifier<ipc::Service>>,
+    listener: Option<Listener<ipc::Service>>,
+}
+
+/// The event service that wakes subscribers of `topic`: its parent path
+/// (`cvt/lab/pose/7` -> `cvt/lab/pose`). Topics of one family share one listener socket
+/// per process.
+#[must_use]
+pub fn wake_family(topic: &Topic) -> &str {
+    let name = topic.as_str();
+    name.rsplit_once('/').map_or(name, |(parent, _)| parent)
+}
+
+/// Whether `topic` belongs to one robot or sensor (its last path segment is that id, as in
+/// `cvt/lab/pose/7`): it has one publisher by design, so its service allows
+/// `1 + IPC_SPARE_PORTS` publishers instead of one per process. Every receive walks all
+/// publisher slots of a service, so this keeps a subscriber's look at a topic short.
+#[must_use]
+pub fn owned_by_one(topic: &Topic) -> bool {
+    topic.as_str().rsplit_once('/').is_some_and(|(_, last)| last.parse::<u64>().is_ok())
+}
+
+/// The event id `topic` is notified with in its family, in `0..=max`: the last path
+/// segment when it is a number (robot and sensor ids, so ids below `max + 1` never share
+/// one), else an FNV-1a hash of the name. Two topics on one id only cost the listener a
+/// look at both.
+#[must_use]
+pub fn wake_event_id(topic: &Topic, max: usize) -> usize {
+    let name = topic.as_str();
+    let modulus = max as u64 + 1;
+    let last = name.rsplit_once('/').map_or(name, |(_, last)| last);
+    let v = last.parse::<u64>().unwrap_or_else(|_| {
+        name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+    });
+    // `v % modulus <= max`, which is a usize.
+    (v % modulus) as usize
+}
+
+/// Reads every notification off `listener`, calling `fired` with each event id, until a
+/// `try_wait` finds none.
+///
+/// One `try_wait` is not enough. iceoryx2 0.10's listener resets its "notified" flag,
+/// then empties the socket, then drains the id bits; a notifier that sets its bit and the
+/// flag between the first two steps has its datagram swallowed, and every later notifier
+/// sees the flag set and sends no datagram, so the socket stays silent while ids pile up:
+/// the process goes deaf to that family (seen: an agent of a 32-robot swarm heard no pose
+/// for two seconds and dropped every peer). The bit of such a notifier is drained in the
+/// same call, so a call that drains nothing proves no notifier slipped in, and the next
+/// notification comes with a datagram.
+fn take_notifications(listener: &Listener<ipc::Service>, mut fired: impl FnMut(usize)) -> Result<(), TransportError> {
+    while listener.try_wait(|a| fired(a.id.as_value())).map_err(|e| io_err("receive", e))? > 0 {}
+    Ok(())
+}
+
+/// iceoryx2 endpoint: one node, publishers and subscribers per topic, one event service
+/// per topic family. Not `Send` (iceoryx2 `ipc` ports are single-threaded): create it on
+/// the thread that uses it.
+pub struct IpcTransport {
+    config: IpcConfig,
+    iox_config: iceoryx2::config::Config,
+    node: Node<ipc::Service>,
+    publishers: HashMap<Topic, IpcPublisher>,
+    subscribers: BTreeMap<Topic, IpcSubscriber>,
+    /// Every family this process has touched, in first-use order (never shrinks).
+    families: Vec<WakeFamily>,
+    /// The subscribed topics of each `(family, event id)`: what a fired id is drained from.
+    by_event: HashMap<(usize, usize), Vec<Topic>>,
+    /// A zero-timeout `receive` took samples without reading their notifications off the
+    /// listener sockets; the next zero-timeout `receive` reads them first, so the sockets
+    /// of a caller that only ever polls do not fill up.
+    notifications_pending: bool,
+    /// See [`IpcTransport::wakeups_missed`].
+    wakeups_missed: u64,
+    stats: TransportStats,
+}
+
+fn start_err(reason: impl std::fmt::Debug) -> TransportError {
+    TransportError::Start { backend: BACKEND, reason: format!("{reason:?}") }
+}
+
+fn open_err(topic: &Topic, reason: impl std::fmt::Debug) -> TransportError {
+    TransportError::Open { backend: BACKEND, topic: topic.to_string(), reason: format!("{reason:?}") }
+}
+
+fn io_err(op: &'static str, reason: impl std::fmt::Debug) -> TransportError {
+    TransportError::Io { backend: BACKEND, op, reason: format!("{reason:?}") }
+}
+
+/// Checks an iceoryx2 file prefix: 1 to 40 bytes of `[A-Za-z0-9_.-]`.
+///
+/// # Errors
+/// A message saying what is wrong with it.
+pub fn validate_prefix(prefix: &str) -> Result<(), String> {
+    if prefix.is_empty() || prefix.len() > 40 {
+        return Err(format!("{prefix:?} must be 1 to 40 bytes long"));
+    }
+    if let Some(c) = prefix.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-'))) {
+        return Err(format!("{prefix:?} holds {c:?}; only A-Z, a-z, 0-9, '_', '.' and '-' are allowed"));
+    }
+    Ok(())
+}
+
+/// The iceoryx2 config for `prefix` (the global config, prefix replaced).
+///
+/// # Errors
+/// [`TransportError::Start`] if the prefix is not a valid file name.
+pub fn iceoryx2_config(prefix: Option<&str>) -> Result<iceoryx2::config::Config, TransportError> {
+    let mut cfg = iceoryx2::config::Config::global_config().clone();
+    if let Some(p) = prefix {
+        cfg.global.prefix = FileName::new(p.as_bytes()).map_err(start_err)?;
+    }
+    Ok(cfg)
+}
+
+/// Removes the resources of every dead node under `cfg`; returns how many it removed.
+///
+/// # Errors
+/// [`TransportError::Start`] if the node list cannot be read.
+pub fn remove_dead_nodes(cfg: &iceoryx2::config::Config) -> Result<usize, TransportError> {
+    let mut removed = 0;
+    Node::<ipc::Service>::list(cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            match view.try_remove_stale_resources() {
+                Ok(()) => removed += 1,
+                Err(e) => tracing::warn!(error = ?e, "could not remove a dead iceoryx2 node"),
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(start_err)?;
+    Ok(removed)
+}
+
+/// Deletes the files iceoryx2 leaves in `/dev/shm` for `prefix` after every process of
+/// it has ended (one 16-byte `global_mgmt` object per prefix survives a clean run).
+/// Returns how many files it removed. Call it only when no process uses `prefix`, e.g. at
+/// the end of a test or a benchmark with a prefix of its own.
+///
+/// # Errors
+/// The I/O error if `/dev/shm` cannot be listed; files that vanish meanwhile are ignored.
+pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
+    if prefix.is_empty() {
+        return Ok(0);
+    }
+    let mut removed = 0;
+    for entry in std::fs::read_dir("/dev/shm")?.flatten() {
+        if entry.file_name().to_string_lossy().starts_with(prefix) && std::fs::remove_file(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+impl IpcTransport {
+    /// Cleans up dead nodes and creates this process's node.
+    ///
+    /// # Errors
+    /// [`TransportError::Start`] for a bad prefix or node name, or if iceoryx2 cannot
+    /// create its node (permissions on `/tmp/iceoryx2`, `/dev/shm` full).
+    pub fn new(config: IpcConfig) -> Result<Self, TransportError> {
+        let iox_config = iceoryx2_config(config.prefix.as_deref())?;
+        let removed = remove_dead_nodes(&iox_config)?;
+        if removed > 0 {
+            tracing::info!(removed, "removed stale iceoryx2 nodes");
+        }
+        let name = NodeName::new(&config.node_name).map_err(start_err)?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&iox_config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(start_err)?;
+        Ok(IpcTransport {
+            config,
+            iox_config,
+            node,
+            publishers: HashMap::new(),
+            subscribers: BTreeMap::new(),
+            families: Vec::new(),
+            by_event: HashMap::new(),
+            notifications_pending: false,
+            wakeups_missed: 0,
+            stats: TransportStats::default(),
+        })
+    }
+
+    /// The configuration this endpoint was created with.
+    pub fn config(&self) -> &IpcConfig {
+        &self.config
+    }
+
+    /// The iceoryx2 configuration in use (prefix applied).
+    pub fn iceoryx2_config(&self) -> &iceoryx2::config::Config {
+        &self.iox_config
+    }
+
+    fn service_name(topic: &Topic) -> Result<ServiceName, TransportError> {
+        ServiceName::new(topic.as_str()).map_err(|e| open_err(topic, e))
+    }
+
+    fn open_pubsub(&self, topic: &Topic) -> Result<PubSubFactory<ipc::Service, [u8], ()>, TransportError> {
+        let n = self.config.ports();
+        let publishers = if owned_by_one(topic) { 1 + IPC_SPARE_PORTS } else { n };
+        self.node
+            .service_builder(&Self::service_name(topic)?)
+            .publish_subscribe::<[u8]>()
+            .max_publishers(publishers)
+            .max_subscribers(n)
+            .max_nodes(n)
+            .subscriber_max_buffer_size(self.config.buffer_depth)
+            .subscriber_max_borrowed_samples(1)
+            .history_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| open_err(topic, e))
+    }
+
+    fn open_event(
+        &self,
+        family: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, TransportError> {
+        let n = self.config.ports();
+        let fail = |e: &dyn std::fmt::Debug| TransportError::Open {
+            backend: BACKEND,
+            topic: format!("{family} (wake-up events)"),
+            reason: format!("{e:?}"),
+        };
+        self.node
+            .service_builder(&ServiceName::new(family).map_err(|e| fail(&e))?)
+            .event()
+            .max_notifiers(n)
+            .max_listeners(n)
+            .max_nodes(n)
+            .event_id_max_value(self.config.max_event_id())
+            .open_or_create()
+            .map_err(|e| fail(&e))
+    }
+
+    /// The index of `family` in `families`, added if new.
+    fn family_index(&mut self, family: &str) -> usize {
+        if let Some(i) = self.families.iter().position(|f| f.name == family) {
+            return i;
+        }
+        self.families.push(WakeFamily { name: family.to_owned(), notifier: None, listener: None });
+        self.families.len() - 1
+    }
+
+    fn notify(&self, family: usize, id: EventId) -> Result<(), TransportError> {
+        match self.families.get(family).and_then(|f| f.notifier.as_ref()) {
+            Some(n) => n.notify_with_custom_event_id(id).map(|_| ()).map_err(|e| io_err("notify", e)),
+            None => Ok(()),
+        }
+    }
+
+    /// Lets every publisher connect to new subscribers (delivering history) and wakes them.
+    fn update_publishers(&mut self) -> Result<(), TransportError> {
+        let mut wake = Vec::new();
+        for p in self.publishers.values_mut() {
+            p.publisher.update_connections().map_err(|e| io_err("update_connections", e))?;
+            let now = p.pubsub.dynamic_config().number_of_subscribers();
+            if now > p.subscribers_seen {
+                wake.push((p.family, p.event_id));
+            }
+            p.subscribers_seen = now;
+        }
+        for (family, id) in wake {
+            self.notify(family, id)?;
+        }
+        Ok(())
+    }
+
+    /// Subscribes to `topic`; a woken (not `polled`) subscription also gets its family's
+    /// listener. A topic subscribed both ways is woken.
+    fn subscribe_as(&mut self, topic: &Topic, polled: bool) -> Result<(), TransportError> {
+        let family = self.family_index(wake_family(topic));
+        let event_id = wake_event_id(topic, self.config.max_event_id());
+        if !polled && self.families[family].listener.is_none() {
+            let listener =
+                self.open_event(wake_family(topic))?.listener_builder().create().map_err(|e| open_err(topic, e))?;
+            self.families[family].listener = Some(listener);
+        }
+        if let Some(s) = self.subscribers.get_mut(topic) {
+            if s.polled && !polled {
+                s.polled = false;
+                self.by_event.entry((family, event_id)).or_default().push(topic.clone());
+            }
+            return Ok(());
+        }
+        let subscriber = self
+            .open_pubsub(topic)?
+            .subscriber_builder()
+            .buffer_size(self.config.buffer_depth)
+            .history_request(1)
+            .create()
+            .map_err(|e| open_err(topic, e))?;
+        self.subscribers.insert(topic.clone(), IpcSubscriber { subscriber, family, event_id, polled });
+        if !polled {
+            self.by_event.entry((family, event_id)).or_default().push(topic.clone());
+        }
+        Ok(())
+    }
+
+    /// Listener sockets in family order (the order of `ready` in [`Self::wait_for_events`]).
+    fn listeners(&self) -> impl Iterator<Item = (usize, &Listener<ipc::Service>)> {
+        self.families.iter().enumerate().filter_map(|(i, f)| f.listener.as_ref().map(|l| (i, l)))
+    }
+
+    /// Reads the notifications of the families `ready` marks (one non-blocking `recvfrom`
+    /// each, which collects the ids that fired), then takes every available sample of the
+    /// topics with those ids. Notifications first: a sample that lands after its
+    /// notification was read is still taken by this drain (its own notification then wakes
+    /// a later `ppoll` for nothing), so a following `ppoll` never sleeps on a sample
+    /// already queued. Topics whose id did not fire are not touched; polled topics are
+    /// always looked at.
+    fn drain_ready(&mut self, ready: &[bool], out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        let mut fired: Vec<(usize, usize)> = Vec::new();
+        for ((family, listener), _) in self.listeners().zip(ready).filter(|(_, r)| **r) {
+            take_notifications(listener, |id| fired.push((family, id)))?;
+        }
+        fired.sort_unstable();
+        fired.dedup();
+        let before = out.len();
+        for topic in fired.iter().filter_map(|key| self.by_event.get(key)).flatten() {
+            let Some(s) = self.subscribers.get(topic) else { continue };
+            s.take_all(topic, out)?;
+        }
+        for (topic, s) in self.subscribers.iter().filter(|(_, s)| s.polled) {
+            s.take_all(topic, out)?;
+        }
+        self.stats.count_received(&out[before..]);
+        Ok(out.len() - before)
+    }
+
+    /// A receive that timed out looks at every subscription and re-arms every listener:
+    /// the safety net under the wake-ups. Frames found here arrived without a wake-up
+    /// that reached this endpoint; they are delivered (late by at most the caller's
+    /// timeout) and counted in [`IpcTransport::wakeups_missed`]. Without it, a
+    /// 50-process all-to-all `bus-probe layout` run hung once in four (a member never
+    /// heard every neighbour; the cause was not found), so a wake-up lost by a path not
+    /// understood yet costs at most the caller's timeout, not the run.
+    fn sweep(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        for (_, listener) in self.listeners() {
+            take_notifications(listener, |_| {})?;
+        }
+        let n = self.take_samples(out)?;
+        if n > 0 {
+            self.wakeups_missed += 1;
+            tracing::debug!(frames = n, "frames found by the timeout sweep, without a wake-up");
+        }
+        Ok(n)
+    }
+
+    /// Receives that timed out and still found frames (a wake-up did not arrive).
+    pub fn wakeups_missed(&self) -> u64 {
+        self.wakeups_missed
+    }
+
+    /// Takes every available sample from shared memory: no system call.
+    fn take_samples(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        let before = out.len();
+        for (topic, s) in &self.subscribers {
+            s.take_all(topic, out)?;
+        }
+        self.stats.count_received(&out[before..]);
+        Ok(out.len() - before)
+    }
+
+    /// `receive` with a zero timeout. With at most [`SCAN_SUBSCRIPTIONS`] subscriptions it
+    /// looks at their shared memory directly: no system call when nothing arrived, so a
+    /// caller spinning on it (a latency benchmark) sees the transport's own latency.
+    /// Notifications of the samples it takes stay on the sockets until the next
+    /// zero-timeout call (off the path of the sample that follows) or the next blocking
+    /// one, which finds them readable with its first, zero-timeout `ppoll`. With more
+    /// subscriptions one `ppoll` that does not block and a drain of the families that
+    /// fired cost less than looking at every subscription. Publishers' connections are
+    /// updated as in every `receive` (no system call when the set of subscribers is
+    /// unchanged).
+    fn poll_now(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        self.update_publishers()?;
+        if self.subscribers.len() > SCAN_SUBSCRIPTIONS {
+            let mut ready = Vec::with_capacity(self.families.len());
+            self.wait_for_events(Duration::ZERO, &mut ready)?;
+            return self.drain_ready(&ready, out);
+        }
+        if self.notifications_pending {
+            for (_, listener) in self.listeners() {
+                take_notifications(listener, |_| {})?;
+            }
+            self.notifications_pending = false;
+        }
+        let n = self.take_samples(out)?;
+        self.notifications_pending = n > 0;
+        Ok(n)
+    }
+
+    /// Blocks in `ppoll(2)` on the families' listener sockets until one is readable or
+    /// `timeout` passes (a zero `timeout` only looks), and marks in `ready` which ones are,
+    /// in family order. (An iceoryx2 WaitSet does the same with epoll, but its guards
+    /// borrow the listeners, so it would have to be rebuilt on every call: one `ppoll` is
+    /// cheaper.)
+    fn wait_for_events(&self, timeout: Duration, ready: &mut Vec<bool>) -> Result<(), TransportError> {
+        let mut fds: Vec<libc::pollfd> = self
+            .listeners()
+            .map(|(_, listener)| libc::pollfd {
+                // SAFETY: the descriptor is only used by the `ppoll` below, while its
+                // owner `listener` is alive and borrowed; it is never stored or closed.
+                fd: unsafe { listener.file_descriptor().native_handle() },
+                events: libc::POLLIN,
+                revents: 0,
+            })
+            .collect();
+        let ts = libc::timespec {
+            tv_sec: libc::time_t::try_from(timeout.as_secs()).unwrap_or(libc::time_t::MAX),
+            tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+        };
+        // SAFETY: `fds` points to `fds.len()` initialised pollfd entries, `ts` is a valid
+        // timespec, and a null signal mask keeps the current one.
+        let rc = unsafe { libc::ppoll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, &ts, std::ptr::null()) };
+        ready.clear();
+        if rc < 0 {
+            let e = std::io::Error::last_os_error();
+            if e.kind() != std::io::ErrorKind::Interrupted {
+                return Err(io_err("receive", e));
+            }
+            ready.resize(fds.len(), false);
+            return Ok(());
+        }
+        ready.extend(fds.iter().map(|f| f.revents != 0));
+        Ok(())
+    }
+}
+
+impl Transport for IpcTransport {
+    fn advertise(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        if self.publishers.contains_key(topic) {
+            return Ok(());
+        }
+        let family = self.family_index(wake_family(topic));
+        let pubsub = self.open_pubsub(topic)?;
+        let publisher = pubsub
+            .publisher_builder()
+            .initial_max_slice_len(self.config.max_frame_len)
+            .allocation_strategy(AllocationStrategy::Static)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| open_err(topic, e))?;
+        if self.families[family].notifier.is_none() {
+            let notifier =
+                self.open_event(wake_family(topic))?.notifier_builder().create().map_err(|e| open_err(topic, e))?;
+            self.families[family].notifier = Some(notifier);
+        }
+        let event_id = EventId::new(wake_event_id(topic, self.config.max_event_id()));
+        self.publishers
+            .insert(topic.clone(), IpcPublisher { pubsub, publisher, family, event_id, subscribers_seen: 0 });
+        Ok(())
+    }
+
+    fn publish(&mut self, topic: &Topic, frame: &[u8]) -> Result<(), TransportError> {
+        if frame.len() > self.config.max_frame_len {
+            return Err(TransportError::FrameTooLarge { len: frame.len(), max: self.config.max_frame_len });
+        }
+        let p =
+            self.publishers.get_mut(topic).ok_or_else(|| TransportError::NotAdvertised { topic: topic.to_string() })?;
+        let sample = p.publisher.loan_slice_uninit(frame.len()).map_err(|e| io_err("publish", e))?;
+        sample.write_from_slice(frame).send().map_err(|e| io_err("publish", e))?;
+        p.subscribers_seen = p.pubsub.dynamic_config().number_of_subscribers();
+        let (family, id) = (p.family, p.event_id);
+        self.notify(family, id)?;
+        self.stats.count_sent(frame.len());
+        Ok(())
+    }
+
+    fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        self.subscribe_as(topic, false)
+    }
+
+    fn subscribe_polled(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        self.subscribe_as(topic, true)
+    }
+
+    fn unsubscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        let Some(s) = self.subscribers.remove(topic) else { return Ok(()) };
+        if let Some(topics) = self.by_event.get_mut(&(s.family, s.event_id)) {
+            topics.retain(|t| t != topic);
+        }
+        if !self.subscribers.values().any(|o| o.family == s.family && !o.polled) {
+            self.families[s.family].listener = None;
+        }
+        Ok(())
+    }
+
+    fn has_subscribers(&mut self, topic: &Topic) -> Result<bool, TransportError> {
+        self.update_publishers()?;
+        Ok(self.publishers.get(topic).is_some_and(|p| p.pubsub.dynamic_config().number_of_subscribers() > 0))
+    }
+
+    // Runtime module: the receive deadline needs the monotonic clock, and with no
+    // subscription there is nothing to block on but time.
+    #[allow(clippy::disallowed_methods)]
+    fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        if timeout.is_zero() {
+            return self.poll_now(out);
+        }
+        let deadline = Instant::now().checked_add(timeout);
+        self.update_publishers()?;
+        if self.listeners().next().is_none() {
+            // Nothing can wake this endpoint: only polled topics (or none) are subscribed.
+            let n = self.drain_ready(&[], out)?;
+            if n > 0 {
+                return Ok(n);
+            }
+            std::thread::sleep(timeout);
+            return self.drain_ready(&[], out);
+        }
+        // First look without blocking (what is already there), then block until a
+        // listener fires or the deadline passes.
+        let mut left = Duration::ZERO;
+        let mut ready = Vec::with_capacity(self.families.len());
+        loop {
+            self.wait_for_events(left, &mut ready)?;
+            let n = self.drain_ready(&ready, out)?;
+            if n > 0 {
+                return Ok(n);
+            }
+            let now = Instant::now();
+            left = match deadline {
+                Some(d) if d > now => d - now,
+                Some(_) => return self.sweep(out),
+                None => Duration::from_secs(3600),
+            };
+        }
+    }
+
+    fn stats(&self) -> TransportStats {
+        self.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ipc_config_reads_kebab_case_and_defaults_the_rest() {
+        let c: IpcConfig = serde_json::from_str(r#"{"swarm-size": 200, "prefix": "run7_"}"#).unwrap();
+        assert_eq!(c.swarm_size, 200);
+        assert_eq!(c.prefix.as_deref(), Some("run7_"));
+        assert_eq!(c.buffer_depth, 32);
+        assert_eq!(c.max_frame_len, MAX_FRAME_LEN);
+        assert!(serde_json::from_str::<IpcConfig>(r#"{"swarm_size": 1}"#).is_err(), "unknown key refused");
+    }
+
+    #[test]
+    fn topics_wake_their_family_with_their_own_id() {
+        let swarm = bus_schema::topic::SwarmName::new("lab").unwrap();
+        let max = IpcConfig::new(32).max_event_id();
+        assert_eq!(wake_family(&Topic::pose(&swarm, 7)), "cvt/lab/pose");
+        assert_eq!(wake_family(&Topic::reading(&swarm, 7)), "cvt/lab/reading");
+        assert_eq!(wake_family(&Topic::light(&swarm)), "cvt/lab");
+        assert_eq!(wake_family(&Topic::membership(&swarm)), "cvt/lab");
+        let ids: std::collections::BTreeSet<usize> =
+            (0..40).map(|r| wake_event_id(&Topic::pose(&swarm, r), max)).collect();
+        assert_eq!(ids.len(), 40, "every robot of a 32-process swarm (plus spares) has an id of its own");
+        assert_eq!(wake_event_id(&Topic::pose(&swarm, 41), max), 0, "ids wrap past the largest");
+        assert!(owned_by_one(&Topic::pose(&swarm, 3)) && owned_by_one(&Topic::reading(&swarm, 0)));
+        assert!(!owned_by_one(&Topic::membership(&swarm)) && !owned_by_one(&Topic::light(&swarm)));
+        for t in [Topic::light(&swarm), Topic::membership(&swarm)] {
+            assert!(wake_event_id(&t, max) <= max);
+        }
+    }
+
+    #[test]
+    fn ports_per_service_cover_the_swarm_and_spares() {
+        // 64 processes + 8 spare ports = 72 publishers, subscribers and nodes per service.
+        assert_eq!(IpcConfig::new(64).ports(), 72);
+    }
+}

@@ -1,0 +1,28 @@
+//! The bus of the CVT swarm: moves the frames of `bus-schema` between processes.
+//!
+//! One [`transport::Transport`] trait (exact topic names, no wildcards: iceoryx2 opens
+//! services by exact name) with an in-memory backend (always), an iceoryx2 backend
+//! (feature `ipc`, one host, shared memory) and a zenoh backend (feature `zenoh`, TCP or
+//! TLS, across hosts). [`transport::Bus`] is the typed layer over the one codec that a
+//! process loop uses.
+//!
+//! # Layout
+//! - [`transport`]: the `Transport` trait, its errors and stats, and the typed `Bus`.
+//! - [`memory`]: the in-process hub backend.
+//! - [`ipc`]: the iceoryx2 backend (feature `ipc`).
+//! - [`zenoh`]: the zenoh backend (feature `zenoh`).
+//! - [`backend`]: pick and open a backend at run time.
+//! - [`clock`]: the monotonic and wall clocks of the processes (`timestamp_ns`).
+//! - `inbox` (private): the bounded blocking frame queue the backends share.
+
+pub mod backend;
+pub mod clock;
+mod inbox;
+#[cfg(feature = "ipc")]
+pub mod ipc;
+pub mod memory;
+pub mod transport;
+#[cfg(feature = "zenoh")]
+pub mod zenoh;
+
+pub use transport::{Bus, BusStats, Received, ReceivedFrame, Transport, TransportError, TransportStats};

@@ -1,0 +1,400 @@
+//! zenoh backend (feature `zenoh`): TCP or TLS (mutual authentication, see
+//! `deploy/make-certs.sh`) between processes and hosts.
+//!
+//! One zenoh session per endpoint, used synchronously through [`zenoh::Wait`] (no tokio
+//! runtime of ours). Topic names are used verbatim as key expressions (never wildcards).
+//! Subscribers use callbacks that only push into a bounded in-process queue, so
+//! zenoh's RX thread never blocks on a slow robot; the oldest frames are dropped first.
+//!
+//! Latest value for late joiners: every publisher keeps its last frame and serves it from
+//! a queryable on the same key; `subscribe` declares the subscriber, then queries the key.
+//! Every frame carries a 16-byte attachment `publisher_id: u64 LE, sequence: u64 LE`; the
+//! subscriber drops a frame whose sequence is not above the last one it took from that
+//! publisher, so a query reply never duplicates or reorders live frames. External
+//! subscribers (the Python script) can ignore the attachment: the payload is the frame.
+//!
+//! Multicast scouting is off unless [`Scouting::Multicast`] is asked for (even if a
+//! config file enables it): give `listen`/`connect` endpoints, e.g. a router's
+//! `tcp/127.0.0.1:7447`.
+
+use std::collections::HashMap;
+use std::hash::{Hash, Hasher};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::Duration;
+
+use zenoh::Wait;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::query::{ConsolidationMode, QueryTarget, Queryable};
+
+use crate::inbox::Inbox;
+use crate::memory::DEFAULT_INBOX_CAPACITY;
+use crate::transport::{ReceivedFrame, Transport, TransportError, TransportStats};
+use bus_schema::topic::Topic;
+
+const BACKEND: &str = "zenoh";
+
+/// zenoh session mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ZenohMode {
+    /// Peer (default): connects to peers directly; peers do not relay for each other.
+    #[default]
+    Peer,
+    /// Client: talks only through the router it connects to (star topology, many robots).
+    Client,
+    /// Router: routes for clients (a launcher or test can host one in-process).
+    Router,
+}
+
+/// A zenoh mode name that is not `peer`, `client` or `router`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown zenoh mode {0:?}: expected peer, client or router")]
+pub struct ZenohModeParseError(String);
+
+impl std::str::FromStr for ZenohMode {
+    type Err = ZenohModeParseError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "peer" => Ok(ZenohMode::Peer),
+            "client" => Ok(ZenohMode::Client),
+            "router" => Ok(ZenohMode::Router),
+            other => Err(ZenohModeParseError(other.to_owned())),
+        }
+    }
+}
+
+impl ZenohMode {
+    /// The name zenoh's configuration uses.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ZenohMode::Peer => "peer",
+            ZenohMode::Client => "client",
+            ZenohMode::Router => "router",
+        }
+    }
+}
+
+/// Whether zenoh looks for peers by UDP multicast.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scouting {
+    /// Off (default): only the configured `connect` endpoints and gossip.
+    #[default]
+    Off,
+    /// Multicast scouting on `224.0.0.224:7446` (needs a multicast-capable interface).
+    Multicast,
+}
+
+/// Settings of the zenoh backend.
+///
+/// Deserialises from TOML/JSON with kebab-case keys (`mode = "client"`,
+/// `connect = ["tcp/10.0.0.1:7447"]`, `config-file`, `scouting = "off"`,
+/// `inbox-capacity`); missing keys take the defaults. The liveliness token is set in code.
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct ZenohConfig {
+    /// Session mode. Default peer.
+    pub mode: ZenohMode,
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447`. Empty keeps zenoh's (or the
+    /// file's) default. Tests pick a free port at run time ([`free_loopback_port`]).
+    pub listen: Vec<String>,
+    /// Endpoints to connect to, e.g. `tcp/127.0.0.1:7447`.
+    pub connect: Vec<String>,
+    /// A zenoh json5 config file to start from; the fields above override it.
+    pub config_file: Option<PathBuf>,
+    /// Multicast scouting. Default off.
+    pub scouting: Scouting,
+    /// Frames buffered for `receive`, oldest dropped first. 0 means the default (4096).
+    pub inbox_capacity: usize,
+    /// A liveliness token key to declare for the session's lifetime, e.g. from
+    /// [`Topic::alive`]; watchers see it vanish when the process dies.
+    #[serde(skip)]
+    pub liveliness_token: Option<Topic>,
+}
+
+fn start_err(reason: impl std::fmt::Display) -> TransportError {
+    TransportError::Start { backend: BACKEND, reason: reason.to_string() }
+}
+
+fn open_err(topic: &Topic, reason: impl std::fmt::Display) -> TransportError {
+    TransportError::Open { backend: BACKEND, topic: topic.to_string(), reason: reason.to_string() }
+}
+
+fn io_err(op: &'static str, reason: impl std::fmt::Display) -> TransportError {
+    TransportError::Io { backend: BACKEND, op, reason: reason.to_string() }
+}
+
+fn json_list(items: &[String]) -> String {
+    let quoted: Vec<String> = items.iter().map(|s| format!("{s:?}")).collect();
+    format!("[{}]", quoted.join(","))
+}
+
+impl ZenohConfig {
+    /// The zenoh configuration these settings describe.
+    ///
+    /// # Errors
+    /// [`TransportError::Start`] if the file cannot be read or a value is refused.
+    pub fn to_zenoh(&self) -> Result<zenoh::Config, TransportError> {
+        let mut cfg = match &self.config_file {
+            Some(path) => zenoh::Config::from_file(path).map_err(start_err)?,
+            None => zenoh::Config::default(),
+        };
+        cfg.insert_json5("mode", &format!("{:?}", self.mode.as_str())).map_err(start_err)?;
+        if !self.listen.is_empty() {
+            cfg.insert_json5("listen/endpoints", &json_list(&self.listen)).map_err(start_err)?;
+        }
+        if !self.connect.is_empty() {
+            cfg.insert_json5("connect/endpoints", &json_list(&self.connect)).map_err(start_err)?;
+        }
+        let multicast = matches!(self.scouting, Scouting::Multicast);
+        cfg.insert_json5("scouting/multicast/enabled", if multicast { "true" } else { "false" }).map_err(start_err)?;
+        Ok(cfg)
+    }
+}
+
+pub use crate::backend::free_loopback_port;
+
+const ATTACHMENT_LEN: usize = 16;
+
+fn attachment(publisher_id: u64, sequence: u64) -> Vec<u8> {
+    let mut a = Vec::with_capacity(ATTACHMENT_LEN);
+    a.extend_from_slice(&publisher_id.to_le_bytes());
+    a.extend_from_slice(&sequence.to_le_bytes());
+    a
+}
+
+fn parse_attachment(bytes: &[u8]) -> Option<(u64, u64)> {
+    let id = u64::from_le_bytes(bytes.get(0..8)?.try_into().ok()?);
+    let seq = u64::from_le_bytes(bytes.get(8..16)?.try_into().ok()?);
+    Some((id, seq))
+}
+
+/// Last sequence taken per publisher, for one subscribed topic.
+type SeenSequences = Arc<Mutex<HashMap<u64, u64>>>;
+
+/// Pushes a frame unless it is a duplicate or older than one already taken.
+fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], att: Option<Vec<u8>>) {
+    let attached = att.as_deref().and_then(parse_attachment);
+    if let Some((id, seq)) = attached {
+        // Poisoning can only come from a panic in this function, which has none.
+        let mut seen = seen.lock().unwrap_or_else(PoisonError::into_inner);
+        match seen.get(&id) {
+            Some(&last) if seq <= last => return,
+            _ => {
+                seen.insert(id, seq);
+            }
+        }
+    }
+    inbox.push(ReceivedFrame { topic: topic.clone(), payload: payload.to_vec(), source: attached.map(|(id, _)| id) });
+}
+
+/// Latest frame of one publisher and its sequence.
+type Latest = Arc<Mutex<Option<(Vec<u8>, u64)>>>;
+
+struct ZenohPublisher {
+    publisher: Publisher<'static>,
+    _queryable: Queryable<()>,
+    latest: Latest,
+    id: u64,
+    sequence: u64,
+}
+
+/// zenoh endpoint: one session, a publisher + queryable per advertised topic and a
+/// callback subscriber per subscribed topic.
+pub struct ZenohTransport {
+    session: zenoh::Session,
+    inbox: Arc<Inbox>,
+    publishers: HashMap<Topic, ZenohPublisher>,
+    subscribers: HashMap<Topic, Subscriber<()>>,
+    _token: Option<LivelinessToken>,
+    stats: TransportStats,
+}
+
+static PUBLISHER_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+impl ZenohTransport {
+    /// Opens a session.
+    ///
+    /// # Errors
+    /// [`TransportError::Start`] for a bad config, an endpoint that cannot be bound, or
+    /// (client mode) a router that cannot be reached.
+    pub fn new(config: &ZenohConfig) -> Result<Self, TransportError> {
+        let session = zenoh::open(config.to_zenoh()?).wait().map_err(start_err)?;
+        let token = match &config.liveliness_token {
+            Some(key) => Some(session.liveliness().declare_token(key.as_str().to_owned()).wait().map_err(start_err)?),
+            None => None,
+        };
+        let capacity = if config.inbox_capacity == 0 { DEFAULT_INBOX_CAPACITY } else { config.inbox_capacity };
+        Ok(ZenohTransport {
+            session,
+            inbox: Arc::new(Inbox::new(capacity)),
+            publishers: HashMap::new(),
+            subscribers: HashMap::new(),
+            _token: token,
+            stats: TransportStats::default(),
+        })
+    }
+
+    /// The underlying session (liveliness, queries, admin).
+    pub fn session(&self) -> &zenoh::Session {
+        &self.session
+    }
+
+    fn publisher_id(&self, topic: &Topic) -> u64 {
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        self.session.zid().to_string().hash(&mut h);
+        topic.hash(&mut h);
+        std::process::id().hash(&mut h);
+        PUBLISHER_COUNTER.fetch_add(1, Ordering::Relaxed).hash(&mut h);
+        h.finish()
+    }
+}
+
+impl Transport for ZenohTransport {
+    fn advertise(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        if self.publishers.contains_key(topic) {
+            return Ok(());
+        }
+        let publisher =
+            self.session.declare_publisher(topic.as_str().to_owned()).wait().map_err(|e| open_err(topic, e))?;
+        let latest: Latest = Arc::new(Mutex::new(None));
+        let served = Arc::clone(&latest);
+        let id = self.publisher_id(topic);
+        let queryable = self
+            .session
+            .declare_queryable(topic.as_str().to_owned())
+            .callback(move |query| {
+                // Poisoning needs a panic while the lock is held; `publish` has none.
+                let last = served.lock().unwrap_or_else(PoisonError::into_inner).clone();
+                if let Some((frame, seq)) = last
+                    && let Err(e) = query.reply(query.key_expr().clone(), frame).attachment(attachment(id, seq)).wait()
+                {
+                    tracing::debug!(error = %e, "latest-value reply failed");
+                }
+            })
+            .wait()
+            .map_err(|e| open_err(topic, e))?;
+        self.publishers
+            .insert(topic.clone(), ZenohPublisher { publisher, _queryable: queryable, latest, id, sequence: 0 });
+        Ok(())
+    }
+
+    fn publish(&mut self, topic: &Topic, frame: &[u8]) -> Result<(), TransportError> {
+        let p =
+            self.publishers.get_mut(topic).ok_or_else(|| TransportError::NotAdvertised { topic: topic.to_string() })?;
+        p.sequence += 1;
+        *p.latest.lock().unwrap_or_else(PoisonError::into_inner) = Some((frame.to_vec(), p.sequence));
+        p.publisher
+            .put(frame.to_vec())
+            .attachment(attachment(p.id, p.sequence))
+            .wait()
+            .map_err(|e| io_err("publish", e))?;
+        self.stats.count_sent(frame.len());
+        Ok(())
+    }
+
+    fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        if self.subscribers.contains_key(topic) {
+            return Ok(());
+        }
+        let seen: SeenSequences = Arc::new(Mutex::new(HashMap::new()));
+        let (inbox, seen_live, t) = (Arc::clone(&self.inbox), Arc::clone(&seen), topic.clone());
+        let subscriber = self
+            .session
+            .declare_subscriber(topic.as_str().to_owned())
+            .callback(move |sample| {
+                let att = sample.attachment().map(|a| a.to_bytes().into_owned());
+                accept(&inbox, &seen_live, &t, &sample.payload().to_bytes(), att);
+            })
+            .wait()
+            .map_err(|e| open_err(topic, e))?;
+        let (inbox, t) = (Arc::clone(&self.inbox), topic.clone());
+        self.session
+            .get(topic.as_str().to_owned())
+            .callback(move |reply| {
+                if let Ok(sample) = reply.result() {
+                    let att = sample.attachment().map(|a| a.to_bytes().into_owned());
+                    accept(&inbox, &seen, &t, &sample.payload().to_bytes(), att);
+                }
+            })
+            // Every publisher's latest, not zenoh's default of one reply per key.
+            .target(QueryTarget::All)
+            .consolidation(ConsolidationMode::None)
+            .timeout(Duration::from_secs(2))
+            .wait()
+            .map_err(|e| open_err(topic, e))?;
+        self.subscribers.insert(topic.clone(), subscriber);
+        Ok(())
+    }
+
+    fn unsubscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        if let Some(s) = self.subscribers.remove(topic) {
+            s.undeclare().wait().map_err(|e| io_err("unsubscribe", e))?;
+        }
+        Ok(())
+    }
+
+    fn has_subscribers(&mut self, topic: &Topic) -> Result<bool, TransportError> {
+        match self.publishers.get(topic) {
+            Some(p) => Ok(p.publisher.matching_status().wait().map_err(|e| io_err("matching_status", e))?.matching()),
+            None => Ok(false),
+        }
+    }
+
+    fn receive(&mut self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+        Ok(self.inbox.receive(timeout, out, &mut self.stats))
+    }
+
+    fn stats(&self) -> TransportStats {
+        self.inbox.stats(self.stats)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn multicast_is_off_unless_asked_even_if_the_file_enables_it() {
+        let dir = std::env::temp_dir().join(format!("zcfg{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("z.json5");
+        std::fs::write(&file, r#"{ mode: "router", scouting: { multicast: { enabled: true } } }"#).unwrap();
+        let c = ZenohConfig {
+            mode: ZenohMode::Client,
+            connect: vec!["tcp/127.0.0.1:7447".into()],
+            config_file: Some(file),
+            ..ZenohConfig::default()
+        };
+        let z = c.to_zenoh().unwrap();
+        assert_eq!(z.get_json("scouting/multicast/enabled").unwrap(), "false");
+        assert_eq!(z.get_json("mode").unwrap(), "\"client\"");
+        assert_eq!(z.get_json("connect/endpoints").unwrap(), r#"["tcp/127.0.0.1:7447"]"#);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn attachment_round_trips_and_short_ones_are_ignored() {
+        assert_eq!(parse_attachment(&attachment(7, 9)), Some((7, 9)));
+        assert_eq!(parse_attachment(&[1, 2, 3]), None);
+    }
+
+    #[test]
+    fn older_or_repeated_frames_of_a_publisher_are_dropped() {
+        let inbox = Inbox::new(16);
+        let seen: SeenSequences = Arc::default();
+        let t = Topic::membership(&bus_schema::topic::SwarmName::new("s").unwrap());
+        for seq in [1, 3, 3, 2, 4] {
+            accept(&inbox, &seen, &t, &[seq as u8], Some(attachment(1, seq)));
+        }
+        accept(&inbox, &seen, &t, &[9], None); // no attachment: taken as is
+        let mut out = Vec::new();
+        inbox.wait_drain(Duration::ZERO, &mut out);
+        let got: Vec<u8> = out.iter().map(|f| f.payload[0]).collect();
+        assert_eq!(got, vec![1, 3, 4, 9]);
+    }
+}

@@ -1,0 +1,809 @@
+//! Scenarios: what a run simulates, as TOML with documented defaults.
+//!
+//! A scenario names a region, a light (possibly moving), robots and static sensors, the
+//! controller's parameters and how long to run. [`Scenario::from_str`] parses and
+//! validates a TOML literal (every error names the field); [`Scenario::load`] reads a
+//! file or a shipped preset by name.
+//!
+//! ```toml
+//! name = "example"
+//! region = [0.0, 0.0, 1.0, 1.0]      # [x0, y0, x1, y1], metres
+//! duration-s = 10.0                  # default 10
+//! dt-s = 0.05                        # body integration step, default 0.05
+//! retarget-period-s = 0.2            # new targets every 0.2 s (a multiple of dt-s)
+//! coverage-sigma = 100.0             # drop-off of the coverage Gaussian, 1/m^2
+//! convergence-tolerance = 0.01       # metres between a robot and its centroid
+//! seed = 0                           # RNG seed (noise, random placements)
+//! estimator = { kind = "global" }    # or { kind = "zooming-grid" }
+//! centroid-method = { kind = "exact" } # or { kind = "sampled", points-per-side = 100 }
+//! [gains]                            # kp = kd = 3 by default
+//! [light]                            # position, c = 1, sigma = 0.3; motion = static
+//! position = [0.0, 0.0]
+//! motion = { kind = "circle", center = [0.5, 0.5], radius = 0.3, period-s = 20.0 }
+//! # or { kind = "line", to = [x, y], period-s }, or
+//! # { kind = "random-walk", speed-m-per-s = 0.03, turn-std-rad = 0.5, step-s = 0.5 }
+//! [robots]                           # grid = [nx, ny], or positions = [[x, y], ...], or random = n
+//! grid = [2, 2]
+//! [sensors]                          # the same three forms; noise-std, ambient
+//! grid = [3, 3]
+//! noise-std = 0.0                    # multiplicative log-normal noise, std of log(i)
+//! ```
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use robot::control::ControlGains;
+use robot::density::CentroidMethod;
+use robot::estimation::Estimator;
+use robot::geometry::{ConvexPolygon, Point};
+use sensor::light::LightSource;
+use serde::Deserialize;
+
+use crate::light::{LightMotion, LightPath};
+
+/// Shipped presets: name and TOML text.
+pub const PRESETS: &[(&str, &str)] = &[
+    ("paper", include_str!("../scenarios/paper.toml")),
+    ("light-middle", include_str!("../scenarios/light-middle.toml")),
+    ("light-edge", include_str!("../scenarios/light-edge.toml")),
+    ("light-corner", include_str!("../scenarios/light-corner.toml")),
+    ("circle", include_str!("../scenarios/circle.toml")),
+    ("circle-feed-forward", include_str!("../scenarios/circle-feed-forward.toml")),
+    ("line", include_str!("../scenarios/line.toml")),
+    ("random-walk", include_str!("../scenarios/random-walk.toml")),
+    ("swarm-100", include_str!("../scenarios/swarm-100.toml")),
+    ("straggler", include_str!("../scenarios/straggler.toml")),
+    ("lossy-network", include_str!("../scenarios/lossy-network.toml")),
+    ("crowded", include_str!("../scenarios/crowded.toml")),
+    ("robot-dies", include_str!("../scenarios/robot-dies.toml")),
+    ("robot-joins", include_str!("../scenarios/robot-joins.toml")),
+    ("range-limited", include_str!("../scenarios/range-limited.toml")),
+    ("swarm-1000", include_str!("../scenarios/swarm-1000.toml")),
+    ("swarm32", include_str!("../scenarios/swarm32.toml")),
+];
+
+/// Why a scenario is unusable. Every variant names the field.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioLoadError {
+    /// The TOML does not parse or has unknown or mistyped keys.
+    #[error("scenario TOML: {0}")]
+    Toml(#[from] toml::de::Error),
+    /// Neither a readable file nor a preset name.
+    #[error("scenario {name:?} is neither a readable file ({io}) nor a preset ({presets})")]
+    NotFound { name: String, io: std::io::Error, presets: String },
+    /// A field has a value out of range.
+    #[error("scenario field `{field}`: {problem}")]
+    Invalid { field: &'static str, problem: String },
+    /// A `KEY=VALUE` override is malformed.
+    #[error("override {text:?}: {problem}")]
+    Override { text: String, problem: String },
+}
+
+fn invalid(field: &'static str, problem: impl Into<String>) -> ScenarioLoadError {
+    ScenarioLoadError::Invalid { field, problem: problem.into() }
+}
+
+/// Placement of robots or sensors.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Placement {
+    /// `[nx, ny]`: cell-centred grid over the region's bounding box ((i + 1/2) / n).
+    #[serde(default)]
+    pub grid: Option<[u32; 2]>,
+    /// Explicit positions.
+    #[serde(default)]
+    pub positions: Option<Vec<[f64; 2]>>,
+    /// That many uniformly random positions in the region (drawn from the scenario seed).
+    #[serde(default)]
+    pub random: Option<u32>,
+    /// Sensors only: standard deviation of log-intensity noise (multiplicative,
+    /// log-normal), default 0.
+    #[serde(default)]
+    pub noise_std: f64,
+    /// Sensors only: constant ambient light added to every reading, default 0.
+    #[serde(default)]
+    pub ambient: f64,
+}
+
+/// The light: eq. 5's source and how it moves.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct LightSpec {
+    /// Position at t = 0 (or the start of the motion), metres.
+    pub position: [f64; 2],
+    /// Intensity `c`, default 1.
+    #[serde(default = "one")]
+    pub c: f64,
+    /// Drop-off exponent, default 0.3 (the paper's).
+    #[serde(default = "paper_drop_off")]
+    pub sigma: f64,
+    /// Motion, default static.
+    #[serde(default)]
+    pub motion: LightMotion,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn paper_drop_off() -> f64 {
+    0.3
+}
+fn default_duration() -> f64 {
+    10.0
+}
+fn default_dt() -> f64 {
+    0.05
+}
+fn default_retarget() -> f64 {
+    0.2
+}
+fn default_coverage_sigma() -> f64 {
+    100.0
+}
+fn default_tolerance() -> f64 {
+    0.01
+}
+
+/// The scenario as written in TOML.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Short name, used in reports.
+    pub name: String,
+    /// One line on what the scenario shows.
+    #[serde(default)]
+    pub description: String,
+    /// `[x0, y0, x1, y1]`, metres.
+    pub region: [f64; 4],
+    /// Simulated time, seconds (default 10).
+    #[serde(default = "default_duration")]
+    pub duration_s: f64,
+    /// Body integration step, seconds (default 0.05).
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    /// Time between retargets, seconds (default 0.2; a whole number of steps).
+    #[serde(default = "default_retarget")]
+    pub retarget_period_s: f64,
+    /// Coverage Gaussian drop-off rate, 1/m^2 (default 100).
+    #[serde(default = "default_coverage_sigma")]
+    pub coverage_sigma: f64,
+    /// Convergence tolerance, metres (default 0.01).
+    #[serde(default = "default_tolerance")]
+    pub convergence_tolerance: f64,
+    /// RNG seed (default 0).
+    #[serde(default)]
+    pub seed: u64,
+    /// Light estimator (default: global).
+    #[serde(default)]
+    pub estimator: Estimator,
+    /// Centroid method (default: exact).
+    #[serde(default)]
+    pub centroid_method: CentroidMethod,
+    /// How robots follow a moving light (default: the paper's Lloyd law), e.g.
+    /// `tracking = { kind = "feed-forward" }`.
+    #[serde(default)]
+    pub tracking: robot::tracking::Tracking,
+    /// Robots carry a light sensor of their own (simulator only): at every retarget each
+    /// robot reads the light where it stands (with the sensors' noise and ambient) and
+    /// keeps its last [`crate::simulate::ONBOARD_HISTORY`] such readings next to the
+    /// static ones. Default false.
+    #[serde(default)]
+    pub onboard_sensors: bool,
+    /// Communication range of the robots, metres (default: unlimited). With a range a
+    /// robot hears only the neighbours within it and uses the range-limited cell of
+    /// Cortés, Martínez and Bullo (its cell intersected with the disk of radius R/2).
+    #[serde(default)]
+    pub communication_range_m: Option<f64>,
+    /// The robots' radius, metres (default: point robots). Two robots closer than twice
+    /// it are in contact; runs count contacts.
+    #[serde(default)]
+    pub robot_radius_m: Option<f64>,
+    /// Retarget in buffered cells (the cell shrunk by the robot radius plus the distance a
+    /// neighbour may have moved since its pose was sent, `robot::safety`). Needs
+    /// `robot-radius-m`. Default false.
+    #[serde(default)]
+    pub buffered_cells: bool,
+    /// Control gains (default kp = kd = 3).
+    #[serde(default)]
+    pub gains: ControlGains,
+    /// The light.
+    pub light: LightSpec,
+    /// Robot placement.
+    pub robots: Placement,
+    /// Sensor placement and noise.
+    pub sensors: Placement,
+    /// Async mode: the robots' own clocks (defaults: the retarget period, no jitter,
+    /// phases spread over one period).
+    #[serde(default, rename = "async")]
+    pub async_clock: AsyncClockSpec,
+    /// The simulated network (default: no delay, no loss).
+    #[serde(default)]
+    pub network: NetworkSpec,
+    /// Robots that die or join during the run, `[[events]]` (default: none).
+    #[serde(default)]
+    pub events: Vec<SwarmEvent>,
+}
+
+/// A change of the swarm during a run.
+///
+/// ```toml
+/// [[events]]
+/// kind = "dies"       # robot 3 stops for good at 4 s: no more poses, its body stays
+/// at-s = 4.0
+/// robot = 3
+/// [[events]]
+/// kind = "joins"      # a new robot (the next id) starts at rest at (0.9, 0.9) at 2 s
+/// at-s = 2.0
+/// position = [0.9, 0.9]
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", rename_all_fields = "kebab-case", tag = "kind", deny_unknown_fields)]
+pub enum SwarmEvent {
+    /// Robot `robot` stops at `at-s`: it sends nothing more and stands where it stopped.
+    Dies {
+        /// When, seconds.
+        at_s: f64,
+        /// Its id.
+        robot: u32,
+    },
+    /// A new robot starts at `at-s`, at rest at `position`; it takes the next free id
+    /// (after the `[robots]` and the earlier joiners, in the order written).
+    Joins {
+        /// When, seconds.
+        at_s: f64,
+        /// Where, metres.
+        position: [f64; 2],
+    },
+}
+
+/// When a robot is part of the swarm: from `joins_at_s` until `dies_at_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lifetime {
+    /// Start, seconds (0 for the `[robots]`).
+    pub joins_at_s: f64,
+    /// End, seconds, if it dies.
+    pub dies_at_s: Option<f64>,
+}
+
+impl Lifetime {
+    /// Whether the robot joins after the start (a `joins` event), rather than being one
+    /// of the `[robots]`.
+    pub fn joins_mid_run(&self) -> bool {
+        self.joins_at_s > 0.0
+    }
+
+    /// Whether the robot is running at `t_s`.
+    pub fn alive_at(&self, t_s: f64) -> bool {
+        const EPS: f64 = 1e-9;
+        self.joins_at_s <= t_s + EPS && self.dies_at_s.is_none_or(|d| t_s + EPS < d)
+    }
+}
+
+/// Async mode: each robot's clock.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct AsyncClockSpec {
+    /// Update period, seconds (default: `retarget-period-s`).
+    pub period_s: Option<f64>,
+    /// Each interval is the period plus uniform noise in [-jitter, +jitter], seconds.
+    pub jitter_s: f64,
+    /// Phases are drawn uniformly in [0, phase-spread-s) (default: one period).
+    pub phase_spread_s: Option<f64>,
+    /// Forget a neighbour whose latest pose is older than this, seconds (default: never).
+    pub max_pose_age_s: Option<f64>,
+    /// One robot whose clock runs `slowdown` times slower than the others (async only:
+    /// in sync the barrier waits for it and virtual time does not see the wait).
+    pub straggler: Option<StragglerSpec>,
+}
+
+/// A slow robot: `straggler = { robot = 0, slowdown = 10.0 }` in `[async]`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct StragglerSpec {
+    /// Its id (index in `[robots]`).
+    pub robot: u32,
+    /// Its update period over everyone else's (>= 1).
+    pub slowdown: f64,
+}
+
+/// The simulated network between robots (poses) and from sensors (readings).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct NetworkSpec {
+    /// Delivery delay, seconds.
+    pub delay_s: f64,
+    /// Extra delay drawn uniformly in [0, delay-jitter-s), seconds.
+    pub delay_jitter_s: f64,
+    /// Probability that a message is lost, in [0, 1).
+    pub loss: f64,
+}
+
+/// A validated scenario, ready to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// The file it came from, as parsed.
+    pub file: ScenarioFile,
+    /// The region.
+    pub region: ConvexPolygon,
+    /// Robot start positions, by id (the `[robots]`, then the joiners).
+    pub robots: Vec<Point>,
+    /// When each robot runs, by id.
+    pub lifetimes: Vec<Lifetime>,
+    /// Sensor positions, by id.
+    pub sensors: Vec<Point>,
+    /// The light at t = 0.
+    pub light: LightSource,
+    /// Where the light is at any time.
+    pub light_path: LightPath,
+    /// Steps of `dt-s` between retargets.
+    pub steps_per_retarget: u32,
+    /// Total steps.
+    pub steps: u32,
+}
+
+impl Scenario {
+    /// Parses and validates a TOML scenario.
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError`] naming the field for unknown keys, bad types or bad values.
+    #[allow(clippy::should_implement_trait)]
+    pub fn from_str(toml_text: &str) -> Result<Self, ScenarioLoadError> {
+        let file: ScenarioFile = toml::from_str(toml_text)?;
+        Self::validate(file)
+    }
+
+    /// Loads a scenario file, or a preset by name when no such file exists.
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError::NotFound`] if it is neither; parse and validation errors.
+    pub fn load(name_or_path: &str) -> Result<Self, ScenarioLoadError> {
+        Self::validate(Self::load_file(name_or_path)?)
+    }
+
+    /// Reads and parses (without validating) a scenario file or preset, so that a caller
+    /// can override fields (the seed, say) before [`Scenario::from_file`].
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError::NotFound`] or a TOML error.
+    pub fn load_file(name_or_path: &str) -> Result<ScenarioFile, ScenarioLoadError> {
+        Self::load_file_with(name_or_path, &[])
+    }
+
+    /// [`Scenario::load_file`] with `KEY=VALUE` overrides applied to the TOML before it is
+    /// read: `KEY` is a dotted path (`seed`, `robots.random`, `async.jitter-s`), `VALUE`
+    /// a TOML value (`3`, `true`, `[0.5, 0.5]`, `{ kind = "feed-forward" }`; anything
+    /// else is a string).
+    ///
+    /// ```
+    /// use harness::scenario::Scenario;
+    /// let file = Scenario::load_file_with("paper", &["seed=7".into(), "robots.random=6".into()]).unwrap();
+    /// assert_eq!((file.seed, file.robots.random), (7, Some(6)));
+    /// ```
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError::NotFound`], a TOML error, or
+    /// [`ScenarioLoadError::Override`] for a malformed override.
+    pub fn load_file_with(name_or_path: &str, overrides: &[String]) -> Result<ScenarioFile, ScenarioLoadError> {
+        let text = match std::fs::read_to_string(Path::new(name_or_path)) {
+            Ok(text) => text,
+            Err(io) => match PRESETS.iter().find(|(n, _)| *n == name_or_path) {
+                Some((_, text)) => (*text).to_string(),
+                None => {
+                    return Err(ScenarioLoadError::NotFound {
+                        name: name_or_path.to_string(),
+                        io,
+                        presets: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+                    });
+                }
+            },
+        };
+        let mut table: toml::Table = toml::from_str(&text)?;
+        for text in overrides {
+            apply_override(&mut table, text)?;
+        }
+        Ok(table.try_into()?)
+    }
+
+    /// Validates a parsed scenario.
+    ///
+    /// # Errors
+    /// [`ScenarioLoadError::Invalid`] naming the field.
+    pub fn from_file(file: ScenarioFile) -> Result<Self, ScenarioLoadError> {
+        Self::validate(file)
+    }
+
+    fn validate(file: ScenarioFile) -> Result<Self, ScenarioLoadError> {
+        let [x0, y0, x1, y1] = file.region;
+        let region = ConvexPolygon::rectangle(x0, y0, x1, y1).map_err(|e| invalid("region", e.to_string()))?;
+        let positive = |field: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(field, format!("must be positive and finite, got {v}")))
+            }
+        };
+        positive("duration-s", file.duration_s)?;
+        positive("dt-s", file.dt_s)?;
+        positive("retarget-period-s", file.retarget_period_s)?;
+        positive("convergence-tolerance", file.convergence_tolerance)?;
+        positive("light.c", file.light.c)?;
+        if !(file.coverage_sigma.is_finite() && file.coverage_sigma >= 0.0) {
+            return Err(invalid("coverage-sigma", format!("must be finite and >= 0, got {}", file.coverage_sigma)));
+        }
+        if !file.light.sigma.is_finite() {
+            return Err(invalid("light.sigma", "must be finite"));
+        }
+        file.gains.validate().map_err(|e| invalid("gains", e.to_string()))?;
+        file.tracking.validate().map_err(|e| invalid("tracking", e))?;
+        if let Some(r) = file.communication_range_m {
+            positive("communication-range-m", r)?;
+        }
+        if let Some(r) = file.robot_radius_m {
+            positive("robot-radius-m", r)?;
+        }
+        if file.buffered_cells && file.robot_radius_m.is_none() {
+            return Err(invalid("buffered-cells", "needs robot-radius-m"));
+        }
+        let ratio = file.retarget_period_s / file.dt_s;
+        let steps_per_retarget = ratio.round();
+        if (ratio - steps_per_retarget).abs() > 1e-9 * ratio || steps_per_retarget < 1.0 {
+            return Err(invalid(
+                "retarget-period-s",
+                format!("must be a whole multiple of dt-s ({}), got {}", file.dt_s, file.retarget_period_s),
+            ));
+        }
+        let steps = (file.duration_s / file.dt_s).round();
+        if steps > 1e8 {
+            return Err(invalid("duration-s", "more than 1e8 steps"));
+        }
+        let light_position = Point::new(file.light.position[0], file.light.position[1]);
+        if !region.contains(light_position) {
+            return Err(invalid("light.position", "must lie in the region"));
+        }
+        file.light.motion.validate().map_err(|p| invalid("light.motion", p))?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(file.seed);
+        let mut robots = place("robots", &file.robots, &region, &mut rng)?;
+        let sensors = place("sensors", &file.sensors, &region, &mut rng)?;
+        if robots.is_empty() {
+            return Err(invalid("robots", "no robots"));
+        }
+        if !(file.sensors.noise_std.is_finite() && file.sensors.noise_std >= 0.0) {
+            return Err(invalid("sensors.noise-std", "must be finite and >= 0"));
+        }
+        if !(file.sensors.ambient.is_finite() && file.sensors.ambient >= 0.0) {
+            return Err(invalid("sensors.ambient", "must be finite and >= 0"));
+        }
+        let a = &file.async_clock;
+        for (field, v) in [
+            ("async.period-s", a.period_s),
+            ("async.phase-spread-s", a.phase_spread_s),
+            ("async.max-pose-age-s", a.max_pose_age_s),
+        ] {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                return Err(invalid(field, format!("must be positive and finite, got {v}")));
+            }
+        }
+        if let Some(st) = a.straggler {
+            if !(st.slowdown.is_finite() && st.slowdown >= 1.0) {
+                return Err(invalid(
+                    "async.straggler.slowdown",
+                    format!("must be finite and >= 1, got {}", st.slowdown),
+                ));
+            }
+            if st.robot as usize >= robots.len() {
+                return Err(invalid(
+                    "async.straggler.robot",
+                    format!("robot {} does not exist ({} robots)", st.robot, robots.len()),
+                ));
+            }
+        }
+        let period = a.period_s.unwrap_or(file.retarget_period_s);
+        if !(a.jitter_s.is_finite() && a.jitter_s >= 0.0 && a.jitter_s < period) {
+            return Err(invalid("async.jitter-s", format!("must be in [0, period = {period}), got {}", a.jitter_s)));
+        }
+        let n = &file.network;
+        for (field, v) in [("network.delay-s", n.delay_s), ("network.delay-jitter-s", n.delay_jitter_s)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(field, format!("must be finite and >= 0, got {v}")));
+            }
+        }
+        if !(n.loss >= 0.0 && n.loss < 1.0) {
+            return Err(invalid("network.loss", format!("must be in [0, 1), got {}", n.loss)));
+        }
+        let lifetimes = lifetimes(&file, &region, &mut robots)?;
+        let light = LightSource { position: light_position, c: file.light.c, sigma: file.light.sigma };
+        let light_path =
+            LightPath::new(file.light.motion, light_position, region.bounding_box(), file.duration_s, file.seed);
+        Ok(Self {
+            light_path,
+            region,
+            robots,
+            lifetimes,
+            sensors,
+            light,
+            steps_per_retarget: steps_per_retarget as u32,
+            steps: steps as u32,
+            file,
+        })
+    }
+
+    /// The agent configuration robot `id` runs with.
+    pub fn agent_config(&self, id: u32) -> robot::core::AgentConfig {
+        robot::core::AgentConfig {
+            id,
+            region: self.region.clone(),
+            gains: self.file.gains,
+            coverage_sigma: self.file.coverage_sigma,
+            estimator: self.file.estimator,
+            centroid_method: self.file.centroid_method,
+            tracking: self.file.tracking,
+            range_m: self.file.communication_range_m,
+            cell_buffer: self.cell_buffer(),
+            pose_limits: robot::core::PoseLimits::default(),
+        }
+    }
+
+    /// The time of the last `[[events]]` entry (0 without events): convergence counts from
+    /// there.
+    pub fn settled_from_s(&self) -> f64 {
+        self.file
+            .events
+            .iter()
+            .map(|e| match *e {
+                SwarmEvent::Dies { at_s, .. } | SwarmEvent::Joins { at_s, .. } => at_s,
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// The robots' cell buffer: their radius when `buffered-cells` is on.
+    pub fn cell_buffer(&self) -> Option<robot::safety::CellBuffer> {
+        self.file
+            .robot_radius_m
+            .filter(|_| self.file.buffered_cells)
+            .map(|robot_radius_m| robot::safety::CellBuffer { robot_radius_m })
+    }
+}
+
+/// Sets `a.b.c=VALUE` in `table`. Setting one form of a placement (`robots.random`)
+/// drops the others (`grid`, `positions`), which would conflict.
+fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), ScenarioLoadError> {
+    let bad = |problem: &str| ScenarioLoadError::Override { text: text.to_string(), problem: problem.to_string() };
+    let (key, value) = text.split_once('=').ok_or_else(|| bad("expected KEY=VALUE"))?;
+    let path: Vec<&str> = key.trim().split('.').map(str::trim).collect();
+    if path.iter().any(|k| k.is_empty()) {
+        return Err(bad("empty key"));
+    }
+    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {}", value.trim())) {
+        Ok(mut t) => t.remove("v").ok_or_else(|| bad("no value"))?,
+        Err(_) => toml::Value::String(value.trim().to_string()),
+    };
+    let (last, parents) = path.split_last().ok_or_else(|| bad("empty key"))?;
+    let mut here = table;
+    for k in parents {
+        let entry = here.entry((*k).to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        here = entry.as_table_mut().ok_or_else(|| bad(&format!("`{k}` is not a table")))?;
+    }
+    if matches!(parents, ["robots"] | ["sensors"]) && ["grid", "positions", "random"].contains(last) {
+        for other in ["grid", "positions", "random"] {
+            here.remove(other);
+        }
+    }
+    here.insert((*last).to_string(), value);
+    Ok(())
+}
+
+/// Appends the joiners to `robots` and returns every robot's lifetime.
+fn lifetimes(
+    file: &ScenarioFile,
+    region: &ConvexPolygon,
+    robots: &mut Vec<Point>,
+) -> Result<Vec<Lifetime>, ScenarioLoadError> {
+    let mut lifetimes = vec![Lifetime { joins_at_s: 0.0, dies_at_s: None }; robots.len()];
+    let in_run = |at_s: f64| at_s.is_finite() && (0.0..=file.duration_s).contains(&at_s);
+    for event in &file.events {
+        if let SwarmEvent::Joins { at_s, position } = *event {
+            let p = Point::new(position[0], position[1]);
+            if !in_run(at_s) {
+                return Err(invalid("events.at-s", format!("{at_s} is not within the run (0..={})", file.duration_s)));
+            }
+            if !(p.x.is_finite() && p.y.is_finite() && region.contains(p)) {
+                return Err(invalid("events.position", format!("({}, {}) is not in the region", p.x, p.y)));
+            }
+            robots.push(p);
+            lifetimes.push(Lifetime { joins_at_s: at_s, dies_at_s: None });
+        }
+    }
+    for event in &file.events {
+        if let SwarmEvent::Dies { at_s, robot } = *event {
+            if !in_run(at_s) {
+                return Err(invalid("events.at-s", format!("{at_s} is not within the run (0..={})", file.duration_s)));
+            }
+            let Some(life) = lifetimes.get_mut(robot as usize) else {
+                return Err(invalid("events.robot", format!("robot {robot} does not exist ({} robots)", robots.len())));
+            };
+            if life.dies_at_s.is_some() || at_s <= life.joins_at_s {
+                return Err(invalid("events.robot", format!("robot {robot} dies twice or before it joins")));
+            }
+            life.dies_at_s = Some(at_s);
+        }
+    }
+    if !(0..robots.len()).any(|i| lifetimes[i].dies_at_s.is_none()) {
+        return Err(invalid("events", "every robot dies"));
+    }
+    Ok(lifetimes)
+}
+
+fn place(
+    field: &'static str,
+    p: &Placement,
+    region: &ConvexPolygon,
+    rng: &mut impl Rng,
+) -> Result<Vec<Point>, ScenarioLoadError> {
+    let given = [p.grid.is_some(), p.positions.is_some(), p.random.is_some()].iter().filter(|&&b| b).count();
+    if given != 1 {
+        return Err(invalid(field, "give exactly one of `grid`, `positions`, `random`"));
+    }
+    let (lo, hi) = region.bounding_box();
+    let points: Vec<Point> = if let Some([nx, ny]) = p.grid {
+        if nx == 0 || ny == 0 {
+            return Err(invalid(field, "grid sizes must be >= 1"));
+        }
+        (0..ny)
+            .flat_map(|j| {
+                (0..nx).map(move |i| {
+                    Point::new(
+                        lo.x + (hi.x - lo.x) * (f64::from(i) + 0.5) / f64::from(nx),
+                        lo.y + (hi.y - lo.y) * (f64::from(j) + 0.5) / f64::from(ny),
+                    )
+                })
+            })
+            .collect()
+    } else if let Some(list) = &p.positions {
+        list.iter().map(|&[x, y]| Point::new(x, y)).collect()
+    } else {
+        let n = p.random.unwrap_or(0);
+        (0..n).map(|_| Point::new(rng.random_range(lo.x..=hi.x), rng.random_range(lo.y..=hi.y))).collect()
+    };
+    if let Some(i) = points.iter().position(|q| !(q.x.is_finite() && q.y.is_finite() && region.contains(*q))) {
+        return Err(invalid(field, format!("position {i} ({}, {}) is not in the region", points[i].x, points[i].y)));
+    }
+    Ok(points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_preset_is_section_v() {
+        let s = Scenario::load("paper").unwrap();
+        assert_eq!(
+            s.robots,
+            vec![Point::new(0.25, 0.25), Point::new(0.75, 0.25), Point::new(0.25, 0.75), Point::new(0.75, 0.75)]
+        );
+        assert_eq!(s.sensors.len(), 9);
+        assert!((s.sensors[0] - Point::new(1.0 / 6.0, 1.0 / 6.0)).norm() < 1e-15);
+        assert!((s.sensors[4] - Point::new(0.5, 0.5)).norm() < 1e-15);
+        assert_eq!((s.steps_per_retarget, s.steps), (4, 200));
+        assert_eq!((s.file.gains.kp, s.file.gains.kd, s.file.coverage_sigma), (3.0, 3.0, 100.0));
+        assert_eq!(s.light, LightSource { position: Point::new(0.0, 0.0), c: 1.0, sigma: 0.3 });
+    }
+
+    const MINIMAL: &str = "name = \"m\"\nregion = [0.0, 0.0, 1.0, 1.0]\n[light]\nposition = [0.5, 0.5]\n[robots]\ngrid = [1, 1]\n[sensors]\ngrid = [2, 2]\n";
+
+    #[test]
+    fn every_preset_is_valid() {
+        for (name, text) in PRESETS {
+            let s = Scenario::from_str(text).unwrap_or_else(|e| panic!("preset {name}: {e}"));
+            assert_eq!(s.file.name, *name);
+        }
+    }
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let s = Scenario::from_str(MINIMAL).unwrap();
+        assert_eq!((s.file.dt_s, s.file.retarget_period_s, s.file.duration_s), (0.05, 0.2, 10.0));
+        assert_eq!(s.light.sigma, 0.3);
+    }
+
+    #[test]
+    fn a_straggler_must_exist_and_be_slower() {
+        let paper = PRESETS.iter().find(|(n, _)| *n == "paper").unwrap().1;
+        let with = |s: &str| Scenario::from_str(&format!("{paper}\n[async]\nstraggler = {s}\n"));
+        assert!(with("{ robot = 3, slowdown = 10.0 }").is_ok());
+        let err = with("{ robot = 4, slowdown = 10.0 }").unwrap_err().to_string();
+        assert!(err.contains("async.straggler.robot"), "{err}");
+        let err = with("{ robot = 0, slowdown = 0.5 }").unwrap_err().to_string();
+        assert!(err.contains("async.straggler.slowdown"), "{err}");
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_by_name() {
+        let err = Scenario::from_str(&format!("{MINIMAL}\n[gains]\nkp = 1.0\nkq = 2.0\n")).unwrap_err();
+        assert!(err.to_string().contains("kq"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        let zero_dt = MINIMAL.replace("region", "dt-s = 0.0\nregion");
+        assert!(Scenario::from_str(&zero_dt).unwrap_err().to_string().contains("dt-s"));
+        let negative_gain = format!("{MINIMAL}\n[gains]\nkp = -3.0\nkd = 3.0\n");
+        assert!(Scenario::from_str(&negative_gain).unwrap_err().to_string().contains("gains"));
+        let odd_period = MINIMAL.replace("region", "retarget-period-s = 0.07\nregion");
+        assert!(Scenario::from_str(&odd_period).unwrap_err().to_string().contains("retarget-period-s"));
+        let outside = MINIMAL.replace("grid = [1, 1]", "positions = [[2.0, 0.5]]");
+        assert!(Scenario::from_str(&outside).unwrap_err().to_string().contains("robots"));
+    }
+
+    #[test]
+    fn nested_options_are_kebab_case_and_partial_gains_keep_defaults() {
+        let text = MINIMAL.replace(
+            "[light]",
+            "centroid-method = { kind = \"sampled\", points-per-side = 50 }\nestimator = { kind = \"zooming-grid\", min-step-fraction = 1e-4 }\n[gains]\nkd = 2.0\n[light]",
+        );
+        let s = Scenario::from_str(&text).unwrap();
+        assert_eq!(s.file.centroid_method, CentroidMethod::Sampled { points_per_side: 50 });
+        assert!(
+            matches!(s.file.estimator, Estimator::ZoomingGrid { min_step_fraction, .. } if min_step_fraction == 1e-4)
+        );
+        assert_eq!((s.file.gains.kp, s.file.gains.kd), (3.0, 2.0));
+    }
+
+    #[test]
+    fn overrides_set_nested_keys_replace_placements_and_name_bad_ones() {
+        let file = Scenario::load_file_with(
+            "paper",
+            &["async.jitter-s=0.01".into(), "tracking={ kind = \"feed-forward\" }".into(), "name=other".into()],
+        )
+        .unwrap();
+        assert_eq!(file.async_clock.jitter_s, 0.01);
+        assert!(matches!(file.tracking, robot::tracking::Tracking::FeedForward { .. }));
+        assert_eq!(file.name, "other");
+        // `robots.random` replaces the preset's grid instead of conflicting with it.
+        let s = Scenario::from_file(Scenario::load_file_with("paper", &["robots.random=7".into()]).unwrap()).unwrap();
+        assert_eq!(s.robots.len(), 7);
+        let err = Scenario::load_file_with("paper", &["seed".into()]).unwrap_err();
+        assert!(matches!(err, ScenarioLoadError::Override { .. }), "{err}");
+        let err = Scenario::load_file_with("paper", &["seed.x=1".into()]).unwrap_err();
+        assert!(err.to_string().contains("not a table"), "{err}");
+        let err = Scenario::load_file_with("paper", &["no-such-key=1".into()]).unwrap_err();
+        assert!(err.to_string().contains("no-such-key"), "{err}");
+    }
+
+    #[test]
+    fn events_add_joiners_after_the_robots_and_end_lifetimes() {
+        let text = format!(
+            "{MINIMAL}\n[[events]]\nkind = \"joins\"\nat-s = 2.0\nposition = [0.9, 0.9]\n[[events]]\nkind = \"dies\"\nat-s = 3.0\nrobot = 0\n"
+        );
+        let s = Scenario::from_str(&text).unwrap();
+        assert_eq!(s.robots, vec![Point::new(0.5, 0.5), Point::new(0.9, 0.9)]);
+        assert!(s.lifetimes[0].alive_at(2.95) && !s.lifetimes[0].alive_at(3.0));
+        assert!(!s.lifetimes[1].alive_at(1.95) && s.lifetimes[1].alive_at(2.0));
+        assert_eq!(s.settled_from_s(), 3.0);
+        for (bad, field) in [
+            ("kind = \"dies\"\nat-s = 3.0\nrobot = 5", "events.robot"),
+            ("kind = \"dies\"\nat-s = 30.0\nrobot = 0", "events.at-s"),
+            ("kind = \"joins\"\nat-s = 1.0\nposition = [2.0, 0.5]", "events.position"),
+        ] {
+            let err = Scenario::from_str(&format!("{MINIMAL}\n[[events]]\n{bad}\n")).unwrap_err().to_string();
+            assert!(err.contains(field), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn buffered_cells_need_a_radius() {
+        let err = Scenario::from_str(&MINIMAL.replace("region", "buffered-cells = true\nregion")).unwrap_err();
+        assert!(err.to_string().contains("buffered-cells"), "{err}");
+        let ok = Scenario::from_str(&MINIMAL.replace("region", "buffered-cells = true\nrobot-radius-m = 0.05\nregion"));
+        assert_eq!(ok.unwrap().cell_buffer(), Some(robot::safety::CellBuffer { robot_radius_m: 0.05 }));
+    }
+
+    #[test]
+    fn a_missing_file_that_is_no_preset_is_reported() {
+        let err = Scenario::load("/no/such/scenario.toml").unwrap_err();
+        assert!(matches!(err, ScenarioLoadError::NotFound { .. }));
+        assert!(err.to_string().contains("paper"));
+    }
+}

@@ -1,0 +1,56 @@
+//! `sim-harness run SCENARIO [--mode sync|async] [--transport mem|ipc|zenoh] [--out DIR]`.
+
+use std::path::PathBuf;
+
+use anyhow::bail;
+use harness::report::Summary;
+use robot::config::Mode;
+
+use super::{MultiArgs, ScenarioArgs, parse_from_str, progress_bar, stop_on_signals};
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Coordination mode.
+    #[arg(long, default_value = "sync", value_parser = parse_from_str::<Mode>, value_name = "sync|async")]
+    mode: Mode,
+    /// Output folder for summary.json, trace.csv, rounds.csv, the plots and index.html.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    #[command(flatten)]
+    multi: MultiArgs,
+}
+
+impl RunArgs {
+    pub fn run(self) -> anyhow::Result<()> {
+        let scenario = self.scenario.load()?;
+        let out = &self.out;
+        if let Some(opts) = self.multi.options(self.mode)? {
+            let stop = stop_on_signals()?;
+            let (summary, facts, _) = harness::multiprocess::run(&scenario, &opts, out, &stop)?;
+            println!("{}", summary.human());
+            println!("{}{}", facts.human(), if summary.partial { " (partial)" } else { "" });
+            println!("records in {}", out.display());
+            if summary.partial {
+                bail!("the run stopped early ({}); partial records in {}", facts.stop, out.display());
+            }
+            return Ok(());
+        }
+        // The harness times the run on the wall clock; the simulation itself is virtual time.
+        #[allow(clippy::disallowed_methods)]
+        let started = std::time::Instant::now();
+        let bar = progress_bar(u64::from(scenario.steps) + 1, "steps");
+        let sim = harness::simulate::simulate_with_progress(&scenario, self.mode, |step, _| {
+            if step % 64 == 0 {
+                bar.set_position(u64::from(step));
+            }
+        })?;
+        bar.finish_and_clear();
+        let summary = Summary::of(&scenario, self.mode, &sim, started.elapsed().as_secs_f64());
+        harness::report::write_report(out, &scenario, &summary, &sim)?;
+        println!("{}", summary.human());
+        println!("records, plots (paths, metrics: SVG and PNG) and index.html in {}", out.display());
+        Ok(())
+    }
+}
