@@ -143,7 +143,7 @@ impl Watch {
         .expect("the test's zenoh client");
         let mut bus = Bus::new(swarm.clone(), t);
         for id in 0..4 {
-            bus.subscribe(TopicKind::Pose { robot_id: id }).expect("subscribe");
+            bus.subscribe(TopicKind::Robot { robot_id: id }).expect("subscribe");
         }
         Watch { bus, latest: Default::default() }
     }
@@ -295,7 +295,7 @@ fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
     watch.until("robot 3 back", Duration::from_secs(30), |w| w.seq(3) > silent_seq + 5);
 
     let deadline = Instant::now() + Duration::from_secs(90);
-    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(deadline)).collect();
+    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(deadline)["node"].clone()).collect();
     let stop = if mode == "async" { "duration" } else { "max-rounds" };
     for (id, r) in reports.iter().enumerate() {
         assert_eq!(r["stop"], stop, "agent {id}: {r}");

@@ -16,7 +16,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use harness::scenario::Scenario;
-use harness::simulate::{Mode, simulate};
+use harness::sim::{Mode, simulate};
 
 /// Longest one harness run may take.
 const WATCHDOG: Duration = Duration::from_secs(120);

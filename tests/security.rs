@@ -98,7 +98,14 @@ fn tls_client(config: &Path, endpoint: &str) -> Result<ZenohTransport, bus_trans
 }
 
 fn pose(robot_id: u32, position: [f64; 2], round: u64) -> Message {
-    Message::Pose(PoseMsg { robot_id, stamp: Stamp::Sequence(round), position, velocity: [0.0, 0.0], timestamp_ns: 0 })
+    Message::Pose(PoseMsg {
+        robot_id,
+        stamp: Stamp::Sequence(round),
+        position,
+        velocity: [0.0, 0.0],
+        timestamp_ns: 0,
+        previous: None,
+    })
 }
 
 fn is_pose(r: &Received, id: u32, at: [f64; 2]) -> bool {
@@ -158,9 +165,9 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
     let mut sensors = Bus::new(swarm.clone(), member);
     let mut observer = Bus::new(swarm.clone(), tls_client(&client_config(d, "observer"), &endpoint).expect("observer"));
     for id in 0..4 {
-        observer.subscribe(TopicKind::Pose { robot_id: id }).expect("subscribe");
+        observer.subscribe(TopicKind::Robot { robot_id: id }).expect("subscribe");
     }
-    observer.subscribe(TopicKind::Reading { sensor_id: 0 }).expect("subscribe");
+    observer.subscribe(TopicKind::Sensor { sensor_id: 0 }).expect("subscribe");
     let starts = ["0.25,0.25", "0.75,0.25", "0.25,0.75"];
     let mut agents: Vec<common::Proc> = starts
         .iter()
@@ -213,7 +220,7 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
         observer.receive(Duration::from_millis(20), &mut heard).expect("receive");
         running = agents.iter_mut().map(|a| a.0.try_wait().expect("try_wait").is_none()).filter(|&r| r).count();
     }
-    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(Instant::now())).collect();
+    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(Instant::now())["node"].clone()).collect();
 
     // Nothing of the intruder reached a member.
     assert!(!heard.iter().any(|r| is_pose(r, 1, fake_1) || is_pose(r, 3, fake_3)), "an intruder's pose got through");
@@ -229,7 +236,7 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
         let dropped: Vec<u64> =
             r["dropped"].as_array().expect("dropped").iter().filter_map(|x| x["id"].as_u64()).collect();
         assert!(!dropped.contains(&3), "agent {id} once held a robot 3 (the intruder's): {r}");
-        assert_eq!(r["rejections"]["pose_foreign_source"], 0, "agent {id} even saw the fakes: {r}");
+        assert_eq!(r["refused"]["foreign_source"], 0, "agent {id} even saw the fakes: {r}");
         let e = &r["light_estimate"];
         let (ex, ey) = (e[0].as_f64().expect("estimate"), e[1].as_f64().expect("estimate"));
         assert!(ex.hypot(ey) < 0.05, "agent {id} estimates the light at ({ex}, {ey}): a bogus reading counted");
@@ -318,7 +325,7 @@ fn the_deploy_script_makes_certificates_and_configs_that_work() {
     let swarm = SwarmName::new(&swarm_text).expect("swarm");
     let mut robot = Bus::new(swarm.clone(), tls_client(&d.join("robot-0.json5"), &endpoint).expect("robot-0"));
     let mut observer = Bus::new(swarm, tls_client(&d.join("observer.json5"), &endpoint).expect("observer"));
-    observer.subscribe(TopicKind::Pose { robot_id: 0 }).expect("subscribe");
+    observer.subscribe(TopicKind::Robot { robot_id: 0 }).expect("subscribe");
     let at = [0.3, 0.3];
     let mut got = Vec::new();
     let end = Instant::now() + Duration::from_secs(10);

@@ -46,7 +46,7 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_BAD_CONFIG);
         }
     };
-    match run(&line.cli, &params) {
+    match run(&line.cli, params) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("agent: {e:#}");
@@ -55,7 +55,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: &Cli, params: &robot::config::AgentParams) -> Result<()> {
+fn run(cli: &Cli, params: robot::config::AgentParams) -> Result<()> {
     let shutdown = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         // The first signal asks the loop to stop (it publishes a Leave and exits 0); a

@@ -9,13 +9,11 @@
 // Watchdog deadlines read the clock (never to synchronise: every wait is on a condition).
 #![allow(clippy::disallowed_methods)]
 
-use std::io::Read;
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
 use bus_schema::topic::{SwarmName, TopicKind};
-use bus_transport::clock;
 use bus_transport::transport::{Bus, Received, Transport};
 
 const AGENT: &str = env!("CARGO_BIN_EXE_agent");
@@ -23,19 +21,7 @@ const AGENT: &str = env!("CARGO_BIN_EXE_agent");
 /// Longest a whole multi-process run may take before the test fails.
 const WATCHDOG: Duration = Duration::from_secs(60);
 
-/// Kills and reaps the child when dropped.
-struct Guard(Child);
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn unique(tag: &str) -> String {
-    format!("{tag}{}", std::process::id())
-}
+use test_support::{Proc as Guard, last_json_line, unique};
 
 fn strings(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| (*s).to_owned()).collect()
@@ -95,18 +81,19 @@ fn play_sensors_until_exit_with<T: Transport>(
         bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
         for (c, s) in children.iter_mut().zip(statuses.iter_mut()) {
             if s.is_none() {
-                *s = c.0.try_wait().expect("try_wait");
+                *s = c.exited();
             }
         }
     }
     (statuses.into_iter().flatten().collect(), heard)
 }
 
+/// The node's report the agent printed when it ended (`{"node": ..., "bus": ...}`).
 fn final_report(child: &mut Guard) -> serde_json::Value {
-    let mut text = String::new();
-    child.0.stdout.take().expect("stdout").read_to_string(&mut text).expect("read stdout");
-    let line = text.lines().last().unwrap_or_else(|| panic!("no report line in {text:?}"));
-    serde_json::from_str(line).unwrap_or_else(|e| panic!("report {line:?}: {e}"))
+    let text = child.stdout();
+    let report = last_json_line(&text);
+    assert!(report["node"].is_object(), "no report in {text:?}");
+    report["node"].clone()
 }
 
 fn position(report: &serde_json::Value) -> [f64; 2] {
@@ -126,7 +113,9 @@ fn four_agents_reach_the_corner_light<T: Transport>(mut bus: Bus<T>, transport: 
         strings(&["--max-robots", "4", "--max-sensors", "9", "--start-quorum", "4", "--start-readings", "9"]),
     ]
     .concat();
-    bus.subscribe(TopicKind::Membership).expect("subscribe membership");
+    for robot_id in 0..4 {
+        bus.subscribe(TopicKind::Robot { robot_id }).expect("subscribe");
+    }
     publish_readings(&mut bus, 0);
     let mut children: Vec<Guard> = STARTS
         .iter()
@@ -286,7 +275,7 @@ fn a_bad_config_exits_non_zero_naming_the_field() {
 fn sigterm_stops_an_agent_cleanly_with_a_leave() {
     let name = unique("pt");
     let mut bus = ipc_bus(&name);
-    bus.subscribe(TopicKind::Membership).expect("subscribe membership");
+    bus.subscribe(TopicKind::Robot { robot_id: 2 }).expect("subscribe");
     let args =
         [ipc_args(&name), strings(&["--id", "2", "--start", "0.5,0.5", "--max-robots", "4", "--max-sensors", "9"])]
             .concat();
@@ -296,7 +285,7 @@ fn sigterm_stops_an_agent_cleanly_with_a_leave() {
     // The Join proves the agent is up (its signal handler is installed before it).
     while !heard.iter().any(|r: &Received| matches!(r.message, Message::Join(j) if j.robot_id == 2)) {
         assert!(Instant::now() < end, "no Join from the agent");
-        assert!(child.0.try_wait().expect("try_wait").is_none(), "agent exited early");
+        assert!(child.exited().is_none(), "agent exited early");
         bus.receive(Duration::from_millis(100), &mut heard).expect("receive");
     }
     signal(&child, "TERM");
@@ -305,7 +294,7 @@ fn sigterm_stops_an_agent_cleanly_with_a_leave() {
         bus.receive(Duration::from_millis(100), &mut heard).expect("receive");
     }
     let exit = loop {
-        if let Some(s) = child.0.try_wait().expect("try_wait") {
+        if let Some(s) = child.exited() {
             break s;
         }
         assert!(Instant::now() < end, "agent still running after SIGTERM");
@@ -363,7 +352,7 @@ fn real_time_args(name: &str, max_rounds: u64) -> Vec<String> {
 fn a_killed_agent_is_dropped_after_the_peer_timeout_and_the_rest_carry_on() {
     let name = unique("pk");
     let mut bus = ipc_bus(&name);
-    bus.subscribe(TopicKind::Pose { robot_id: 2 }).expect("subscribe");
+    bus.subscribe(TopicKind::Robot { robot_id: 2 }).expect("subscribe");
     publish_readings(&mut bus, 0);
     let args = [real_time_args(&name, 20), strings(&["--start-quorum", "3"])].concat();
     let mut children: Vec<Guard> = STARTS[..3]
@@ -372,9 +361,8 @@ fn a_killed_agent_is_dropped_after_the_peer_timeout_and_the_rest_carry_on() {
         .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
         .collect();
     play_sensors_until(&mut bus, "robot 2 at round 3", |h| pose_round_seen(h, 2, 3));
-    let mut victim = children.pop().expect("robot 2");
-    victim.0.kill().expect("SIGKILL robot 2");
-    victim.0.wait().expect("reap robot 2"); // a zombie would look alive to iceoryx2
+    let victim = children.pop().expect("robot 2");
+    drop(victim); // SIGKILL and reap: a zombie would look alive to iceoryx2
     let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
     for (id, child) in children.iter_mut().enumerate() {
@@ -382,7 +370,7 @@ fn a_killed_agent_is_dropped_after_the_peer_timeout_and_the_rest_carry_on() {
         assert_eq!(r["rounds"], 20, "robot {id}: {r}");
         let dropped = r["dropped"].as_array().expect("dropped");
         assert!(
-            dropped.iter().any(|d| d["id"] == 2 && d["left"] == false),
+            dropped.iter().any(|d| d["id"] == 2 && d["reason"] == "silent"),
             "robot {id} did not drop the dead robot: {r}"
         );
     }
@@ -394,7 +382,7 @@ fn a_killed_agent_is_dropped_after_the_peer_timeout_and_the_rest_carry_on() {
 fn an_agent_joining_mid_run_enters_at_the_next_round() {
     let name = unique("pj");
     let mut bus = ipc_bus(&name);
-    bus.subscribe(TopicKind::Pose { robot_id: 0 }).expect("subscribe");
+    bus.subscribe(TopicKind::Robot { robot_id: 0 }).expect("subscribe");
     publish_readings(&mut bus, 0);
     let first = [real_time_args(&name, 30), strings(&["--start-quorum", "2"])].concat();
     let mut children: Vec<Guard> = STARTS[..2]
@@ -410,9 +398,10 @@ fn an_agent_joining_mid_run_enters_at_the_next_round() {
         .filter_map(|r| if let Message::Pose(p) = r.message { Some(p.stamp.value()) } else { None })
         .max()
         .unwrap_or(0);
-    // The joiner waits to know the two others (quorum 3) before computing anything.
+    // The joiner waits to know the two others (quorum 3) before computing anything, and
+    // runs to the swarm's last round.
     let joiner =
-        [real_time_args(&name, 5), strings(&["--start-quorum", "3", "--id", "2", "--start", STARTS[2]])].concat();
+        [real_time_args(&name, 30), strings(&["--start-quorum", "3", "--id", "2", "--start", STARTS[2]])].concat();
     children.push(spawn_agent(&joiner));
     let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
@@ -420,13 +409,13 @@ fn an_agent_joining_mid_run_enters_at_the_next_round() {
     assert_eq!(reports[0]["rounds"], 30);
     assert_eq!(reports[1]["rounds"], 30);
     let j = &reports[2];
-    assert_eq!(j["rounds"], 5, "{j}");
+    assert_eq!(j["last_stamp"], 30, "{j}");
     let first_round = j["timings"][0]["round"].as_u64().expect("first round");
     assert!(first_round > seen, "the joiner computed round {first_round}, the swarm was already at {seen}: {j}");
-    // The others took the joiner in and let it go when it left.
+    // The others took the joiner in and kept it to the end.
     for r in &reports[..2] {
         let dropped = r["dropped"].as_array().expect("dropped");
-        assert!(dropped.iter().any(|d| d["id"] == 2 && d["left"] == true), "{r}");
+        assert!(dropped.iter().all(|d| d["id"] != 2 || d["reason"] == "left"), "{r}");
     }
     drop(bus);
     let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
@@ -436,7 +425,6 @@ fn an_agent_joining_mid_run_enters_at_the_next_round() {
 fn four_async_agents_over_iceoryx2_head_for_the_light() {
     let name = unique("pas");
     let mut bus = ipc_bus(&name);
-    bus.subscribe(TopicKind::Membership).expect("subscribe membership");
     publish_readings(&mut bus, 0);
     let args = [
         ipc_args(&name),
@@ -474,7 +462,7 @@ fn four_async_agents_over_iceoryx2_head_for_the_light() {
 fn six_agents_reconverge_to_a_cvt_of_five_after_one_is_killed() {
     let name = unique("p6");
     let mut bus = ipc_bus(&name);
-    bus.subscribe(TopicKind::Pose { robot_id: 5 }).expect("subscribe");
+    bus.subscribe(TopicKind::Robot { robot_id: 5 }).expect("subscribe");
     publish_readings(&mut bus, 0);
     let starts = ["0.2,0.2", "0.8,0.2", "0.2,0.8", "0.8,0.8", "0.5,0.5", "0.5,0.9"];
     // Real-time rounds of 0.05 s (one body step each), 200 rounds: 10 s of body time.
@@ -491,16 +479,15 @@ fn six_agents_reconverge_to_a_cvt_of_five_after_one_is_killed() {
         .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
         .collect();
     play_sensors_until(&mut bus, "robot 5 at round 20", |h| pose_round_seen(h, 5, 20));
-    let mut victim = children.pop().expect("robot 5");
-    victim.0.kill().expect("SIGKILL robot 5");
-    victim.0.wait().expect("reap robot 5"); // a zombie would look alive to iceoryx2
+    let victim = children.pop().expect("robot 5");
+    drop(victim); // SIGKILL and reap: a zombie would look alive to iceoryx2
     let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
     let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
     for (id, r) in reports.iter().enumerate() {
         assert_eq!(r["rounds"], 200, "robot {id}: {r}");
         let dropped = r["dropped"].as_array().expect("dropped");
-        assert!(dropped.iter().any(|d| d["id"] == 5 && d["left"] == false), "robot {id} kept the dead robot: {r}");
+        assert!(dropped.iter().any(|d| d["id"] == 5 && d["reason"] == "silent"), "robot {id} kept the dead robot: {r}");
     }
     // The five survivors sit at a CVT of five (at the kill their residuals were tenths of
     // a metre).
@@ -530,7 +517,7 @@ fn a_robot_started_mid_run_joins_and_the_swarm_reconverges_to_a_cvt_of_five() {
     let name = unique("pjr");
     let mut bus = ipc_bus(&name);
     for robot_id in 0..5 {
-        bus.subscribe(TopicKind::Pose { robot_id }).expect("subscribe");
+        bus.subscribe(TopicKind::Robot { robot_id }).expect("subscribe");
     }
     publish_readings(&mut bus, 0);
     // Real-time rounds of 0.05 s (one body step each): four robots for 200 rounds.
@@ -571,7 +558,7 @@ fn a_robot_started_mid_run_joins_and_the_swarm_reconverges_to_a_cvt_of_five() {
     }
     signal(&joiner, "TERM");
     let report = final_report(&mut joiner);
-    let status = joiner.0.wait().expect("joiner exits");
+    let status = joiner.wait_exit(Instant::now() + WATCHDOG);
     assert!(status.success(), "joiner: {status:?}");
     let entered = report["timings"][0]["round"].as_u64().expect("first round");
     assert!(entered > 20, "the joiner entered at round {entered}, the swarm was past 20: {report}");
@@ -583,8 +570,7 @@ fn a_robot_started_mid_run_joins_and_the_swarm_reconverges_to_a_cvt_of_five() {
 
 /// Sends `signal` (by name, as `kill -NAME`) to a child.
 fn signal(child: &Guard, name: &str) {
-    let status = Command::new("kill").args([&format!("-{name}"), &child.0.id().to_string()]).status().expect("kill");
-    assert!(status.success(), "kill -{name}");
+    test_support::signal(child.id(), name);
 }
 
 /// The highest stamp of robot `robot` among the poses heard.
@@ -615,7 +601,7 @@ fn three_robot_args(name: &str, max_rounds: u64) -> Vec<String> {
 fn three_robots_at_round_10(name: &str) -> (Bus<bus_transport::ipc::IpcTransport>, Vec<Guard>, Vec<Received>) {
     let mut bus = ipc_bus(name);
     for robot_id in 0..3 {
-        bus.subscribe(TopicKind::Pose { robot_id }).expect("subscribe");
+        bus.subscribe(TopicKind::Robot { robot_id }).expect("subscribe");
     }
     publish_readings(&mut bus, 0);
     let args = [three_robot_args(name, 150), strings(&["--start-quorum", "3"])].concat();
@@ -628,8 +614,12 @@ fn three_robots_at_round_10(name: &str) -> (Bus<bus_transport::ipc::IpcTransport
     (bus, children, heard)
 }
 
+/// A robot frozen (SIGSTOP) past the peer timeout is dropped by the others; resumed
+/// (SIGCONT), it jumps once to the swarm's round, and the others take it back: it is in
+/// their membership again, they wait for it every round, and the three end at a CVT of
+/// three (not two robots at a CVT of two and one alone).
 #[test]
-fn a_frozen_agent_is_dropped_and_rejoins_at_the_swarms_round_when_resumed() {
+fn a_frozen_agent_is_dropped_and_taken_back_at_the_swarms_round_when_resumed() {
     let name = unique("pf");
     let (mut bus, mut children, heard) = three_robots_at_round_10(&name);
     signal(&children[2], "STOP");
@@ -640,20 +630,41 @@ fn a_frozen_agent_is_dropped_and_rejoins_at_the_swarms_round_when_resumed() {
     signal(&children[2], "CONT");
     let heard = play_sensors_until(&mut bus, "robot 2 back in step", |h| latest_stamp(h, 2) > frozen_at + 40);
     assert!(latest_stamp(&heard, 2) > frozen_at + 40);
-    let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
+    let (statuses, heard) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
     let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
     for r in &reports[..2] {
         assert_eq!(r["rounds"], 150, "{r}");
         let dropped = r["dropped"].as_array().expect("dropped");
-        assert!(dropped.iter().any(|d| d["id"] == 2 && d["left"] == false), "robot 2 not dropped as silent: {r}");
+        let drops_of_2 = dropped.iter().filter(|d| d["id"] == 2).count();
+        assert_eq!(drops_of_2, 1, "robot 2 dropped once, while frozen, and taken back: {r}");
     }
-    // The resumed robot skipped the rounds it slept through: one jump in its rounds.
+    // The resumed robot caught up: it jumped at most once to the swarm's round (when the
+    // frames it found on waking showed the swarm two or more rounds ahead), else computed
+    // the rounds it slept through at once, from the poses buffered for it; either way it
+    // computed every round after, to the last.
     let rounds: Vec<u64> =
         reports[2]["timings"].as_array().expect("timings").iter().filter_map(|t| t["round"].as_u64()).collect();
     let jumps: Vec<(u64, u64)> = rounds.windows(2).filter(|w| w[1] > w[0] + 1).map(|w| (w[0], w[1])).collect();
-    assert_eq!(jumps.len(), 1, "rounds of the frozen robot: {rounds:?}");
-    assert!(jumps[0].0 <= frozen_at + 1 && jumps[0].1 > frozen_at + 20, "{jumps:?}, frozen at {frozen_at}");
+    assert!(jumps.len() <= 1, "rounds of the frozen robot: {rounds:?}");
+    if let Some(&(from, to)) = jumps.first() {
+        assert!(from <= frozen_at + 1 && to > frozen_at + 20, "{jumps:?}, frozen at {frozen_at}");
+    }
+    assert_eq!(rounds.last(), Some(&150), "it ran to the swarm's last round: {rounds:?}");
+    // At the end the three sit at a CVT of the three of them.
+    let positions: Vec<[f64; 2]> = (0..3)
+        .map(|r| {
+            heard
+                .iter()
+                .rev()
+                .find_map(|m| match m.message {
+                    Message::Pose(p) if p.robot_id == r && p.stamp.value() == 150 => Some(p.position),
+                    _ => None,
+                })
+                .unwrap_or_else(|| panic!("robot {r}'s round-150 pose not heard"))
+        })
+        .collect();
+    assert_cvt(&positions);
     drop(bus);
     let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
@@ -662,14 +673,12 @@ fn a_frozen_agent_is_dropped_and_rejoins_at_the_swarms_round_when_resumed() {
 fn an_agent_restarted_with_the_same_id_rejoins_the_swarm() {
     let name = unique("pr");
     let (mut bus, mut children, heard) = three_robots_at_round_10(&name);
-    let mut old = children.pop().expect("robot 2");
-    old.0.kill().expect("SIGKILL robot 2");
-    old.0.wait().expect("reap robot 2");
+    drop(children.pop().expect("robot 2")); // SIGKILL and reap
     let killed_at = latest_stamp(&heard, 2) + 1;
     // The same id again, from the start: its iceoryx2 node replaces the dead one's, and
     // it enters at the swarm's round (quorum 1: it needs nobody to begin).
     let again =
-        [three_robot_args(&name, 40), strings(&["--start-quorum", "1", "--id", "2", "--start", STARTS[2]])].concat();
+        [three_robot_args(&name, 150), strings(&["--start-quorum", "1", "--id", "2", "--start", STARTS[2]])].concat();
     children.push(spawn_agent(&again));
     let heard = play_sensors_until(&mut bus, "the new robot 2 in step", |h| latest_stamp(h, 2) > killed_at + 20);
     assert!(latest_stamp(&heard, 2) > killed_at + 20);
@@ -680,51 +689,44 @@ fn an_agent_restarted_with_the_same_id_rejoins_the_swarm() {
         assert_eq!(r["rounds"], 150, "{r}");
     }
     let new = &reports[2];
-    assert_eq!(new["rounds"], 40, "{new}");
+    assert_eq!(new["last_stamp"], 150, "it ran to the swarm's last round: {new}");
     let entered = new["timings"][0]["round"].as_u64().expect("first round");
     assert!(entered > killed_at, "the new robot 2 computed round {entered}, the old one died at {killed_at}: {new}");
-    // The survivors heard the newcomer's round-0 pose as older than the dead one's and
-    // refused it as stale, or had dropped robot 2 by then; either way it is in now.
     drop(bus);
     let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
 
-/// A second process (this test) publishes poses under robot 1's id, and absurdly fast
-/// ones under robot 3's, while the real four run in real time: every agent refuses and
-/// counts them, nobody is dropped, and the swarm reaches the light as usual.
+/// A second process (this test) cannot speak for a running robot over iceoryx2: robot
+/// 1's topic admits one publisher, its own, so advertising it fails with a clear error;
+/// the swarm of four runs on undisturbed.
 #[test]
-fn an_impostor_claiming_a_robots_id_from_another_source_is_refused_and_counted() {
+fn another_process_cannot_publish_on_a_running_robots_topic() {
     let name = unique("pimp");
     let mut bus = ipc_bus(&name);
-    bus.subscribe(TopicKind::Membership).expect("subscribe membership");
-    bus.subscribe(TopicKind::Pose { robot_id: 1 }).expect("subscribe pose 1");
+    bus.subscribe(TopicKind::Robot { robot_id: 1 }).expect("subscribe");
     publish_readings(&mut bus, 0);
-    let args = [real_time_args(&name, 60), strings(&["--start-quorum", "4"])].concat();
+    let args = [real_time_args(&name, 40), strings(&["--start-quorum", "4"])].concat();
     let mut children: Vec<Guard> = STARTS
         .iter()
         .enumerate()
         .map(|(id, start)| spawn_agent(&[args.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat()))
         .collect();
-    // Every agent has taken robot 1's poses from robot 1 by round 3.
     play_sensors_until(&mut bus, "robot 1 at round 3", |h| pose_round_seen(h, 1, 3));
-    let (statuses, _) = play_sensors_until_exit_with(&mut bus, &mut children, |bus, sequence| {
-        for (robot_id, position, velocity) in [(1, [0.02, 0.02], [0.0, 0.0]), (3, [0.1, 0.1], [400.0, 0.0])] {
-            let stamp = Stamp::Round(2_000_000 + sequence);
-            let fake = PoseMsg { robot_id, stamp, position, velocity, timestamp_ns: clock::unix_ns() };
-            bus.publish(&Message::Pose(fake)).expect("publish the impostor's pose");
-        }
-    });
+    let fake = PoseMsg {
+        robot_id: 1,
+        stamp: Stamp::Round(3),
+        position: [0.02, 0.02],
+        velocity: [0.0, 0.0],
+        timestamp_ns: 0,
+        previous: None,
+    };
+    let err = bus.publish(&Message::Pose(fake)).expect_err("robot 1's topic has its owner");
+    assert!(err.to_string().contains("robot/1"), "the error names the topic: {err}");
+    let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
-    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
-    let count = |key: &str| reports.iter().map(|r| r["rejections"][key].as_u64().expect(key)).sum::<u64>();
-    // Robot 1 refuses nothing of its own id (its own poses are not heard); the other three do.
-    assert!(count("pose_foreign_source") >= 3, "{reports:?}");
-    assert!(count("pose_absurd_velocity") >= 3, "{reports:?}");
-    for (id, r) in reports.iter().enumerate() {
+    for (id, r) in children.iter_mut().map(final_report).enumerate() {
         assert_eq!(r["stop"], "max-rounds", "{r}");
         assert_eq!(r["dropped"].as_array().map(Vec::len), Some(0), "robot {id} dropped a member: {r}");
-        let [x, y] = position(r);
-        assert!(x.hypot(y) < 0.2, "robot {id} ended at ({x}, {y}), not near the light");
     }
     drop(bus);
     let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));

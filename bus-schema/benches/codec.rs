@@ -1,6 +1,6 @@
 //! Encode and decode cost of one pose frame (`cargo bench -p bus-schema --bench codec`).
 
-use bus_schema::message::{Message, PoseMsg, Stamp};
+use bus_schema::message::{Message, PoseMsg, PreviousPose, Stamp};
 use bus_schema::{decode, encode};
 use std::hint::black_box;
 
@@ -13,6 +13,11 @@ fn pose() -> Message {
         position: [0.25, 0.75],
         velocity: [-0.02, 0.13],
         timestamp_ns: 1_797_177_721_374_971_344,
+        previous: Some(PreviousPose {
+            position: [0.251, 0.749],
+            velocity: [-0.021, 0.129],
+            timestamp_ns: 1_797_177_721_174_971_344,
+        }),
     })
 }
 

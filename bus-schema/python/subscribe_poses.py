@@ -3,11 +3,12 @@
 
 Needs the PyPI package ``eclipse-zenoh`` 1.10.x (``pip install "eclipse-zenoh==1.10.*"``).
 Decodes the postcard frames by hand, following the wire format documented in
-``bus-schema/src/lib.rs`` (schema version 1):
+``bus-schema/src/lib.rs`` (schema version 2):
 
-    varint version (=1) | varint kind (0 = Pose) | varint robot_id
+    varint version (=2) | varint kind (0 = Pose) | varint robot_id
     | varint stamp kind (0 Round, 1 Sequence) | varint stamp
     | f64 LE x | f64 LE y | f64 LE vx | f64 LE vy | varint timestamp_ns
+    | previous: 0x00, or 0x01 | f64 LE x | f64 LE y | f64 LE vx | f64 LE vy | varint timestamp_ns
 
 Varints are unsigned LEB128 (7 bits per byte, low group first, high bit = more bytes).
 No zigzag: the schema has no signed integers. Nothing may follow the last field.
@@ -26,13 +27,13 @@ import struct
 import sys
 import threading
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 KIND_POSE = 0
 STAMP_KINDS = {0: "round", 1: "sequence"}
 
 
 class FrameError(ValueError):
-    """A frame that is not a valid schema-1 message."""
+    """A frame that is not a valid schema-2 message."""
 
 
 def read_varint(buf, i, max_bytes):
@@ -73,6 +74,16 @@ def decode_pose(buf):
     vx, i = read_f64(buf, i)
     vy, i = read_f64(buf, i)
     timestamp_ns, i = read_varint(buf, i, 10)
+    if i >= len(buf):
+        raise FrameError("truncated option tag")
+    has_previous = buf[i]
+    i += 1
+    if has_previous == 1:
+        for _ in range(4):
+            _, i = read_f64(buf, i)
+        _, i = read_varint(buf, i, 10)
+    elif has_previous != 0:
+        raise FrameError(f"bad option tag {has_previous}")
     if i != len(buf):
         raise FrameError(f"{len(buf) - i} trailing bytes")
     return {
@@ -95,11 +106,12 @@ def format_pose(p):
 
 
 def self_test():
-    # The 40-byte golden pose of bus-schema's codec tests.
+    # The 41-byte golden pose of bus-schema's codec tests (no previous pose).
     golden = bytes.fromhex(
-        "010007002a"
+        "020007002a"
         + "000000000000d03f" + "000000000000e83f" + "000000000000f0bf" + "000000000000e03f"
         + "c0843d"
+        + "00"
     )
     p = decode_pose(golden)
     assert p == {"robot_id": 7, "stamp_kind": "round", "seq": 42, "position": [0.25, 0.75],
@@ -159,7 +171,7 @@ def main():
             if args.count and state["seen"] >= args.count:
                 done.set()
 
-    sub = session.declare_subscriber(f"cvt/{args.swarm}/pose/*", on_sample)
+    sub = session.declare_subscriber(f"cvt/{args.swarm}/robot/*", on_sample)
     print("ready", flush=True)
     finished = done.wait(args.timeout if args.timeout > 0 else None)
     sub.undeclare()

@@ -10,7 +10,10 @@ use serde::{Deserialize, Serialize};
 use crate::message::Message;
 
 /// The schema version stamped on every frame. Bump it on any wire change.
-pub const SCHEMA_VERSION: u16 = 1;
+///
+/// Version 2: a pose carries its sender's pose of the round before (`previous`), and a
+/// robot's Join and Leave travel on its own topic.
+pub const SCHEMA_VERSION: u16 = 2;
 
 /// The envelope every frame carries: `version` first, then the body.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, MaxSize)]
@@ -103,8 +106,8 @@ struct EnvelopeRef<'a> {
 /// use bus_schema::codec::{decode, encode};
 /// use bus_schema::message::{JoinMsg, Message};
 /// let m = Message::Join(JoinMsg { robot_id: 3, round: 0, timestamp_ns: 5 });
-/// // version 1, variant Join = 3, robot 3, round 0, time 5: five one-byte varints.
-/// assert_eq!(encode(&m), vec![1, 3, 3, 0, 5]);
+/// // version 2, variant Join = 3, robot 3, round 0, time 5: five one-byte varints.
+/// assert_eq!(encode(&m), vec![2, 3, 3, 0, 5]);
 /// assert_eq!(decode(&encode(&m)), Ok(m));
 /// ```
 #[must_use]
@@ -138,7 +141,7 @@ pub fn decode(frame: &[u8]) -> Result<Message, FrameDecodeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::message::{JoinMsg, LeaveMsg, LightTruthMsg, PoseMsg, ReadingMsg, Stamp};
+    use crate::message::{BeaconMsg, JoinMsg, LeaveMsg, LightTruthMsg, PoseMsg, PreviousPose, ReadingMsg, Stamp};
     use proptest::prelude::*;
 
     // f64 little-endian byte patterns used below (IEEE 754 binary64):
@@ -167,16 +170,47 @@ mod tests {
             position: [0.25, 0.75],
             velocity: [-1.0, 0.5],
             timestamp_ns: 1_000_000,
+            previous: None,
         })
     }
 
     #[test]
     fn pose_golden_bytes_are_pinned() {
-        // version 1 | variant Pose 0 | robot 7 | Stamp::Round 0 | 42 = 0x2A | 4 x f64 LE | varint 1e6
-        let expected = cat(&[&[0x01, 0x00, 0x07, 0x00, 0x2A], &F_0_25, &F_0_75, &F_M1, &F_0_5, &V_1E6]);
+        // version 2 | variant Pose 0 | robot 7 | Stamp::Round 0 | 42 = 0x2A | 4 x f64 LE |
+        // varint 1e6 | previous None = 0x00
+        let expected = cat(&[&[0x02, 0x00, 0x07, 0x00, 0x2A], &F_0_25, &F_0_75, &F_M1, &F_0_5, &V_1E6, &[0x00]]);
         assert_eq!(encode(&pose()), expected);
-        assert_eq!(expected.len(), 40);
+        assert_eq!(expected.len(), 41);
         assert_eq!(decode(&expected), Ok(pose()));
+    }
+
+    #[test]
+    fn a_pose_carries_the_previous_rounds_pose_after_a_some_tag() {
+        let m = Message::Pose(PoseMsg {
+            robot_id: 7,
+            stamp: Stamp::Round(43),
+            position: [0.25, 0.75],
+            velocity: [-1.0, 0.5],
+            timestamp_ns: 1_000_000,
+            previous: Some(PreviousPose { position: [0.5, 0.25], velocity: [1.0, 2.0], timestamp_ns: 100 }),
+        });
+        // ... | previous Some = 0x01 | x y vx vy | time 100 = 0x64
+        let expected = cat(&[
+            &[0x02, 0x00, 0x07, 0x00, 0x2B],
+            &F_0_25,
+            &F_0_75,
+            &F_M1,
+            &F_0_5,
+            &V_1E6,
+            &[0x01],
+            &F_0_5,
+            &F_0_25,
+            &F_1,
+            &F_2,
+            &[0x64],
+        ]);
+        assert_eq!(encode(&m), expected);
+        assert_eq!(decode(&expected), Ok(m));
     }
 
     #[test]
@@ -187,10 +221,11 @@ mod tests {
             position: [1.0, 2.0],
             velocity: [0.0, 0.0],
             timestamp_ns: 0,
+            previous: None,
         });
         // robot 300 = 2*128 + 44 -> 0xAC (44|0x80), 0x02; Stamp::Sequence = 1, value 1.
         let zero = [0u8; 8];
-        let expected = cat(&[&[0x01, 0x00, 0xAC, 0x02, 0x01, 0x01], &F_1, &F_2, &zero, &zero, &[0x00]]);
+        let expected = cat(&[&[0x02, 0x00, 0xAC, 0x02, 0x01, 0x01], &F_1, &F_2, &zero, &zero, &[0x00, 0x00]]);
         assert_eq!(encode(&m), expected);
     }
 
@@ -203,8 +238,8 @@ mod tests {
             sequence: 5,
             timestamp_ns: 1_000_000,
         });
-        // version 1 | variant Reading 1 | sensor 2 | x, y | intensity | seq 5 | time
-        let expected = cat(&[&[0x01, 0x01, 0x02], &F_0_5, &F_0_25, &F_2, &[0x05], &V_1E6]);
+        // version 2 | variant Reading 1 | sensor 2 | x, y | intensity | seq 5 | time
+        let expected = cat(&[&[0x02, 0x01, 0x02], &F_0_5, &F_0_25, &F_2, &[0x05], &V_1E6]);
         assert_eq!(encode(&m), expected);
         assert_eq!(decode(&expected), Ok(m));
     }
@@ -219,8 +254,8 @@ mod tests {
             timestamp_ns: 100,
         });
         let zero = [0u8; 8];
-        // version 1 | variant 2 | x y vx vy c sigma | time 100 = 0x64 (< 128, one byte)
-        let expected = cat(&[&[0x01, 0x02], &zero, &F_1, &F_0_5, &F_M1, &F_1, &F_0_3, &[0x64]]);
+        // version 2 | variant 2 | x y vx vy c sigma | time 100 = 0x64 (< 128, one byte)
+        let expected = cat(&[&[0x02, 0x02], &zero, &F_1, &F_0_5, &F_M1, &F_1, &F_0_3, &[0x64]]);
         assert_eq!(encode(&m), expected);
         assert_eq!(decode(&expected), Ok(m));
         let _ = F_100;
@@ -230,9 +265,25 @@ mod tests {
     fn join_and_leave_golden_bytes_are_pinned() {
         let j = Message::Join(JoinMsg { robot_id: 1, round: 128, timestamp_ns: 9 });
         // round 128 = 0x80 0x01 (low group 0 with continuation, then 1)
-        assert_eq!(encode(&j), vec![0x01, 0x03, 0x01, 0x80, 0x01, 0x09]);
+        assert_eq!(encode(&j), vec![0x02, 0x03, 0x01, 0x80, 0x01, 0x09]);
         let l = Message::Leave(LeaveMsg { robot_id: 1, round: 127, timestamp_ns: 9 });
-        assert_eq!(encode(&l), vec![0x01, 0x04, 0x01, 0x7F, 0x09]);
+        assert_eq!(encode(&l), vec![0x02, 0x04, 0x01, 0x7F, 0x09]);
+    }
+
+    #[test]
+    fn beacon_golden_bytes_are_pinned() {
+        let m = Message::Beacon(BeaconMsg {
+            robot_id: 3,
+            tile: [1, 2],
+            stamp: Stamp::Round(9),
+            position: [0.25, 0.75],
+            reach_m: 0.5,
+            timestamp_ns: 100,
+        });
+        // version 2 | variant Beacon 5 | robot 3 | tile 1, 2 | Round 9 | x y | reach | time
+        let expected = cat(&[&[0x02, 0x05, 0x03, 0x01, 0x02, 0x00, 0x09], &F_0_25, &F_0_75, &F_0_5, &[0x64]]);
+        assert_eq!(encode(&m), expected);
+        assert_eq!(decode(&expected), Ok(m));
     }
 
     #[test]
@@ -243,12 +294,14 @@ mod tests {
             position: [f64::MAX; 2],
             velocity: [f64::MIN; 2],
             timestamp_ns: u64::MAX,
+            previous: Some(PreviousPose { position: [f64::MAX; 2], velocity: [f64::MIN; 2], timestamp_ns: u64::MAX }),
         });
-        // 1 (version 1) + 1 (variant) + 5 (u32::MAX) + 1 + 10 (stamp) + 32 (4 f64) + 10 = 60 bytes.
-        assert_eq!(encode(&m).len(), 60);
-        // MAX_FRAME_LEN = 3 (u16 varint) + 1 (5 variants) + largest body 58
-        // (Pose: 5 + 1 + 10 + 32 + 10; LightTruth: 32 + 8 + 8 + 10) = 62.
-        assert_eq!(MAX_FRAME_LEN, 62);
+        // 1 (version 2) + 1 (variant) + 5 (u32::MAX) + 1 + 10 (stamp) + 32 (4 f64) + 10
+        // + 1 (Some) + 32 + 10 = 103 bytes.
+        assert_eq!(encode(&m).len(), 103);
+        // MAX_FRAME_LEN = 3 (u16 varint) + 1 (6 variants) + largest body 101 (Pose:
+        // 5 + 1 + 10 + 32 + 10 + 1 + 32 + 10) = 105.
+        assert_eq!(MAX_FRAME_LEN, 105);
     }
 
     #[test]
@@ -259,8 +312,10 @@ mod tests {
     #[test]
     fn unknown_version_is_rejected_before_the_body() {
         let mut f = encode(&pose());
-        f[0] = 2;
-        assert_eq!(decode(&f), Err(FrameDecodeError::UnsupportedVersion { found: 2, expected: 1 }));
+        f[0] = 1;
+        assert_eq!(decode(&f), Err(FrameDecodeError::UnsupportedVersion { found: 1, expected: 2 }), "version 1 frames");
+        f[0] = 3;
+        assert_eq!(decode(&f), Err(FrameDecodeError::UnsupportedVersion { found: 3, expected: 2 }));
     }
 
     #[test]
@@ -280,7 +335,7 @@ mod tests {
 
     #[test]
     fn unknown_variant_is_malformed() {
-        let f = [0x01, 0x09, 0x00];
+        let f = [0x02, 0x09, 0x00];
         assert_eq!(decode(&f).map_err(|e| e.kind()), Err(FrameDecodeErrorKind::Malformed));
     }
 
@@ -295,11 +350,15 @@ mod tests {
     pub(crate) fn arb_message() -> impl Strategy<Value = Message> {
         let xy = || [arb_f64(), arb_f64()];
         prop_oneof![
-            (any::<u32>(), arb_stamp(), xy(), xy(), any::<u64>()).prop_map(
-                |(robot_id, stamp, position, velocity, timestamp_ns)| {
-                    Message::Pose(PoseMsg { robot_id, stamp, position, velocity, timestamp_ns })
-                }
-            ),
+            (any::<u32>(), arb_stamp(), xy(), xy(), any::<u64>(), proptest::option::of((xy(), xy(), any::<u64>())))
+                .prop_map(|(robot_id, stamp, position, velocity, timestamp_ns, previous)| {
+                    let previous = previous.map(|(position, velocity, timestamp_ns)| PreviousPose {
+                        position,
+                        velocity,
+                        timestamp_ns,
+                    });
+                    Message::Pose(PoseMsg { robot_id, stamp, position, velocity, timestamp_ns, previous })
+                }),
             (any::<u32>(), xy(), arb_f64(), any::<u64>(), any::<u64>()).prop_map(
                 |(sensor_id, position, intensity, sequence, timestamp_ns)| {
                     Message::Reading(ReadingMsg { sensor_id, position, intensity, sequence, timestamp_ns })
@@ -314,6 +373,11 @@ mod tests {
                 .prop_map(|(robot_id, round, timestamp_ns)| Message::Join(JoinMsg { robot_id, round, timestamp_ns })),
             (any::<u32>(), any::<u64>(), any::<u64>())
                 .prop_map(|(robot_id, round, timestamp_ns)| Message::Leave(LeaveMsg { robot_id, round, timestamp_ns })),
+            (any::<u32>(), any::<[u32; 2]>(), arb_stamp(), xy(), arb_f64(), any::<u64>()).prop_map(
+                |(robot_id, tile, stamp, position, reach_m, timestamp_ns)| {
+                    Message::Beacon(BeaconMsg { robot_id, tile, stamp, position, reach_m, timestamp_ns })
+                }
+            ),
         ]
     }
 

@@ -22,10 +22,14 @@ pub enum Message {
     Reading(ReadingMsg),
     /// 2: the simulated light's true state (for observers and reports, not for control).
     LightTruth(LightTruthMsg),
-    /// 3: a robot joins the swarm's membership.
+    /// 3: a robot joins the swarm's membership (on its own topic).
     Join(JoinMsg),
-    /// 4: a robot leaves the swarm's membership on purpose (clean shutdown).
+    /// 4: a robot leaves the swarm's membership on purpose (clean shutdown; on its own
+    /// topic).
     Leave(LeaveMsg),
+    /// 5: a robot's presence in a tile of the region, for neighbour discovery (on the
+    /// tile's topic, which every robot of the tile speaks on).
+    Beacon(BeaconMsg),
 }
 
 /// How a pose is ordered: by synchronous round or by the robot's own sequence counter.
@@ -53,7 +57,8 @@ impl Stamp {
     }
 }
 
-/// A robot's pose. Wire order: `robot_id, stamp, position, velocity, timestamp_ns`.
+/// A robot's pose. Wire order: `robot_id, stamp, position, velocity, timestamp_ns,
+/// previous`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
 pub struct PoseMsg {
     /// Robot id, unique within a swarm (varint).
@@ -65,6 +70,23 @@ pub struct PoseMsg {
     /// Velocity `[vx, vy]` in metres per second.
     pub velocity: [f64; 2],
     /// Sender's clock when the pose was taken, nanoseconds (varint).
+    pub timestamp_ns: u64,
+    /// Sync: the sender's pose of the round before (`stamp - 1`), so one frame of round
+    /// `k + 1` also gives round `k` to a receiver that lost that frame. `None` for a
+    /// robot's first pose, a pose re-stamped by a jump to the swarm's round, and async
+    /// poses.
+    pub previous: Option<PreviousPose>,
+}
+
+/// A robot's pose of the round before, carried in its next pose. Wire order:
+/// `position, velocity, timestamp_ns`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
+pub struct PreviousPose {
+    /// Position `[x, y]` in metres.
+    pub position: [f64; 2],
+    /// Velocity `[vx, vy]` in metres per second.
+    pub velocity: [f64; 2],
+    /// Sender's clock when that pose was first published, nanoseconds (varint).
     pub timestamp_ns: u64,
 }
 
@@ -116,6 +138,27 @@ pub struct LeaveMsg {
     pub robot_id: u32,
     /// Last round (sync) or sequence (async) the robot took part in (varint).
     pub round: u64,
+    /// Sender's clock, nanoseconds (varint).
+    pub timestamp_ns: u64,
+}
+
+/// A robot announces where it is to the robots near it, on its tile's topic. A beacon is
+/// only a hint to subscribe to the robot's own topic: cells are built from poses alone.
+/// Wire order: `robot_id, tile, stamp, position, reach_m, timestamp_ns`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
+pub struct BeaconMsg {
+    /// Robot id (varint).
+    pub robot_id: u32,
+    /// The tile `[column, row]` the robot is in, counted from the region's lower-left
+    /// corner (two varints); names the beacon's topic.
+    pub tile: [u32; 2],
+    /// Sync round or async sequence of the pose the beacon repeats.
+    pub stamp: Stamp,
+    /// Position `[x, y]` in metres.
+    pub position: [f64; 2],
+    /// How far from the robot its neighbours' poses matter this round, metres: robots
+    /// within it must be heard (twice its cell's radius plus the motion margin).
+    pub reach_m: f64,
     /// Sender's clock, nanoseconds (varint).
     pub timestamp_ns: u64,
 }

@@ -1,21 +1,24 @@
 //! Topic names: the only place they are spelled.
 //!
-//! Every topic lives under `cvt/<swarm>/`, so two swarms never mix. Poses and readings
-//! have one topic per sender so a robot can subscribe to exactly the neighbours it needs
-//! (iceoryx2 opens services by exact name and connects every publisher to every
-//! subscriber of a service, so one shared pose service costs N^2 connections):
+//! Every topic lives under `cvt/<swarm>/`, so two swarms never mix. Every robot and every
+//! sensor has a topic of its own and says everything on it: a robot's poses, its Join and
+//! its Leave. So a robot subscribes to exactly the neighbours it needs (iceoryx2 opens
+//! services by exact name and connects every publisher to every subscriber of a service:
+//! one shared service costs N^2 connections), and the topic is the speaker's identity
+//! (an access-control list lets member `robot-3` publish on `robot/3` only; a message on
+//! another's topic is dropped as misrouted).
 //!
 //! | topic | carries |
 //! |---|---|
-//! | `cvt/<swarm>/pose/<robot_id>` | [`Message::Pose`] |
-//! | `cvt/<swarm>/reading/<sensor_id>` | [`Message::Reading`] |
-//! | `cvt/<swarm>/light` | [`Message::LightTruth`] |
-//! | `cvt/<swarm>/membership` | [`Message::Join`], [`Message::Leave`] |
+//! | `cvt/<swarm>/robot/<robot_id>` | [`Message::Pose`], [`Message::Join`], [`Message::Leave`] of that robot |
+//! | `cvt/<swarm>/sensor/<sensor_id>` | [`Message::Reading`] of that sensor |
+//! | `cvt/<swarm>/light` | [`Message::LightTruth`] (the simulated light, for sensors and observers) |
+//! | `cvt/<swarm>/tile/<column>/<row>` | [`Message::Beacon`] of the robots in that tile (neighbour discovery) |
 //! | `cvt/<swarm>/alive/<node>` | presence only (zenoh liveliness token), no messages |
 
 use std::fmt;
 
-use crate::message::Message;
+use crate::message::{JoinMsg, LeaveMsg, Message, PoseMsg};
 
 /// Longest swarm name, bytes (keeps iceoryx2 service names well under 255 bytes).
 pub const MAX_SWARM_NAME_LEN: usize = 64;
@@ -92,22 +95,63 @@ impl fmt::Display for SwarmName {
 }
 
 /// What a topic carries.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum TopicKind {
-    /// One robot's poses.
-    Pose {
+    /// Everything one robot says: its poses, its Join and its Leave.
+    Robot {
         /// The publishing robot.
         robot_id: u32,
     },
     /// One sensor's readings.
-    Reading {
+    Sensor {
         /// The publishing sensor.
         sensor_id: u32,
     },
     /// The simulated light's true state.
     Light,
-    /// Join and leave announcements of every robot.
-    Membership,
+    /// The beacons of the robots in one tile of the region.
+    Tile {
+        /// Column, from the region's left edge.
+        column: u32,
+        /// Row, from the region's bottom edge.
+        row: u32,
+    },
+}
+
+/// How many processes speak on a topic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Speakers {
+    /// One: a robot's, a sensor's, the light's. Its speaker's identity is the topic's
+    /// (a transport may admit one publisher only).
+    One,
+    /// Several: a tile's beacons.
+    Many,
+}
+
+impl TopicKind {
+    /// Who speaks on a topic of this kind.
+    #[must_use]
+    pub fn speakers(self) -> Speakers {
+        match self {
+            TopicKind::Robot { .. } | TopicKind::Sensor { .. } | TopicKind::Light => Speakers::One,
+            TopicKind::Tile { .. } => Speakers::Many,
+        }
+    }
+}
+
+impl TopicKind {
+    /// The topic kind `message` belongs on: the speaker's own topic.
+    #[must_use]
+    pub fn of(message: &Message) -> Self {
+        match message {
+            Message::Pose(PoseMsg { robot_id, .. })
+            | Message::Join(JoinMsg { robot_id, .. })
+            | Message::Leave(LeaveMsg { robot_id, .. }) => TopicKind::Robot { robot_id: *robot_id },
+            Message::Reading(r) => TopicKind::Sensor { sensor_id: r.sensor_id },
+            Message::LightTruth(_) => TopicKind::Light,
+            Message::Beacon(b) => TopicKind::Tile { column: b.tile[0], row: b.tile[1] },
+        }
+    }
 }
 
 /// An exact topic name (no wildcards), built only by the constructors here. Cloning is a
@@ -115,6 +159,7 @@ pub enum TopicKind {
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Topic {
     name: std::sync::Arc<str>,
+    speakers: Speakers,
 }
 
 impl Topic {
@@ -123,31 +168,37 @@ impl Topic {
     /// ```
     /// use bus_schema::topic::{SwarmName, Topic, TopicKind};
     /// let s = SwarmName::new("lab").unwrap();
-    /// assert_eq!(Topic::new(&s, TopicKind::Pose { robot_id: 3 }).as_str(), "cvt/lab/pose/3");
-    /// assert_eq!(Topic::new(&s, TopicKind::Membership).as_str(), "cvt/lab/membership");
+    /// assert_eq!(Topic::new(&s, TopicKind::Robot { robot_id: 3 }).as_str(), "cvt/lab/robot/3");
+    /// assert_eq!(Topic::new(&s, TopicKind::Sensor { sensor_id: 0 }).as_str(), "cvt/lab/sensor/0");
     /// ```
     #[must_use]
     pub fn new(swarm: &SwarmName, kind: TopicKind) -> Self {
         let s = swarm.as_str();
         let name = match kind {
-            TopicKind::Pose { robot_id } => format!("{TOPIC_ROOT}/{s}/pose/{robot_id}"),
-            TopicKind::Reading { sensor_id } => format!("{TOPIC_ROOT}/{s}/reading/{sensor_id}"),
+            TopicKind::Robot { robot_id } => format!("{TOPIC_ROOT}/{s}/robot/{robot_id}"),
+            TopicKind::Sensor { sensor_id } => format!("{TOPIC_ROOT}/{s}/sensor/{sensor_id}"),
             TopicKind::Light => format!("{TOPIC_ROOT}/{s}/light"),
-            TopicKind::Membership => format!("{TOPIC_ROOT}/{s}/membership"),
+            TopicKind::Tile { column, row } => format!("{TOPIC_ROOT}/{s}/tile/{column}/{row}"),
         };
-        Topic { name: name.into() }
+        Topic { name: name.into(), speakers: kind.speakers() }
     }
 
-    /// `cvt/<swarm>/pose/<robot_id>`.
+    /// Who speaks on this topic.
     #[must_use]
-    pub fn pose(swarm: &SwarmName, robot_id: u32) -> Self {
-        Topic::new(swarm, TopicKind::Pose { robot_id })
+    pub fn speakers(&self) -> Speakers {
+        self.speakers
     }
 
-    /// `cvt/<swarm>/reading/<sensor_id>`.
+    /// `cvt/<swarm>/robot/<robot_id>`.
     #[must_use]
-    pub fn reading(swarm: &SwarmName, sensor_id: u32) -> Self {
-        Topic::new(swarm, TopicKind::Reading { sensor_id })
+    pub fn robot(swarm: &SwarmName, robot_id: u32) -> Self {
+        Topic::new(swarm, TopicKind::Robot { robot_id })
+    }
+
+    /// `cvt/<swarm>/sensor/<sensor_id>`.
+    #[must_use]
+    pub fn sensor(swarm: &SwarmName, sensor_id: u32) -> Self {
+        Topic::new(swarm, TopicKind::Sensor { sensor_id })
     }
 
     /// `cvt/<swarm>/light`.
@@ -156,22 +207,16 @@ impl Topic {
         Topic::new(swarm, TopicKind::Light)
     }
 
-    /// `cvt/<swarm>/membership`.
+    /// `cvt/<swarm>/tile/<column>/<row>`.
     #[must_use]
-    pub fn membership(swarm: &SwarmName) -> Self {
-        Topic::new(swarm, TopicKind::Membership)
+    pub fn tile(swarm: &SwarmName, column: u32, row: u32) -> Self {
+        Topic::new(swarm, TopicKind::Tile { column, row })
     }
 
-    /// The topic `message` is published on.
+    /// The topic `message` is published on: its speaker's.
     #[must_use]
     pub fn for_message(swarm: &SwarmName, message: &Message) -> Self {
-        let kind = match message {
-            Message::Pose(p) => TopicKind::Pose { robot_id: p.robot_id },
-            Message::Reading(r) => TopicKind::Reading { sensor_id: r.sensor_id },
-            Message::LightTruth(_) => TopicKind::Light,
-            Message::Join(_) | Message::Leave(_) => TopicKind::Membership,
-        };
-        Topic::new(swarm, kind)
+        Topic::new(swarm, TopicKind::of(message))
     }
 
     /// `cvt/<swarm>/alive/<node>`: a presence key (zenoh liveliness token) of one
@@ -181,7 +226,7 @@ impl Topic {
     /// [`SwarmNameParseError`] if `node` is not a valid name (same rules as a swarm name).
     pub fn alive(swarm: &SwarmName, node: &str) -> Result<Self, SwarmNameParseError> {
         let node = SwarmName::new(node)?;
-        Ok(Topic { name: format!("{TOPIC_ROOT}/{swarm}/alive/{node}").into() })
+        Ok(Topic { name: format!("{TOPIC_ROOT}/{swarm}/alive/{node}").into(), speakers: Speakers::One })
     }
 
     /// The full name, e.g. `cvt/lab/pose/3`.
@@ -224,18 +269,18 @@ mod tests {
     fn two_swarms_never_share_a_topic() {
         let a = SwarmName::new("a").unwrap();
         let b = SwarmName::new("b").unwrap();
-        assert_ne!(Topic::pose(&a, 1), Topic::pose(&b, 1));
-        assert_ne!(Topic::membership(&a), Topic::membership(&b));
+        assert_ne!(Topic::robot(&a, 1), Topic::robot(&b, 1));
+        assert_ne!(Topic::light(&a), Topic::light(&b));
     }
 
     #[test]
-    fn join_and_leave_go_to_membership() {
+    fn a_robot_says_everything_on_its_own_topic() {
         let s = SwarmName::new("s").unwrap();
         let j = Message::Join(JoinMsg { robot_id: 1, round: 0, timestamp_ns: 0 });
         let l = Message::Leave(LeaveMsg { robot_id: 1, round: 0, timestamp_ns: 0 });
-        assert_eq!(Topic::for_message(&s, &j).as_str(), "cvt/s/membership");
-        assert_eq!(Topic::for_message(&s, &l), Topic::membership(&s));
-        assert_eq!(Topic::reading(&s, 4).as_str(), "cvt/s/reading/4");
+        assert_eq!(Topic::for_message(&s, &j).as_str(), "cvt/s/robot/1");
+        assert_eq!(Topic::for_message(&s, &l), Topic::robot(&s, 1));
+        assert_eq!(Topic::sensor(&s, 4).as_str(), "cvt/s/sensor/4");
         assert_eq!(Topic::light(&s).as_str(), "cvt/s/light");
     }
 }

@@ -186,7 +186,7 @@ pub fn run<T: Transport>(
     if core.wants_light_truth() {
         bus.subscribe(TopicKind::Light)?;
     }
-    let topic = bus.advertise(TopicKind::Reading { sensor_id: params.id })?;
+    let topic = bus.advertise(TopicKind::Sensor { sensor_id: params.id })?;
     tracing::info!(%topic, id = params.id, rate_hz = params.rate_hz, "sensor running");
     let start_s = clock.now_s();
     let mut read_text = |p: &std::path::Path| std::fs::read_to_string(p);
@@ -257,7 +257,7 @@ mod tests {
         let swarm = SwarmName::new("rt").unwrap();
         let mut light = Bus::new(swarm.clone(), hub.connect());
         let mut observer = Bus::new(swarm.clone(), hub.connect());
-        observer.subscribe(TopicKind::Reading { sensor_id: 3 }).unwrap();
+        observer.subscribe(TopicKind::Sensor { sensor_id: 3 }).unwrap();
         // Published before the sensor subscribes: history depth 1 delivers it late.
         light
             .publish(&Message::LightTruth(LightTruthMsg {

@@ -224,7 +224,7 @@ fn send_signal(child: &Guard, signal: libc::c_int) {
 fn readings_follow_eq5_of_the_latest_light_truth() {
     let ns = Namespace::new("eq5");
     let mut bus = ns.bus();
-    bus.subscribe(TopicKind::Reading { sensor_id: 4 }).expect("subscribe");
+    bus.subscribe(TopicKind::Sensor { sensor_id: 4 }).expect("subscribe");
     // Published before the sensor exists: it gets it as history when it subscribes.
     bus.publish(&truth([0.0, 0.0], 2.0, 0.3)).expect("publish");
     let mut sensor =
@@ -252,7 +252,7 @@ fn readings_follow_eq5_of_the_latest_light_truth() {
 fn signal_stops_the_sensor_cleanly(tag: &str, signal: libc::c_int) {
     let ns = Namespace::new(tag);
     let mut bus = ns.bus();
-    bus.subscribe(TopicKind::Reading { sensor_id: 0 }).expect("subscribe");
+    bus.subscribe(TopicKind::Sensor { sensor_id: 0 }).expect("subscribe");
     bus.publish(&truth([0.0, 0.0], 1.0, 0.3)).expect("publish");
     let mut sensor = spawn_sensor(&ns, &["--id", "0", "--position", "0.5", "0.5", "--duration-s", "60"]);
     wait_for_reading(&mut bus, &mut sensor, "before the signal", |_| true);
@@ -279,7 +279,7 @@ fn iio_file_is_read_each_period_and_a_missing_one_is_counted_not_fatal() {
     let file = std::env::temp_dir().join(format!("{}_in_illuminance_raw", ns.swarm));
     let _ = std::fs::remove_file(&file);
     let mut bus = ns.bus();
-    bus.subscribe(TopicKind::Reading { sensor_id: 6 }).expect("subscribe");
+    bus.subscribe(TopicKind::Sensor { sensor_id: 6 }).expect("subscribe");
     // The file does not exist yet: the sensor must keep running and count the misses.
     let mut sensor = spawn_sensor(
         &ns,
@@ -334,7 +334,7 @@ fn config_file_gives_swarm_and_swarm_size_and_flags_override_it() {
     .expect("write config");
     let mut bus = ns.bus();
     // --id 9 overrides the file's id 1.
-    bus.subscribe(TopicKind::Reading { sensor_id: 9 }).expect("subscribe");
+    bus.subscribe(TopicKind::Sensor { sensor_id: 9 }).expect("subscribe");
     bus.publish(&truth([0.0, 0.0], 1.0, 1.0)).expect("publish");
     // No --swarm, no --swarm-size: both come from the file (a swarm size other than the
     // test's would make iceoryx2 refuse the services).

@@ -19,7 +19,7 @@
 //! retarget-period-s = 0.2         # body time per round / update, a multiple of dt-s
 //! pacing = "real-time"            # or "as-fast-as-possible" (sync only)
 //! # duration-s = 10.0             # stop after this much wall time (optional)
-//! # max-rounds = 50               # stop after this many rounds / updates (optional)
+//! # max-rounds = 50               # the last round (sync) / update (async); stop after it (optional)
 //! # seed = 0                      # async jitter RNG seed (default: the id)
 //! start-readings = 0              # sensors to hear from before the first round / update
 //! start-timeout-s = 10.0          # longest wait for start-readings and sync.start-quorum
@@ -50,8 +50,8 @@ use crate::core::AgentConfig;
 use crate::density::CentroidMethod;
 use crate::estimation::Estimator;
 use crate::geometry::{ConvexPolygon, Point};
-use crate::membership::BarrierParams;
-use crate::schedule::AsyncParams;
+use crate::node::barrier::BarrierParams;
+use crate::node::schedule::AsyncParams;
 
 /// Coordination mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
@@ -146,7 +146,7 @@ impl std::fmt::Display for Pacing {
 }
 
 /// The `[sync]` table.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct RawSync {
     /// Default 1.0 s.
@@ -163,7 +163,7 @@ impl Default for RawSync {
 }
 
 /// The `[async]` table.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct RawAsync {
     /// Default: `retarget-period-s`.
@@ -176,8 +176,10 @@ pub struct RawAsync {
     pub max_pose_age_s: Option<f64>,
 }
 
-/// The configuration as written (TOML keys, or command-line flags laid over them).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// The configuration as written (TOML keys, or command-line flags laid over them). It
+/// serialises back to the same TOML (the harness writes its children's configurations
+/// from it).
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
 pub struct RawConfig {
     /// Robot id (required).
@@ -251,6 +253,11 @@ pub struct RawConfig {
     /// Sensors to hear from before the first round / update. Default 0.
     #[serde(default)]
     pub start_readings: u32,
+    /// Where the static sensors are, `[[x, y], ...]` by id (metres). Default none: each
+    /// sensor's position is bound by its first accepted reading. With it, a reading
+    /// claiming another position is refused.
+    #[serde(default)]
+    pub sensor_positions: Option<Vec<[f64; 2]>>,
     /// Longest wait for `start-readings` and `sync.start-quorum`, seconds. Default 10.
     #[serde(default = "default_start_timeout")]
     pub start_timeout_s: f64,
@@ -355,13 +362,17 @@ pub struct AgentParams {
     pub pacing: Pacing,
     /// Stop after this much wall time, seconds.
     pub duration_s: Option<f64>,
-    /// Stop after this many rounds (sync) or updates (async).
+    /// The run's last round (sync) or this robot's last update (async): it stops after
+    /// it. A round number, not a count: a robot that joined or jumped stops with the
+    /// others.
     pub max_rounds: Option<u64>,
     /// Seed of the async jitter RNG.
     pub seed: u64,
     /// Sensors to hear from before the first round / update (waiting at most
     /// `sync.start_timeout_s`, which the config's top-level `start-timeout-s` sets).
     pub start_readings: u32,
+    /// Where the static sensors are, by id, when configured.
+    pub sensor_positions: Option<Vec<Point>>,
     /// Barrier parameters (sync).
     pub sync: BarrierParams,
     /// Clock parameters (async).
@@ -476,6 +487,21 @@ impl RawConfig {
             phase_s: non_negative("async.phase-s", self.async_.phase_s)?,
             max_pose_age_s: self.async_.max_pose_age_s.map(|a| positive("async.max-pose-age-s", a)).transpose()?,
         };
+        let sensor_positions = match &self.sensor_positions {
+            Some(list) => {
+                if list.len() > self.max_sensors as usize {
+                    return Err(invalid(
+                        "sensor-positions",
+                        format!("{} positions for max-sensors = {}", list.len(), self.max_sensors),
+                    ));
+                }
+                if let Some(i) = list.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+                    return Err(invalid("sensor-positions", format!("position {i} is not finite")));
+                }
+                Some(list.iter().map(|p| Point::new(p[0], p[1])).collect())
+            }
+            None => None,
+        };
         let core = AgentConfig {
             id,
             region,
@@ -504,6 +530,7 @@ impl RawConfig {
             max_rounds: self.max_rounds,
             seed: self.seed.unwrap_or(u64::from(id)),
             start_readings: self.start_readings,
+            sensor_positions,
             sync,
             async_,
         })

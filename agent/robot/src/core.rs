@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use crate::control::{BodyState, ControlGains, control_input_following, integrate_double_integrator};
 use crate::density::{CellMoments, CellTarget, CentroidMethod, Density, Gaussian, SampleGrid, Uniform, cell_target};
 use crate::estimation::{Estimator, LightEstimate, LightEstimateError, Reading, estimate_light};
-use crate::geometry::{ConvexPolygon, Point, Site, Vector, buffered_voronoi_cell, within_range_disk};
+use crate::geometry::{ConvexPolygon, Point, Site, Vector, robot_cell};
 use crate::safety::CellBuffer;
 use crate::tracking::{AlphaBeta, Tracking};
 
@@ -43,7 +43,7 @@ pub struct AgentConfig {
     /// cell shrunk by the radius plus the distance each neighbour may have moved since its
     /// pose was sent; `None` (default) is the paper's point robots.
     pub cell_buffer: Option<CellBuffer>,
-    /// What a pose off the network may claim ([`PoseLimits::default`]: 10 m/s, 2 s).
+    /// What a message off the network may claim ([`PoseLimits::default`]: 10 m/s, 2 s, 64).
     pub pose_limits: PoseLimits,
 }
 
@@ -54,15 +54,21 @@ pub struct PoseLimits {
     /// A pose reporting a faster speed is absurd and refused, m/s (default 10: no robot
     /// of a lab swarm goes that fast).
     pub max_speed_m_per_s: f64,
-    /// A robot id belongs to the source (publisher) whose pose was accepted for it last;
-    /// another source's pose with that id is refused until the owner has been silent this
-    /// long, or was dropped, seconds (default 2: a restarted robot takes its id back).
+    /// A robot or sensor id belongs to the source (publisher) whose message was accepted
+    /// for it last; another source's message with that id is refused until the owner has
+    /// been silent this long, or was dropped, seconds (default 2: a restarted robot takes
+    /// its id back). See `node::screen`.
     pub source_hold_s: f64,
+    /// Largest step a sequence number (a reading's, an async pose's) may take past the
+    /// last one accepted from its owner while the owner is heard: a gap of lost frames
+    /// (default 64: 1.3 s of 50 Hz readings). A larger jump is refused until the owner has
+    /// been silent for `source-hold-s`, so a forged huge sequence cannot silence it.
+    pub max_sequence_step: u64,
 }
 
 impl Default for PoseLimits {
     fn default() -> Self {
-        Self { max_speed_m_per_s: 10.0, source_hold_s: 2.0 }
+        Self { max_speed_m_per_s: 10.0, source_hold_s: 2.0, max_sequence_step: 64 }
     }
 }
 
@@ -76,6 +82,9 @@ impl PoseLimits {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{name} must be positive and finite, got {v}"));
             }
+        }
+        if self.max_sequence_step == 0 {
+            return Err("max-sequence-step must be at least 1".to_owned());
         }
         Ok(())
     }
@@ -153,9 +162,6 @@ pub enum PoseRejectError {
     /// Faster than [`PoseLimits::max_speed_m_per_s`].
     #[error("pose of robot {id} reports an absurd speed of {speed} m/s")]
     AbsurdVelocity { id: u32, speed: f64 },
-    /// Claims a robot id that another source (publisher) holds.
-    #[error("pose of robot {id} from source {from:x}, but source {owner:x} holds that id")]
-    ForeignSource { id: u32, from: u64, owner: u64 },
 }
 
 /// Why a reading was refused.
@@ -186,8 +192,6 @@ pub struct Rejections {
     pub pose_stale: u64,
     /// Poses reporting an absurd speed ([`PoseLimits::max_speed_m_per_s`]).
     pub pose_absurd_velocity: u64,
-    /// Poses claiming an id that another source holds ([`PoseLimits::source_hold_s`]).
-    pub pose_foreign_source: u64,
     /// Readings with NaN or infinite values.
     pub reading_non_finite: u64,
     /// Readings with intensity <= 0.
@@ -209,7 +213,6 @@ impl std::ops::Add for Rejections {
             pose_outside_region: self.pose_outside_region + o.pose_outside_region,
             pose_stale: self.pose_stale + o.pose_stale,
             pose_absurd_velocity: self.pose_absurd_velocity + o.pose_absurd_velocity,
-            pose_foreign_source: self.pose_foreign_source + o.pose_foreign_source,
             reading_non_finite: self.reading_non_finite + o.reading_non_finite,
             reading_non_positive: self.reading_non_positive + o.reading_non_positive,
             reading_stale: self.reading_stale + o.reading_stale,
@@ -263,8 +266,6 @@ pub struct AgentCore {
     body: BodyState,
     target: Point,
     neighbours: BTreeMap<u32, NeighbourPose>,
-    /// Which source holds each neighbour id, and when it was last heard (screening).
-    sources: BTreeMap<u32, (u64, f64)>,
     readings: BTreeMap<u32, SensorReading>,
     readings_changed: bool,
     estimate: Option<LightEstimate>,
@@ -314,7 +315,6 @@ impl AgentCore {
             body: BodyState::at_rest(start),
             target: start,
             neighbours: BTreeMap::new(),
-            sources: BTreeMap::new(),
             readings: BTreeMap::new(),
             readings_changed: false,
             estimate: None,
@@ -385,35 +385,16 @@ impl AgentCore {
         self.count(result)
     }
 
-    /// Screens a pose as it comes off the network, before a driver lets anything act on
-    /// it (the sync barrier counts a robot as ready on its pose): the checks of
-    /// [`AgentCore::on_neighbour_pose`] but staleness, and the pose's `source` (the
-    /// publisher, as the transport names it) must be the one that holds the
-    /// id, unless that one has been silent for [`PoseLimits::source_hold_s`] at `now_s` or
-    /// was forgotten. An accepted pose binds the id to its source. The pose is not stored.
-    ///
-    /// # Errors
-    /// [`PoseRejectError`] (also counted).
-    pub fn screen_pose(
-        &mut self,
-        pose: &NeighbourPose,
-        source: Option<u64>,
-        now_s: f64,
-    ) -> Result<(), PoseRejectError> {
-        let mut result = self.check_pose(pose);
-        if result.is_ok()
-            && let Some(source) = source
-        {
-            match self.sources.get(&pose.id) {
-                Some(&(owner, last_s)) if owner != source && now_s - last_s < self.config.pose_limits.source_hold_s => {
-                    result = Err(PoseRejectError::ForeignSource { id: pose.id, from: source, owner });
-                }
-                _ => {
-                    self.sources.insert(pose.id, (source, now_s));
-                }
-            }
-        }
-        self.count(result)
+    /// Holds `pose` for its robot, replacing the one held, without checks: for a driver
+    /// whose trust screen (`node::screen`) has already checked it, and whose protocol
+    /// decides which pose of a robot is current.
+    pub fn set_neighbour(&mut self, pose: NeighbourPose) {
+        self.neighbours.insert(pose.id, pose);
+    }
+
+    /// Holds exactly `poses` (the sync barrier's set for a round), without checks.
+    pub fn set_neighbours(&mut self, poses: impl IntoIterator<Item = NeighbourPose>) {
+        self.neighbours = poses.into_iter().map(|p| (p.id, p)).collect();
     }
 
     /// Counts a refusal by kind and passes the result on.
@@ -426,7 +407,6 @@ impl AgentCore {
             Err(PoseRejectError::OutsideRegion { .. }) => r.pose_outside_region += 1,
             Err(PoseRejectError::Stale { .. }) => r.pose_stale += 1,
             Err(PoseRejectError::AbsurdVelocity { .. }) => r.pose_absurd_velocity += 1,
-            Err(PoseRejectError::ForeignSource { .. }) => r.pose_foreign_source += 1,
         }
         result
     }
@@ -460,10 +440,8 @@ impl AgentCore {
         Ok(())
     }
 
-    /// Forgets a neighbour (it left, or its pose is too old to trust), and which source
-    /// held its id.
+    /// Forgets a neighbour (it left, or its pose is too old to trust).
     pub fn forget_neighbour(&mut self, id: u32) -> Option<NeighbourPose> {
-        self.sources.remove(&id);
         self.neighbours.remove(&id)
     }
 
@@ -472,7 +450,6 @@ impl AgentCore {
         let old: Vec<u32> = self.neighbours.values().filter(|p| p.sent_at_s < oldest_s).map(|p| p.id).collect();
         for id in &old {
             self.neighbours.remove(id);
-            self.sources.remove(id);
         }
         old
     }
@@ -564,13 +541,7 @@ impl AgentCore {
     fn retarget_against<I: IntoIterator<Item = (Site, f64)>>(&mut self, nearest: I, max_margin: f64) -> Retarget {
         let light = self.update_estimate();
         let me = self.site();
-        let cell = match self.config.range_m {
-            Some(range) => {
-                let heard = nearest.into_iter().take_while(|(o, _)| (o.position - me.position).norm() <= range);
-                within_range_disk(buffered_voronoi_cell(&me, heard, &self.config.region, max_margin), &me, range)
-            }
-            None => buffered_voronoi_cell(&me, nearest, &self.config.region, max_margin),
-        };
+        let cell = robot_cell(&me, nearest, &self.config.region, self.config.range_m, max_margin);
         let position = self.body.position;
         let centre = light.estimate().map(|est| self.density_centre(est.position));
         let (target, moments) = match centre {
@@ -736,30 +707,14 @@ mod tests {
     }
 
     #[test]
-    fn absurd_speeds_and_foreign_sources_are_refused_and_counted() {
+    fn absurd_speeds_are_refused_and_counted() {
         let mut a = AgentCore::new(config(0), Point::new(0.25, 0.25)).unwrap();
         let fast = NeighbourPose { velocity: Vector::new(30.0, 0.0), ..pose(1, 0.5, 0.5, 1) };
         assert!(matches!(a.on_neighbour_pose(fast), Err(PoseRejectError::AbsurdVelocity { id: 1, .. })));
-        assert!(matches!(a.screen_pose(&fast, None, 0.0), Err(PoseRejectError::AbsurdVelocity { .. })));
-        // Robot 1's id belongs to source 7 once a pose of 7 is accepted.
-        let p = pose(1, 0.5, 0.5, 1);
-        a.screen_pose(&p, Some(7), 10.0).unwrap();
-        assert!(matches!(
-            a.screen_pose(&p, Some(8), 11.0),
-            Err(PoseRejectError::ForeignSource { id: 1, from: 8, owner: 7 })
-        ));
-        a.screen_pose(&p, Some(7), 11.5).unwrap();
-        // Source 7 silent for the hold (2 s): 8 takes the id over.
-        a.screen_pose(&p, Some(8), 13.6).unwrap();
-        assert!(a.screen_pose(&p, Some(7), 13.7).is_err());
-        // Forgetting the robot frees its id at once.
-        a.forget_neighbour(1);
-        a.screen_pose(&p, Some(7), 13.8).unwrap();
-        let r = a.rejections();
-        assert_eq!((r.pose_absurd_velocity, r.pose_foreign_source), (2, 2));
-        // Screening stores nothing.
+        assert_eq!(a.rejections().pose_absurd_velocity, 1);
         assert!(a.neighbours().is_empty());
-        let bad = AgentConfig { pose_limits: PoseLimits { max_speed_m_per_s: 0.0, source_hold_s: 2.0 }, ..config(0) };
+        let bad =
+            AgentConfig { pose_limits: PoseLimits { max_speed_m_per_s: 0.0, ..PoseLimits::default() }, ..config(0) };
         assert!(matches!(AgentCore::new(bad, Point::new(0.5, 0.5)), Err(AgentBuildError::BadPoseLimits(_))));
     }
 

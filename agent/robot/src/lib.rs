@@ -5,22 +5,20 @@
 //! from its neighbours' positions (eq. 1), the mass centroid of a density over it (eq. 2),
 //! the coverage cost (eq. 3), the Gaussian density around the estimated light (eq. 4),
 //! the light estimate from sensor readings (eq. 5-7) and the damped second-order control
-//! law (eq. 8-9). The deterministic simulator in `sim-harness` and the real process loop
-//! both drive the same [`core::AgentCore`].
+//! law (eq. 8-9). Around that maths, [`node::Node`] is the robot's whole protocol as a
+//! sans-IO state machine; the `agent` process and the simulator in `harness` drive the
+//! same node.
 //!
 //! # Layout
 //! - [`geometry`]: convex polygons, half-plane clipping, Voronoi cells.
 //! - [`density`]: densities (Gaussian, uniform), cell mass, centroid and cost, exact and sampled.
 //! - [`estimation`]: light position, intensity and drop-off from readings (zooming grid and global).
 //! - [`control`]: the damped second-order law and the double-integrator body.
-//! - [`core`]: the sans-IO agent state machine.
-//! - [`membership`]: the sync-mode barrier and membership (pure: time is an argument).
+//! - [`tracking`]: following a moving light (velocity feed-forward).
 //! - [`safety`]: buffered cells for robots of a radius (collision safety under stale poses).
-//! - [`schedule`]: the async-mode update clock (pure: time and a seeded RNG are arguments).
-//! - [`config`]: the `agent` process configuration: TOML and flags in, validated parameters out.
-//! - `runtime` (feature `runtime`, default): the real process loop on the wall clock and a transport.
-//!
-//! The binary `agent` (feature `runtime`) is a thin shell over [`config`] and `runtime`.
+//! - [`core`]: one robot's maths as a state machine: neighbours, readings, retarget, step.
+//! - [`node`]: the robot node: trust screen, sync barrier, async schedule, the protocol.
+//! - [`config`]: the robot's configuration: TOML in, validated parameters out.
 
 pub mod config;
 pub mod control;
@@ -28,7 +26,6 @@ pub mod core;
 pub mod density;
 pub mod estimation;
 pub mod geometry;
-pub mod membership;
+pub mod node;
 pub mod safety;
-pub mod schedule;
 pub mod tracking;

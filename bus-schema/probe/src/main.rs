@@ -215,8 +215,8 @@ fn main() -> Result<()> {
 
 fn publish(args: &TransportArgs, id: u32, count: u64, rate_hz: f64, wait_s: f64, start: [f64; 2]) -> Result<()> {
     let mut bus = open_bus(args, &format!("probe-pub-{id}"))?;
-    let topic = Topic::pose(bus.swarm(), id);
-    bus.advertise(bus_schema::TopicKind::Pose { robot_id: id })?;
+    let topic = Topic::robot(bus.swarm(), id);
+    bus.advertise(bus_schema::TopicKind::Robot { robot_id: id })?;
     if wait_s > 0.0 {
         let end = Instant::now() + Duration::from_secs_f64(wait_s);
         while !bus.transport_mut().has_subscribers(&topic)? {
@@ -248,6 +248,7 @@ fn publish(args: &TransportArgs, id: u32, count: u64, rate_hz: f64, wait_s: f64,
             position: [start[0] + 0.001 * k as f64, start[1]],
             velocity: [0.1, 0.0],
             timestamp_ns: now_ns(),
+            previous: None,
         };
         bus.publish(&Message::Pose(pose))?;
     }
@@ -262,7 +263,7 @@ fn publish(args: &TransportArgs, id: u32, count: u64, rate_hz: f64, wait_s: f64,
 fn echo(args: &TransportArgs, robots: &[u32], count: u64, timeout_s: f64) -> Result<()> {
     let mut bus = open_bus(args, "probe-echo")?;
     for &id in robots {
-        bus.subscribe(bus_schema::TopicKind::Pose { robot_id: id })?;
+        bus.subscribe(bus_schema::TopicKind::Robot { robot_id: id })?;
     }
     println!("ready");
     std::io::stdout().flush()?;
@@ -448,7 +449,7 @@ fn bench(args: &TransportArgs, opts: BenchOpts) -> Result<()> {
     let (parent, child) = run_topology(args, &topology)?;
     let mut bus = open_bus(&parent, "bench-sub")?;
     for id in 0..publishers {
-        bus.subscribe(bus_schema::TopicKind::Pose { robot_id: id })?;
+        bus.subscribe(bus_schema::TopicKind::Robot { robot_id: id })?;
     }
     let exe = std::env::current_exe()?;
     let mut children = Children(Vec::new());
@@ -558,10 +559,10 @@ fn member(args: &TransportArgs, id: u32, robots: u32, k: u32, layout: Layout) ->
     let swarm: SwarmName = bus.swarm().clone();
     let (pub_topic, subs): (Topic, Vec<Topic>) = match layout {
         Layout::PerRobot => (
-            Topic::pose(&swarm, id),
-            neighbours_of(id, robots, k).into_iter().map(|j| Topic::pose(&swarm, j)).collect(),
+            Topic::robot(&swarm, id),
+            neighbours_of(id, robots, k).into_iter().map(|j| Topic::robot(&swarm, j)).collect(),
         ),
-        Layout::Shared => (Topic::membership(&swarm), vec![Topic::membership(&swarm)]),
+        Layout::Shared => (Topic::tile(&swarm, 0, 0), vec![Topic::tile(&swarm, 0, 0)]),
     };
     let t = bus.transport_mut();
     t.advertise(&pub_topic)?;
@@ -585,6 +586,7 @@ fn member(args: &TransportArgs, id: u32, robots: u32, k: u32, layout: Layout) ->
             position: [0.0, 0.0],
             velocity: [0.0, 0.0],
             timestamp_ns: now_ns(),
+            previous: None,
         };
         bus.transport_mut().publish(&pub_topic, &bus_schema::encode(&Message::Pose(pose)))?;
         let end = Instant::now() + Duration::from_millis(20);

@@ -124,7 +124,7 @@ fn a_killed_iceoryx2_process_is_cleaned_up_by_the_next_one() {
     assert_eq!(remove_dead_nodes(&cfg).unwrap(), 0, "nothing is left to remove");
     // The same topic works again for a new pair of endpoints.
     let swarm = bus_schema::SwarmName::new(&name).unwrap();
-    let topic = bus_schema::Topic::pose(&swarm, 1);
+    let topic = bus_schema::Topic::robot(&swarm, 1);
     let mut c = IpcConfig::new(16);
     c.prefix = Some(prefix.clone());
     let mut a = IpcTransport::new(c.clone()).unwrap();

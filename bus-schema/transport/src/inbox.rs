@@ -12,6 +12,7 @@ use crate::transport::{ReceivedFrame, TransportStats};
 struct InboxState {
     frames: VecDeque<ReceivedFrame>,
     overflowed: u64,
+    unattributed: u64,
 }
 
 /// Bounded queue with a condition variable.
@@ -27,7 +28,7 @@ impl Inbox {
     pub(crate) fn new(capacity: usize) -> Self {
         Inbox {
             capacity: capacity.max(1),
-            state: Mutex::new(InboxState { frames: VecDeque::new(), overflowed: 0 }),
+            state: Mutex::new(InboxState { frames: VecDeque::new(), overflowed: 0, unattributed: 0 }),
             ready: Condvar::new(),
         }
     }
@@ -50,9 +51,9 @@ impl Inbox {
         self.ready.notify_one();
     }
 
-    /// Frames dropped so far because the queue was full.
-    pub(crate) fn overflowed(&self) -> u64 {
-        self.lock().overflowed
+    /// Counts a frame dropped before the queue for naming no publisher.
+    pub(crate) fn count_unattributed(&self) {
+        self.lock().unattributed += 1;
     }
 
     /// Waits up to `timeout` for a frame, then moves every queued frame to `out`.
@@ -85,8 +86,9 @@ impl Inbox {
         n
     }
 
-    /// `stats` with this inbox's overflow count.
+    /// `stats` with this inbox's overflow and unattributed counts.
     pub(crate) fn stats(&self, stats: TransportStats) -> TransportStats {
-        TransportStats { frames_overflowed: self.overflowed(), ..stats }
+        let st = self.lock();
+        TransportStats { frames_overflowed: st.overflowed, frames_unattributed: st.unattributed, ..stats }
     }
 }

@@ -1,9 +1,9 @@
 //! iceoryx2 backend (feature `ipc`): shared memory between processes on one host.
 //!
 //! Each topic is one `[u8]` publish-subscribe service. Wake-ups go through one event
-//! service per **topic family** (the topic's parent path: `cvt/<swarm>/pose` for every
-//! robot's pose, `cvt/<swarm>/reading` for every sensor, `cvt/<swarm>` for the light and
-//! membership), see [`wake_family`]. A publisher notifies its family with the topic's own
+//! service per **topic family** (the topic's parent path: `cvt/<swarm>/robot` for every
+//! robot, `cvt/<swarm>/sensor` for every sensor, `cvt/<swarm>` for the light), see
+//! [`wake_family`]. A publisher notifies its family with the topic's own
 //! event id ([`wake_event_id`]) after every send, and [`IpcTransport::receive`] blocks in
 //! `ppoll(2)` on one listener socket per family, then takes samples only from the topics
 //! whose ids fired. An agent that hears 32 robots and 9 sensors so polls 3 sockets instead
@@ -16,7 +16,7 @@
 //! (same `swarm_size`, `buffer_depth`, `max_frame_len`). Ports per service are
 //! `swarm_size + IPC_SPARE_PORTS`, so `swarm_size` counts every process on the bus
 //! (robots, sensors, observers), except the publishers of a topic owned by one robot or
-//! sensor ([`owned_by_one`]): `1 + IPC_SPARE_PORTS`. Payloads use `AllocationStrategy::Static` with
+//! sensor ([`owned_by_one`]): exactly one. Payloads use `AllocationStrategy::Static` with
 //! `initial_max_slice_len = max_frame_len`: dynamic reallocation multiplies the shared
 //! memory footprint (about 20x at 50 robots, see BUS_NOTES).
 //!
@@ -44,7 +44,7 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 
 use crate::transport::{ReceivedFrame, Transport, TransportError, TransportStats};
 use bus_schema::codec::MAX_FRAME_LEN;
-use bus_schema::topic::Topic;
+use bus_schema::topic::{Speakers, Topic};
 
 const BACKEND: &str = "iceoryx2";
 
@@ -137,7 +137,7 @@ impl IpcSubscriber {
     fn take_all(&self, topic: &Topic, out: &mut Vec<ReceivedFrame>) -> Result<(), TransportError> {
         while let Some(sample) = self.subscriber.receive().map_err(|e| io_err("receive", e))? {
             let id = sample.header().publisher_id().value();
-            let source = Some((id as u64) ^ ((id >> 64) as u64));
+            let source = (id as u64) ^ ((id >> 64) as u64);
             out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec(), source });
         }
         Ok(())
@@ -153,7 +153,7 @@ struct WakeFamily {
 }
 
 /// The event service that wakes subscribers of `topic`: its parent path
-/// (`cvt/lab/pose/7` -> `cvt/lab/pose`). Topics of one family share one listener socket
+/// (`cvt/lab/robot/7` -> `cvt/lab/robot`). Topics of one family share one listener socket
 /// per process.
 #[must_use]
 pub fn wake_family(topic: &Topic) -> &str {
@@ -161,13 +161,14 @@ pub fn wake_family(topic: &Topic) -> &str {
     name.rsplit_once('/').map_or(name, |(parent, _)| parent)
 }
 
-/// Whether `topic` belongs to one robot or sensor (its last path segment is that id, as in
-/// `cvt/lab/pose/7`): it has one publisher by design, so its service allows
-/// `1 + IPC_SPARE_PORTS` publishers instead of one per process. Every receive walks all
-/// publisher slots of a service, so this keeps a subscriber's look at a topic short.
+/// Whether `topic` has one speaker (a robot's, a sensor's, the light's, see
+/// `Topic::speakers`): its service allows exactly one publisher, the owner's port, so no
+/// other process on the host can speak on it while the owner lives (a restarted owner
+/// gets the port back: dead nodes are cleaned up before a node is created). It also keeps
+/// a subscriber's look at a topic short: every receive walks all publisher slots.
 #[must_use]
 pub fn owned_by_one(topic: &Topic) -> bool {
-    topic.as_str().rsplit_once('/').is_some_and(|(_, last)| last.parse::<u64>().is_ok())
+    topic.speakers() == Speakers::One
 }
 
 /// The event id `topic` is notified with in its family, in `0..=max`: the last path
@@ -350,8 +351,9 @@ impl IpcTransport {
 
     fn open_pubsub(&self, topic: &Topic) -> Result<PubSubFactory<ipc::Service, [u8], ()>, TransportError> {
         let n = self.config.ports();
-        let publishers = if owned_by_one(topic) { 1 + IPC_SPARE_PORTS } else { n };
-        self.node
+        let publishers = if owned_by_one(topic) { 1 } else { n };
+        let service = self
+            .node
             .service_builder(&Self::service_name(topic)?)
             .publish_subscribe::<[u8]>()
             .max_publishers(publishers)
@@ -362,7 +364,17 @@ impl IpcTransport {
             .history_size(1)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| open_err(topic, e))
+            .map_err(|e| open_err(topic, e))?;
+        // An opener asking for fewer publishers than the creator allowed is let in: a
+        // robot's topic made by another process with room for more speakers is refused.
+        let allowed = service.static_config().max_publishers();
+        if allowed != publishers {
+            return Err(open_err(
+                topic,
+                format!("the service allows {allowed} publishers, this swarm {publishers}: another process made it"),
+            ));
+        }
+        Ok(service)
     }
 
     fn open_event(
@@ -704,19 +716,17 @@ mod tests {
     fn topics_wake_their_family_with_their_own_id() {
         let swarm = bus_schema::topic::SwarmName::new("lab").unwrap();
         let max = IpcConfig::new(32).max_event_id();
-        assert_eq!(wake_family(&Topic::pose(&swarm, 7)), "cvt/lab/pose");
-        assert_eq!(wake_family(&Topic::reading(&swarm, 7)), "cvt/lab/reading");
+        assert_eq!(wake_family(&Topic::robot(&swarm, 7)), "cvt/lab/robot");
+        assert_eq!(wake_family(&Topic::sensor(&swarm, 7)), "cvt/lab/sensor");
         assert_eq!(wake_family(&Topic::light(&swarm)), "cvt/lab");
-        assert_eq!(wake_family(&Topic::membership(&swarm)), "cvt/lab");
         let ids: std::collections::BTreeSet<usize> =
-            (0..40).map(|r| wake_event_id(&Topic::pose(&swarm, r), max)).collect();
+            (0..40).map(|r| wake_event_id(&Topic::robot(&swarm, r), max)).collect();
         assert_eq!(ids.len(), 40, "every robot of a 32-process swarm (plus spares) has an id of its own");
-        assert_eq!(wake_event_id(&Topic::pose(&swarm, 41), max), 0, "ids wrap past the largest");
-        assert!(owned_by_one(&Topic::pose(&swarm, 3)) && owned_by_one(&Topic::reading(&swarm, 0)));
-        assert!(!owned_by_one(&Topic::membership(&swarm)) && !owned_by_one(&Topic::light(&swarm)));
-        for t in [Topic::light(&swarm), Topic::membership(&swarm)] {
-            assert!(wake_event_id(&t, max) <= max);
-        }
+        assert_eq!(wake_event_id(&Topic::robot(&swarm, 41), max), 0, "ids wrap past the largest");
+        assert!(owned_by_one(&Topic::robot(&swarm, 3)) && owned_by_one(&Topic::sensor(&swarm, 0)));
+        assert!(owned_by_one(&Topic::light(&swarm)) && !owned_by_one(&Topic::tile(&swarm, 1, 2)));
+        assert!(wake_event_id(&Topic::light(&swarm), max) <= max);
+        assert!(wake_event_id(&Topic::tile(&swarm, 3, 4), max) <= max);
     }
 
     #[test]

@@ -92,7 +92,7 @@ impl Transport for MemoryTransport {
         let mut st = self.hub.lock();
         let ts = st.topics.entry(topic.clone()).or_default();
         for inbox in ts.subscribers.values() {
-            inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.to_vec(), source: Some(self.id) });
+            inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.to_vec(), source: self.id });
         }
         ts.latest.insert(self.id, frame.to_vec());
         self.stats.count_sent(frame.len());
@@ -106,7 +106,7 @@ impl Transport for MemoryTransport {
         let mut st = self.hub.lock();
         let ts = st.topics.entry(topic.clone()).or_default();
         for (&publisher, frame) in &ts.latest {
-            self.inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.clone(), source: Some(publisher) });
+            self.inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.clone(), source: publisher });
         }
         ts.subscribers.insert(self.id, Arc::clone(&self.inbox));
         Ok(())

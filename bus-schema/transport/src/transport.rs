@@ -29,14 +29,16 @@ pub struct ReceivedFrame {
     /// The encoded frame (see [`codec`]).
     pub payload: Vec<u8>,
     /// The publisher it came from, as the backend identifies it (iceoryx2: the publisher
-    /// port's unique id; zenoh: the publisher id of the frame's attachment; memory: the
-    /// endpoint), when it does. Two processes publishing the same robot's poses have two
-    /// sources.
-    pub source: Option<u64>,
+    /// port's unique id; zenoh: the publisher id of the frame's attachment, which mutual
+    /// TLS with the access-control list ties to a member's certificate; memory: the
+    /// endpoint). Two processes publishing the same robot's poses have two sources. A
+    /// backend drops (and counts) a frame that names no publisher.
+    pub source: u64,
 }
 
 /// Counters of one transport endpoint since it was created.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct TransportStats {
     /// Frames handed to the backend by `publish`.
     pub frames_sent: u64,
@@ -46,8 +48,12 @@ pub struct TransportStats {
     pub frames_received: u64,
     /// Bytes of those frames.
     pub bytes_received: u64,
-    /// Frames this endpoint dropped because its receive buffer was full.
+    /// Frames this endpoint dropped because its receive buffer was full (where the
+    /// backend can see it).
     pub frames_overflowed: u64,
+    /// Frames dropped because they named no publisher (a zenoh sample without the
+    /// attachment every endpoint of this bus sends).
+    pub frames_unattributed: u64,
 }
 
 impl TransportStats {
@@ -202,7 +208,8 @@ impl<T: Transport + ?Sized> Transport for Box<T> {
 }
 
 /// Malformed frames dropped by [`Bus`], by [`FrameDecodeErrorKind`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct MalformedCounts {
     /// Empty frames.
     pub empty: u64,
@@ -236,7 +243,8 @@ impl MalformedCounts {
 }
 
 /// Counters of a [`Bus`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct BusStats {
     /// The transport's own counters (frames, bytes).
     pub transport: TransportStats,
@@ -255,7 +263,7 @@ pub struct Received {
     /// The message.
     pub message: Message,
     /// The publisher it came from ([`ReceivedFrame::source`]).
-    pub source: Option<u64>,
+    pub source: u64,
 }
 
 /// The typed layer: publishes [`Message`]s of one swarm and receives decoded ones.
@@ -271,7 +279,7 @@ pub struct Received {
 /// let swarm = SwarmName::new("doc").unwrap();
 /// let mut a = Bus::new(swarm.clone(), hub.connect());
 /// let mut b = Bus::new(swarm, hub.connect());
-/// b.subscribe(TopicKind::Membership).unwrap();
+/// b.subscribe(TopicKind::Robot { robot_id: 1 }).unwrap();
 /// let join = Message::Join(JoinMsg { robot_id: 1, round: 0, timestamp_ns: 0 });
 /// a.publish(&join).unwrap();
 /// let mut got = Vec::new();

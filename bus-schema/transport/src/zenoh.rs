@@ -176,20 +176,33 @@ fn parse_attachment(bytes: &[u8]) -> Option<(u64, u64)> {
 /// Last sequence taken per publisher, for one subscribed topic.
 type SeenSequences = Arc<Mutex<HashMap<u64, u64>>>;
 
-/// Pushes a frame unless it is a duplicate or older than one already taken.
+/// How far a frame's sequence may run past the last one taken from its publisher and
+/// still move the duplicate filter forward (a gap of lost frames).
+const MAX_SEQUENCE_STEP: u64 = 1024;
+
+/// Pushes a frame unless it repeats one already taken (a latest-value reply crossing a
+/// live frame). A frame naming no publisher is dropped and counted: every endpoint of
+/// this bus attaches one. A frame whose sequence jumps further than
+/// [`MAX_SEQUENCE_STEP`] is delivered but does not move the filter, so one forged frame
+/// with a huge sequence cannot make the publisher's real frames look like old ones (the
+/// robot's trust screen judges the frame itself).
 fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], att: Option<Vec<u8>>) {
-    let attached = att.as_deref().and_then(parse_attachment);
-    if let Some((id, seq)) = attached {
-        // Poisoning can only come from a panic in this function, which has none.
+    let Some((id, seq)) = att.as_deref().and_then(parse_attachment) else {
+        inbox.count_unattributed();
+        return;
+    };
+    {
+        // Poisoning can only come from a panic in this block, which has none.
         let mut seen = seen.lock().unwrap_or_else(PoisonError::into_inner);
-        match seen.get(&id) {
-            Some(&last) if seq <= last => return,
+        match seen.get(&id).copied() {
+            Some(last) if seq <= last => return,
+            Some(last) if seq - last > MAX_SEQUENCE_STEP => {}
             _ => {
                 seen.insert(id, seq);
             }
         }
     }
-    inbox.push(ReceivedFrame { topic: topic.clone(), payload: payload.to_vec(), source: attached.map(|(id, _)| id) });
+    inbox.push(ReceivedFrame { topic: topic.clone(), payload: payload.to_vec(), source: id });
 }
 
 /// Latest frame of one publisher and its sequence.
@@ -387,14 +400,31 @@ mod tests {
     fn older_or_repeated_frames_of_a_publisher_are_dropped() {
         let inbox = Inbox::new(16);
         let seen: SeenSequences = Arc::default();
-        let t = Topic::membership(&bus_schema::topic::SwarmName::new("s").unwrap());
+        let t = Topic::light(&bus_schema::topic::SwarmName::new("s").unwrap());
         for seq in [1, 3, 3, 2, 4] {
             accept(&inbox, &seen, &t, &[seq as u8], Some(attachment(1, seq)));
         }
-        accept(&inbox, &seen, &t, &[9], None); // no attachment: taken as is
+        accept(&inbox, &seen, &t, &[9], None); // no attachment: dropped, counted
         let mut out = Vec::new();
         inbox.wait_drain(Duration::ZERO, &mut out);
         let got: Vec<u8> = out.iter().map(|f| f.payload[0]).collect();
-        assert_eq!(got, vec![1, 3, 4, 9]);
+        assert_eq!(got, vec![1, 3, 4]);
+        assert_eq!(inbox.stats(TransportStats::default()).frames_unattributed, 1);
+    }
+
+    #[test]
+    fn one_frame_with_a_huge_sequence_does_not_silence_its_publisher() {
+        // A copied publisher id with sequence u64::MAX, then the real frames 5, 6.
+        let inbox = Inbox::new(16);
+        let seen: SeenSequences = Arc::default();
+        let t = Topic::robot(&bus_schema::topic::SwarmName::new("s").unwrap(), 2);
+        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)));
+        accept(&inbox, &seen, &t, &[0xFF], Some(attachment(1, u64::MAX)));
+        accept(&inbox, &seen, &t, &[5], Some(attachment(1, 5)));
+        accept(&inbox, &seen, &t, &[6], Some(attachment(1, 6)));
+        let mut out = Vec::new();
+        inbox.wait_drain(Duration::ZERO, &mut out);
+        let got: Vec<u8> = out.iter().map(|f| f.payload[0]).collect();
+        assert_eq!(got, vec![4, 0xFF, 5, 6], "the forged frame goes on to the screen; the real ones still pass");
     }
 }

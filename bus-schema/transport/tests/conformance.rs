@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use bus_schema::codec::{FrameDecodeErrorKind, decode, encode};
-use bus_schema::message::{JoinMsg, Message, PoseMsg, Stamp};
+use bus_schema::message::{BeaconMsg, JoinMsg, Message, PoseMsg, Stamp};
 use bus_schema::topic::{SwarmName, Topic, TopicKind};
 use bus_transport::transport::{Bus, ReceivedFrame, Transport};
 
@@ -68,7 +68,7 @@ fn collect_until(sub: &mut impl Transport, mut done: impl FnMut(&[ReceivedFrame]
 }
 
 pub fn delivers_a_frame_to_a_subscriber<B: Backend>(mut b: B) {
-    let topic = Topic::pose(b.swarm(), 1);
+    let topic = Topic::robot(b.swarm(), 1);
     let mut a = b.endpoint();
     let mut s = b.endpoint();
     a.advertise(&topic).unwrap();
@@ -85,7 +85,7 @@ pub fn delivers_a_frame_to_a_subscriber<B: Backend>(mut b: B) {
 }
 
 pub fn frames_of_one_publisher_arrive_in_order_without_duplicates<B: Backend>(mut b: B) {
-    let topic = Topic::pose(b.swarm(), 2);
+    let topic = Topic::robot(b.swarm(), 2);
     let mut a = b.endpoint();
     let mut s = b.endpoint();
     a.advertise(&topic).unwrap();
@@ -102,7 +102,7 @@ pub fn frames_of_one_publisher_arrive_in_order_without_duplicates<B: Backend>(mu
 }
 
 pub fn late_joiner_gets_the_latest_frame_of_each_publisher<B: Backend>(mut b: B) {
-    let topic = Topic::membership(b.swarm());
+    let topic = Topic::tile(b.swarm(), 0, 0);
     let mut p0 = b.endpoint();
     let mut p1 = b.endpoint();
     p0.advertise(&topic).unwrap();
@@ -124,12 +124,12 @@ pub fn late_joiner_gets_the_latest_frame_of_each_publisher<B: Backend>(mut b: B)
 
 pub fn many_publishers_reach_one_subscriber<B: Backend>(mut b: B) {
     const P: u32 = 8;
-    let shared = Topic::membership(b.swarm());
+    let shared = Topic::tile(b.swarm(), 0, 0);
     let mut s = b.endpoint();
     s.subscribe(&shared).unwrap();
     let mut pubs = Vec::new();
     for i in 0..P {
-        let own = Topic::pose(b.swarm(), i);
+        let own = Topic::robot(b.swarm(), i);
         s.subscribe(&own).unwrap();
         let mut p = b.endpoint();
         p.advertise(&own).unwrap();
@@ -147,7 +147,7 @@ pub fn many_publishers_reach_one_subscriber<B: Backend>(mut b: B) {
     let got = collect_until(&mut s, |g| g.len() >= (P as usize) * 6);
     assert_eq!(got.len(), P as usize * 6, "nothing lost, nothing duplicated");
     for i in 0..P {
-        let own: Vec<u64> = got.iter().filter(|f| f.topic == Topic::pose(b.swarm(), i)).map(|f| parse(f).1).collect();
+        let own: Vec<u64> = got.iter().filter(|f| f.topic == Topic::robot(b.swarm(), i)).map(|f| parse(f).1).collect();
         assert_eq!(own, vec![1, 2, 3], "publisher {i} on its own topic");
         let on_shared: Vec<u64> =
             got.iter().filter(|f| f.topic == shared && parse(f).0 == i).map(|f| parse(f).1).collect();
@@ -157,15 +157,15 @@ pub fn many_publishers_reach_one_subscriber<B: Backend>(mut b: B) {
 
 pub fn malformed_frames_are_counted_and_dropped<B: Backend>(mut b: B) {
     let swarm = b.swarm().clone();
-    let topic = Topic::membership(&swarm);
+    let topic = Topic::robot(&swarm, 5);
     let mut raw = b.endpoint();
     let mut bus = Bus::new(swarm, b.endpoint());
-    bus.subscribe(TopicKind::Membership).unwrap();
+    bus.subscribe(TopicKind::Robot { robot_id: 5 }).unwrap();
     raw.advertise(&topic).unwrap();
     wait_for_subscriber(&mut raw, &topic);
     let good = frame(5, 1);
     let mut future = good.clone();
-    future[0] = 2; // schema version 2
+    future[0] = 3; // schema version 3
     raw.publish(&topic, &good[..good.len() - 1]).unwrap(); // truncated
     raw.publish(&topic, &future).unwrap();
     raw.publish(&topic, &[good.as_slice(), &[0]].concat()).unwrap(); // trailing byte
@@ -183,46 +183,61 @@ pub fn malformed_frames_are_counted_and_dropped<B: Backend>(mut b: B) {
     let _ = FrameDecodeErrorKind::Malformed;
 }
 
-/// Two publishers of robot 3's pose topic are two sources; a pose of robot 5 on robot 3's
-/// topic is dropped and counted.
+/// Two publishers of one topic are two sources; a pose of robot 5 on robot 3's topic is
+/// dropped and counted.
 pub fn frames_name_their_source_and_misrouted_messages_are_dropped<B: Backend>(mut b: B) {
     let swarm = b.swarm().clone();
-    let topic = Topic::pose(&swarm, 3);
+    let light = Topic::tile(&swarm, 1, 2);
+    let robot = Topic::robot(&swarm, 3);
     let (mut first, mut second) = (b.endpoint(), b.endpoint());
     let mut bus = Bus::new(swarm, b.endpoint());
-    bus.subscribe(TopicKind::Pose { robot_id: 3 }).unwrap();
-    let pose = |robot_id: u32, x: f64| {
-        encode(&Message::Pose(PoseMsg {
-            robot_id,
+    bus.subscribe(TopicKind::Tile { column: 1, row: 2 }).unwrap();
+    bus.subscribe(TopicKind::Robot { robot_id: 3 }).unwrap();
+    let truth = |x: f64| {
+        encode(&Message::Beacon(BeaconMsg {
+            robot_id: 1,
+            tile: [1, 2],
             stamp: Stamp::Round(1),
             position: [x, 0.5],
-            velocity: [0.0, 0.0],
+            reach_m: 0.1,
             timestamp_ns: 0,
         }))
     };
+    let pose = |robot_id: u32| {
+        encode(&Message::Pose(PoseMsg {
+            robot_id,
+            stamp: Stamp::Round(1),
+            position: [0.1, 0.5],
+            velocity: [0.0, 0.0],
+            timestamp_ns: 0,
+            previous: None,
+        }))
+    };
     for raw in [&mut first, &mut second] {
-        raw.advertise(&topic).unwrap();
-        wait_for_subscriber(raw, &topic);
+        raw.advertise(&light).unwrap();
+        wait_for_subscriber(raw, &light);
     }
-    first.publish(&topic, &pose(5, 0.1)).unwrap();
-    first.publish(&topic, &pose(3, 0.2)).unwrap();
-    second.publish(&topic, &pose(3, 0.3)).unwrap();
+    first.advertise(&robot).unwrap();
+    wait_for_subscriber(&mut first, &robot);
+    first.publish(&robot, &pose(5)).unwrap();
+    first.publish(&light, &truth(0.2)).unwrap();
+    second.publish(&light, &truth(0.3)).unwrap();
     let end = Instant::now() + DEADLINE;
     let mut got = Vec::new();
     while got.len() < 2 {
-        assert!(Instant::now() < end, "two poses not received: {got:?}");
+        assert!(Instant::now() < end, "two beacons not received: {got:?}");
         bus.receive(Duration::from_millis(100), &mut got).unwrap();
     }
     assert_eq!(got.len(), 2, "{got:?}");
-    assert!(got.iter().all(|r| matches!(r.message, Message::Pose(PoseMsg { robot_id: 3, .. }))), "{got:?}");
-    let sources: Vec<u64> = got.iter().map(|r| r.source.expect("a source")).collect();
+    assert!(got.iter().all(|r| matches!(r.message, Message::Beacon(_))), "{got:?}");
+    let sources: Vec<u64> = got.iter().map(|r| r.source).collect();
     assert_ne!(sources[0], sources[1], "two publishers, two sources");
     assert_eq!(bus.stats().misrouted, 1);
 }
 
 pub fn unsubscribed_topic_delivers_nothing_more<B: Backend>(mut b: B) {
-    let x = Topic::pose(b.swarm(), 1);
-    let y = Topic::pose(b.swarm(), 2);
+    let x = Topic::robot(b.swarm(), 1);
+    let y = Topic::robot(b.swarm(), 2);
     let mut a = b.endpoint();
     let mut s = b.endpoint();
     a.advertise(&x).unwrap();
@@ -245,7 +260,7 @@ pub fn unsubscribed_topic_delivers_nothing_more<B: Backend>(mut b: B) {
 /// with blocking receives loses nothing: iceoryx2 leaves the notifications of polled
 /// samples on its sockets until the next call.
 pub fn zero_timeout_polls_and_blocking_receive_still_wakes<B: Backend>(mut b: B) {
-    let topic = Topic::pose(b.swarm(), 3);
+    let topic = Topic::robot(b.swarm(), 3);
     let mut a = b.endpoint();
     let mut s = b.endpoint();
     a.advertise(&topic).unwrap();
@@ -272,8 +287,8 @@ pub fn zero_timeout_polls_and_blocking_receive_still_wakes<B: Backend>(mut b: B)
 /// A polled subscription delivers with any `receive`: its frames come along with the
 /// next woken topic's, and with a receive that times out.
 pub fn polled_topics_arrive_with_the_next_receive<B: Backend>(mut b: B) {
-    let reading = Topic::reading(b.swarm(), 1);
-    let pose = Topic::pose(b.swarm(), 1);
+    let reading = Topic::sensor(b.swarm(), 1);
+    let pose = Topic::robot(b.swarm(), 1);
     let mut a = b.endpoint();
     let mut s = b.endpoint();
     a.advertise(&reading).unwrap();
@@ -294,9 +309,9 @@ pub fn polled_topics_arrive_with_the_next_receive<B: Backend>(mut b: B) {
 /// An endpoint hearing many topics of several families (more than the iceoryx2 backend
 /// scans directly) gets every one, by zero-timeout polls and by blocking receives.
 pub fn many_topics_of_several_families_are_all_heard<B: Backend>(mut b: B) {
-    let mut topics: Vec<Topic> = (0..8).map(|r| Topic::pose(b.swarm(), r)).collect();
-    topics.extend((0..3).map(|r| Topic::reading(b.swarm(), r)));
-    topics.push(Topic::membership(b.swarm()));
+    let mut topics: Vec<Topic> = (0..8).map(|r| Topic::robot(b.swarm(), r)).collect();
+    topics.extend((0..3).map(|r| Topic::sensor(b.swarm(), r)));
+    topics.push(Topic::light(b.swarm()));
     let mut a = b.endpoint();
     let mut s = b.endpoint();
     for t in &topics {
@@ -444,6 +459,24 @@ impl Drop for IpcBackend {
 #[cfg(feature = "ipc")]
 conformance!(ipc, IpcBackend::new());
 
+/// Over iceoryx2 a robot's topic admits one publisher: while its owner lives, no other
+/// process on the host can speak on it (a stranger's advertise fails); once the owner is
+/// gone, a restarted owner takes the port.
+#[cfg(feature = "ipc")]
+#[test]
+fn a_robots_topic_admits_only_its_owner_over_iceoryx2() {
+    let mut b = IpcBackend::new();
+    let topic = Topic::robot(b.swarm(), 3);
+    let mut owner = b.endpoint();
+    owner.advertise(&topic).unwrap();
+    let mut stranger = b.endpoint();
+    let err = stranger.advertise(&topic).unwrap_err();
+    assert!(matches!(err, bus_transport::TransportError::Open { .. }), "{err}");
+    drop(owner);
+    let mut restarted = b.endpoint();
+    restarted.advertise(&topic).expect("the port is free again");
+}
+
 /// Four publisher threads notify one pose family while the subscriber drains it, and
 /// each publisher's last frame has to arrive woken by the bus, not by a timeout. This
 /// covers concurrent notifiers on one listener. The iceoryx2 0.10 race that can swallow a
@@ -457,7 +490,7 @@ fn ipc_subscriber_never_goes_deaf_under_concurrent_notifiers() {
     const FRAMES: u64 = 3000;
     let mut b = IpcBackend::new();
     let mut s = b.endpoint();
-    let topics: Vec<Topic> = (0..PUBLISHERS).map(|r| Topic::pose(b.swarm(), r)).collect();
+    let topics: Vec<Topic> = (0..PUBLISHERS).map(|r| Topic::robot(b.swarm(), r)).collect();
     for t in &topics {
         s.subscribe(t).unwrap();
     }

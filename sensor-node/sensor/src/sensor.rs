@@ -10,12 +10,11 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::light::LightSource;
 use crate::light::Point;
+use crate::light::{LightSource, ReadingModel};
 use bus_schema::message::{LightTruthMsg, Message, ReadingMsg};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 
 use crate::config::{SensorParams, SourceParams};
 use crate::iio::{IioReadError, iio_reading};
@@ -99,8 +98,7 @@ pub struct SensorCounts {
 #[derive(Debug, Clone)]
 pub struct SimulatedSource {
     position: Point,
-    noise_std: f64,
-    ambient: f64,
+    model: ReadingModel,
     rng: ChaCha8Rng,
     light: Option<LightSource>,
 }
@@ -112,7 +110,8 @@ impl SimulatedSource {
     pub fn new(position: [f64; 2], noise_std: f64, ambient: f64, seed: u64, sensor_id: u32) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(u64::from(sensor_id));
-        SimulatedSource { position: Point::new(position[0], position[1]), noise_std, ambient, rng, light: None }
+        let model = ReadingModel { noise_std, ambient };
+        SimulatedSource { position: Point::new(position[0], position[1]), model, rng, light: None }
     }
 
     /// Takes the light's true state (the latest one wins).
@@ -140,8 +139,7 @@ impl SimulatedSource {
     /// ```
     pub fn next_reading(&mut self) -> Result<f64, SensorReadError> {
         let light = self.light.ok_or(SensorReadError::NoTruthYet)?;
-        let z: f64 = self.rng.sample(StandardNormal);
-        Ok(light.intensity_at(self.position) * (self.noise_std * z).exp() + self.ambient)
+        Ok(self.model.read(&light, self.position, &mut self.rng))
     }
 }
 

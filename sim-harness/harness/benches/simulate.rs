@@ -2,7 +2,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use harness::scenario::Scenario;
-use harness::simulate::{Mode, simulate};
+use harness::sim::{Mode, simulate};
 
 fn scenario(robots: u32, retargets: u32) -> Scenario {
     let text = format!(

@@ -4,7 +4,7 @@ use serde::Serialize;
 
 use crate::report::Summary;
 use crate::scenario::{Scenario, ScenarioFile};
-use crate::simulate::{Mode, Simulation, simulate};
+use crate::sim::{Mode, Simulation, simulate};
 
 /// One mode's figures, averaged over the seeds.
 #[derive(Debug, Clone, Serialize)]

@@ -4,25 +4,27 @@
 //! # Layout
 //! - [`scenario`]: scenario TOML, presets, validation.
 //! - [`light`]: the simulated light's motion.
-//! - [`simulate`]: the in-process simulator (virtual time, seeded).
-//! - [`multiprocess`]: multi-process runs: `agent` and `sensor-node` children on iceoryx2
-//!   or zenoh, the harness playing the light and rebuilding the records from the bus.
+//! - [`sim`]: the in-process simulator: robot nodes on a simulated bus, or the lockstep fast path.
+//! - [`process`]: multi-process runs: `agent` and `sensor-node` children on iceoryx2 or
+//!   zenoh, the harness playing the light and rebuilding the records from the bus.
 //! - [`observe`]: watch a swarm that runs elsewhere (other hosts) and write the same
 //!   records; optionally play the simulated light for its sensor-nodes.
+//! - [`chaos`]: deterministic fault simulation: fault schedules per seed, invariants.
 //! - [`compare`]: sync against async on the same scenario and seeds.
 //! - [`plot`]: SVG and PNG plots of runs, comparisons and sweeps.
 //! - [`report`]: `summary.json`, trace and round CSVs, written atomically.
 //! - [`tools`]: the `cells` and `estimate` JSON tools.
 //! - [`study`]: the estimator study (how often the zooming grid misses the global minimum).
 
+pub mod chaos;
 pub mod compare;
 pub mod light;
-pub mod multiprocess;
 pub mod observe;
 pub mod plot;
+pub mod process;
 pub mod report;
 pub mod scenario;
-pub mod simulate;
+pub mod sim;
 pub mod study;
 pub mod sweep;
 pub mod tools;

@@ -4,27 +4,28 @@
 //!
 //! The observer joins the swarm's bus (typically zenoh: a client of the swarm's router,
 //! or the router itself with `--zenoh-mode router --listen ...`), subscribes to every
-//! pose, reading and membership message of the scenario's robots and sensors, and stops
+//! robot and sensor topic of the scenario and sensors, and stops
 //! at `duration`, on SIGINT/SIGTERM, or once every robot it heard has said Leave. With
 //! `publish_light` it also plays the scenario's light for simulated sensor-nodes (sync:
 //! the light advances with the complete rounds, `CompleteRounds`; async: with the wall
 //! clock). It starts nothing and publishes no pose.
 
-use std::collections::{BTreeSet, HashSet};
+use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
-use bus_schema::message::Message;
 use bus_schema::topic::{SwarmName, TopicKind};
 use bus_transport::backend::{BackendConfig, open_transport};
 use bus_transport::clock;
 use bus_transport::transport::Bus;
 
-use crate::multiprocess::{CompleteRounds, LightPlayer, Observations, SLICE, reconstruct};
+use crate::process::observer::{LightPlayer, Observations, SLICE};
+use crate::process::reconstruct::{CompleteRounds, reconstruct};
 use crate::report::Summary;
 use crate::scenario::Scenario;
-use crate::simulate::{Mode, Simulation};
+use crate::sim::{Mode, Simulation};
+use robot::node::screen::RoundCeiling;
 
 /// What to watch and for how long.
 #[derive(Clone)]
@@ -71,12 +72,11 @@ pub fn observe(
     let transport = open_transport(&opts.backend).context("opening the observer's transport")?;
     let mut bus = Bus::new(opts.swarm.clone(), transport);
     let (n, m) = (scenario.robots.len(), scenario.sensors.len());
-    bus.subscribe(TopicKind::Membership)?;
     for id in 0..n as u32 {
-        bus.subscribe(TopicKind::Pose { robot_id: id })?;
+        bus.subscribe(TopicKind::Robot { robot_id: id })?;
     }
     for id in 0..m as u32 {
-        bus.subscribe(TopicKind::Reading { sensor_id: id })?;
+        bus.subscribe(TopicKind::Sensor { sensor_id: id })?;
     }
     let mut light = if opts.publish_light {
         bus.advertise(TopicKind::Light)?;
@@ -85,10 +85,13 @@ pub fn observe(
         None
     };
     let started = clock::Monotonic::start();
-    let mut obs = Observations::default();
-    let mut seen = HashSet::new();
+    let mut obs = Observations::new(scenario, opts.mode);
+    let ceiling = match opts.mode {
+        Mode::Sync => RoundCeiling(scenario.sync_rounds() + 1),
+        Mode::Async => RoundCeiling(u64::MAX),
+    };
     let mut heard = Vec::new();
-    let (mut robots, mut sensors, mut left) = (BTreeSet::new(), BTreeSet::new(), BTreeSet::new());
+    let (mut robots, mut sensors) = (BTreeSet::new(), BTreeSet::new());
     let mut rounds = CompleteRounds::new(scenario);
     let stop_reason = loop {
         if stop.load(Ordering::SeqCst) {
@@ -103,24 +106,12 @@ pub fn observe(
         }
         heard.clear();
         bus.receive(SLICE, &mut heard)?;
-        for r in &heard {
-            match &r.message {
-                Message::Pose(p) => {
-                    robots.insert(p.robot_id);
-                }
-                Message::Reading(q) => {
-                    sensors.insert(q.sensor_id);
-                }
-                Message::Leave(l) => {
-                    left.insert(l.robot_id);
-                }
-                _ => {}
-            }
-        }
         let before = obs.poses.len();
-        obs.record(&heard, started.now_s(), &mut seen);
+        obs.record(&heard, started.now_s(), ceiling);
         rounds.add(&obs.poses[before..]);
-        if !robots.is_empty() && robots.is_subset(&left) {
+        robots.extend(obs.poses[before..].iter().map(|p| p.robot));
+        sensors.extend(obs.readings.iter().map(|r| r.sensor));
+        if !robots.is_empty() && robots.iter().all(|r| obs.left.contains(r)) {
             break "every robot left".to_owned();
         }
     };
@@ -131,6 +122,7 @@ pub fn observe(
     summary.transport = format!("{} (observed)", backend_name(&opts.backend));
     summary.messages_sent = (obs.poses.len() + obs.readings.len()) as u64;
     summary.partial = stop_reason == "signal";
+    summary.refusals = obs.refusals();
     let facts = ObserveFacts {
         stop: stop_reason,
         robots_heard: robots.into_iter().collect(),

@@ -14,7 +14,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::scenario::Scenario;
-use crate::simulate::Simulation;
+use crate::sim::Simulation;
 
 const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
@@ -201,7 +201,7 @@ where
     root.fill(&WHITE)?;
     let areas = root.split_evenly((1, 3));
     let t_end = runs.iter().filter_map(|(_, s)| s.rounds.last()).map(|r| r.t_s).fold(1e-9, f64::max);
-    type Pick = fn(&crate::simulate::RoundRecord) -> f64;
+    type Pick = fn(&crate::sim::RoundRecord) -> f64;
     let panels: [(&DrawingArea<DB, Shift>, &str, Pick); 3] = [
         (&areas[0], "coverage cost H (eq. 3)", |r| r.cost_h),
         (&areas[1], "max centroid residual (m)", |r| r.max_centroid_residual),
@@ -333,8 +333,8 @@ mod tests {
     #[test]
     fn a_run_writes_each_figure_as_svg_and_png_and_an_index_shows_them() {
         let scenario = Scenario::load("paper").unwrap();
-        let sim = crate::simulate::simulate(&scenario, crate::simulate::Mode::Sync).unwrap();
-        let summary = crate::report::Summary::of(&scenario, crate::simulate::Mode::Sync, &sim, 0.0);
+        let sim = crate::sim::simulate(&scenario, crate::sim::Mode::Sync).unwrap();
+        let summary = crate::report::Summary::of(&scenario, crate::sim::Mode::Sync, &sim, 0.0);
         let dir = tempfile::tempdir().unwrap();
         crate::report::write_report(dir.path(), &scenario, &summary, &sim).unwrap();
         for name in ["paths", "metrics"] {

@@ -8,9 +8,9 @@ use anyhow::Context;
 use serde::Serialize;
 
 use crate::scenario::Scenario;
-use crate::simulate::{Mode, Simulation};
+use crate::sim::{Mode, Simulation};
 
-/// `summary.json`: the fields DESIGN.md fixes, plus a few more.
+/// `summary.json`: the fields other tools rely on, plus a few more.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     /// Scenario name.
@@ -27,7 +27,8 @@ pub struct Summary {
     pub seed: u64,
     /// Simulated duration, seconds.
     pub duration_s: f64,
-    /// First time every robot was within tolerance of its centroid; null if never.
+    /// The time from which every robot stayed within tolerance of its centroid to the end
+    /// of the run (its last entry into tolerance); null if it ended out of tolerance.
     pub converged_at_s: Option<f64>,
     /// The tolerance used for `converged_at_s`, metres.
     pub convergence_tolerance: f64,
@@ -62,6 +63,9 @@ pub struct Summary {
     pub bytes_sent: u64,
     /// Input refused by the agent cores, summed.
     pub rejections: robot::core::Rejections,
+    /// Messages refused by the robots' trust screens (and, in multi-process runs, the
+    /// observer's), summed by kind.
+    pub refusals: robot::node::screen::Refusals,
     /// Frames the agents' buses dropped undecoded (multi-process runs).
     pub malformed_frames: u64,
     /// Frames the agents' buses dropped for carrying another topic's message, such as a
@@ -109,6 +113,7 @@ impl Summary {
             messages_sent: sim.messages_sent,
             bytes_sent: sim.bytes_sent,
             rejections: sim.rejections,
+            refusals: sim.refusals,
             malformed_frames: 0,
             misrouted_frames: 0,
             wall_time_s,

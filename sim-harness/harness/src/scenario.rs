@@ -32,6 +32,7 @@
 use std::path::Path;
 
 use rand::{Rng, SeedableRng};
+use robot::config::{Mode, Pacing, RawAsync, RawConfig, RawSync};
 use robot::control::ControlGains;
 use robot::density::CentroidMethod;
 use robot::estimation::Estimator;
@@ -185,7 +186,7 @@ pub struct ScenarioFile {
     pub tracking: robot::tracking::Tracking,
     /// Robots carry a light sensor of their own (simulator only): at every retarget each
     /// robot reads the light where it stands (with the sensors' noise and ambient) and
-    /// keeps its last [`crate::simulate::ONBOARD_HISTORY`] such readings next to the
+    /// keeps its last [`crate::sim::lockstep::ONBOARD_HISTORY`] such readings next to the
     /// static ones. Default false.
     #[serde(default)]
     pub onboard_sensors: bool,
@@ -529,19 +530,89 @@ impl Scenario {
         })
     }
 
-    /// The agent configuration robot `id` runs with.
-    pub fn agent_config(&self, id: u32) -> robot::core::AgentConfig {
-        robot::core::AgentConfig {
-            id,
-            region: self.region.clone(),
-            gains: self.file.gains,
-            coverage_sigma: self.file.coverage_sigma,
-            estimator: self.file.estimator,
-            centroid_method: self.file.centroid_method,
-            tracking: self.file.tracking,
-            range_m: self.file.communication_range_m,
+    /// The links of the scenario's `[network]` (delay, jitter, loss).
+    #[must_use]
+    pub fn link_model(&self) -> crate::sim::network::LinkModel {
+        let n = self.file.network;
+        crate::sim::network::LinkModel { delay_s: n.delay_s, jitter_s: n.delay_jitter_s, loss: n.loss, duplicate: 0.0 }
+    }
+
+    /// Sync rounds in the run: `duration-s / retarget-period-s`, at least 1.
+    #[must_use]
+    pub fn sync_rounds(&self) -> u64 {
+        (self.file.duration_s / self.file.retarget_period_s).round().max(1.0) as u64
+    }
+
+    /// The phase of robot `id`'s async clock, seconds: drawn uniformly over
+    /// `[async] phase-spread-s` (default one period) from the scenario's seed, the same in
+    /// every run of the scenario.
+    #[must_use]
+    pub fn async_phase_s(&self, id: u32) -> f64 {
+        let clock = self.file.async_clock;
+        let period = clock.period_s.unwrap_or(self.file.retarget_period_s);
+        let spread = clock.phase_spread_s.unwrap_or(period);
+        if spread <= 0.0 {
+            return 0.0;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.file.seed);
+        rng.set_stream(0xA5);
+        let mut phase = 0.0;
+        for _ in 0..=id {
+            phase = rng.random_range(0.0..spread);
+        }
+        phase
+    }
+
+    /// The configuration robot `id` runs with: the one place a scenario becomes a robot's
+    /// parameters. The in-process simulator validates it into the node's parameters;
+    /// multi-process runs write it as the `agent` child's TOML. `mode` and `pacing` are the
+    /// run's, `start_quorum` the robots it waits to know (itself included); a sync robot
+    /// stops after the run's last round, however late it joined.
+    #[must_use]
+    pub fn agent_config(&self, id: u32, mode: Mode, pacing: Pacing, start_quorum: usize) -> RawConfig {
+        let f = &self.file;
+        let i = id as usize;
+        let start = self.robots.get(i).map(|p| [p.x, p.y]);
+        let joins_at_s = self.lifetimes.get(i).map_or(0.0, |l| l.joins_at_s);
+        let clock = f.async_clock;
+        let period = clock.period_s.unwrap_or(f.retarget_period_s);
+        let slowdown = clock.straggler.filter(|st| st.robot == id).map_or(1.0, |st| st.slowdown);
+        let (duration_s, max_rounds) = match mode {
+            Mode::Sync => (None, Some(self.sync_rounds())),
+            Mode::Async => (Some((f.duration_s - joins_at_s).max(f.retarget_period_s)), None),
+        };
+        RawConfig {
+            id: Some(id),
+            start,
+            max_robots: Some(u32::try_from(self.robots.len()).unwrap_or(u32::MAX)),
+            max_sensors: u32::try_from(self.sensors.len()).unwrap_or(u32::MAX),
+            mode,
+            region: f.region,
+            coverage_sigma: f.coverage_sigma,
+            gains: f.gains,
+            estimator: f.estimator,
+            centroid_method: f.centroid_method,
+            tracking: f.tracking,
+            communication_range_m: f.communication_range_m,
             cell_buffer: self.cell_buffer(),
-            pose_limits: robot::core::PoseLimits::default(),
+            dt_s: f.dt_s,
+            retarget_period_s: f.retarget_period_s,
+            pacing: if mode == Mode::Async { Pacing::RealTime } else { pacing },
+            duration_s,
+            max_rounds,
+            seed: Some(f.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ u64::from(id)),
+            start_readings: u32::try_from(self.sensors.len()).unwrap_or(u32::MAX),
+            sensor_positions: Some(self.sensors.iter().map(|q| [q.x, q.y]).collect()),
+            // 32 debug agents on 2 cores take ~25 s to all come up.
+            start_timeout_s: 120.0,
+            sync: RawSync { peer_timeout_s: 2.0, start_quorum },
+            async_: RawAsync {
+                period_s: Some(period * slowdown),
+                jitter_s: clock.jitter_s,
+                phase_s: self.async_phase_s(id),
+                max_pose_age_s: clock.max_pose_age_s,
+            },
+            ..RawConfig::default()
         }
     }
 

@@ -13,7 +13,7 @@ use std::ops::RangeInclusive;
 use serde::Serialize;
 
 use crate::scenario::{Scenario, ScenarioFile, ScenarioLoadError};
-use crate::simulate::{Mode, SimulateError, simulate};
+use crate::sim::{Mode, SimulateError, simulate};
 
 /// How close the final estimate must be to the light for a run to succeed, metres.
 pub const SUCCESS_RADIUS_M: f64 = 0.05;

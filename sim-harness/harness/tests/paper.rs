@@ -1,7 +1,7 @@
 //! The paper's Section V scenario, reproduced in-process.
 
 use harness::scenario::Scenario;
-use harness::simulate::{Mode, simulate};
+use harness::sim::{Mode, simulate};
 
 #[test]
 fn paper_scenario_finds_the_corner_light_and_converges_in_formation() {

@@ -2,7 +2,7 @@
 //! random-walk light: the presets that show them, in-process.
 
 use harness::scenario::Scenario;
-use harness::simulate::{Mode, Simulation, simulate};
+use harness::sim::{Mode, Simulation, simulate};
 use robot::geometry::Point;
 
 fn last_seen_s(sim: &Simulation, robot: u32) -> Option<f64> {

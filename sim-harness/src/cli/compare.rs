@@ -36,7 +36,7 @@ impl CompareArgs {
             harness::compare::compare_with(&file, &seeds, |scenario, mode| {
                 let opts = self.multi.options(mode)?.context("a multi-process transport")?;
                 let dir = out.join(format!("seed-{}-{mode}", scenario.file.seed));
-                let (summary, _, sim) = harness::multiprocess::run(scenario, &opts, &dir, &stop)?;
+                let (summary, _, sim) = harness::process::run(scenario, &opts, &dir, &stop)?;
                 if summary.partial {
                     bail!("the {mode} run stopped early; partial records in {}", dir.display());
                 }

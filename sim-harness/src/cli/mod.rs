@@ -1,5 +1,6 @@
 //! The command line: one file per subcommand, the arguments they share here.
 
+mod chaos;
 mod compare;
 mod observe;
 mod range_sweep;
@@ -16,7 +17,7 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, bail};
 use bus_transport::backend::TransportKind;
-use harness::multiprocess::Options;
+use harness::process::Options;
 use harness::scenario::{Scenario, ScenarioFile};
 use robot::config::{Mode, Pacing};
 use transport_args::parse_from_str;
@@ -39,6 +40,10 @@ pub enum Command {
     Run(run::RunArgs),
     /// The same scenario and seeds in sync and async mode, side by side.
     Compare(compare::CompareArgs),
+    /// Deterministic fault simulation: every seed draws a fault schedule (crashes,
+    /// freezes, partitions, a hostile stranger, lossy links, clock drift), runs the robot
+    /// nodes under it in virtual time, and checks invariants at every step.
+    Chaos(chaos::ChaosArgs),
     /// How few static sensors still find the light: a sweep over the number of static
     /// sensors (random placements), reading noise, and robots' onboard readings off and on.
     Sweep(sweep::SweepArgs),
@@ -67,6 +72,7 @@ impl Command {
         match self {
             Command::Run(a) => a.run(),
             Command::Compare(a) => a.run(),
+            Command::Chaos(a) => a.run(),
             Command::Sweep(a) => a.run(),
             Command::RangeSweep(a) => a.run(),
             Command::Observe(a) => a.run(),

@@ -28,7 +28,7 @@ impl RunArgs {
         let out = &self.out;
         if let Some(opts) = self.multi.options(self.mode)? {
             let stop = stop_on_signals()?;
-            let (summary, facts, _) = harness::multiprocess::run(&scenario, &opts, out, &stop)?;
+            let (summary, facts, _) = harness::process::run(&scenario, &opts, out, &stop)?;
             println!("{}", summary.human());
             println!("{}{}", facts.human(), if summary.partial { " (partial)" } else { "" });
             println!("records in {}", out.display());
@@ -41,7 +41,8 @@ impl RunArgs {
         #[allow(clippy::disallowed_methods)]
         let started = std::time::Instant::now();
         let bar = progress_bar(u64::from(scenario.steps) + 1, "steps");
-        let sim = harness::simulate::simulate_with_progress(&scenario, self.mode, |step, _| {
+        let engine = harness::sim::default_engine(&scenario, self.mode);
+        let sim = harness::sim::simulate_with_progress(&scenario, self.mode, engine, |step, _| {
             if step % 64 == 0 {
                 bar.set_position(u64::from(step));
             }

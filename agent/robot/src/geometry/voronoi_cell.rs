@@ -127,6 +127,29 @@ where
     within_range_disk(voronoi_cell_from_nearest(site, heard, region), site, range)
 }
 
+/// The cell a robot moves in: the one home of the rule. Its Voronoi cell among the
+/// neighbours given nearest first, each bisector moved in by that neighbour's margin (a
+/// buffered cell when margins are positive), and with a communication `range` only the
+/// neighbours within it, the cell cut to the disk of radius `range / 2`.
+pub fn robot_cell<I>(
+    site: &Site,
+    nearest: I,
+    region: &ConvexPolygon,
+    range: Option<f64>,
+    max_margin: f64,
+) -> ConvexPolygon
+where
+    I: IntoIterator<Item = (Site, f64)>,
+{
+    match range {
+        Some(range) => {
+            let heard = nearest.into_iter().take_while(|(o, _)| (o.position - site.position).norm() <= range);
+            within_range_disk(buffered_voronoi_cell(site, heard, region, max_margin), site, range)
+        }
+        None => buffered_voronoi_cell(site, nearest, region, max_margin),
+    }
+}
+
 /// `cell` intersected with the [`RANGE_DISK_SIDES`]-gon inscribed in the disk of radius
 /// `range / 2` about `site`: the last step of [`range_limited_cell`], for cells built
 /// otherwise (a buffered cell, say).

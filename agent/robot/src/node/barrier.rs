@@ -1,0 +1,670 @@
+//! The sync-mode barrier and the membership it is built on, as a pure state machine.
+//!
+//! Round `k` is the round of the pose a robot last published: its round-0 pose is its
+//! start position, its round-`k+1` pose is where it stands after the move computed from
+//! round-`k` poses. **Round `k+1` starts for a robot when it holds round-`k` poses from
+//! every required member.** Membership is learned from the bus only (from messages the
+//! trust screen accepted); time (`now_s`, seconds on a monotonic clock) is an argument.
+//!
+//! # Rules
+//!
+//! - **Who is a member.** Any other robot heard from (a pose or a Join). A Join only
+//!   proves the sender alive: a member becomes *required* only by a pose. A member that
+//!   was never dropped enters at the round of its first pose whose round is at least this
+//!   robot's round minus one (one behind: it is catching up, so this robot waits for its
+//!   pose of the current round); a dropped member re-enters only with a pose of at least
+//!   this robot's round. A member is required for round `k+1` once it has entered a round
+//!   `<= k`. A pose of an older round only proves the sender alive (a joiner that has
+//!   not caught up yet).
+//! - **Ready.** A required member is ready for round `k+1` when its round-`k` pose is
+//!   held. Every pose frame also carries the sender's pose of the round before, so one
+//!   frame of round `k+1` gives round `k` as well: a lost frame does not change what is
+//!   computed. Only a member whose round-`k+1` frame carries no previous pose (it jumped
+//!   there) has its round-`k+1` pose used instead ([`SyncBarrier::substitutions`]).
+//! - **Ahead and behind by one.** A live member is never more than one round ahead (it
+//!   needed this robot's round-`k` pose to publish `k+1`), so per member the poses of the
+//!   rounds `k` and `k+1` are kept; advancing to `k+1` discards round `k`. A robot that
+//!   holds a required member's pose of round `k+1` is behind and computes at once
+//!   ([`SyncBarrier::behind`]), without waiting for its pacing.
+//! - **Silent and stalled members are dropped.** A member not heard for
+//!   [`BarrierParams::peer_timeout_s`] is dropped as silent; a required member heard (it
+//!   heartbeats) but not ready that long after this robot entered its round is dropped as
+//!   stalled. Either way a dead or stuck robot holds the swarm up for at most that long.
+//!   A waiting robot re-publishes its pose (a heartbeat) every quarter timeout.
+//! - **Leave.** A Leave of round `L` drops the member as soon as this robot's own round
+//!   passes `L` (at once if it already has: its last pose, of round `L`, is still used for
+//!   round `L+1`). Poses of rounds `<= L` arriving after it do not bring it back; a pose
+//!   of a later round does.
+//! - **Joining mid-run.** A robot starts at round 0 and announces Join(0). When at least
+//!   half its members (rounding up) are two or more rounds ahead of it (further than a
+//!   live member can be), it is not in step with the swarm: it just joined, or it was
+//!   frozen or cut off and dropped. It *jumps* to the round `r` of the least advanced of
+//!   that half ([`BarrierDecision::Jump`]): it re-publishes its current pose stamped `r`
+//!   with a Join(`r`) and enters at the next round, `r + 1`, the first one it computes.
+//!   One robot alone cannot make a swarm jump (it is never half of anyone's members in a
+//!   swarm of three or more), and the trust screen bounds `r` by what the run can have
+//!   reached. Jumping to that round and not beyond matters: members one round behind it
+//!   then see a pose one round ahead, not two.
+//! - **Start quorum.** Before its first round a robot waits until it holds a pose of
+//!   [`BarrierParams::start_quorum`] robots (itself included) or until
+//!   [`BarrierParams::start_timeout_s`] has passed since it was created, so the first
+//!   robot up does not run the swarm's rounds alone.
+//!
+//! # What the barrier guarantees
+//!
+//! Every robot publishes exactly one pose per round (heartbeats repeat it unchanged), so
+//! "robot `m`'s round-`k` pose" is one value. Two robots that compute round `k+1` use the
+//! same round-`k` pose of every member both use, save the substitutions counted above.
+//! While no robot joins, leaves, stalls or is dropped, every robot computes round `k+1`
+//! from the round-`k` poses of all the others: the result equals a global barrier's.
+
+use std::collections::BTreeMap;
+
+use crate::core::NeighbourPose;
+
+/// Parameters of the barrier.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BarrierParams {
+    /// A member silent (or, when required, stalled) this long is dropped, seconds (> 0).
+    pub peer_timeout_s: f64,
+    /// Robots, this one included, to know before the first round (1 = do not wait).
+    pub start_quorum: usize,
+    /// Longest wait for the quorum, seconds from creation.
+    pub start_timeout_s: f64,
+}
+
+impl Default for BarrierParams {
+    /// Timeout 1 s, no quorum, 10 s start timeout.
+    fn default() -> Self {
+        Self { peer_timeout_s: 1.0, start_quorum: 1, start_timeout_s: 10.0 }
+    }
+}
+
+/// What the driver should do now.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BarrierDecision {
+    /// Every required member is ready: compute and publish round `round` (own round + 1).
+    Proceed {
+        /// The round to compute.
+        round: u64,
+    },
+    /// Wait for poses; nothing changes by itself before `until_s` (the earliest time a
+    /// member may be dropped or the start timeout fires).
+    Wait {
+        /// Seconds on the caller's clock; call [`SyncBarrier::poll`] again then at the latest.
+        until_s: f64,
+    },
+    /// The swarm is at least two rounds ahead: this robot has jumped to `round` and must
+    /// re-publish its pose stamped `round` with a Join of `round`.
+    Jump {
+        /// The new own round.
+        round: u64,
+    },
+}
+
+/// What a pose did to the barrier.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PoseVerdict {
+    /// Kept for the current or the next round.
+    Held,
+    /// Older than the current round (or this robot's own, or from a robot that left):
+    /// ignored apart from proving the sender alive.
+    Stale,
+}
+
+/// Why a member left the membership.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DropReason {
+    /// Silent past the peer timeout.
+    Silent,
+    /// Heard, but required and not ready past the peer timeout.
+    Stalled,
+    /// It announced a Leave.
+    Left,
+    /// Async: its latest pose is older than the max pose age.
+    TooOld,
+}
+
+/// A member that left the membership.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Dropped {
+    /// Its id.
+    pub id: u32,
+    /// Why.
+    pub reason: DropReason,
+}
+
+#[derive(Debug, Clone)]
+struct Member {
+    last_heard_s: f64,
+    /// The highest round heard from it (held or not).
+    latest_round: Option<u64>,
+    entered: Option<u64>,
+    left_after: Option<u64>,
+    poses: BTreeMap<u64, NeighbourPose>,
+}
+
+/// The sync barrier of one robot (see the module docs for the rules).
+#[derive(Debug, Clone)]
+pub struct SyncBarrier {
+    me: u32,
+    params: BarrierParams,
+    round: u64,
+    round_started_s: f64,
+    started: bool,
+    start_deadline_s: f64,
+    members: BTreeMap<u32, Member>,
+    departed: BTreeMap<u32, u64>,
+    dropped_before: BTreeMap<u32, u64>,
+    dropped: Vec<Dropped>,
+    substitutions: u64,
+}
+
+impl SyncBarrier {
+    /// The barrier of robot `me` at round 0, created at `now_s`.
+    pub fn new(me: u32, params: BarrierParams, now_s: f64) -> Self {
+        Self {
+            me,
+            params,
+            round: 0,
+            round_started_s: now_s,
+            started: params.start_quorum <= 1,
+            start_deadline_s: now_s + params.start_timeout_s,
+            members: BTreeMap::new(),
+            departed: BTreeMap::new(),
+            dropped_before: BTreeMap::new(),
+            dropped: Vec::new(),
+            substitutions: 0,
+        }
+    }
+
+    /// This robot's round: the round of the pose it last published.
+    pub fn round(&self) -> u64 {
+        self.round
+    }
+
+    /// When this robot entered its round (seconds on the caller's clock).
+    pub fn round_started_s(&self) -> f64 {
+        self.round_started_s
+    }
+
+    /// The ids of the current members (required or not), ascending.
+    pub fn members(&self) -> Vec<u32> {
+        self.members.keys().copied().collect()
+    }
+
+    /// The members required for the next round, ascending.
+    pub fn required_members(&self) -> Vec<u32> {
+        self.members.iter().filter(|(_, m)| self.is_required(m)).map(|(id, _)| *id).collect()
+    }
+
+    /// Rounds computed with a member's next-round pose because its frame of the round
+    /// carried no previous pose (it had jumped there).
+    pub fn substitutions(&self) -> u64 {
+        self.substitutions
+    }
+
+    /// Members dropped since the last call, in the order they were dropped (so the
+    /// driver can forget their poses).
+    pub fn take_dropped(&mut self) -> Vec<Dropped> {
+        std::mem::take(&mut self.dropped)
+    }
+
+    fn is_required(&self, m: &Member) -> bool {
+        m.entered.is_some_and(|e| e <= self.round)
+    }
+
+    fn member(&mut self, id: u32, now_s: f64) -> &mut Member {
+        let m = self.members.entry(id).or_insert_with(|| Member {
+            last_heard_s: now_s,
+            latest_round: None,
+            entered: None,
+            left_after: None,
+            poses: BTreeMap::new(),
+        });
+        m.last_heard_s = m.last_heard_s.max(now_s);
+        m
+    }
+
+    /// The member enters at `round` if it is in step: at least the own round, or one
+    /// behind for a member never dropped (see the module docs).
+    fn enter_if_in_step(&mut self, id: u32, round: u64, now_s: f64) {
+        let own = self.round;
+        let in_step = round >= own || (round.saturating_add(1) == own && !self.dropped_before.contains_key(&id));
+        let m = self.member(id, now_s);
+        if m.entered.is_none() && in_step {
+            m.entered = Some(round.max(own));
+        }
+    }
+
+    /// A Join of robot `id` for round `round`, heard at `now_s`: it proves the robot
+    /// alive, and a Join of a round after its Leave takes it back.
+    pub fn on_join(&mut self, id: u32, round: u64, now_s: f64) {
+        if id == self.me {
+            return;
+        }
+        if let Some(&left) = self.departed.get(&id)
+            && !self.members.contains_key(&id)
+        {
+            if round <= left {
+                return;
+            }
+            self.departed.remove(&id);
+        }
+        self.member(id, now_s);
+    }
+
+    /// A Leave of robot `id` after its round `last_round`.
+    pub fn on_leave(&mut self, id: u32, last_round: u64) {
+        if id == self.me {
+            return;
+        }
+        self.departed.insert(id, last_round);
+        if let Some(m) = self.members.get_mut(&id) {
+            m.left_after = Some(last_round);
+        }
+        self.drop_left();
+    }
+
+    fn drop_left(&mut self) {
+        let own = self.round;
+        let gone: Vec<u32> =
+            self.members.iter().filter(|(_, m)| m.left_after.is_some_and(|l| l < own)).map(|(id, _)| *id).collect();
+        for id in gone {
+            self.drop_member(id, DropReason::Left);
+        }
+    }
+
+    fn drop_member(&mut self, id: u32, reason: DropReason) {
+        self.members.remove(&id);
+        self.dropped_before.insert(id, self.round);
+        self.dropped.push(Dropped { id, reason });
+    }
+
+    /// A pose heard at `now_s`; its `stamp` is the sender's round. `previous` is the
+    /// sender's pose of the round before, when the frame carries it.
+    pub fn on_pose(&mut self, pose: NeighbourPose, previous: Option<NeighbourPose>, now_s: f64) -> PoseVerdict {
+        let (id, round) = (pose.id, pose.stamp);
+        if id == self.me {
+            return PoseVerdict::Stale;
+        }
+        if let Some(&left) = self.departed.get(&id)
+            && !self.members.contains_key(&id)
+        {
+            if round <= left {
+                return PoseVerdict::Stale;
+            }
+            self.departed.remove(&id);
+        }
+        let m = self.member(id, now_s);
+        m.latest_round = Some(m.latest_round.map_or(round, |l| l.max(round)));
+        self.enter_if_in_step(id, round, now_s);
+        if round < self.round {
+            return PoseVerdict::Stale;
+        }
+        let own = self.round;
+        let m = self.member(id, now_s);
+        m.poses.insert(round, pose);
+        if let Some(prev) = previous
+            && prev.stamp >= own
+        {
+            m.poses.entry(prev.stamp).or_insert(prev);
+        }
+        PoseVerdict::Held
+    }
+
+    /// The round to jump to, if at least half the members (rounding up) are two or more
+    /// rounds ahead: the least advanced of them.
+    fn jump_target(&self) -> Option<u64> {
+        let mut ahead: Vec<u64> = self.members.values().filter_map(|m| m.latest_round).collect();
+        if ahead.is_empty() {
+            return None;
+        }
+        let half = self.members.len().div_ceil(2);
+        ahead.sort_unstable_by(|a, b| b.cmp(a));
+        let r = *ahead.get(half - 1)?;
+        self.round.checked_add(2).is_some_and(|two_ahead| r >= two_ahead).then_some(r)
+    }
+
+    fn jump(&mut self, to: u64, now_s: f64) {
+        self.round = to;
+        self.round_started_s = now_s;
+        self.started = true;
+        for m in self.members.values_mut() {
+            m.poses.retain(|&r, _| r >= to);
+        }
+    }
+
+    /// Whether a required member holds a pose of a round after the own one: the swarm is
+    /// ahead, and the next round should be computed at once.
+    pub fn behind(&self) -> bool {
+        let own = self.round;
+        self.members.values().any(|m| self.is_required(m) && m.poses.range(own.saturating_add(1)..).next().is_some())
+    }
+
+    /// Drops silent and stalled members and tells whether round `round() + 1` can start.
+    pub fn poll(&mut self, now_s: f64) -> BarrierDecision {
+        let timeout = self.params.peer_timeout_s;
+        let own = self.round;
+        let stalled_since = self.round_started_s;
+        let mut gone: Vec<(u32, DropReason)> = Vec::new();
+        for (id, m) in &self.members {
+            if now_s - m.last_heard_s >= timeout {
+                gone.push((*id, DropReason::Silent));
+            } else if self.started
+                && self.is_required(m)
+                && !m.poses.contains_key(&own)
+                && m.poses.range(own..).next().is_none()
+                && now_s - stalled_since >= timeout
+            {
+                gone.push((*id, DropReason::Stalled));
+            }
+        }
+        for (id, reason) in gone {
+            self.drop_member(id, reason);
+        }
+        if let Some(round) = self.jump_target() {
+            self.jump(round, now_s);
+            return BarrierDecision::Jump { round };
+        }
+        let own = self.round;
+        let mut until_s = f64::INFINITY;
+        if !self.started {
+            let known = self.members.values().filter(|m| m.latest_round.is_some()).count();
+            if known + 1 >= self.params.start_quorum || now_s >= self.start_deadline_s {
+                self.started = true;
+                self.round_started_s = now_s;
+            } else {
+                until_s = self.start_deadline_s;
+                for m in self.members.values() {
+                    until_s = until_s.min(m.last_heard_s + timeout);
+                }
+                return BarrierDecision::Wait { until_s };
+            }
+        }
+        for m in self.members.values() {
+            if self.is_required(m) && m.poses.range(own..).next().is_none() {
+                until_s = until_s.min((m.last_heard_s + timeout).min(self.round_started_s + timeout));
+            }
+        }
+        if until_s.is_finite() {
+            BarrierDecision::Wait { until_s }
+        } else {
+            BarrierDecision::Proceed { round: own.saturating_add(1) }
+        }
+    }
+
+    /// The poses to compute the next round from: per member holding one of round `>=`
+    /// the own round, the oldest such (round `k` if held, else `k + 1`, counted as a
+    /// substitution), by id. Includes members that are alive but not yet required, when
+    /// they already hold a current pose.
+    pub fn poses_for_next_round(&mut self) -> Vec<NeighbourPose> {
+        let own = self.round;
+        let mut substituted = 0;
+        let poses = self
+            .members
+            .values()
+            .filter_map(|m| m.poses.range(own..).next().map(|(_, p)| *p))
+            .inspect(|p| substituted += u64::from(p.stamp != own))
+            .collect();
+        self.substitutions += substituted;
+        poses
+    }
+
+    /// Marks round `round() + 1` as computed and published at `now_s`: the own round
+    /// advances and the poses of the finished round are discarded. Returns the new round.
+    pub fn advance(&mut self, now_s: f64) -> u64 {
+        self.round = self.round.saturating_add(1);
+        self.round_started_s = now_s;
+        let own = self.round;
+        for m in self.members.values_mut() {
+            m.poses.retain(|&r, _| r >= own);
+        }
+        self.drop_left();
+        own
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Point, Vector};
+
+    fn pose(id: u32, round: u64) -> NeighbourPose {
+        NeighbourPose {
+            id,
+            position: Point::new(0.1 * f64::from(id), 0.5),
+            velocity: Vector::zeros(),
+            stamp: round,
+            sent_at_s: 0.0,
+        }
+    }
+
+    fn params() -> BarrierParams {
+        BarrierParams { peer_timeout_s: 1.0, start_quorum: 1, start_timeout_s: 10.0 }
+    }
+
+    /// Robot 0 with members 1 and 2 whose round-0 poses are held.
+    fn three() -> SyncBarrier {
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        b.on_pose(pose(1, 0), None, 0.0);
+        b.on_pose(pose(2, 0), None, 0.0);
+        b
+    }
+
+    #[test]
+    fn all_members_heard_proceeds() {
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        b.on_pose(pose(1, 0), None, 0.1);
+        b.on_pose(pose(2, 0), None, 0.2);
+        assert_eq!(b.poll(0.2), BarrierDecision::Proceed { round: 1 });
+        let ids: Vec<u32> = b.poses_for_next_round().iter().map(|p| p.id).collect();
+        assert_eq!(ids, vec![1, 2]);
+        assert_eq!(b.advance(0.2), 1);
+        // Round 1 needs round-1 poses again.
+        assert!(matches!(b.poll(0.3), BarrierDecision::Wait { .. }));
+        b.on_pose(pose(1, 1), None, 0.3);
+        assert!(matches!(b.poll(0.3), BarrierDecision::Wait { .. }), "robot 2 is missing");
+    }
+
+    #[test]
+    fn alone_proceeds_at_once() {
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+    }
+
+    #[test]
+    fn a_join_alone_never_makes_a_required_member() {
+        // Ghost joins (ids with no robot behind them) prove nothing: no pose, no wait.
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        for k in 0..50 {
+            b.on_join(1000 + k, 0, 0.0);
+        }
+        assert!(b.required_members().is_empty());
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+    }
+
+    #[test]
+    fn one_silent_member_waits_then_is_dropped_after_the_timeout() {
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        b.on_pose(pose(1, 0), None, 0.0);
+        b.on_pose(pose(2, 0), None, 0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+        b.advance(0.0);
+        b.on_pose(pose(1, 1), None, 0.5);
+        // Robot 2 was last heard at 0.0: it may be dropped at 0.0 + 1.0.
+        assert_eq!(b.poll(0.6), BarrierDecision::Wait { until_s: 1.0 });
+        b.on_pose(pose(1, 1), None, 0.9);
+        assert_eq!(b.poll(1.0), BarrierDecision::Proceed { round: 2 });
+        assert_eq!(b.take_dropped(), vec![Dropped { id: 2, reason: DropReason::Silent }]);
+        assert_eq!(b.members(), vec![1]);
+        assert!(b.take_dropped().is_empty(), "reported once");
+    }
+
+    #[test]
+    fn a_member_that_heartbeats_but_never_advances_is_dropped_as_stalled() {
+        let mut b = three();
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+        b.advance(0.0);
+        // Robot 1 goes on; robot 2 keeps re-sending its round-0 pose (alive, stuck).
+        b.on_pose(pose(1, 1), None, 0.2);
+        for t in [0.25, 0.5, 0.75, 0.99] {
+            b.on_pose(pose(2, 0), None, t);
+            assert!(matches!(b.poll(t), BarrierDecision::Wait { .. }));
+        }
+        b.on_pose(pose(2, 0), None, 1.0);
+        assert_eq!(b.poll(1.0), BarrierDecision::Proceed { round: 2 });
+        assert_eq!(b.take_dropped(), vec![Dropped { id: 2, reason: DropReason::Stalled }]);
+        // Its old rounds do not bring it back; a pose of the current round does.
+        b.on_pose(pose(2, 0), None, 1.1);
+        assert_eq!(b.required_members(), vec![1]);
+        b.advance(1.1);
+        b.on_pose(pose(2, 1), None, 1.2);
+        assert_eq!(b.required_members(), vec![1], "one behind is not enough after a drop");
+        b.on_pose(pose(2, 2), None, 1.3);
+        assert_eq!(b.required_members(), vec![1, 2]);
+    }
+
+    #[test]
+    fn leave_drops_at_once() {
+        let mut b = three();
+        b.on_leave(2, 0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+        let ids: Vec<u32> = b.poses_for_next_round().iter().map(|p| p.id).collect();
+        assert_eq!(ids, vec![1, 2], "its last pose still counts for round 1");
+        b.advance(0.0);
+        assert_eq!(b.take_dropped(), vec![Dropped { id: 2, reason: DropReason::Left }]);
+        assert_eq!(b.on_pose(pose(2, 0), None, 0.1), PoseVerdict::Stale, "an old pose does not bring it back");
+    }
+
+    #[test]
+    fn joiner_enters_at_the_next_round() {
+        // Robots 0 and 1 are at round 5; robot 3 starts and says round 0.
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        for k in 0..5 {
+            b.on_pose(pose(1, k), None, 0.0);
+            assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: k + 1 });
+            b.advance(0.0);
+        }
+        b.on_join(3, 0, 0.1);
+        assert_eq!(b.on_pose(pose(3, 0), None, 0.1), PoseVerdict::Stale);
+        assert_eq!(b.required_members(), vec![1], "an old pose does not hold the swarm up");
+        // The joiner hears a round-5 pose and jumps to round 5: round 6 is its first.
+        let mut j = SyncBarrier::new(3, params(), 0.1);
+        assert_eq!(j.on_pose(pose(1, 5), None, 0.1), PoseVerdict::Held);
+        assert_eq!(j.poll(0.1), BarrierDecision::Jump { round: 5 });
+        assert_eq!(j.round(), 5);
+        assert_eq!(j.poll(0.1), BarrierDecision::Proceed { round: 6 }, "it holds robot 1's round-5 pose");
+        // Robot 0 (at round 5) hears the re-stamped pose: it takes the joiner in.
+        b.on_join(3, 5, 0.2);
+        b.on_pose(pose(3, 5), None, 0.2);
+        assert_eq!(b.required_members(), vec![1, 3]);
+        b.on_pose(pose(1, 5), None, 0.2);
+        assert_eq!(b.poll(0.2), BarrierDecision::Proceed { round: 6 });
+        let ids: Vec<u32> = b.poses_for_next_round().iter().map(|p| p.id).collect();
+        assert_eq!(ids, vec![1, 3], "round 6 is computed with the joiner in it");
+    }
+
+    #[test]
+    fn a_robot_one_round_behind_is_taken_in_and_waited_for() {
+        // Robot 0 at round 6 hears a new robot 3 at round 5 (it jumped to the round of a
+        // robot one behind): robot 0 requires its round-6 pose, which it computes at once.
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        for k in 0..6 {
+            b.on_pose(pose(1, k), None, 0.0);
+            b.poll(0.0);
+            b.advance(0.0);
+        }
+        b.on_pose(pose(3, 5), None, 0.1);
+        assert_eq!(b.required_members(), vec![1, 3]);
+        b.on_pose(pose(1, 6), None, 0.1);
+        assert!(matches!(b.poll(0.1), BarrierDecision::Wait { .. }), "waits for robot 3's round 6");
+        // Robot 3 holds robot 0's round-6 pose: it is behind and computes without pacing.
+        let mut r = SyncBarrier::new(3, params(), 0.0);
+        r.on_pose(pose(0, 5), None, 0.0);
+        assert_eq!(r.poll(0.0), BarrierDecision::Jump { round: 5 });
+        r.on_pose(pose(0, 6), None, 0.0);
+        assert!(r.behind());
+        assert_eq!(r.poll(0.0), BarrierDecision::Proceed { round: 6 });
+    }
+
+    #[test]
+    fn stale_rounds_are_ignored() {
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        b.on_pose(pose(1, 0), None, 0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+        b.advance(0.0);
+        // A round-0 pose (a duplicate or a heartbeat that crossed) does not open round 2.
+        assert_eq!(b.on_pose(pose(1, 0), None, 0.1), PoseVerdict::Stale);
+        assert!(matches!(b.poll(0.1), BarrierDecision::Wait { .. }));
+        // Its own poses are ignored too.
+        assert_eq!(b.on_pose(pose(0, 1), None, 0.1), PoseVerdict::Stale);
+    }
+
+    #[test]
+    fn a_member_one_round_ahead_is_kept_for_the_next_round() {
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        b.on_pose(pose(1, 0), None, 0.0);
+        b.on_pose(pose(1, 1), None, 0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+        assert_eq!(b.poses_for_next_round()[0].stamp, 0, "round 1 is computed from round-0 poses");
+        b.advance(0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 2 }, "its round-1 pose was kept");
+    }
+
+    #[test]
+    fn a_lost_frame_is_recovered_from_the_next_frames_previous_pose() {
+        // Robot 1's round-0 frame lost; its round-1 frame carries its round-0 pose.
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        b.on_pose(pose(1, 1), Some(pose(1, 0)), 0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+        assert_eq!(b.poses_for_next_round()[0].stamp, 0, "the exact round-0 pose");
+        assert_eq!(b.substitutions(), 0);
+        // Without a previous pose (a jumped robot), the round-1 pose stands in, counted.
+        let mut c = SyncBarrier::new(0, params(), 0.0);
+        c.on_pose(pose(1, 1), None, 0.0);
+        assert_eq!(c.poses_for_next_round()[0].stamp, 1);
+        assert_eq!(c.substitutions(), 1);
+    }
+
+    #[test]
+    fn one_robot_ahead_cannot_make_a_swarm_of_three_jump_but_half_of_them_can() {
+        // Robot 0 with members 1, 2, 3 at round 0; robot 1 claims round 1000.
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        for id in 1..4 {
+            b.on_pose(pose(id, 0), None, 0.0);
+        }
+        b.on_pose(pose(1, 1000), None, 0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 }, "one of three is not half");
+        // With robot 2 at round 41, two of three (robots 1 and 2) are ahead: it jumps to
+        // the lesser of their rounds, 41 (robot 1's claim does not carry it further).
+        b.on_pose(pose(2, 41), None, 0.1);
+        assert_eq!(b.poll(0.1), BarrierDecision::Jump { round: 41 });
+    }
+
+    #[test]
+    fn huge_rounds_do_not_overflow() {
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        b.on_pose(pose(1, u64::MAX), None, 0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Jump { round: u64::MAX });
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: u64::MAX });
+        assert_eq!(b.advance(0.0), u64::MAX);
+    }
+
+    #[test]
+    fn first_round_waits_for_the_quorum_or_its_timeout() {
+        let p = BarrierParams { start_quorum: 3, start_timeout_s: 2.0, ..params() };
+        let mut b = SyncBarrier::new(0, p, 0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Wait { until_s: 2.0 });
+        b.on_join(1, 0, 0.5);
+        b.on_pose(pose(1, 0), None, 0.5);
+        assert_eq!(b.poll(0.5), BarrierDecision::Wait { until_s: 1.5 }, "robot 1 may go silent first");
+        b.on_join(2, 0, 0.6);
+        b.on_pose(pose(2, 0), None, 0.6);
+        assert_eq!(b.poll(0.6), BarrierDecision::Proceed { round: 1 });
+        // Alone, the start timeout opens the first round.
+        let mut c = SyncBarrier::new(0, p, 0.0);
+        assert_eq!(c.poll(2.0), BarrierDecision::Proceed { round: 1 });
+    }
+}

@@ -1,0 +1,467 @@
+//! Multi-process runs: one `agent` process per robot and one `sensor-node` per sensor on a
+//! real bus (iceoryx2 or zenoh), the harness playing the light and observing the bus.
+//!
+//! [`run`] spawns the children, publishes [`bus_schema::Message::LightTruth`] on the light
+//! topic (moving per the scenario's [`crate::light::LightPath::state_at`]), subscribes to
+//! every robot's and every sensor's topic, screens what it hears exactly as the agents do,
+//! and when the agents have finished (or on a stop request) writes the same records as an
+//! in-process run, rebuilt from the observed poses ([`reconstruct`]).
+//!
+//! The scenario's `[[events]]` are played on real processes. A robot that dies is killed
+//! with SIGKILL (no clean stop, no report) once the scenario time reaches its death (sync:
+//! once the last round it is part of is complete), and is out of the snapshots from then;
+//! a joiner's process is started at its join time and counts from its first pose heard.
+//! `multiprocess.json` lists the events as played.
+//!
+//! Light time: sync runs publish the light at `k * retarget-period-s` for the latest round
+//! `k` complete (body time, so `as-fast-as-possible` runs see the light move at body
+//! speed); async runs publish it at the wall time since the agents started.
+//!
+//! Children: every child gets `prctl(PR_SET_PDEATHSIG, SIGKILL)` before `exec`, so none
+//! outlives the harness even if it is killed with SIGKILL; [`children::ChildGuard`] kills
+//! and reaps on drop. Each run has its own swarm name and iceoryx2 prefix (pid and clock),
+//! and over zenoh its own router on a loopback port chosen at run time. The children's
+//! configurations and logs go to `<out>/children/`.
+//!
+//! # Layout
+//! - [`children`]: binaries, spawning, reaping, crash leftovers, open-file limits.
+//! - [`observer`]: what the harness hears (screened), and the light it plays.
+//! - [`reconstruct`]: rebuilding the records, the roster, round completeness, latencies.
+//! - [`facts`]: what `multiprocess.json` holds.
+
+pub mod children;
+pub mod facts;
+pub mod observer;
+pub mod reconstruct;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context;
+use bus_schema::topic::{SwarmName, TopicKind};
+use bus_transport::backend::{BackendConfig, open_transport};
+use bus_transport::clock;
+use bus_transport::transport::{Bus, BusStats, Received, Transport};
+use robot::node::NodeReport;
+use robot::node::screen::RoundCeiling;
+
+use crate::report::{Summary, write_atomically};
+use crate::scenario::Scenario;
+use crate::sim::{Mode, Simulation};
+use children::{
+    ChildGuard, cpu_s, ensure_ipc_file_limit, exit_text, locate_binaries, remove_dead_runs, run_swarm_name,
+};
+use facts::{PlayedEvent, RunFacts};
+use observer::{LightPlayer, Observations, SLICE, readings_by_sensor};
+use reconstruct::{
+    CompleteRounds, ReportedRound, Roster, barrier_latencies, quantile, reconstruct, reported_rounds,
+    sync_round_latencies,
+};
+
+/// The bus a multi-process run uses: [`Backend::Ipc`] (iceoryx2) or [`Backend::Zenoh`]
+/// (loopback TCP through a router the harness hosts).
+pub use bus_transport::backend::TransportKind as Backend;
+/// The agents' sync pacing (async is always real time).
+pub use robot::config::Pacing;
+
+/// Settings of a multi-process run.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The bus.
+    pub backend: Backend,
+    /// Coordination mode.
+    pub mode: Mode,
+    /// Sync pacing (ignored in async mode, which is always real time).
+    pub pacing: Pacing,
+    /// Where `agent` and `sensor-node` are (default: next to this executable, or
+    /// `CVT_BIN_DIR`).
+    pub bin_dir: Option<PathBuf>,
+    /// Readings per second of every sensor-node.
+    pub sensor_rate_hz: f64,
+}
+
+/// What an `agent` process prints when it ends: its node's report and its bus counters.
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct AgentReport {
+    /// The node's report.
+    pub node: NodeReport,
+    /// The bus's counters.
+    pub bus: BusStats,
+}
+
+/// Longest wait for children to stop after SIGTERM before they are killed.
+const STOP_GRACE_S: f64 = 3.0;
+
+/// The bus of a run: the observer's endpoint, the router a zenoh run hosts, and the
+/// transport flags the children get.
+struct RunBus {
+    bus: Bus<Box<dyn Transport>>,
+    router: Option<bus_transport::zenoh::ZenohTransport>,
+    router_endpoint: Option<String>,
+    child_args: Vec<String>,
+    prefix: String,
+}
+
+fn open_run_bus(backend: Backend, swarm: &SwarmName, swarm_size: usize) -> anyhow::Result<RunBus> {
+    let swarm_text = swarm.as_str().to_owned();
+    let prefix = format!("{swarm_text}_");
+    let mut router = None;
+    let mut router_endpoint = None;
+    let (observer_cfg, child_args): (BackendConfig, Vec<String>) = match backend {
+        Backend::Ipc => {
+            iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+            let mut c = bus_transport::ipc::IpcConfig::new(swarm_size);
+            c.prefix = Some(prefix.clone());
+            c.node_name = "harness".into();
+            let args = ["--transport", "ipc", "--swarm", &swarm_text, "--swarm-size", &swarm_size.to_string()]
+                .into_iter()
+                .map(str::to_owned)
+                .chain(["--ipc-prefix".to_owned(), prefix.clone()])
+                .collect();
+            (BackendConfig::Ipc(c), args)
+        }
+        Backend::Zenoh => {
+            use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
+            let port = bus_transport::backend::free_loopback_port().context("choosing a loopback port")?;
+            let endpoint = format!("tcp/127.0.0.1:{port}");
+            router = Some(
+                ZenohTransport::new(&ZenohConfig {
+                    mode: ZenohMode::Router,
+                    listen: vec![endpoint.clone()],
+                    ..ZenohConfig::default()
+                })
+                .context("starting the zenoh router")?,
+            );
+            router_endpoint = Some(endpoint.clone());
+            let c = ZenohConfig { mode: ZenohMode::Client, connect: vec![endpoint.clone()], ..ZenohConfig::default() };
+            let args =
+                ["--transport", "zenoh", "--swarm", &swarm_text, "--zenoh-mode", "client", "--connect", &endpoint]
+                    .into_iter()
+                    .map(str::to_owned)
+                    .collect();
+            (BackendConfig::Zenoh(c), args)
+        }
+        Backend::Mem => anyhow::bail!("a multi-process run needs --transport ipc or zenoh"),
+    };
+    let transport = open_transport(&observer_cfg).context("opening the observer's transport")?;
+    Ok(RunBus { bus: Bus::new(swarm.clone(), transport), router, router_endpoint, child_args, prefix })
+}
+
+/// Runs `scenario` as separate processes and writes `summary.json`, `trace.csv`,
+/// `rounds.csv` and `multiprocess.json` into `out`. `stop` (set by a SIGINT/SIGTERM
+/// handler) ends the run early with `partial: true`.
+///
+/// # Errors
+/// Missing binaries, transport start-up, spawn and I/O errors.
+pub fn run(
+    scenario: &Scenario,
+    opts: &Options,
+    out: &Path,
+    stop: &AtomicBool,
+) -> anyhow::Result<(Summary, RunFacts, Simulation)> {
+    let (agent_bin, sensor_bin) = locate_binaries(opts.bin_dir.as_deref())?;
+    let mut stale_files_removed = 0;
+    if opts.backend == Backend::Ipc {
+        ensure_ipc_file_limit(scenario.robots.len(), scenario.sensors.len())?;
+        stale_files_removed = remove_dead_runs();
+        if stale_files_removed > 0 {
+            tracing::info!(files = stale_files_removed, "removed the shared memory of crashed runs");
+        }
+    }
+    let children_dir = out.join("children");
+    std::fs::create_dir_all(&children_dir).with_context(|| format!("creating {}", children_dir.display()))?;
+    let wall = clock::Monotonic::start();
+    let (n, m) = (scenario.robots.len(), scenario.sensors.len());
+    let swarm_text = run_swarm_name();
+    let swarm = SwarmName::new(&swarm_text).context("swarm name")?;
+    let swarm_size = n + m + 4;
+    let RunBus { mut bus, router, router_endpoint, child_args, prefix } =
+        open_run_bus(opts.backend, &swarm, swarm_size)?;
+    for robot_id in 0..n as u32 {
+        bus.subscribe(TopicKind::Robot { robot_id })?;
+    }
+    for sensor_id in 0..m as u32 {
+        bus.subscribe(TopicKind::Sensor { sensor_id })?;
+    }
+    bus.advertise(TopicKind::Light)?;
+
+    let period = scenario.file.retarget_period_s;
+    // Generous: start-up plus the run (real time) plus slack for a loaded host.
+    let watchdog_s = 60.0 + 4.0 * scenario.file.duration_s;
+    let mut light = LightPlayer::start(&mut bus, scenario, opts.mode)?;
+
+    // Sensors first (they need the light), then the agents (they wait for readings).
+    let mut sensors: Vec<ChildGuard> = Vec::with_capacity(m);
+    let sp = &scenario.file.sensors;
+    for (k, q) in scenario.sensors.iter().enumerate() {
+        let mut cmd = Command::new(&sensor_bin);
+        cmd.args(["--id", &k.to_string(), "--position", &q.x.to_string(), &q.y.to_string()])
+            .args(["--rate-hz", &opts.sensor_rate_hz.to_string(), "--source", "simulated"])
+            .args(["--noise-std", &sp.noise_std.to_string(), "--ambient", &sp.ambient.to_string()])
+            .args(["--seed", &scenario.file.seed.to_string(), "--duration-s", &(watchdog_s + 30.0).to_string()])
+            .args(&child_args);
+        let name = format!("sensor-{k}");
+        sensors.push(ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))?);
+    }
+    // Robot `i`'s process: it waits to know `quorum` robots (itself included) and runs to
+    // the end.
+    let spawn_agent = |i: usize, quorum: usize| -> anyhow::Result<ChildGuard> {
+        let mut cfg = scenario.agent_config(i as u32, opts.mode, opts.pacing, quorum);
+        cfg.swarm.clone_from(&swarm_text);
+        cfg.swarm_size = swarm_size;
+        let path = children_dir.join(format!("agent-{i}.toml"));
+        write_atomically(&path, toml::to_string(&cfg).context("agent config TOML")?.as_bytes())?;
+        let mut cmd = Command::new(&agent_bin);
+        cmd.arg("--config").arg(&path).args(&child_args);
+        let name = format!("agent-{i}");
+        ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))
+    };
+    // The robots of the start; joiners are started, and the dying killed, as the run's
+    // scenario time reaches their events (sync: the newest complete round's time).
+    let mut agents: Vec<ChildGuard> = Vec::with_capacity(n);
+    let mut agent_ids: Vec<usize> = Vec::with_capacity(n);
+    let is_initial = |i: usize| !scenario.lifetimes[i].joins_mid_run();
+    let initial: Vec<usize> = (0..n).filter(|&i| is_initial(i)).collect();
+    for &i in &initial {
+        agents.push(spawn_agent(i, initial.len())?);
+        agent_ids.push(i);
+    }
+    if opts.mode == Mode::Sync
+        && opts.pacing == Pacing::AsFastAsPossible
+        && scenario.lifetimes.iter().any(|l| l.joins_mid_run())
+    {
+        tracing::warn!(
+            "sync as fast as possible: a joiner enters when its process is up, many rounds after its \
+             join time; `--pacing real-time` keeps the join near its time"
+        );
+    }
+    let mut killed = vec![false; n];
+    let mut played: Vec<PlayedEvent> = Vec::new();
+    let mut joiners_stopped = false;
+    let started = clock::Monotonic::start();
+    // The observer takes sync rounds up to one past the run's last.
+    let ceiling = match opts.mode {
+        Mode::Sync => RoundCeiling(scenario.sync_rounds() + 1),
+        Mode::Async => RoundCeiling(u64::MAX),
+    };
+
+    // Observe until every agent has exited, a stop request, or the watchdog.
+    let mut obs = Observations::new(scenario, opts.mode);
+    let mut heard: Vec<Received> = Vec::new();
+    let mut rounds = CompleteRounds::new(scenario);
+    let stop_reason = loop {
+        if stop.load(Ordering::SeqCst) {
+            break "signal".to_owned();
+        }
+        let now = started.now_s();
+        if now > watchdog_s {
+            break format!("watchdog ({watchdog_s} s)");
+        }
+        // Scenario events. Sync: a robot dies once the last round it is part of is
+        // complete, and joins once the swarm's round reaches its time.
+        let (t_now, t_last) = match opts.mode {
+            Mode::Sync => (rounds.latest as f64 * period, (rounds.latest + 1) as f64 * period),
+            Mode::Async => (now, now),
+        };
+        let event = |i: usize, kind, at_s| PlayedEvent { robot: i as u32, kind, at_s, played_at_s: t_now, wall_s: now };
+        for (i, life) in scenario.lifetimes.iter().enumerate() {
+            if let Some(d) = life.dies_at_s
+                && !killed[i]
+                && t_last + 1e-9 >= d
+                && let Some(k) = agent_ids.iter().position(|&a| a == i)
+            {
+                agents[k].kill();
+                killed[i] = true;
+                played.push(event(i, "dies", d));
+                tracing::info!(robot = i, at_s = d, "killed (the scenario's death)");
+            }
+        }
+        // Joins after every death of this instant, so a joiner's start quorum counts only
+        // the robots still running.
+        for (i, life) in scenario.lifetimes.iter().enumerate() {
+            if life.joins_mid_run() && !agent_ids.contains(&i) && t_now + 1e-9 >= life.joins_at_s {
+                // It waits to know every robot running (and itself) before computing.
+                let quorum = agent_ids.iter().filter(|&&a| !killed[a]).count() + 1;
+                agents.push(spawn_agent(i, quorum)?);
+                agent_ids.push(i);
+                played.push(event(i, "joins", life.joins_at_s));
+                tracing::info!(robot = i, at_s = life.joins_at_s, "started (the scenario's join)");
+            }
+        }
+        light.tick(&mut bus, scenario, &rounds, now)?;
+        heard.clear();
+        bus.receive(SLICE, &mut heard)?;
+        let before = obs.poses.len();
+        obs.record(&heard, started.now_s(), ceiling);
+        rounds.add(&obs.poses[before..]);
+        let (mut running, mut initial_running) = (0, 0);
+        for (a, &i) in agents.iter_mut().zip(&agent_ids) {
+            if a.poll()?.is_none() {
+                running += 1;
+                initial_running += usize::from(is_initial(i));
+            }
+        }
+        // Joiners end with the robots of the start that did not die (a joiner that
+        // entered late would run its last rounds alone).
+        let initial_survive = initial.iter().any(|&i| !killed[i]);
+        if initial_survive && initial_running == 0 && running > 0 && !joiners_stopped {
+            for (a, i) in agents.iter_mut().zip(&agent_ids) {
+                if !is_initial(*i) {
+                    a.terminate();
+                }
+            }
+            joiners_stopped = true;
+        }
+        if running == 0 {
+            break "agents finished".to_owned();
+        }
+    };
+    let partial = stop_reason != "agents finished";
+    // Stop whatever still runs: agents first (a clean stop prints their report), then
+    // the sensors; keep observing meanwhile.
+    let stop_children = |children: &mut [ChildGuard], bus: &mut Bus<Box<dyn Transport>>, obs: &mut Observations| {
+        for c in children.iter_mut() {
+            c.terminate();
+        }
+        let end = started.now_s() + STOP_GRACE_S;
+        let mut heard = Vec::new();
+        loop {
+            let mut running = 0;
+            for c in children.iter_mut() {
+                if c.poll()?.is_none() {
+                    running += 1;
+                }
+            }
+            if running == 0 || started.now_s() > end {
+                return anyhow::Ok(());
+            }
+            heard.clear();
+            bus.receive(SLICE, &mut heard)?;
+            obs.record(&heard, started.now_s(), ceiling);
+        }
+    };
+    stop_children(&mut agents, &mut bus, &mut obs)?;
+    // Frames still in flight.
+    heard.clear();
+    bus.receive(SLICE, &mut heard)?;
+    obs.record(&heard, started.now_s(), ceiling);
+    stop_children(&mut sensors, &mut bus, &mut obs)?;
+
+    let mut reports: Vec<AgentReport> = Vec::new();
+    let mut exits = Vec::new();
+    for (a, &i) in agents.iter_mut().zip(&agent_ids) {
+        let text = a.finish();
+        if killed[i] {
+            exits.push((a.name().to_owned(), format!("{} (killed: the scenario's death)", exit_text(a.status()))));
+            continue;
+        }
+        exits.push((a.name().to_owned(), exit_text(a.status())));
+        match text.lines().rev().find(|l| l.trim_start().starts_with('{')) {
+            Some(line) => match serde_json::from_str::<AgentReport>(line) {
+                Ok(r) => reports.push(r),
+                Err(e) => tracing::warn!(agent = a.name(), error = %e, "unreadable report"),
+            },
+            None => tracing::warn!(agent = a.name(), "no report on stdout"),
+        }
+    }
+    for s in &mut sensors {
+        s.finish();
+        exits.push((s.name().to_owned(), exit_text(s.status())));
+    }
+    let all_ok = agents
+        .iter()
+        .zip(&agent_ids)
+        .filter(|(_, i)| !killed[**i])
+        .map(|(a, _)| a)
+        .chain(sensors.iter())
+        .all(|c| c.status().is_some_and(|s| s.success()));
+    let reports_expected = agent_ids.iter().filter(|&&i| !killed[i]).count();
+    drop(agents);
+    drop(sensors);
+    let children_cpu_s = cpu_s(libc::RUSAGE_CHILDREN);
+    let harness_cpu_s = cpu_s(libc::RUSAGE_SELF);
+    drop(bus);
+    drop(router);
+    if opts.backend == Backend::Ipc {
+        let _ = bus_transport::ipc::remove_prefix_leftovers(&prefix);
+    }
+
+    let sim = reconstruct(scenario, opts.mode, &obs)?;
+    let agent_frames_sent: u64 = reports.iter().map(|r| r.bus.transport.frames_sent).sum();
+    let agent_bytes_sent: u64 = reports.iter().map(|r| r.bus.transport.bytes_sent).sum();
+    let wall_s = wall.now_s();
+    let mut summary = Summary::of(scenario, opts.mode, &sim, wall_s);
+    summary.transport = opts.backend.as_str().into();
+    summary.messages_sent = agent_frames_sent + obs.readings.len() as u64;
+    summary.bytes_sent = agent_bytes_sent + obs.reading_bytes;
+    summary.rejections = reports.iter().map(|r| r.node.core).fold(robot::core::Rejections::default(), |a, b| a + b);
+    summary.refusals = reports.iter().map(|r| r.node.refused).fold(obs.refusals(), |a, b| a + b);
+    summary.malformed_frames = reports.iter().map(|r| r.bus.malformed.total()).sum();
+    summary.misrouted_frames = reports.iter().map(|r| r.bus.misrouted).sum();
+    summary.partial = partial || reports.len() < reports_expected;
+    if let Some(r) = reports.iter().min_by_key(|r| r.node.id)
+        && let Some(e) = r.node.light_estimate
+    {
+        summary.light_estimate_final = Some(e);
+    }
+    let (latencies, spans): (Vec<f64>, Vec<f64>) = match opts.mode {
+        Mode::Sync => {
+            let reported_rounds: Vec<ReportedRound> = reports.iter().flat_map(|r| reported_rounds(&r.node)).collect();
+            let mut roster = Roster::new(scenario, Mode::Sync);
+            roster.hear(&obs.poses);
+            let expected = |k: u64| roster.count(k as f64 * period);
+            // A killed robot printed no report: the agents' rounds are the others'.
+            let reported = |k: u64| roster.expected(k as f64 * period).filter(|&r| !killed[r as usize]).count();
+            (
+                barrier_latencies(reported, &reported_rounds).into_iter().map(|s| s * 1e3).collect(),
+                sync_round_latencies(expected, &obs.poses).into_iter().map(|s| s * 1e3).collect(),
+            )
+        }
+        Mode::Async => (Vec::new(), Vec::new()),
+    };
+    let startup_s = {
+        let mut first: BTreeMap<u32, f64> = BTreeMap::new();
+        for p in obs.poses.iter().filter(|p| opts.mode == Mode::Async || p.stamp >= 1) {
+            if (p.robot as usize) < n && is_initial(p.robot as usize) {
+                first.entry(p.robot).or_insert(p.received_s);
+            }
+        }
+        (first.len() == initial.len()).then(|| first.values().copied().fold(0.0, f64::max))
+    };
+    let facts = RunFacts {
+        swarm: swarm_text,
+        events: played,
+        backend: opts.backend,
+        pacing: opts.pacing,
+        router: router_endpoint,
+        cells_density: "light estimated by the harness from the readings it heard (agent core estimator)",
+        poses_observed: obs.poses.len(),
+        readings_observed: obs.readings.len(),
+        readings_by_sensor: readings_by_sensor(m, &obs.readings),
+        agent_frames_sent,
+        agent_bytes_sent,
+        light_frames_sent: light.frames_sent,
+        round_latency_ms_p50: quantile(&latencies, 0.5),
+        round_latency_ms_p99: quantile(&latencies, 0.99),
+        round_latency_ms_max: quantile(&latencies, 1.0),
+        round_latency_samples: latencies.len(),
+        round_latencies_ms: latencies.clone(),
+        observed_round_span_ms_p50: quantile(&spans, 0.5),
+        observed_round_span_ms_p99: quantile(&spans, 0.99),
+        startup_s,
+        children_cpu_s,
+        harness_cpu_s,
+        children_cores_used: children_cpu_s / wall_s,
+        exits,
+        stale_files_removed,
+        stop: stop_reason,
+    };
+    write_atomically(&out.join("multiprocess.json"), &serde_json::to_vec_pretty(&facts)?)?;
+    crate::report::write_report(out, scenario, &summary, &sim)?;
+    if !all_ok && !summary.partial {
+        tracing::warn!("a child exited unsuccessfully; see {}", children_dir.display());
+    }
+    Ok((summary, facts, sim))
+}

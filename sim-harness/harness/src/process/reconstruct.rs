@@ -1,0 +1,726 @@
+//! Rebuilding a multi-process run's records from what the observer heard, with the
+//! robots' own maths:
+//!
+//! - **sync**: the snapshot of round `k` is the robots' first `Round(k)` poses, at body
+//!   time `k * retarget-period-s`; a pose `Round(k)` is the pose after round `k`'s move,
+//!   so `Round(0)` is the start and the last round's poses are the final positions.
+//! - **async**: snapshots every `retarget-period-s` of observer wall time: each robot's
+//!   latest pose received by then, unless older than `[async] max-pose-age-s`.
+//!
+//! Which robots a snapshot needs is the [`Roster`]'s, and which rounds count is the
+//! snapshots' rule (a robot the swarm went on without is excused). For each snapshot one
+//! [`AgentCore`] per robot (the agents' own core) is set to the observed pose, fed the
+//! readings the observer heard before the snapshot, and retargeted against the snapshot's
+//! poses: the cost H, the centroid residual, the trace targets and `converged_at_s` come
+//! from that. The light estimate is the one the observer computes from the readings it
+//! hears; the true light is used only for `light_true_final` and the tracking error.
+
+use std::collections::BTreeMap;
+
+use robot::core::{AgentCore, SensorReading};
+use robot::density::CellTarget;
+use robot::geometry::{Point, Site, Vector};
+use robot::node::NodeReport;
+
+use crate::process::observer::{Observations, ObservedPose, ObservedReading};
+use crate::scenario::Scenario;
+use crate::sim::{Mode, Proximity, RoundRecord, SimulateError, Simulation, StepRecord};
+
+/// Which robots a multi-process run expects at a scenario time: those the scenario's
+/// lifetimes have running then, a joiner only from its first pose heard (its process
+/// starts when the harness spawns it at its join time, and takes a moment to come up).
+///
+/// A pose's scenario time is `stamp * retarget-period-s` in sync (its round) and the
+/// observer time it arrived in async.
+#[derive(Debug, Clone)]
+pub struct Roster {
+    mode: Mode,
+    period_s: f64,
+    lifetimes: Vec<crate::scenario::Lifetime>,
+    /// Scenario time of each robot's first pose heard (sync: rounds >= 1 only, a joiner's
+    /// round-0 pose is its start-up).
+    first_heard_s: Vec<Option<f64>>,
+}
+
+impl Roster {
+    /// The roster of `scenario`'s robots, none heard yet.
+    pub fn new(scenario: &Scenario, mode: Mode) -> Self {
+        Self {
+            mode,
+            period_s: scenario.file.retarget_period_s,
+            lifetimes: scenario.lifetimes.clone(),
+            first_heard_s: vec![None; scenario.lifetimes.len()],
+        }
+    }
+
+    /// The scenario time of `pose`.
+    pub fn time_of(&self, pose: &ObservedPose) -> f64 {
+        match self.mode {
+            Mode::Sync => pose.stamp as f64 * self.period_s,
+            Mode::Async => pose.received_s,
+        }
+    }
+
+    /// Takes in poses heard.
+    pub fn hear(&mut self, poses: &[ObservedPose]) {
+        for p in poses {
+            if self.mode == Mode::Sync && p.stamp == 0 {
+                continue;
+            }
+            let t = self.time_of(p);
+            if let Some(first) = self.first_heard_s.get_mut(p.robot as usize) {
+                *first = Some(first.map_or(t, |f: f64| f.min(t)));
+            }
+        }
+    }
+
+    /// Whether the scenario has `robot` running at `t_s` (heard or not).
+    pub fn lives(&self, robot: u32, t_s: f64) -> bool {
+        self.lifetimes.get(robot as usize).is_some_and(|life| life.alive_at(t_s))
+    }
+
+    /// Whether `robot` is expected to have a pose at scenario time `t_s`.
+    pub fn expects(&self, robot: u32, t_s: f64) -> bool {
+        let i = robot as usize;
+        self.lifetimes.get(i).is_some_and(|life| {
+            life.alive_at(t_s) && (!life.joins_mid_run() || self.first_heard_s[i].is_some_and(|f| f <= t_s + 1e-9))
+        })
+    }
+
+    /// The robots expected at `t_s`, in id order.
+    pub fn expected(&self, t_s: f64) -> impl Iterator<Item = u32> + '_ {
+        (0..self.lifetimes.len() as u32).filter(move |&r| self.expects(r, t_s))
+    }
+
+    /// How many robots are expected at `t_s`.
+    pub fn count(&self, t_s: f64) -> usize {
+        self.expected(t_s).count()
+    }
+
+    /// When the swarm's last change happened: the scenario's last event, or a joiner's
+    /// first pose if that came later (infinite if a joiner was never heard).
+    pub fn settled_from_s(&self, scenario: &Scenario) -> f64 {
+        self.lifetimes
+            .iter()
+            .zip(&self.first_heard_s)
+            .filter(|(life, _)| life.joins_mid_run())
+            .map(|(_, first)| first.unwrap_or(f64::INFINITY))
+            .fold(scenario.settled_from_s(), f64::max)
+    }
+}
+
+/// Per-round timings seen by the observer (sync): for round `k >= 1`, from the first
+/// `Round(k)` pose to the last robot's `Round(k + 1)` pose, seconds, over rounds every
+/// robot completed (`robots(k)` of them in round `k`). Round 0 is left out: its span is
+/// the start-up of every process.
+pub fn sync_round_latencies(robots: impl Fn(u64) -> usize, poses: &[ObservedPose]) -> Vec<f64> {
+    let mut first: BTreeMap<u64, f64> = BTreeMap::new();
+    let mut last: BTreeMap<u64, (usize, f64)> = BTreeMap::new();
+    for p in poses {
+        let f = first.entry(p.stamp).or_insert(p.received_s);
+        *f = f.min(p.received_s);
+        let l = last.entry(p.stamp).or_insert((0, f64::NEG_INFINITY));
+        l.0 += 1;
+        l.1 = l.1.max(p.received_s);
+    }
+    first
+        .iter()
+        .filter(|(k, _)| **k >= 1)
+        .filter_map(|(k, &t0)| {
+            let &(n, t1) = last.get(&(k + 1))?;
+            (n >= robots(k + 1)).then_some(t1 - t0)
+        })
+        .collect()
+}
+
+/// One robot's sync round as its report gives it (`timings[]`), Unix ns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReportedRound {
+    /// The robot.
+    pub robot: u32,
+    /// The round.
+    pub round: u64,
+    /// Its barrier opened for this round (every live member's previous pose held).
+    pub ready_unix_ns: u64,
+    /// It published this round's pose.
+    pub published_unix_ns: u64,
+}
+
+/// The rounds of an agent's report.
+#[must_use]
+pub fn reported_rounds(report: &NodeReport) -> Vec<ReportedRound> {
+    report
+        .timings
+        .iter()
+        .map(|t| ReportedRound {
+            robot: report.id,
+            round: t.round,
+            ready_unix_ns: t.ready_unix_ns,
+            published_unix_ns: t.published_unix_ns,
+        })
+        .collect()
+}
+
+/// Sync round latency as the agents measured it: for round `k >= 1`, from the first
+/// robot publishing its round-`k` pose to the last robot's barrier opening for round
+/// `k + 1`, seconds, over rounds that all robots reported (`robots(k)` in round `k`). This is the cost of the
+/// barrier itself: it leaves out the computing of round `k + 1` and, with `real-time`
+/// pacing, the deliberate wait between rounds. One host's clock (`CLOCK_REALTIME`) stamps
+/// both ends.
+pub fn barrier_latencies(robots: impl Fn(u64) -> usize, rounds: &[ReportedRound]) -> Vec<f64> {
+    let mut first_published: BTreeMap<u64, (usize, u64)> = BTreeMap::new();
+    let mut last_ready: BTreeMap<u64, (usize, u64)> = BTreeMap::new();
+    for r in rounds {
+        let f = first_published.entry(r.round).or_insert((0, u64::MAX));
+        f.0 += 1;
+        f.1 = f.1.min(r.published_unix_ns);
+        let l = last_ready.entry(r.round).or_insert((0, 0));
+        l.0 += 1;
+        l.1 = l.1.max(r.ready_unix_ns);
+    }
+    first_published
+        .iter()
+        .filter(|(k, (n, _))| **k >= 1 && *n >= robots(**k))
+        .filter_map(|(k, &(_, t0))| {
+            let &(n, t1) = last_ready.get(&(k + 1))?;
+            (n >= robots(k + 1)).then(|| t1.saturating_sub(t0) as f64 * 1e-9)
+        })
+        .collect()
+}
+
+/// The `q` quantile (0..=1) of `values` (nearest rank), None when empty.
+pub fn quantile(values: &[f64], q: f64) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    Some(v[rank - 1])
+}
+
+struct Snapshot {
+    t_s: f64,
+    /// Readings heard up to this observer time are known at the snapshot.
+    readings_until_s: f64,
+    /// Stamp of each robot's pose (sync: the round).
+    poses: Vec<ObservedPose>,
+}
+
+/// The snapshots of a run, each with its robots' poses in id order.
+///
+/// - **sync**: round `k` holds every robot that sent a `Round(k)` pose and is alive by
+///   the scenario. It is a snapshot when every robot the [`Roster`] expects is in it, or
+///   when round `k + 1` was heard and each expected robot missing from `k` is missing
+///   from `k + 1` too: the barrier let the others go on without it (cut off, or dead
+///   without a scenario event). A robot missing from `k` alone (a pose the observer did
+///   not hear) leaves the round out.
+/// - **async**: every `retarget-period-s` of observer time, each robot's latest pose,
+///   leaving out a robot whose latest pose is older than `[async] max-pose-age-s` (the
+///   agents have forgotten it too). A snapshot needs a pose of every robot expected.
+fn snapshots(scenario: &Scenario, mode: Mode, roster: &Roster, obs: &Observations) -> Vec<Snapshot> {
+    let n = scenario.robots.len();
+    let period = scenario.file.retarget_period_s;
+    match mode {
+        Mode::Sync => {
+            let mut by_round: BTreeMap<u64, Vec<Option<ObservedPose>>> = BTreeMap::new();
+            for p in &obs.poses {
+                if (p.robot as usize) < n {
+                    by_round.entry(p.stamp).or_insert_with(|| vec![None; n])[p.robot as usize] = Some(*p);
+                }
+            }
+            let mut out = Vec::new();
+            // A joiner that entered late may compute rounds alone after the others' last:
+            // they are past the run.
+            for (&k, round) in by_round.range(..=scenario.sync_rounds()) {
+                let t_s = k as f64 * period;
+                let next = by_round.get(&(k + 1));
+                let excused = |r: u32| next.is_some_and(|next| next[r as usize].is_none());
+                if !roster.expected(t_s).all(|r| round[r as usize].is_some() || excused(r)) {
+                    continue;
+                }
+                let poses: Vec<ObservedPose> =
+                    round.iter().flatten().filter(|p| roster.lives(p.robot, t_s)).copied().collect();
+                if poses.is_empty() {
+                    continue;
+                }
+                let readings_until_s = poses.iter().map(|p| p.received_s).fold(f64::INFINITY, f64::min);
+                out.push(Snapshot { t_s, readings_until_s, poses });
+            }
+            out
+        }
+        Mode::Async => {
+            let max_age_s = scenario.file.async_clock.max_pose_age_s.unwrap_or(f64::INFINITY);
+            let end = obs.poses.iter().map(|p| p.received_s).fold(0.0, f64::max);
+            let mut out = Vec::new();
+            let mut latest: Vec<Option<ObservedPose>> = vec![None; n];
+            let mut sorted = obs.poses.clone();
+            sorted.sort_by(|a, b| a.received_s.total_cmp(&b.received_s));
+            let mut next = 0;
+            let mut j = 0_u64;
+            loop {
+                let t = j as f64 * period;
+                while next < sorted.len() && sorted[next].received_s <= t {
+                    let p = sorted[next];
+                    if (p.robot as usize) < n {
+                        latest[p.robot as usize] = Some(p);
+                    }
+                    next += 1;
+                }
+                let fresh = |r: u32| latest[r as usize].filter(|p| t - p.received_s <= max_age_s);
+                let forgotten = |r: u32| latest[r as usize].is_some() && fresh(r).is_none();
+                if roster.expected(t).all(|r| fresh(r).is_some() || forgotten(r)) {
+                    let poses: Vec<ObservedPose> =
+                        (0..n as u32).filter(|&r| roster.lives(r, t)).filter_map(fresh).collect();
+                    if !poses.is_empty() {
+                        out.push(Snapshot { t_s: t, readings_until_s: t, poses });
+                    }
+                }
+                if t > end {
+                    break;
+                }
+                j += 1;
+            }
+            out
+        }
+    }
+}
+
+/// Rebuilds a run's records from what the observer heard, with the agent core functions
+/// (see the module docs). Counters (messages, bytes, rejections) are left at zero for the
+/// caller.
+///
+/// # Errors
+/// [`SimulateError::Robot`] if a robot's core cannot be built.
+pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Result<Simulation, SimulateError> {
+    let n = scenario.robots.len();
+    let mut cores: Vec<AgentCore> = (0..n)
+        .map(|i| {
+            let id = i as u32;
+            let params = scenario
+                .agent_config(id, mode, robot::config::Pacing::AsFastAsPossible, 1)
+                .validate()
+                .map_err(|e| SimulateError::Robot { id, reason: e.to_string() })?;
+            AgentCore::new(params.core, params.start).map_err(|e| SimulateError::Robot { id, reason: e.to_string() })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut readings: Vec<ObservedReading> = obs.readings.clone();
+    readings.sort_by(|a, b| a.received_s.total_cmp(&b.received_s));
+    let mut next_reading = 0;
+    // Like the agents (start-readings = every sensor), the observer's estimate waits for
+    // one reading of every sensor: a snapshot taken before the observer heard them all
+    // uses the readings up to the moment it had (its subscription may start later than
+    // the agents').
+    let all_heard_s = {
+        let mut heard = std::collections::BTreeSet::new();
+        readings.iter().find_map(|r| {
+            heard.insert(r.sensor);
+            (heard.len() >= scenario.sensors.len()).then_some(r.received_s)
+        })
+    };
+    let mut roster = Roster::new(scenario, mode);
+    roster.hear(&obs.poses);
+    let snaps = snapshots(scenario, mode, &roster, obs);
+    let mut out = Simulation {
+        steps: Vec::with_capacity(obs.poses.len()),
+        rounds: Vec::with_capacity(snaps.len()),
+        light_true_final: scenario.light.position,
+        min_pair_distance: f64::INFINITY,
+        ..Simulation::default()
+    };
+    let light_at = |t: f64| scenario.light_path.state_at(t).0;
+    // Sync targets by (robot, round), for the trace.
+    let mut targets: BTreeMap<(u32, u64), Point> = BTreeMap::new();
+    let mut tracking_sum = 0.0;
+    let mut proximity = Proximity::new(scenario.file.robot_radius_m);
+    let last_index = snaps.len().saturating_sub(1);
+    let settled_from_s = roster.settled_from_s(scenario);
+    let mut last_snapshot: Vec<Site> = Vec::new();
+    for (index, snap) in snaps.iter().enumerate() {
+        let until_s = all_heard_s.map_or(snap.readings_until_s, |a| snap.readings_until_s.max(a));
+        while next_reading < readings.len() && readings[next_reading].received_s <= until_s {
+            let r = readings[next_reading];
+            let reading = SensorReading {
+                sensor_id: r.sensor,
+                position: Point::new(r.position[0], r.position[1]),
+                intensity: r.intensity,
+                sequence: r.sequence,
+            };
+            for core in &mut cores {
+                let _ = core.on_reading(reading);
+            }
+            next_reading += 1;
+        }
+        // The robots running at this snapshot (a dead one's last pose and a joiner not yet
+        // started are out, as in the in-process run).
+        let sites: Vec<Site> = snap
+            .poses
+            .iter()
+            .map(|p| Site { id: p.robot, position: Point::new(p.position[0], p.position[1]) })
+            .collect();
+        let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
+        for (p, me) in snap.poses.iter().zip(&sites) {
+            let core = &mut cores[p.robot as usize];
+            core.set_body(robot::control::BodyState {
+                position: me.position,
+                velocity: Vector::new(p.velocity[0], p.velocity[1]),
+            });
+            let mut others: Vec<Site> = sites.iter().filter(|s| s.id != me.id).copied().collect();
+            others.sort_by(|a, b| (a.position - me.position).norm().total_cmp(&(b.position - me.position).norm()));
+            let r = core.retarget_with(others);
+            cost_h += r.cost;
+            max_residual = max_residual.max((r.target.point() - me.position).norm());
+            if !matches!(r.target, CellTarget::Centroid(_)) {
+                fallbacks += 1;
+            }
+            if mode == Mode::Sync {
+                targets.insert((p.robot, p.stamp), r.target.point());
+            }
+        }
+        proximity.observe(&sites.iter().map(|s| (s.id, s.position)).collect::<Vec<_>>());
+        let light = light_at(snap.t_s);
+        let mean = sites.iter().map(|s| s.position.coords).sum::<Vector>() / sites.len() as f64;
+        tracking_sum += (mean - light.coords).norm();
+        let estimate = snap.poses.first().and_then(|p| cores[p.robot as usize].light_estimate()).map(|e| e.position);
+        // Sync: the last snapshot is the final state, after the last move (the in-process
+        // run has no round record there either).
+        if mode == Mode::Async || index < last_index {
+            let mean = Point::from(mean);
+            out.rounds.push(RoundRecord::at(snap.t_s, cost_h, max_residual, light, estimate, fallbacks, Some(mean)));
+        }
+        if index == last_index {
+            last_snapshot = sites;
+            out.light_true_final = light;
+        }
+    }
+    out.mark_convergence(settled_from_s, scenario.file.convergence_tolerance);
+    out.mean_tracking_error = tracking_sum / snaps.len().max(1) as f64;
+    out.min_pair_distance = proximity.min_pair_distance;
+    out.contacts = proximity.contacts;
+    // Every robot's last pose heard (or its start: a joiner never heard), then the last
+    // snapshot's poses: a dead robot stays where it was last heard.
+    out.final_positions = scenario.robots.clone();
+    for p in &obs.poses {
+        if (p.robot as usize) < n {
+            out.final_positions[p.robot as usize] = Point::new(p.position[0], p.position[1]);
+        }
+    }
+    for s in &last_snapshot {
+        out.final_positions[s.id as usize] = s.position;
+    }
+    out.light_estimate_final = last_snapshot
+        .first()
+        .map_or(cores.first(), |s| cores.get(s.id as usize))
+        .and_then(|c| c.light_estimate())
+        .map(|e| e.position);
+    let period = scenario.file.retarget_period_s;
+    let mut steps: Vec<StepRecord> = obs
+        .poses
+        .iter()
+        .filter(|p| (p.robot as usize) < n)
+        .map(|p| {
+            let (t_s, target) = match mode {
+                Mode::Sync => (
+                    p.stamp as f64 * period,
+                    targets.get(&(p.robot, p.stamp)).copied().unwrap_or(Point::new(f64::NAN, f64::NAN)),
+                ),
+                Mode::Async => (p.received_s, Point::new(f64::NAN, f64::NAN)),
+            };
+            StepRecord {
+                t_s,
+                robot: p.robot,
+                x: p.position[0],
+                y: p.position[1],
+                vx: p.velocity[0],
+                vy: p.velocity[1],
+                target_x: target.x,
+                target_y: target.y,
+            }
+        })
+        .collect();
+    steps.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.robot.cmp(&b.robot)));
+    out.steps = steps;
+    Ok(out)
+}
+
+/// The newest sync round that every robot the [`Roster`] expects has sent a pose for, or
+/// that the swarm went on from without the missing (as in [`reconstruct`]), as poses come
+/// in. The observer advances the simulated light, and plays the scenario's events, with it.
+#[derive(Debug)]
+pub struct CompleteRounds {
+    roster: Roster,
+    /// Robots heard per round not yet complete.
+    heard: BTreeMap<u64, std::collections::BTreeSet<u32>>,
+    /// That round (0 before any is complete).
+    pub latest: u64,
+}
+
+impl CompleteRounds {
+    /// None complete yet, for `scenario`'s sync run.
+    pub fn new(scenario: &Scenario) -> Self {
+        Self { roster: Roster::new(scenario, Mode::Sync), heard: BTreeMap::new(), latest: 0 }
+    }
+
+    /// The roster, with every pose added so far heard.
+    pub fn roster(&self) -> &Roster {
+        &self.roster
+    }
+
+    /// Takes in newly observed poses.
+    pub fn add(&mut self, poses: &[ObservedPose]) {
+        self.roster.hear(poses);
+        for p in poses.iter().filter(|p| p.stamp > self.latest) {
+            self.heard.entry(p.stamp).or_default().insert(p.robot);
+        }
+        self.advance();
+    }
+
+    /// Moves `latest` to the newest open round that is complete.
+    fn advance(&mut self) {
+        let period = self.roster.period_s;
+        // As the snapshots: a robot missing from round k is excused when round k + 1
+        // was heard without it too.
+        let complete = self
+            .heard
+            .iter()
+            .rev()
+            .find(|(k, robots)| {
+                let next = self.heard.get(&(**k + 1));
+                let mut expected = self.roster.expected(**k as f64 * period).peekable();
+                expected.peek().is_some()
+                    && expected.all(|r| robots.contains(&r) || next.is_some_and(|next| !next.contains(&r)))
+            })
+            .map(|(k, _)| *k);
+        if let Some(k) = complete {
+            self.latest = k;
+            self.heard = self.heard.split_off(&(k + 1));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::process::observer::ObservedReading;
+    use crate::process::reconstruct::ReportedRound;
+
+    fn pose(robot: u32, stamp: u64, x: f64, y: f64, received_s: f64) -> ObservedPose {
+        ObservedPose { robot, stamp, position: [x, y], velocity: [0.0, 0.0], received_s }
+    }
+
+    #[test]
+    fn reconstructing_the_in_process_poses_gives_the_in_process_records() {
+        let scenario = Scenario::load("paper").unwrap();
+        let sim = crate::sim::simulate(&scenario, Mode::Sync).unwrap();
+        let mut obs = Observations::new(&scenario, Mode::Sync);
+        // The light's readings (noise-free), heard first.
+        for (k, q) in scenario.sensors.iter().enumerate() {
+            obs.readings.push(ObservedReading {
+                sensor: k as u32,
+                position: [q.x, q.y],
+                intensity: scenario.light.intensity_at(*q),
+                sequence: 0,
+                received_s: 0.0,
+            });
+        }
+        for s in sim.steps.iter().filter(|s| (s.t_s / 0.2 - (s.t_s / 0.2).round()).abs() < 1e-9) {
+            let k = (s.t_s / 0.2).round() as u64;
+            obs.poses.push(ObservedPose {
+                robot: s.robot,
+                stamp: k,
+                position: [s.x, s.y],
+                velocity: [s.vx, s.vy],
+                received_s: 1.0 + k as f64,
+            });
+        }
+        // Heard after the first rounds (a late subscription): still the estimate in use.
+        for r in &mut obs.readings {
+            r.received_s = 3.5;
+        }
+        let r = reconstruct(&scenario, Mode::Sync, &obs).unwrap();
+        assert_eq!(r.rounds.len(), sim.rounds.len());
+        for (a, b) in r.rounds.iter().zip(&sim.rounds) {
+            assert!((a.cost_h - b.cost_h).abs() <= 1e-12 * b.cost_h.abs().max(1e-300), "{a:?} {b:?}");
+            assert!((a.max_centroid_residual - b.max_centroid_residual).abs() < 1e-12);
+        }
+        assert_eq!(r.converged_at_s, sim.converged_at_s);
+        assert_eq!(r.final_positions, sim.final_positions);
+        assert_eq!(r.steps.len(), 51 * 4);
+        assert!(r.steps.iter().filter(|s| s.t_s < 9.9).all(|s| s.target_x.is_finite()));
+    }
+
+    #[test]
+    fn incomplete_rounds_are_not_snapshots_and_latency_spans_two_rounds() {
+        let scenario = Scenario::load("paper").unwrap();
+        let obs = Observations::of(
+            &scenario,
+            Mode::Sync,
+            vec![
+                pose(0, 0, 0.25, 0.25, 0.0),
+                pose(1, 0, 0.75, 0.25, 0.1),
+                pose(2, 0, 0.25, 0.75, 0.1),
+                pose(3, 0, 0.75, 0.75, 0.2),
+                pose(0, 1, 0.24, 0.24, 0.3),
+                pose(1, 1, 0.74, 0.24, 0.5),
+                pose(2, 1, 0.24, 0.74, 0.4),
+                pose(3, 1, 0.74, 0.74, 0.6),
+                pose(0, 2, 0.23, 0.23, 0.7),
+            ],
+        );
+        let r = reconstruct(&scenario, Mode::Sync, &obs).unwrap();
+        assert_eq!(r.rounds.len(), 1, "round 1 is the final state, round 2 is incomplete");
+        assert_eq!(r.final_positions[3], Point::new(0.74, 0.74));
+        // Round 0 (start-up) is not measured; round 1 has no complete round 2.
+        assert!(sync_round_latencies(|_| 4, &obs.poses).is_empty());
+        let mut more = obs.poses.clone();
+        more.extend((1..4).map(|r| pose(r, 2, 0.2, 0.2, 0.9)));
+        let lat = sync_round_latencies(|_| 4, &more);
+        assert_eq!(lat.len(), 1);
+        assert!((lat[0] - 0.6).abs() < 1e-12, "{lat:?}");
+        assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.5), Some(2.0));
+        assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.99), Some(3.0));
+    }
+
+    /// Poses of `robots` in round `k`, all at (0.5, 0.5) but robot 4 at `at4`.
+    fn round_of(k: u64, robots: std::ops::Range<u32>, at4: [f64; 2]) -> Vec<ObservedPose> {
+        robots
+            .map(|r| {
+                if r == 4 {
+                    pose(r, k, at4[0], at4[1], k as f64)
+                } else {
+                    pose(r, k, 0.2 * f64::from(r) + 0.1, 0.5, k as f64)
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_dead_robot_is_not_waited_for_after_its_death_and_stays_where_it_was_last_heard() {
+        let scenario = Scenario::load("robot-dies").unwrap(); // robot 4 dies at 4 s
+        let k_death = (4.0 / scenario.file.retarget_period_s).round() as u64;
+        let at4 = [0.5, 0.9];
+        let mut rounds = CompleteRounds::new(&scenario);
+        rounds.add(&round_of(k_death - 1, 0..4, at4));
+        assert_eq!(rounds.latest, 0, "robot 4 is expected before its death");
+        rounds.add(&round_of(k_death - 1, 4..5, at4));
+        assert_eq!(rounds.latest, k_death - 1);
+        rounds.add(&round_of(k_death, 0..4, at4));
+        assert_eq!(rounds.latest, k_death, "from its death the four complete a round");
+
+        let mut poses: Vec<ObservedPose> = (0..k_death).flat_map(|k| round_of(k, 0..5, at4)).collect();
+        poses.extend((k_death..k_death + 3).flat_map(|k| round_of(k, 0..4, at4)));
+        let r = reconstruct(&scenario, Mode::Sync, &Observations::of(&scenario, Mode::Sync, poses)).unwrap();
+        // Rounds 0..=k_death+1 are records (the last round is the final state).
+        assert_eq!(r.rounds.len() as u64, k_death + 2);
+        assert_eq!(r.final_positions.len(), 5);
+        assert_eq!(r.final_positions[4], Point::new(at4[0], at4[1]));
+    }
+
+    #[test]
+    fn a_joiner_is_waited_for_from_its_first_pose_heard_and_convergence_counts_from_there() {
+        let scenario = Scenario::load("robot-joins").unwrap(); // robot 4 joins at 4 s
+        let period = scenario.file.retarget_period_s;
+        let k_join = (4.0 / period).round() as u64;
+        let at4 = [0.9, 0.9];
+        let mut rounds = CompleteRounds::new(&scenario);
+        rounds.add(&round_of(k_join + 2, 0..4, at4));
+        assert_eq!(rounds.latest, k_join + 2, "a joiner not yet heard is not waited for");
+        // Its start-up pose (round 0) does not count as heard.
+        rounds.add(&[pose(4, 0, at4[0], at4[1], 0.0)]);
+        rounds.add(&round_of(k_join + 3, 0..4, at4));
+        assert_eq!(rounds.latest, k_join + 3);
+        rounds.add(&round_of(k_join + 4, 4..5, at4));
+        rounds.add(&round_of(k_join + 5, 0..4, at4));
+        assert_eq!(rounds.latest, k_join + 3, "once heard, the joiner is waited for");
+        assert_eq!(rounds.roster().settled_from_s(&scenario), (k_join + 4) as f64 * period);
+        assert_eq!(Roster::new(&scenario, Mode::Sync).settled_from_s(&scenario), f64::INFINITY, "never heard");
+    }
+
+    #[test]
+    fn sync_rounds_the_swarm_went_on_without_a_cut_off_robot_are_records_and_a_lost_pose_is_not() {
+        let scenario = Scenario::load("paper").unwrap();
+        let mut poses: Vec<ObservedPose> = Vec::new();
+        for k in 0..=10 {
+            // Robot 3 is cut off in rounds 4..=6 and back at 7; the observer lost robot
+            // 2's round-8 pose.
+            let missing = |r: u32| (r == 3 && (4..=6).contains(&k)) || (r == 2 && k == 8);
+            poses.extend((0..4).filter(|&r| !missing(r)).map(|r| pose(r, k, 0.2 * f64::from(r) + 0.1, 0.5, k as f64)));
+        }
+        let r = reconstruct(&scenario, Mode::Sync, &Observations::of(&scenario, Mode::Sync, poses)).unwrap();
+        let times: Vec<f64> = r.rounds.iter().map(|x| (x.t_s / 0.2).round()).collect();
+        // Rounds 4 and 5 without robot 3 (it is missing from the next round too); round 6
+        // is left out (robot 3 is back at 7, so its round-6 pose was lost, not skipped),
+        // and so is round 8; round 10 is the final state.
+        assert_eq!(times, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 7.0, 9.0]);
+        let mut rounds = CompleteRounds::new(&scenario);
+        rounds.add(&round_of(1, 0..3, [0.0, 0.0]));
+        assert_eq!(rounds.latest, 0, "robot 3's round-1 pose may still come");
+        rounds.add(&round_of(2, 0..1, [0.0, 0.0]));
+        assert_eq!(rounds.latest, 1, "the swarm went on from round 1 without robot 3");
+    }
+
+    #[test]
+    fn rounds_past_the_runs_last_are_not_records() {
+        let scenario = Scenario::load("paper").unwrap();
+        let last = scenario.sync_rounds();
+        let mut poses: Vec<ObservedPose> = (0..=last).flat_map(|k| round_of(k, 0..4, [0.0, 0.0])).collect();
+        // A late joiner's rounds alone after the others have left.
+        poses.extend((last + 1..last + 4).map(|k| pose(0, k, 0.9, 0.9, k as f64)));
+        let r = reconstruct(&scenario, Mode::Sync, &Observations::of(&scenario, Mode::Sync, poses)).unwrap();
+        assert_eq!(r.rounds.len() as u64, last, "rounds 0..last, the last one the final state");
+        assert_eq!(r.final_positions[0], Point::new(0.1, 0.5));
+    }
+
+    #[test]
+    fn async_snapshots_leave_out_a_robot_the_agents_have_forgotten() {
+        let file = Scenario::load_file_with("paper", &["async.max-pose-age-s=1.0".to_owned()]).unwrap();
+        let scenario = Scenario::from_file(file).unwrap();
+        // Robot 3 is last heard at 1.0 s; the others every 0.2 s until 4 s.
+        let mut poses: Vec<ObservedPose> = (0..=20)
+            .flat_map(|j| (0..3).map(move |r| pose(r, j, 0.2 * f64::from(r) + 0.1, 0.5, 0.2 * j as f64)))
+            .collect();
+        poses.extend((0..=5).map(|j| pose(3, j, 0.8, 0.8, 0.2 * j as f64)));
+        let r = reconstruct(&scenario, Mode::Async, &Observations::of(&scenario, Mode::Async, poses)).unwrap();
+        assert_eq!(r.rounds.len(), 22, "a snapshot every 0.2 s from 0 s to 4.2 s, one past the last pose");
+        let frozen = Scenario::load("paper").unwrap(); // poses never forgotten
+        let poses_again: Vec<ObservedPose> = r.steps.iter().map(|s| pose(s.robot, 0, s.x, s.y, s.t_s)).collect();
+        let kept = reconstruct(&frozen, Mode::Async, &Observations::of(&frozen, Mode::Async, poses_again)).unwrap();
+        // With robot 3 forgotten after 2 s, the cost of the three differs from the four's.
+        let at = |sim: &Simulation, t: f64| sim.rounds.iter().find(|x| (x.t_s - t).abs() < 1e-9).unwrap().cost_h;
+        assert!((at(&r, 3.0) - at(&kept, 3.0)).abs() > 1e-9, "robot 3 still counted at 3 s");
+        assert!((at(&r, 0.6) - at(&kept, 0.6)).abs() < 1e-12, "robot 3 counted while fresh");
+    }
+
+    #[test]
+    fn barrier_latency_runs_from_the_first_pose_of_a_round_to_the_last_barrier_opening() {
+        let round = |robot, round, ready_ms: u64, published_ms: u64| ReportedRound {
+            robot,
+            round,
+            ready_unix_ns: ready_ms * 1_000_000,
+            published_unix_ns: published_ms * 1_000_000,
+        };
+        let rounds = vec![
+            round(0, 1, 10, 11),
+            round(1, 1, 10, 13),
+            round(0, 2, 15, 16),
+            round(1, 2, 17, 18),
+            // Round 3 is incomplete: robot 1 never reported it.
+            round(0, 3, 20, 21),
+        ];
+        // Round 1: first published at 11 ms, last ready for round 2 at 17 ms.
+        assert_eq!(barrier_latencies(|_| 2, &rounds), vec![0.006]);
+        assert!(barrier_latencies(|_| 3, &rounds).is_empty(), "a third robot never reported");
+        let mut report = NodeReport::new(4, Mode::Sync);
+        report.timings.push(robot::node::RoundTiming {
+            round: 1,
+            ready_unix_ns: 5,
+            started_unix_ns: 6,
+            published_unix_ns: 7,
+            wait_s: 0.0,
+        });
+        assert_eq!(
+            reported_rounds(&report),
+            vec![ReportedRound { robot: 4, round: 1, ready_unix_ns: 5, published_unix_ns: 7 }]
+        );
+    }
+}

@@ -1,0 +1,199 @@
+//! The fast path for very large sync swarms: every retarget period all robots' cores
+//! retarget at once against the instant's positions, and step their bodies together.
+//!
+//! What the sync barrier guarantees when nothing goes wrong (every robot computes round
+//! `k+1` from the round-`k` poses of all the others) is taken as given here: no bus, no
+//! node, no faults. Neighbours come from an R-tree of the instant's positions, nearest
+//! first, and each robot reads only as many as its cell needs, so a round of N robots
+//! costs O(N log N). With `onboard-sensors` every robot also reads the light where it
+//! stands (a simulator-only sensor).
+
+use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
+use rand::SeedableRng;
+use robot::core::{AgentCore, SensorReading};
+use robot::density::CellTarget;
+use robot::geometry::{Point, Site};
+use rstar::RTree;
+use rstar::primitives::GeomWithData;
+use sensor::light::{LightSource, ReadingModel};
+
+use crate::scenario::Scenario;
+use crate::sim::{Proximity, RoundRecord, SimulateError, Simulation, StepRecord, mean_position, swarm_metrics};
+
+/// Onboard readings a robot keeps: its readings at its last this many retargets.
+pub const ONBOARD_HISTORY: u32 = 8;
+/// Sensor ids from here up are onboard readings (robot `r`'s slot `k` is
+/// `ONBOARD_SENSOR_BASE + r * ONBOARD_HISTORY + k`), far above any static sensor's id.
+pub const ONBOARD_SENSOR_BASE: u32 = 1 << 30;
+
+type IndexedPoint = GeomWithData<[f64; 2], u32>;
+
+/// Runs a sync scenario to its end, calling `progress(step, steps)` after every step.
+///
+/// Robots that die (`[[events]]`) stop and stand still; joiners start at rest at their
+/// time. Only the running robots count in the metrics, and convergence counts from the
+/// last event ([`Scenario::settled_from_s`]).
+///
+/// # Errors
+/// [`SimulateError::Robot`] if a robot's core cannot be built.
+pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Simulation, SimulateError> {
+    let mut robots: Vec<AgentCore> = (0..scenario.robots.len())
+        .map(|i| {
+            let id = i as u32;
+            let params = scenario
+                .agent_config(id, robot::config::Mode::Sync, robot::config::Pacing::AsFastAsPossible, 1)
+                .validate()
+                .map_err(|e| SimulateError::Robot { id, reason: e.to_string() })?;
+            AgentCore::new(params.core, params.start).map_err(|e| SimulateError::Robot { id, reason: e.to_string() })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.file.seed);
+    let model = ReadingModel { noise_std: scenario.file.sensors.noise_std, ambient: scenario.file.sensors.ambient };
+    let dt = scenario.file.dt_s;
+    let mut out = Simulation {
+        steps: Vec::with_capacity(robots.len() * (scenario.steps as usize + 1)),
+        light_true_final: scenario.light.position,
+        min_pair_distance: f64::INFINITY,
+        contacts: scenario.file.robot_radius_m.map(|_| 0),
+        ..Simulation::default()
+    };
+    let (mut tracking_sum, mut tracking_samples) = (0.0, 0_u64);
+    let mut round = 0_u64;
+    let mut proximity = Proximity::new(scenario.file.robot_radius_m);
+    for step in 0..=scenario.steps {
+        let t = f64::from(step) * dt;
+        let (light_position, _) = scenario.light_path.state_at(t);
+        let light = LightSource { position: light_position, ..scenario.light };
+        let running: Vec<usize> = (0..robots.len()).filter(|&i| scenario.lifetimes[i].alive_at(t)).collect();
+        let positions: Vec<(u32, Point)> =
+            running.iter().map(|&i| (robots[i].id(), robots[i].body().position)).collect();
+        proximity.observe(&positions);
+        if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
+            for (id, &q) in scenario.sensors.iter().enumerate() {
+                let intensity = model.read(&light, q, &mut rng);
+                let sensor_id = id as u32;
+                let position = [q.x, q.y];
+                out.count_frame(&Message::Reading(ReadingMsg {
+                    sensor_id,
+                    position,
+                    intensity,
+                    sequence: round,
+                    timestamp_ns: 0,
+                }));
+                for &i in &running {
+                    // Refusals (a glitching sensor) are counted by the core.
+                    let _ = robots[i].on_reading(SensorReading { sensor_id, position: q, intensity, sequence: round });
+                }
+            }
+            if scenario.file.onboard_sensors {
+                for &i in &running {
+                    read_onboard(&model, &light, &mut robots[i], round, &mut rng);
+                }
+            }
+            let mut record = retarget_all(&mut robots, &running, t, light_position, round, &mut out);
+            if scenario.file.communication_range_m.is_some() || scenario.file.buffered_cells {
+                // The robots' own cells are range-limited or buffered: H is the coverage
+                // of the whole region, over full cells.
+                let estimate = running.first().and_then(|&i| robots[i].light_estimate()).map(|e| e.position);
+                record.cost_h = swarm_metrics(scenario, &positions, estimate).0;
+            }
+            out.rounds.push(record);
+            round += 1;
+        }
+        if let Some(mean) = mean_position(&positions) {
+            tracking_sum += (mean - light_position).norm();
+            tracking_samples += 1;
+        }
+        for &i in &running {
+            let r = &robots[i];
+            let (b, target) = (r.body(), r.target());
+            out.steps.push(StepRecord {
+                t_s: t,
+                robot: r.id(),
+                x: b.position.x,
+                y: b.position.y,
+                vx: b.velocity.x,
+                vy: b.velocity.y,
+                target_x: target.x,
+                target_y: target.y,
+            });
+        }
+        out.light_true_final = light_position;
+        if step < scenario.steps {
+            for &i in &running {
+                robots[i].step(dt);
+            }
+        }
+        progress(step, scenario.steps);
+    }
+    out.mark_convergence(scenario.settled_from_s(), scenario.file.convergence_tolerance);
+    out.mean_tracking_error = tracking_sum / tracking_samples.max(1) as f64;
+    out.min_pair_distance = proximity.min_pair_distance;
+    out.contacts = proximity.contacts;
+    out.final_positions = robots.iter().map(|r| r.body().position).collect();
+    let last_t = f64::from(scenario.steps) * dt;
+    let reporter = robots.iter().zip(&scenario.lifetimes).find(|(_, l)| l.alive_at(last_t)).map(|(r, _)| r);
+    out.light_estimate_final = reporter.and_then(|r| r.light_estimate()).map(|e| e.position);
+    for r in &robots {
+        out.rejections = out.rejections + r.rejections();
+    }
+    Ok(out)
+}
+
+/// Robot `robot` reads the light where it stands (the static sensors' noise and ambient)
+/// into the slot of its `k`-th reading. The reading stays its own: it is not broadcast.
+fn read_onboard<R: rand::Rng>(model: &ReadingModel, light: &LightSource, robot: &mut AgentCore, k: u64, rng: &mut R) {
+    let q = robot.body().position;
+    let intensity = model.read(light, q, rng);
+    let slot = (k % u64::from(ONBOARD_HISTORY)) as u32;
+    let sensor_id = ONBOARD_SENSOR_BASE + robot.id() * ONBOARD_HISTORY + slot;
+    // A reading at the light itself is infinite: refused and counted by the core.
+    let _ = robot.on_reading(SensorReading { sensor_id, position: q, intensity, sequence: k });
+}
+
+/// Every running robot broadcasts its pose and retargets against the instant's poses.
+fn retarget_all(
+    robots: &mut [AgentCore],
+    running: &[usize],
+    t: f64,
+    light: Point,
+    round: u64,
+    out: &mut Simulation,
+) -> RoundRecord {
+    let points: Vec<IndexedPoint> = running
+        .iter()
+        .map(|&i| {
+            let p = robots[i].body().position;
+            GeomWithData::new([p.x, p.y], robots[i].id())
+        })
+        .collect();
+    for r in running.iter().map(|&i| &robots[i]) {
+        let b = r.body();
+        out.count_frame(&Message::Pose(PoseMsg {
+            robot_id: r.id(),
+            stamp: Stamp::Round(round),
+            position: [b.position.x, b.position.y],
+            velocity: [b.velocity.x, b.velocity.y],
+            timestamp_ns: 0,
+            previous: None,
+        }));
+    }
+    let positions: Vec<(u32, Point)> = running.iter().map(|&i| (robots[i].id(), robots[i].body().position)).collect();
+    let tree = RTree::bulk_load(points);
+    let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
+    for &i in running {
+        let r = &mut robots[i];
+        let p = r.body().position;
+        let nearest = tree
+            .nearest_neighbor_iter(&[p.x, p.y])
+            .map(|g| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
+        let result = r.retarget_with(nearest);
+        cost_h += result.cost;
+        max_residual = max_residual.max((result.target.point() - p).norm());
+        if !matches!(result.target, CellTarget::Centroid(_)) {
+            fallbacks += 1;
+        }
+    }
+    let estimate = running.first().and_then(|&i| robots[i].light_estimate()).map(|e| e.position);
+    RoundRecord::at(t, cost_h, max_residual, light, estimate, fallbacks, mean_position(&positions))
+}

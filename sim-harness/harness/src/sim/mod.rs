@@ -1,0 +1,394 @@
+//! The in-process simulator: a scenario run in virtual time, deterministic for its seed.
+//!
+//! Two engines produce the same records ([`Simulation`]):
+//!
+//! - [`Engine::Nodes`] (the default): one [`robot::node::Node`] per robot, the same
+//!   state machine the `agent` process runs, and the simulated sensors' own state machine,
+//!   over a simulated bus ([`network`]) with per-link delay, jitter, loss, duplication and
+//!   partitions, per-robot clocks, and the faults of a [`faults::FaultPlan`] (crashes and
+//!   restarts, freezes, slow robots, a hostile stranger). Sync and async, every protocol
+//!   rule included. See [`world`].
+//! - [`Engine::Lockstep`]: the fast path for very large sync swarms. Every retarget
+//!   period all robots retarget at once against the instant's positions from an R-tree
+//!   (a round of N robots costs O(N log N)) and step their bodies together; no bus, no
+//!   protocol, so no faults. Its sync results equal the nodes' (a test checks the paper
+//!   scenario to the bit). See [`lockstep`].
+//!
+//! # Layout
+//! - [`network`]: topics, subscriptions and links.
+//! - [`faults`]: link models, clocks and fault schedules.
+//! - [`world`]: the node engine.
+//! - [`lockstep`]: the fast path.
+
+pub mod faults;
+pub mod lockstep;
+pub mod network;
+pub mod world;
+
+use bus_schema::message::Message;
+use robot::density::{CellTarget, Density, Gaussian, Uniform, cell_target};
+use robot::geometry::{ConvexPolygon, Point, Site, robot_cell};
+use rstar::RTree;
+use rstar::primitives::GeomWithData;
+
+use crate::scenario::Scenario;
+
+/// How robots are coordinated: sync rounds or async clocks.
+pub use robot::config::Mode;
+
+/// Which engine runs an in-process simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Engine {
+    /// Robot nodes over a simulated bus (every protocol rule, faults).
+    #[default]
+    Nodes,
+    /// All robots in lockstep from the instant's positions (sync only; very large swarms).
+    Lockstep,
+}
+
+/// One robot at one integration step.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StepRecord {
+    /// Simulated time, seconds.
+    pub t_s: f64,
+    /// Robot id.
+    pub robot: u32,
+    /// Position, metres.
+    pub x: f64,
+    /// Position, metres.
+    pub y: f64,
+    /// Velocity, m/s.
+    pub vx: f64,
+    /// Velocity, m/s.
+    pub vy: f64,
+    /// Target (centroid), metres.
+    pub target_x: f64,
+    /// Target (centroid), metres.
+    pub target_y: f64,
+}
+
+/// The swarm at one retarget instant.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct RoundRecord {
+    /// Simulated time, seconds.
+    pub t_s: f64,
+    /// Coverage cost H (eq. 3) of the robots' positions under the density in use.
+    pub cost_h: f64,
+    /// Largest distance from a robot to its cell's centroid, metres.
+    pub max_centroid_residual: f64,
+    /// True light position.
+    pub light_x: f64,
+    /// True light position.
+    pub light_y: f64,
+    /// The reporting robot's light estimate (NaN before the first).
+    pub estimate_x: f64,
+    /// The reporting robot's light estimate (NaN before the first).
+    pub estimate_y: f64,
+    /// Robots whose target is a fallback instead of a centroid.
+    pub fallbacks: u32,
+    /// |mean robot position - true light|, metres.
+    pub tracking_error: f64,
+}
+
+impl RoundRecord {
+    /// The record at `t_s`: the swarm's cost and largest residual, the true light, the
+    /// estimate in use (NaN when there is none yet) and the swarm's mean position (for the
+    /// tracking error).
+    pub fn at(
+        t_s: f64,
+        cost_h: f64,
+        max_centroid_residual: f64,
+        light: Point,
+        estimate: Option<Point>,
+        fallbacks: u32,
+        mean_position: Option<Point>,
+    ) -> Self {
+        let e = estimate.unwrap_or(Point::new(f64::NAN, f64::NAN));
+        let tracking_error = mean_position.map_or(f64::NAN, |m| (m - light).norm());
+        Self {
+            t_s,
+            cost_h,
+            max_centroid_residual,
+            light_x: light.x,
+            light_y: light.y,
+            estimate_x: e.x,
+            estimate_y: e.y,
+            fallbacks,
+            tracking_error,
+        }
+    }
+}
+
+/// One robot's cell and target at one retarget, for the recordings and the player.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellRecord {
+    /// Simulated time, seconds.
+    pub t_s: f64,
+    /// Robot id.
+    pub robot: u32,
+    /// Where the robot stood, metres.
+    pub position: Point,
+    /// Where it headed, metres.
+    pub target: Point,
+    /// Its cell, counter-clockwise.
+    pub cell: Vec<Point>,
+    /// Its light estimate, if any.
+    pub estimate: Option<Point>,
+}
+
+/// Everything a run produced.
+#[derive(Debug, Clone, Default)]
+pub struct Simulation {
+    /// Per-step trace, by time then robot.
+    pub steps: Vec<StepRecord>,
+    /// Per-retarget swarm metrics.
+    pub rounds: Vec<RoundRecord>,
+    /// Per-retarget cells and targets, by time then robot (when recorded).
+    pub cells: Vec<CellRecord>,
+    /// Final positions, by robot id.
+    pub final_positions: Vec<Point>,
+    /// The light at the end.
+    pub light_true_final: Point,
+    /// The reporting robot's final estimate.
+    pub light_estimate_final: Option<Point>,
+    /// Time from which every robot stayed within tolerance of its centroid to the end of
+    /// the run (the last entry into tolerance), if it ended so.
+    pub converged_at_s: Option<f64>,
+    /// Smallest distance between two robots over the run, metres.
+    pub min_pair_distance: f64,
+    /// With `robot-radius-m`: how many times two robots came into contact (closer than
+    /// twice the radius; a pair that stays in contact counts once).
+    pub contacts: Option<u64>,
+    /// Time mean of |mean robot position - true light|, metres.
+    pub mean_tracking_error: f64,
+    /// Messages the run's robots and sensors broadcast.
+    pub messages_sent: u64,
+    /// Their encoded size in bytes (postcard frames).
+    pub bytes_sent: u64,
+    /// Input the robots' cores refused, summed over robots.
+    pub rejections: robot::core::Rejections,
+    /// Messages the robots' trust screens refused, summed over robots.
+    pub refusals: robot::node::screen::Refusals,
+}
+
+impl Simulation {
+    /// Counts one broadcast frame.
+    pub fn count_frame(&mut self, frame: &Message) {
+        self.messages_sent += 1;
+        self.bytes_sent += bus_schema::encode(frame).len() as u64;
+    }
+
+    /// Sets [`Simulation::converged_at_s`] from the round records: the first record from
+    /// which every later one (those at or after `settled_from_s`) is under `tolerance`.
+    pub fn mark_convergence(&mut self, settled_from_s: f64, tolerance: f64) {
+        let mut since = None;
+        for r in self.rounds.iter().filter(|r| r.t_s >= settled_from_s - 1e-9) {
+            if r.max_centroid_residual < tolerance {
+                since.get_or_insert(r.t_s);
+            } else {
+                since = None;
+            }
+        }
+        self.converged_at_s = since;
+    }
+}
+
+/// Why a simulation could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    /// A robot's parameters were refused.
+    #[error("robot {id}: {reason}")]
+    Robot {
+        /// The robot.
+        id: u32,
+        /// Why.
+        reason: String,
+    },
+    /// The lockstep engine runs sync swarms only.
+    #[error("the lockstep engine runs sync swarms only; use the nodes engine for async")]
+    LockstepAsync,
+}
+
+/// Runs `scenario` in `mode` with the default engine for its size: the nodes up to
+/// [`NODES_UP_TO`] robots, lockstep above (sync only; async always runs nodes).
+///
+/// # Errors
+/// [`SimulateError`] if a robot's parameters are refused.
+pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateError> {
+    simulate_with_progress(scenario, mode, default_engine(scenario, mode), |_, _| {})
+}
+
+/// Robots up to which in-process runs use the node engine by default.
+pub const NODES_UP_TO: usize = 2_000;
+
+/// The engine [`simulate`] picks.
+#[must_use]
+pub fn default_engine(scenario: &Scenario, mode: Mode) -> Engine {
+    if mode == Mode::Sync && (scenario.robots.len() > NODES_UP_TO || scenario.file.onboard_sensors) {
+        Engine::Lockstep
+    } else {
+        Engine::Nodes
+    }
+}
+
+/// [`simulate`] with an engine, calling `progress(done, total)` as simulated time passes
+/// (in steps of `dt-s`).
+///
+/// # Errors
+/// [`SimulateError`].
+pub fn simulate_with_progress(
+    scenario: &Scenario,
+    mode: Mode,
+    engine: Engine,
+    progress: impl FnMut(u32, u32),
+) -> Result<Simulation, SimulateError> {
+    match engine {
+        Engine::Lockstep if mode == Mode::Sync => lockstep::run(scenario, progress),
+        Engine::Lockstep => Err(SimulateError::LockstepAsync),
+        Engine::Nodes => {
+            let plan = faults::FaultPlan::none(scenario.link_model());
+            Ok(world::World::new(scenario, mode, plan)?.with_progress(progress).run().simulation)
+        }
+    }
+}
+
+type IndexedPoint = GeomWithData<[f64; 2], u32>;
+
+/// H, the largest centroid residual and the fallbacks of the robots at `positions` (id,
+/// position), with the density at `estimate` (uniform without one). H is the coverage of
+/// the whole region over full Voronoi cells; the residual is measured against the cells
+/// the robots use ([`robot_cell`]: range-limited, buffered with fresh poses), so such
+/// swarms converge to theirs.
+#[must_use]
+pub fn swarm_metrics(scenario: &Scenario, positions: &[(u32, Point)], estimate: Option<Point>) -> (f64, f64, u32) {
+    let density: Box<dyn Density> = match estimate {
+        Some(e) => Box::new(Gaussian::new(e, scenario.file.coverage_sigma)),
+        None => Box::new(Uniform),
+    };
+    let tree = RTree::bulk_load(positions.iter().map(|(id, p)| GeomWithData::new([p.x, p.y], *id)).collect());
+    let margin = scenario.cell_buffer().map_or(0.0, |b| b.robot_radius_m);
+    let range = scenario.file.communication_range_m;
+    let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
+    for &(id, p) in positions {
+        let me = Site { id, position: p };
+        let nearest: Vec<Site> = tree
+            .nearest_neighbor_iter(&[p.x, p.y])
+            .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) })
+            .collect();
+        let full = robot_cell(&me, nearest.iter().map(|&s| (s, 0.0)), &scenario.region, None, 0.0);
+        let method = scenario.file.centroid_method;
+        let (target, moments) = cell_target(density.as_ref(), &full, p, method, None);
+        cost_h += moments.cost_about(p);
+        let target = if range.is_some() || margin > 0.0 {
+            let own = robot_cell(&me, nearest.iter().map(|&s| (s, margin)), &scenario.region, range, margin);
+            cell_target(density.as_ref(), &own, p, method, None).0
+        } else {
+            target
+        };
+        max_residual = max_residual.max((target.point() - p).norm());
+        fallbacks += u32::from(!matches!(target, CellTarget::Centroid(_)));
+    }
+    (cost_h, max_residual, fallbacks)
+}
+
+/// The mean of `positions`.
+#[must_use]
+pub fn mean_position(positions: &[(u32, Point)]) -> Option<Point> {
+    if positions.is_empty() {
+        return None;
+    }
+    let sum = positions.iter().map(|(_, p)| p.coords).sum::<robot::geometry::Vector>();
+    Some(Point::from(sum / positions.len() as f64))
+}
+
+/// The region's polygon as the player and the recordings draw it.
+#[must_use]
+pub fn polygon_points(cell: &ConvexPolygon) -> Vec<Point> {
+    cell.vertices().to_vec()
+}
+
+/// How close the robots came: the smallest pair distance and, for robots of a radius,
+/// the contacts (a pair closer than twice the radius; counted when it comes into contact,
+/// once however long it stays). Fed one configuration at a time.
+#[derive(Debug, Clone)]
+pub struct Proximity {
+    radius_m: Option<f64>,
+    in_contact: std::collections::BTreeSet<(u32, u32)>,
+    /// Smallest distance between two robots so far, metres.
+    pub min_pair_distance: f64,
+    /// Contacts so far (`Some` for robots of a radius).
+    pub contacts: Option<u64>,
+}
+
+impl Proximity {
+    /// For robots of `radius_m` (`None`: points, no contacts).
+    pub fn new(radius_m: Option<f64>) -> Self {
+        Self {
+            radius_m,
+            in_contact: std::collections::BTreeSet::new(),
+            min_pair_distance: f64::INFINITY,
+            contacts: radius_m.map(|_| 0),
+        }
+    }
+
+    /// Takes in the robots' positions at one instant, by id. Positions that are not
+    /// finite are left out (they are no robot's place).
+    pub fn observe(&mut self, robots: &[(u32, Point)]) {
+        let points: Vec<IndexedPoint> = robots
+            .iter()
+            .filter(|(_, p)| p.x.is_finite() && p.y.is_finite())
+            .map(|(id, p)| GeomWithData::new([p.x, p.y], *id))
+            .collect();
+        let tree = RTree::bulk_load(points.clone());
+        for p in &points {
+            if let Some(q) = tree.nearest_neighbor_iter(p.geom()).find(|q| q.data != p.data) {
+                self.min_pair_distance = self.min_pair_distance.min(distance(p, q));
+            }
+        }
+        if let (Some(radius), Some(contacts)) = (self.radius_m, self.contacts.as_mut()) {
+            let reach = 2.0 * radius;
+            let mut now = std::collections::BTreeSet::new();
+            for p in &points {
+                for q in tree.locate_within_distance(*p.geom(), reach * reach) {
+                    if p.data < q.data && distance(p, q) < reach {
+                        now.insert((p.data, q.data));
+                    }
+                }
+            }
+            *contacts += now.difference(&self.in_contact).count() as u64;
+            self.in_contact = now;
+        }
+    }
+}
+
+fn distance(p: &IndexedPoint, q: &IndexedPoint) -> f64 {
+    (Point::new(p.geom()[0], p.geom()[1]) - Point::new(q.geom()[0], q.geom()[1])).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_position_does_not_break_the_proximity_count() {
+        // A pose the screen would refuse, fed anyway: it is no robot's place.
+        let mut p = Proximity::new(Some(0.05));
+        p.observe(&[(0, Point::new(0.2, 0.2)), (1, Point::new(f64::NAN, 0.5)), (2, Point::new(0.25, 0.2))]);
+        assert!((p.min_pair_distance - 0.05).abs() < 1e-12);
+        assert_eq!(p.contacts, Some(1));
+    }
+
+    #[test]
+    fn convergence_counts_from_the_last_entry_into_tolerance() {
+        let mut sim = Simulation::default();
+        for (t, r) in [(0.0, 0.5), (1.0, 0.005), (2.0, 0.5), (3.0, 0.005), (4.0, 0.001)] {
+            sim.rounds.push(RoundRecord::at(t, 0.0, r, Point::origin(), None, 0, None));
+        }
+        sim.mark_convergence(0.0, 0.01);
+        assert_eq!(sim.converged_at_s, Some(3.0), "the dip at 1 s was not convergence");
+        sim.rounds.push(RoundRecord::at(5.0, 0.0, 0.5, Point::origin(), None, 0, None));
+        sim.mark_convergence(0.0, 0.01);
+        assert_eq!(sim.converged_at_s, None, "it ended out of tolerance");
+    }
+}

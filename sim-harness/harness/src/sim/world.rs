@@ -1,0 +1,875 @@
+//! The node engine: N robot [`Node`]s and M simulated sensors on a simulated bus, in
+//! virtual time, with the faults of a [`FaultPlan`].
+//!
+//! A discrete-event loop: every event (a frame arriving, a node's wake-up, a sensor's
+//! sampling time, the start or end of a fault) has a virtual time, and events of one
+//! time run in a fixed order (faults, sensors, frames, wake-ups), then in the order they
+//! were scheduled, so a run is a pure function of the scenario and the plan. Each robot
+//! runs on its own clock ([`ClockModel`]: offset and drift); its node is handed the time
+//! on that clock. A robot's computing time ([`FaultPlan::compute_s`]) delays its
+//! outputs. A frozen robot hears nothing until it resumes, then everything at once; a
+//! crashed one is gone from the bus until its restart (a new process: new sources,
+//! round 0).
+//!
+//! The records are built from what the nodes did (their [`NodeEvent`]s), not from a
+//! second model: sync rounds at body time `round * retarget-period-s`, async updates at
+//! the virtual time they ran. [`Checks`] sees every step of the run (the chaos
+//! invariants hook in there).
+
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap};
+
+use bus_schema::message::{
+    BeaconMsg, JoinMsg, LeaveMsg, LightTruthMsg, Message, PoseMsg, PreviousPose, ReadingMsg, Stamp,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use robot::config::{AgentParams, Mode, Pacing};
+use robot::control::BodyState;
+use robot::geometry::Point;
+use robot::node::screen::Source;
+use robot::node::{Input, Node, NodeEvent, Now, Output};
+use sensor::config::{SensorParams, SourceParams};
+use sensor::sensor::{ReadingSource, SensorCore};
+
+use crate::scenario::Scenario;
+use crate::sim::faults::{ClockModel, Fault, FaultPlan};
+use crate::sim::network::{Delivery, Endpoint, Network};
+use crate::sim::{
+    CellRecord, Proximity, RoundRecord, SimulateError, Simulation, StepRecord, mean_position, swarm_metrics,
+};
+
+/// Source ids: robots' publishers, sensors' and the stranger's, never equal.
+fn robot_source(robot: usize, incarnation: u32) -> u64 {
+    (1 << 48) | (u64::from(incarnation) << 32) | robot as u64
+}
+fn sensor_source(sensor: usize) -> u64 {
+    (2 << 48) | sensor as u64
+}
+fn stranger_source(k: u64) -> u64 {
+    (3 << 48) | k
+}
+
+/// What the run's checks see: every node after every step, and what it published.
+pub trait Checks {
+    /// Robot `robot`'s node after it handled an input at virtual time `t_s`.
+    fn after_step(&mut self, _t_s: f64, _robot: usize, _node: &Node) {}
+    /// Robot `robot` did `event` at virtual time `t_s`.
+    fn on_event(&mut self, _t_s: f64, _robot: usize, _event: &NodeEvent) {}
+    /// A genuine robot published `message` at `t_s`.
+    fn on_publish(&mut self, _t_s: f64, _robot: usize, _message: &Message) {}
+    /// Robot `robot`'s node was handed a message (to count deliveries).
+    fn on_delivered(&mut self, _robot: usize) {}
+    /// Robot `robot` crashed (its node and counts are gone) at `t_s`.
+    fn on_crash(&mut self, _t_s: f64, _robot: usize, _node: &Node) {}
+    /// Every retarget period of virtual time: the robots' nodes (`None`: not running).
+    fn sample(&mut self, _t_s: f64, _nodes: &[Option<&Node>]) {}
+    /// The run is over at `t_s`.
+    fn at_end(&mut self, _t_s: f64, _nodes: &[Option<&Node>]) {}
+}
+
+impl<C: Checks + ?Sized> Checks for &mut C {
+    fn after_step(&mut self, t_s: f64, robot: usize, node: &Node) {
+        (**self).after_step(t_s, robot, node);
+    }
+    fn on_event(&mut self, t_s: f64, robot: usize, event: &NodeEvent) {
+        (**self).on_event(t_s, robot, event);
+    }
+    fn on_publish(&mut self, t_s: f64, robot: usize, message: &Message) {
+        (**self).on_publish(t_s, robot, message);
+    }
+    fn on_delivered(&mut self, robot: usize) {
+        (**self).on_delivered(robot);
+    }
+    fn on_crash(&mut self, t_s: f64, robot: usize, node: &Node) {
+        (**self).on_crash(t_s, robot, node);
+    }
+    fn sample(&mut self, t_s: f64, nodes: &[Option<&Node>]) {
+        (**self).sample(t_s, nodes);
+    }
+    fn at_end(&mut self, t_s: f64, nodes: &[Option<&Node>]) {
+        (**self).at_end(t_s, nodes);
+    }
+}
+
+/// Checks nothing.
+struct NoChecks;
+impl Checks for NoChecks {}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Event {
+    Fault { index: usize, start: bool },
+    SensorTick(usize),
+    Deliver(Delivery),
+    Wake { robot: usize, generation: u64 },
+    Hostile(usize),
+    Start(usize),
+    Sample,
+}
+
+impl Event {
+    /// Events of one time run in this order.
+    fn rank(&self) -> u8 {
+        match self {
+            Event::Fault { .. } => 0,
+            Event::Start(_) => 1,
+            Event::SensorTick(_) => 2,
+            Event::Deliver(_) => 3,
+            Event::Hostile(_) => 4,
+            Event::Wake { .. } => 5,
+            Event::Sample => 6,
+        }
+    }
+}
+
+#[derive(Debug)]
+struct Scheduled {
+    t_s: f64,
+    rank: u8,
+    seq: u64,
+    event: Event,
+}
+
+impl PartialEq for Scheduled {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o).is_eq()
+    }
+}
+impl Eq for Scheduled {}
+impl PartialOrd for Scheduled {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Scheduled {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.t_s.total_cmp(&o.t_s).then(self.rank.cmp(&o.rank)).then(self.seq.cmp(&o.seq))
+    }
+}
+
+/// One robot's slot: its node (while it runs), and what the world keeps of it.
+#[derive(Debug)]
+struct Robot {
+    params: AgentParams,
+    node: Option<Node>,
+    incarnation: u32,
+    clock: ClockModel,
+    compute_s: f64,
+    /// Virtual time the current process started.
+    started_s: f64,
+    /// Whether a process of it has started.
+    ran: bool,
+    generation: u64,
+    frozen_until_s: Option<f64>,
+    held: Vec<Delivery>,
+    /// Body states over time for the trace: (virtual time, state, target).
+    timeline: Vec<(f64, BodyState, Point)>,
+    /// Light estimate over time.
+    estimates: Vec<(f64, Point)>,
+}
+
+impl Robot {
+    fn now(&self, t_s: f64) -> Now {
+        let local = self.clock.local_s(t_s);
+        Now { mono_s: local, wall_s: local }
+    }
+}
+
+/// One robot's retarget of a sync round: (robot, cost, residual, fallback, position,
+/// estimate).
+type RoundPart = (u32, f64, f64, bool, Point, Option<Point>);
+
+/// What a run of the world produced.
+#[derive(Debug)]
+pub struct WorldRun {
+    /// The records.
+    pub simulation: Simulation,
+    /// Frames the bus carried and lost.
+    pub frames_published: u64,
+    /// Frames lost by the links or cuts.
+    pub frames_lost: u64,
+    /// Each robot's final report, by id (of its last process).
+    pub reports: Vec<Option<robot::node::NodeReport>>,
+}
+
+/// The world of one run.
+pub struct World<'a> {
+    scenario: &'a Scenario,
+    mode: Mode,
+    plan: FaultPlan,
+    net: Network,
+    rng: ChaCha8Rng,
+    queue: BinaryHeap<Reverse<Scheduled>>,
+    seq: u64,
+    robots: Vec<Robot>,
+    sensors: Vec<SensorCore>,
+    end_s: f64,
+    checks: Box<dyn Checks + 'a>,
+    progress: Box<dyn FnMut(u32, u32) + 'a>,
+    sim: Simulation,
+    /// Sync: per round, the robots' retargets of that round.
+    round_parts: BTreeMap<u64, Vec<RoundPart>>,
+    record_cells: bool,
+    hostile_sent: u64,
+}
+
+impl<'a> World<'a> {
+    /// The world of `scenario` in `mode` with the faults of `plan`: robots start at their
+    /// join times, sensors sample every retarget period.
+    ///
+    /// # Errors
+    /// [`SimulateError::Robot`] if a robot's parameters are refused.
+    pub fn new(scenario: &'a Scenario, mode: Mode, plan: FaultPlan) -> Result<Self, SimulateError> {
+        let initial = scenario.lifetimes.iter().filter(|l| !l.joins_mid_run()).count();
+        let mut robots = Vec::with_capacity(scenario.robots.len());
+        for (i, life) in scenario.lifetimes.iter().enumerate() {
+            let id = u32::try_from(i).unwrap_or(u32::MAX);
+            let quorum = if life.joins_mid_run() { 1 } else { initial };
+            let raw = scenario.agent_config(id, mode, Pacing::RealTime, quorum);
+            let mut raw = raw;
+            raw.swarm = "sim".to_owned();
+            raw.swarm_size = scenario.robots.len() + scenario.sensors.len() + 1;
+            let params = raw.validate().map_err(|e| SimulateError::Robot { id, reason: e.to_string() })?;
+            robots.push(Robot {
+                params,
+                node: None,
+                incarnation: 0,
+                clock: plan.clock(i),
+                compute_s: plan.compute_s(i),
+                started_s: life.joins_at_s,
+                ran: false,
+                generation: 0,
+                frozen_until_s: None,
+                held: Vec::new(),
+                timeline: Vec::new(),
+                estimates: Vec::new(),
+            });
+        }
+        let sp = &scenario.file.sensors;
+        let rate_hz = 1.0 / scenario.file.retarget_period_s;
+        let sensors = scenario
+            .sensors
+            .iter()
+            .enumerate()
+            .map(|(j, q)| {
+                let params = SensorParams {
+                    id: u32::try_from(j).unwrap_or(u32::MAX),
+                    position: [q.x, q.y],
+                    swarm: None,
+                    swarm_size: None,
+                    rate_hz,
+                    source: SourceParams::Simulated {
+                        noise_std: sp.noise_std,
+                        ambient: sp.ambient,
+                        seed: scenario.file.seed,
+                    },
+                };
+                let source = ReadingSource::new(&params, None, None);
+                SensorCore::new(&params, source)
+            })
+            .collect();
+        let mut world = Self {
+            scenario,
+            mode,
+            net: Network::default(),
+            rng: ChaCha8Rng::seed_from_u64(scenario.file.seed ^ 0x5EED_0FB0),
+            queue: BinaryHeap::new(),
+            seq: 0,
+            robots,
+            sensors,
+            end_s: match mode {
+                // A sync swarm runs its rounds to the end; a stalled one takes longer.
+                Mode::Sync => scenario.file.duration_s + 120.0,
+                Mode::Async => scenario.file.duration_s,
+            },
+            checks: Box::new(NoChecks),
+            progress: Box::new(|_, _| {}),
+            sim: Simulation {
+                min_pair_distance: f64::INFINITY,
+                contacts: scenario.file.robot_radius_m.map(|_| 0),
+                light_true_final: scenario.light.position,
+                ..Simulation::default()
+            },
+            round_parts: BTreeMap::new(),
+            record_cells: scenario.robots.len() <= 1_000,
+            hostile_sent: 0,
+            plan,
+        };
+        for (index, f) in world.plan.faults.clone().iter().enumerate() {
+            let (from, to) = f.window_s();
+            world.schedule(from, Event::Fault { index, start: true });
+            if to.is_finite() {
+                world.schedule(to, Event::Fault { index, start: false });
+            }
+        }
+        for j in 0..world.sensors.len() {
+            world.schedule(0.0, Event::SensorTick(j));
+        }
+        for (i, life) in scenario.lifetimes.iter().enumerate() {
+            world.schedule(life.joins_at_s, Event::Start(i));
+            if let Some(d) = life.dies_at_s {
+                // The scenario's death: the process is killed, never restarted.
+                let index = world.plan.faults.len();
+                world.plan.faults.push(Fault::Crash { robot: i as u32, at_s: d, restart_after_s: None });
+                world.schedule(d, Event::Fault { index, start: true });
+            }
+        }
+        Ok(world)
+    }
+
+    /// Runs `checks` at every step.
+    #[must_use]
+    pub fn with_checks(mut self, checks: impl Checks + 'a) -> Self {
+        self.checks = Box::new(checks);
+        self
+    }
+
+    /// Calls `progress(step, steps)` as virtual time passes.
+    #[must_use]
+    pub fn with_progress(mut self, progress: impl FnMut(u32, u32) + 'a) -> Self {
+        self.progress = Box::new(progress);
+        self
+    }
+
+    /// Keeps (or not) every robot's cell at every retarget in the records.
+    #[must_use]
+    pub fn record_cells(mut self, on: bool) -> Self {
+        self.record_cells = on;
+        self
+    }
+
+    fn schedule(&mut self, t_s: f64, event: Event) {
+        self.seq += 1;
+        let rank = event.rank();
+        self.queue.push(Reverse(Scheduled { t_s, rank, seq: self.seq, event }));
+    }
+
+    /// Runs to the scenario's end and builds the records.
+    pub fn run(mut self) -> WorldRun {
+        let dt = self.scenario.file.dt_s;
+        let steps = self.scenario.steps;
+        let mut next_progress = 0;
+        let mut last_t = 0.0;
+        self.schedule(0.0, Event::Sample);
+        while let Some(Reverse(s)) = self.queue.pop() {
+            if s.t_s > self.end_s + 1e-9 || self.all_done(s.t_s) {
+                break;
+            }
+            let step = (s.t_s / dt) as u32;
+            if step >= next_progress {
+                (self.progress)(step.min(steps), steps);
+                next_progress = step + 64;
+            }
+            match s.event {
+                Event::Fault { index, start } => self.fault(s.t_s, index, start),
+                Event::Start(i) => self.start_robot(s.t_s, i),
+                Event::SensorTick(j) => self.sensor_tick(s.t_s, j),
+                Event::Deliver(d) => self.deliver(s.t_s, d),
+                Event::Wake { robot, generation } => {
+                    if self.robots[robot].generation == generation && self.robots[robot].frozen_until_s.is_none() {
+                        self.step(s.t_s, robot, None);
+                    }
+                }
+                Event::Hostile(index) => self.hostile(s.t_s, index),
+                Event::Sample => {
+                    let nodes: Vec<Option<&Node>> = self.robots.iter().map(|r| r.node.as_ref()).collect();
+                    self.checks.sample(s.t_s, &nodes);
+                    self.schedule(s.t_s + self.scenario.file.retarget_period_s, Event::Sample);
+                }
+            }
+            last_t = s.t_s;
+        }
+        let nodes: Vec<Option<&Node>> = self.robots.iter().map(|r| r.node.as_ref()).collect();
+        self.checks.at_end(last_t, &nodes);
+        (self.progress)(steps, steps);
+        self.finish()
+    }
+
+    /// Whether every robot that will ever run has run and stopped (a sync swarm ends
+    /// with its rounds, however long a stall made them take).
+    fn all_done(&self, t_s: f64) -> bool {
+        let pending = self.robots.iter().any(|r| !r.ran);
+        let restarts = self.plan.faults.iter().any(|f| matches!(f, Fault::Crash { .. }) && f.window_s().1 > t_s);
+        !pending && !restarts && self.robots.iter().all(|r| r.node.as_ref().is_none_or(Node::is_stopped))
+    }
+
+    /// The scenario time of the light at virtual time `t_s`: sync, the body time of the
+    /// swarm's round (the lowest round of the running robots, which are within one of
+    /// each other), as the multi-process harness plays it; async, `t_s`.
+    fn light_time_s(&self, t_s: f64) -> f64 {
+        match self.mode {
+            Mode::Sync => {
+                let round = self.robots.iter().filter_map(|r| r.node.as_ref()).map(Node::stamp).min().unwrap_or(0);
+                round as f64 * self.scenario.file.retarget_period_s
+            }
+            Mode::Async => t_s,
+        }
+    }
+
+    fn start_robot(&mut self, t_s: f64, i: usize) {
+        let r = &mut self.robots[i];
+        r.started_s = t_s;
+        r.ran = true;
+        r.generation += 1;
+        let now = r.now(t_s);
+        let mut node = match Node::new(r.params.clone(), now) {
+            Ok(n) => n,
+            Err(_) => return,
+        };
+        node.record_events(true);
+        let body = node.core().body();
+        r.timeline.push((t_s, body, body.position));
+        r.node = Some(node);
+        self.flush(t_s, i);
+    }
+
+    /// Hands robot `i` an input (a message, or a tick when `None`) at `t_s`.
+    fn step(&mut self, t_s: f64, i: usize, input: Option<(&Message, u64)>) {
+        let r = &mut self.robots[i];
+        let now = r.now(t_s);
+        let Some(node) = r.node.as_mut() else { return };
+        match input {
+            Some((message, source)) => {
+                if !node.is_stopped() {
+                    self.checks.on_delivered(i);
+                }
+                node.handle(now, Input::Message { message, source: Source(source) });
+            }
+            None => node.handle(now, Input::Tick),
+        }
+        self.flush(t_s, i);
+    }
+
+    /// Carries out robot `i`'s outputs and events, then schedules its next wake-up.
+    fn flush(&mut self, t_s: f64, i: usize) {
+        let out_at = t_s + self.robots[i].compute_s;
+        let source = robot_source(i, self.robots[i].incarnation);
+        loop {
+            let Some(node) = self.robots[i].node.as_mut() else { return };
+            let Some(out) = node.poll_output() else { break };
+            match out {
+                Output::Publish(m) => {
+                    self.checks.on_publish(out_at, i, &m);
+                    self.sim.count_frame(&m);
+                    let link = self.plan.link;
+                    let deliveries = self.net.publish(Endpoint::Robot(i), source, &m, out_at, &link, &mut self.rng);
+                    for d in deliveries {
+                        self.schedule(d.at_s, Event::Deliver(d));
+                    }
+                }
+                Output::Subscribe { topic, .. } => {
+                    let link = self.plan.link;
+                    for (from, m, src) in self.net.subscribe(Endpoint::Robot(i), topic) {
+                        let mut out = Vec::new();
+                        self.net.route(from, Endpoint::Robot(i), &m, src, out_at, &link, &mut self.rng, &mut out);
+                        for d in out {
+                            self.schedule(d.at_s, Event::Deliver(d));
+                        }
+                    }
+                }
+                Output::Unsubscribe(topic) => self.net.unsubscribe(Endpoint::Robot(i), topic),
+                Output::Stopped(_) => {}
+            }
+        }
+        let mut events = Vec::new();
+        if let Some(node) = self.robots[i].node.as_mut() {
+            while let Some(e) = node.poll_event() {
+                events.push(e);
+            }
+        }
+        for e in &events {
+            self.record(t_s, i, e);
+            self.checks.on_event(t_s, i, e);
+        }
+        let r = &self.robots[i];
+        let Some(node) = r.node.as_ref() else { return };
+        self.checks.after_step(t_s, i, node);
+        if let Some(local) = node.poll_timeout() {
+            let at = r.clock.virtual_s(local).max(t_s);
+            let generation = r.generation + 1;
+            self.robots[i].generation = generation;
+            self.schedule(at, Event::Wake { robot: i, generation });
+        }
+    }
+
+    fn deliver(&mut self, t_s: f64, d: Delivery) {
+        let Endpoint::Robot(i) = d.to else { return };
+        let r = &mut self.robots[i];
+        if r.node.is_none() {
+            return;
+        }
+        if r.frozen_until_s.is_some() {
+            r.held.push(d);
+            return;
+        }
+        self.step(t_s, i, Some((&d.message, d.source)));
+        // The node acts once the frames of this instant are in (a tick after them).
+        let generation = self.robots[i].generation + 1;
+        self.robots[i].generation = generation;
+        self.schedule(t_s, Event::Wake { robot: i, generation });
+    }
+
+    fn sensor_tick(&mut self, t_s: f64, j: usize) {
+        let (position, velocity) = self.scenario.light_path.state_at(self.light_time_s(t_s));
+        let light = self.scenario.light;
+        let truth = Message::LightTruth(LightTruthMsg {
+            position: [position.x, position.y],
+            velocity: [velocity.x, velocity.y],
+            c: light.c,
+            sigma: light.sigma,
+            timestamp_ns: wall_ns(t_s),
+        });
+        self.sensors[j].on_message(&truth);
+        let mut no_files = |_: &std::path::Path| -> std::io::Result<String> {
+            Err(std::io::Error::other("a simulated sensor reads no files"))
+        };
+        let mut readings = Vec::new();
+        while let Some(result) = self.sensors[j].poll(t_s, wall_ns(t_s), &mut no_files) {
+            readings.extend(result.ok());
+        }
+        {
+            for reading in readings {
+                let m = Message::Reading(reading);
+                self.sim.count_frame(&m);
+                let link = self.plan.link;
+                for d in self.net.publish(Endpoint::Sensor(j), sensor_source(j), &m, t_s, &link, &mut self.rng) {
+                    self.schedule(d.at_s, Event::Deliver(d));
+                }
+            }
+        }
+        if let Some(next) = self.sensors[j].next_due_s() {
+            self.schedule(next, Event::SensorTick(j));
+        }
+    }
+
+    fn fault(&mut self, t_s: f64, index: usize, start: bool) {
+        let fault = self.plan.faults[index].clone();
+        match fault {
+            Fault::Crash { robot, .. } => {
+                let i = robot as usize;
+                if i >= self.robots.len() {
+                    return;
+                }
+                if start {
+                    if let Some(node) = self.robots[i].node.take() {
+                        self.checks.on_crash(t_s, i, &node);
+                    }
+                    self.net.remove(Endpoint::Robot(i));
+                    let r = &mut self.robots[i];
+                    r.generation += 1;
+                    r.frozen_until_s = None;
+                    r.held.clear();
+                } else {
+                    // A new process with the same id: new sources, from its start position.
+                    self.robots[i].incarnation += 1;
+                    let r = &mut self.robots[i];
+                    if self.mode == Mode::Async {
+                        let left = self.scenario.file.duration_s - t_s;
+                        r.params.duration_s = Some(left.max(self.scenario.file.retarget_period_s));
+                    }
+                    r.params.sync.start_quorum = 1;
+                    self.start_robot(t_s, i);
+                }
+            }
+            Fault::Freeze { robot, for_s, .. } => {
+                let i = robot as usize;
+                if i >= self.robots.len() {
+                    return;
+                }
+                if start {
+                    self.robots[i].frozen_until_s = Some(t_s + for_s);
+                    self.robots[i].generation += 1;
+                } else if self.robots[i].frozen_until_s.take().is_some() {
+                    let held = std::mem::take(&mut self.robots[i].held);
+                    for d in held {
+                        self.step(t_s, i, Some((&d.message, d.source)));
+                    }
+                    self.step(t_s, i, None);
+                }
+            }
+            Fault::Partition { side, .. } => {
+                let side: Vec<usize> = side.iter().map(|&r| r as usize).collect();
+                for &a in &side {
+                    for b in (0..self.robots.len()).filter(|b| !side.contains(b)) {
+                        self.net.set_cut(a, b, start);
+                    }
+                }
+            }
+            Fault::Hostile { rate_hz, .. } => {
+                if start && rate_hz > 0.0 {
+                    self.schedule(t_s, Event::Hostile(index));
+                }
+            }
+        }
+    }
+
+    /// One message from a stranger on the bus: what it can send, chosen at random.
+    fn hostile(&mut self, t_s: f64, index: usize) {
+        let Fault::Hostile { rate_hz, .. } = self.plan.faults[index] else { return };
+        let (_, until) = self.plan.faults[index].window_s();
+        if t_s >= until {
+            return;
+        }
+        self.hostile_sent += 1;
+        let k = self.hostile_sent;
+        let n = self.robots.len() as u32;
+        let m = self.sensors.len() as u32;
+        let rng = &mut self.rng;
+        let id = |rng: &mut ChaCha8Rng| {
+            if rng.random::<f64>() < 0.8 { rng.random_range(0..n.max(1)) } else { n + rng.random_range(0..1000) }
+        };
+        let huge = |rng: &mut ChaCha8Rng| match rng.random_range(0..3) {
+            0 => u64::MAX,
+            1 => 1 << 63,
+            _ => rng.random_range(0..1_000_000_000),
+        };
+        let value = |rng: &mut ChaCha8Rng| match rng.random_range(0..5) {
+            0 => f64::NAN,
+            1 => f64::INFINITY,
+            2 => 1e308,
+            3 => -0.5,
+            _ => rng.random_range(0.0..1.0),
+        };
+        let stamp = |rng: &mut ChaCha8Rng, mode: Mode| {
+            let v = huge(rng);
+            if (mode == Mode::Sync) ^ (rng.random::<f64>() < 0.1) { Stamp::Round(v) } else { Stamp::Sequence(v) }
+        };
+        let mode = self.mode;
+        let message = match rng.random_range(0..7) {
+            0 => {
+                let q = self
+                    .scenario
+                    .sensors
+                    .get(rng.random_range(0..m.max(1)) as usize)
+                    .copied()
+                    .unwrap_or(Point::origin());
+                Message::Reading(ReadingMsg {
+                    sensor_id: if rng.random::<f64>() < 0.8 { rng.random_range(0..m.max(1)) } else { m + 7 },
+                    position: [q.x, q.y],
+                    intensity: if rng.random::<f64>() < 0.5 { rng.random_range(0.1..10.0) } else { value(rng) },
+                    sequence: huge(rng),
+                    timestamp_ns: wall_ns(t_s),
+                })
+            }
+            1 | 2 => Message::Pose(PoseMsg {
+                robot_id: id(rng),
+                stamp: stamp(rng, mode),
+                position: [value(rng), value(rng)],
+                velocity: [rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)],
+                timestamp_ns: wall_ns(t_s),
+                previous: if rng.random::<bool>() {
+                    Some(PreviousPose { position: [value(rng), value(rng)], velocity: [0.0, 0.0], timestamp_ns: 0 })
+                } else {
+                    None
+                },
+            }),
+            3 => Message::Join(JoinMsg { robot_id: id(rng), round: huge(rng), timestamp_ns: wall_ns(t_s) }),
+            4 => Message::Leave(LeaveMsg { robot_id: id(rng), round: rng.random_range(0..100), timestamp_ns: 0 }),
+            5 => Message::LightTruth(LightTruthMsg {
+                position: [value(rng), value(rng)],
+                velocity: [0.0, 0.0],
+                c: 1.0,
+                sigma: 0.3,
+                timestamp_ns: 0,
+            }),
+            _ => Message::Beacon(BeaconMsg {
+                robot_id: id(rng),
+                tile: [0, 0],
+                stamp: stamp(rng, mode),
+                position: [value(rng), value(rng)],
+                reach_m: value(rng),
+                timestamp_ns: 0,
+            }),
+        };
+        // It sends on the topic the message belongs on (a transport drops the rest as
+        // misrouted), with a source of its own: it holds no member's identity.
+        let source = stranger_source(k % 16);
+        let link = self.plan.link;
+        for d in self.net.publish(Endpoint::Stranger, source, &message, t_s, &link, &mut self.rng) {
+            self.schedule(d.at_s, Event::Deliver(d));
+        }
+        self.schedule(t_s + 1.0 / rate_hz, Event::Hostile(index));
+    }
+
+    /// Keeps what robot `i`'s event says for the records.
+    fn record(&mut self, t_s: f64, i: usize, event: &NodeEvent) {
+        let NodeEvent::Retargeted { stamp, from, path, retarget, .. } = event else { return };
+        let dt = self.scenario.file.dt_s;
+        let period = self.scenario.file.retarget_period_s;
+        // Sync: body time of the round's start; async: the update's virtual time.
+        let t0 = match self.mode {
+            Mode::Sync => stamp.saturating_sub(1) as f64 * period,
+            Mode::Async => t_s,
+        };
+        let target = retarget.target.point();
+        let r = &mut self.robots[i];
+        // A jump (rejoin) or restart leaves a gap: the body stood where it was.
+        r.timeline.push((t0, *from, target));
+        for (k, b) in path.iter().enumerate() {
+            r.timeline.push((t0 + (k + 1) as f64 * dt, *b, target));
+        }
+        let estimate = retarget.light.estimate().map(|e| e.position);
+        if let Some(e) = estimate {
+            r.estimates.push((t_s, e));
+        }
+        if self.record_cells {
+            self.sim.cells.push(CellRecord {
+                t_s: t0,
+                robot: i as u32,
+                position: from.position,
+                target,
+                cell: retarget.cell.vertices().to_vec(),
+                estimate,
+            });
+        }
+        if self.mode == Mode::Sync {
+            let residual = (target - from.position).norm();
+            let fallback = !matches!(retarget.target, robot::density::CellTarget::Centroid(_));
+            self.round_parts.entry(stamp.saturating_sub(1)).or_default().push((
+                i as u32,
+                retarget.cost,
+                residual,
+                fallback,
+                from.position,
+                estimate,
+            ));
+        }
+    }
+
+    /// The state of robot `i` at virtual time `t_s` (its latest recorded state at or
+    /// before), if it was running then.
+    fn state_at(&self, i: usize, t_s: f64) -> Option<(BodyState, Point)> {
+        let life = self.scenario.lifetimes[i];
+        if !life.alive_at(t_s) {
+            return None;
+        }
+        let tl = &self.robots[i].timeline;
+        let k = tl.partition_point(|(t, _, _)| *t <= t_s + 1e-9);
+        (k > 0).then(|| (tl[k - 1].1, tl[k - 1].2))
+    }
+
+    fn finish(mut self) -> WorldRun {
+        let scenario = self.scenario;
+        let dt = scenario.file.dt_s;
+        let steps = scenario.steps;
+        let n = self.robots.len();
+        for r in &mut self.robots {
+            r.timeline.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        let mut proximity = Proximity::new(scenario.file.robot_radius_m);
+        let (mut tracking_sum, mut tracking_samples) = (0.0, 0_u64);
+        for step in 0..=steps {
+            let t = f64::from(step) * dt;
+            let (light, _) = scenario.light_path.state_at(t);
+            let mut positions = Vec::with_capacity(n);
+            for i in 0..n {
+                if let Some((b, target)) = self.state_at(i, t) {
+                    positions.push((i as u32, b.position));
+                    self.sim.steps.push(StepRecord {
+                        t_s: t,
+                        robot: i as u32,
+                        x: b.position.x,
+                        y: b.position.y,
+                        vx: b.velocity.x,
+                        vy: b.velocity.y,
+                        target_x: target.x,
+                        target_y: target.y,
+                    });
+                }
+            }
+            proximity.observe(&positions);
+            if let Some(mean) = mean_position(&positions) {
+                tracking_sum += (mean - light).norm();
+                tracking_samples += 1;
+            }
+        }
+        self.sim.mean_tracking_error = tracking_sum / tracking_samples.max(1) as f64;
+        self.sim.min_pair_distance = proximity.min_pair_distance;
+        self.sim.contacts = proximity.contacts;
+        let period = scenario.file.retarget_period_s;
+        match self.mode {
+            Mode::Sync => {
+                for (&k, parts) in &self.round_parts {
+                    let t = k as f64 * period;
+                    if t > scenario.file.duration_s - period + 1e-9 {
+                        continue;
+                    }
+                    let (light, _) = scenario.light_path.state_at(t);
+                    let positions: Vec<(u32, Point)> = parts.iter().map(|p| (p.0, p.4)).collect();
+                    let estimate = parts.iter().min_by_key(|p| p.0).and_then(|p| p.5);
+                    let mut cost = parts.iter().map(|p| p.1).sum::<f64>();
+                    if scenario.file.communication_range_m.is_some() || scenario.file.buffered_cells {
+                        // The robots' own cells are range-limited or buffered: H is the
+                        // coverage of the whole region, over full cells.
+                        cost = swarm_metrics(scenario, &positions, estimate).0;
+                    }
+                    let residual = parts.iter().map(|p| p.2).fold(0.0, f64::max);
+                    let fallbacks = parts.iter().filter(|p| p.3).count() as u32;
+                    self.sim.rounds.push(RoundRecord::at(
+                        t,
+                        cost,
+                        residual,
+                        light,
+                        estimate,
+                        fallbacks,
+                        mean_position(&positions),
+                    ));
+                }
+            }
+            Mode::Async => {
+                let rounds = scenario.sync_rounds();
+                for k in 0..rounds {
+                    let t = k as f64 * period;
+                    let (light, _) = scenario.light_path.state_at(t);
+                    let positions: Vec<(u32, Point)> =
+                        (0..n).filter_map(|i| self.state_at(i, t).map(|(b, _)| (i as u32, b.position))).collect();
+                    let estimate = positions.first().and_then(|&(i, _)| {
+                        let e = &self.robots[i as usize].estimates;
+                        let k = e.partition_point(|(te, _)| *te <= t + 1e-9);
+                        (k > 0).then(|| e[k - 1].1)
+                    });
+                    let (cost, residual, fallbacks) = swarm_metrics(scenario, &positions, estimate);
+                    self.sim.rounds.push(RoundRecord::at(
+                        t,
+                        cost,
+                        residual,
+                        light,
+                        estimate,
+                        fallbacks,
+                        mean_position(&positions),
+                    ));
+                }
+            }
+        }
+        self.sim.mark_convergence(scenario.settled_from_s(), scenario.file.convergence_tolerance);
+        let end = f64::from(steps) * dt;
+        self.sim.light_true_final = scenario.light_path.state_at(end).0;
+        self.sim.final_positions = (0..n)
+            .map(|i| {
+                let tl = &self.robots[i].timeline;
+                let k = tl.partition_point(|(t, _, _)| *t <= end + 1e-9);
+                if k > 0 { tl[k - 1].1.position } else { scenario.robots[i] }
+            })
+            .collect();
+        let reporter = (0..n).find(|&i| scenario.lifetimes[i].alive_at(end));
+        self.sim.light_estimate_final = reporter
+            .and_then(|i| self.robots[i].node.as_ref())
+            .and_then(|node| node.core().light_estimate())
+            .map(|e| e.position);
+        let mut reports = Vec::with_capacity(n);
+        for r in &self.robots {
+            let report = r.node.as_ref().map(Node::report);
+            if let Some(rep) = &report {
+                self.sim.rejections = self.sim.rejections + rep.core;
+                self.sim.refusals = self.sim.refusals + rep.refused;
+            }
+            reports.push(report);
+        }
+        WorldRun { simulation: self.sim, frames_published: self.net.published, frames_lost: self.net.lost, reports }
+    }
+}
+
+/// Virtual seconds as the wire's nanoseconds.
+fn wall_ns(t_s: f64) -> u64 {
+    (t_s * 1e9).round().max(0.0) as u64
+}
