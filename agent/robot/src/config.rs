@@ -38,7 +38,7 @@
 //! # period-s = 0.2                # default retarget-period-s
 //! jitter-s = 0.0                  # uniform in [-jitter, +jitter], < period
 //! phase-s = 0.0                   # first update this long after the start
-//! # max-pose-age-s = 1.0          # forget older poses (optional)
+//! # max-pose-age-s = 1.0          # forget older poses (default sync.peer-timeout-s)
 //! ```
 
 use std::path::Path;
@@ -172,7 +172,8 @@ pub struct RawAsync {
     pub jitter_s: f64,
     /// Default 0.
     pub phase_s: f64,
-    /// Default: none (poses are never forgotten for age).
+    /// Default: `sync.peer-timeout-s` (a neighbour silent that long is gone, in both
+    /// modes).
     pub max_pose_age_s: Option<f64>,
 }
 
@@ -485,7 +486,11 @@ impl RawConfig {
             period_s,
             jitter_s,
             phase_s: non_negative("async.phase-s", self.async_.phase_s)?,
-            max_pose_age_s: self.async_.max_pose_age_s.map(|a| positive("async.max-pose-age-s", a)).transpose()?,
+            // A neighbour silent for the peer timeout is gone in both modes.
+            max_pose_age_s: Some(match self.async_.max_pose_age_s {
+                Some(a) => positive("async.max-pose-age-s", a)?,
+                None => sync.peer_timeout_s,
+            }),
         };
         let sensor_positions = match &self.sensor_positions {
             Some(list) => {
@@ -608,7 +613,7 @@ mod tests {
         assert_eq!(p.core.estimator, Estimator::global());
         assert_eq!(p.core.centroid_method, CentroidMethod::Exact);
         assert_eq!(p.sync, BarrierParams::default());
-        assert_eq!(p.async_, AsyncParams { period_s: 0.2, jitter_s: 0.0, phase_s: 0.0, max_pose_age_s: None });
+        assert_eq!(p.async_, AsyncParams { period_s: 0.2, jitter_s: 0.0, phase_s: 0.0, max_pose_age_s: Some(1.0) });
         assert_eq!((p.duration_s, p.max_rounds, p.seed, p.start_readings), (None, None, 0, 0));
     }
 

@@ -32,7 +32,7 @@ use robot::geometry::Point;
 use robot::node::{Node, NodeEvent};
 use serde::Serialize;
 
-use crate::scenario::Scenario;
+use crate::scenario::{PEER_TIMEOUT_S, Scenario};
 use crate::sim::faults::{ClockModel, Fault, FaultPlan};
 use crate::sim::network::LinkModel;
 use crate::sim::world::{Checks, World};
@@ -118,6 +118,27 @@ pub struct SeedRun {
     pub substitutions: u64,
     /// Broken invariants.
     pub violations: Vec<Violation>,
+    /// Each robot at the end.
+    pub robots: Vec<RobotEnd>,
+}
+
+/// One robot at the end of a chaos run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RobotEnd {
+    /// The robot.
+    pub id: u32,
+    /// Whether its process runs (it was not crashed for good).
+    pub running: bool,
+    /// Its round or sequence.
+    pub stamp: u64,
+    /// Where it is, metres.
+    pub position: [f64; 2],
+    /// Rounds or updates its current process computed.
+    pub rounds: u64,
+    /// Jumps to the swarm's round.
+    pub jumps: u64,
+    /// Members it dropped: `(id, reason, at round)`.
+    pub dropped: Vec<(u32, String, u64)>,
 }
 
 /// Draws seed `seed`'s fault plan for `scenario`.
@@ -178,6 +199,7 @@ struct Invariants<'s> {
     samples: Vec<(f64, f64)>,
     substitutions: u64,
     refused: u64,
+    ends: Vec<RobotEnd>,
 }
 
 fn bits(p: Point) -> [u64; 2] {
@@ -273,11 +295,8 @@ impl Checks for Invariants<'_> {
     }
 
     fn sample(&mut self, t_s: f64, nodes: &[Option<&Node>]) {
-        let positions: Vec<(u32, Point)> = nodes
-            .iter()
-            .enumerate()
-            .filter_map(|(i, n)| n.filter(|n| !n.is_stopped()).map(|n| (i as u32, n.core().body().position)))
-            .collect();
+        let positions: Vec<(u32, Point)> =
+            nodes.iter().enumerate().filter_map(|(i, n)| n.map(|n| (i as u32, n.core().body().position))).collect();
         if positions.is_empty() {
             return;
         }
@@ -288,9 +307,29 @@ impl Checks for Invariants<'_> {
 
     fn at_end(&mut self, t_s: f64, nodes: &[Option<&Node>]) {
         for (i, n) in nodes.iter().enumerate() {
-            if let Some(n) = n {
-                self.counts_add_up(t_s, i, n);
-            }
+            let Some(n) = n else {
+                self.ends.push(RobotEnd {
+                    id: i as u32,
+                    running: false,
+                    stamp: 0,
+                    position: [f64::NAN; 2],
+                    rounds: 0,
+                    jumps: 0,
+                    dropped: Vec::new(),
+                });
+                continue;
+            };
+            self.counts_add_up(t_s, i, n);
+            let r = n.report();
+            self.ends.push(RobotEnd {
+                id: i as u32,
+                running: true,
+                stamp: r.last_stamp,
+                position: r.final_position,
+                rounds: r.rounds,
+                jumps: r.jumps,
+                dropped: r.dropped.iter().map(|d| (d.id, format!("{:?}", d.reason), d.at_round)).collect(),
+            });
         }
     }
 }
@@ -315,7 +354,8 @@ pub fn run_plan(
     seed: u64,
     plan: FaultPlan,
 ) -> Result<SeedRun, SimulateError> {
-    let quiet_from_s = plan.quiet_from_s().min(scenario.file.duration_s);
+    // Quiet once the last fault and the scenario's last death or join are over.
+    let quiet_from_s = plan.quiet_from_s().max(scenario.settled_from_s()).min(scenario.file.duration_s);
     // Long enough for the swarm to re-converge after the last fault.
     let mut file = scenario.file.clone();
     file.duration_s = file.duration_s.max(quiet_from_s + rates.reconverge_within_s);
@@ -332,14 +372,17 @@ pub fn run_plan(
         samples: Vec::new(),
         substitutions: 0,
         refused: 0,
+        ends: Vec::new(),
     };
     let end_s = scenario.file.duration_s;
     World::new(&scenario, mode, plan.clone())?.record_cells(false).with_checks(&mut checks).run();
     // Liveness: after the last fault, every robot still running computes again soon.
     let period = scenario.file.retarget_period_s;
-    let bound = quiet_from_s + 2.0 + 2.0 * period; // peer timeout (2 s) + two periods
+    let bound = quiet_from_s + PEER_TIMEOUT_S + 2.0 * period;
     if bound < end_s - period {
-        let running: Vec<usize> = (0..scenario.robots.len()).filter(|&i| robot_runs_at_end(&plan, i)).collect();
+        let running: Vec<usize> = (0..scenario.robots.len())
+            .filter(|&i| robot_runs_at_end(&plan, i) && scenario.lifetimes[i].alive_at(end_s))
+            .collect();
         for i in running {
             let last = checks.last_round_at.get(&i).copied().unwrap_or(f64::NEG_INFINITY);
             if last < bound.min(end_s - 2.0 * period) {
@@ -379,10 +422,12 @@ pub fn run_plan(
         refused: checks.refused,
         substitutions: checks.substitutions,
         violations: checks.violations,
+        robots: checks.ends,
     })
 }
 
-/// Whether robot `i` runs at the end of a run under `plan`: not crashed for good.
+/// Whether robot `i` runs at the end of a run under `plan`: not crashed for good (the
+/// scenario's own deaths aside).
 fn robot_runs_at_end(plan: &FaultPlan, i: usize) -> bool {
     !plan.faults.iter().any(|f| matches!(f, Fault::Crash { robot, restart_after_s: None, .. } if *robot as usize == i))
 }

@@ -42,6 +42,10 @@ use serde::Deserialize;
 
 use crate::light::{LightMotion, LightPath};
 
+/// The robots' peer timeout in every run of a scenario, seconds: a sync member silent
+/// this long is dropped, an async neighbour's pose this old forgotten.
+pub const PEER_TIMEOUT_S: f64 = 2.0;
+
 /// Shipped presets: name and TOML text.
 pub const PRESETS: &[(&str, &str)] = &[
     ("paper", include_str!("../scenarios/paper.toml")),
@@ -290,7 +294,8 @@ pub struct AsyncClockSpec {
     pub jitter_s: f64,
     /// Phases are drawn uniformly in [0, phase-spread-s) (default: one period).
     pub phase_spread_s: Option<f64>,
-    /// Forget a neighbour whose latest pose is older than this, seconds (default: never).
+    /// Forget a neighbour whose latest pose is older than this, seconds (default: the
+    /// peer timeout, [`PEER_TIMEOUT_S`]).
     pub max_pose_age_s: Option<f64>,
     /// One robot whose clock runs `slowdown` times slower than the others (async only:
     /// in sync the barrier waits for it and virtual time does not see the wait).
@@ -563,6 +568,12 @@ impl Scenario {
         phase
     }
 
+    /// How old an async neighbour's latest pose may be before it is forgotten, seconds.
+    #[must_use]
+    pub fn max_pose_age_s(&self) -> f64 {
+        self.file.async_clock.max_pose_age_s.unwrap_or(PEER_TIMEOUT_S)
+    }
+
     /// The configuration robot `id` runs with: the one place a scenario becomes a robot's
     /// parameters. The in-process simulator validates it into the node's parameters;
     /// multi-process runs write it as the `agent` child's TOML. `mode` and `pacing` are the
@@ -605,12 +616,12 @@ impl Scenario {
             sensor_positions: Some(self.sensors.iter().map(|q| [q.x, q.y]).collect()),
             // 32 debug agents on 2 cores take ~25 s to all come up.
             start_timeout_s: 120.0,
-            sync: RawSync { peer_timeout_s: 2.0, start_quorum },
+            sync: RawSync { peer_timeout_s: PEER_TIMEOUT_S, start_quorum },
             async_: RawAsync {
                 period_s: Some(period * slowdown),
                 jitter_s: clock.jitter_s,
                 phase_s: self.async_phase_s(id),
-                max_pose_age_s: clock.max_pose_age_s,
+                max_pose_age_s: Some(self.max_pose_age_s()),
             },
             ..RawConfig::default()
         }

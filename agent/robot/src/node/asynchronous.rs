@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::node::barrier::DropReason;
 use crate::node::schedule::AsyncSchedule;
 use crate::node::screen::Screened;
-use crate::node::{MemberDrop, NodeEvent, Now, RoundTiming, Shared, StopReason, forget};
+use crate::node::{MIN_WAKE_S, MemberDrop, NodeEvent, Now, RoundTiming, Shared, StopReason, forget};
 
 #[derive(Debug)]
 pub(super) struct AsyncDriver {
@@ -45,7 +45,7 @@ impl AsyncDriver {
                 self.schedule.insert(AsyncSchedule::new(shared.params.async_, now.mono_s))
             }
             None => {
-                self.wake_s = shared.readings_deadline_s();
+                self.wake_s = shared.readings_deadline_s().max(now.mono_s + MIN_WAKE_S);
                 return;
             }
         };
@@ -74,6 +74,6 @@ impl AsyncDriver {
                 return;
             }
         }
-        self.wake_s = schedule.next_due_s();
+        self.wake_s = schedule.next_due_s().max(now.mono_s + MIN_WAKE_S);
     }
 }

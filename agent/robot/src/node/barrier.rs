@@ -215,6 +215,13 @@ impl SyncBarrier {
         m.entered.is_some_and(|e| e <= self.round)
     }
 
+    /// The pose of `m` the next round can be computed from: of the own round, else of
+    /// the round after (a substitution). A pose two or more rounds ahead is no stand-in
+    /// for either: the round would be computed with where the member is rounds later.
+    fn usable(m: &Member, own: u64) -> Option<&NeighbourPose> {
+        m.poses.range(own..=own.saturating_add(1)).next().map(|(_, p)| p)
+    }
+
     fn member(&mut self, id: u32, now_s: f64) -> &mut Member {
         let m = self.members.entry(id).or_insert_with(|| Member {
             last_heard_s: now_s,
@@ -354,8 +361,7 @@ impl SyncBarrier {
                 gone.push((*id, DropReason::Silent));
             } else if self.started
                 && self.is_required(m)
-                && !m.poses.contains_key(&own)
-                && m.poses.range(own..).next().is_none()
+                && Self::usable(m, own).is_none()
                 && now_s - stalled_since >= timeout
             {
                 gone.push((*id, DropReason::Stalled));
@@ -384,7 +390,7 @@ impl SyncBarrier {
             }
         }
         for m in self.members.values() {
-            if self.is_required(m) && m.poses.range(own..).next().is_none() {
+            if self.is_required(m) && Self::usable(m, own).is_none() {
                 until_s = until_s.min((m.last_heard_s + timeout).min(self.round_started_s + timeout));
             }
         }
@@ -395,9 +401,8 @@ impl SyncBarrier {
         }
     }
 
-    /// The poses to compute the next round from: per member holding one of round `>=`
-    /// the own round, the oldest such (round `k` if held, else `k + 1`, counted as a
-    /// substitution), by id. Includes members that are alive but not yet required, when
+    /// The poses to compute the next round from: per member, its pose of the own round
+    /// `k` if held, else of `k + 1` (counted as a substitution), by id. Includes members that are alive but not yet required, when
     /// they already hold a current pose.
     pub fn poses_for_next_round(&mut self) -> Vec<NeighbourPose> {
         let own = self.round;
@@ -405,7 +410,7 @@ impl SyncBarrier {
         let poses = self
             .members
             .values()
-            .filter_map(|m| m.poses.range(own..).next().map(|(_, p)| *p))
+            .filter_map(|m| Self::usable(m, own).copied())
             .inspect(|p| substituted += u64::from(p.stamp != own))
             .collect();
         self.substitutions += substituted;
@@ -611,6 +616,27 @@ mod tests {
         assert_eq!(b.poses_for_next_round()[0].stamp, 0, "round 1 is computed from round-0 poses");
         b.advance(0.0);
         assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 2 }, "its round-1 pose was kept");
+    }
+
+    #[test]
+    fn a_pose_two_rounds_ahead_does_not_stand_in_for_the_current_round() {
+        // Robot 1's frames of rounds 1 and 2 are late; its round-3 frame, without a
+        // previous pose, arrives first. Round 2 cannot be computed from where robot 1 is
+        // at round 3. (Robots 2 and 3 keep step, so there is no majority to jump with.)
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        for id in 1..4 {
+            b.on_pose(pose(id, 0), None, 0.0);
+        }
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+        b.advance(0.0);
+        b.on_pose(pose(2, 1), None, 0.1);
+        b.on_pose(pose(3, 1), None, 0.1);
+        b.on_pose(pose(1, 3), None, 0.1);
+        assert!(matches!(b.poll(0.1), BarrierDecision::Wait { .. }), "a round-3 pose is not ready for round 2");
+        assert!(b.poses_for_next_round().iter().all(|p| p.stamp <= 2));
+        b.on_pose(pose(1, 2), Some(pose(1, 1)), 0.2);
+        assert_eq!(b.poll(0.2), BarrierDecision::Proceed { round: 2 });
+        assert!(b.poses_for_next_round().iter().all(|p| p.stamp == 1));
     }
 
     #[test]

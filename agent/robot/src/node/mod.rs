@@ -49,6 +49,10 @@ use crate::core::{AgentBuildError, AgentCore, Retarget};
 pub use report::{MemberDrop, NodeReport, RoundTiming, StopReason};
 use screen::{RoundCeiling, Screen, ScreenParams, Screened, Source, Verdict};
 
+/// Shortest wake-up delay when nothing can be done now, seconds: a deadline that falls
+/// due a rounding error early is looked at again just after, never spun on.
+const MIN_WAKE_S: f64 = 1e-4;
+
 /// The time as the node sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Now {
@@ -220,8 +224,10 @@ impl Shared {
 
     /// Whether the readings wanted before the first round are in, or the wait is over.
     fn readings_ready(&self, now: Now) -> bool {
-        self.sensors_heard.len() >= self.params.start_readings as usize
-            || now.mono_s - self.started_at.mono_s >= self.params.sync.start_timeout_s
+        // Against the deadline the node reports, not `now - start >= timeout`: in floats
+        // the two disagree by a rounding error, and a driver woken at the deadline would
+        // be told to wake at it again.
+        self.sensors_heard.len() >= self.params.start_readings as usize || now.mono_s >= self.readings_deadline_s()
     }
 
     /// When the start-readings wait ends by itself (monotonic seconds).

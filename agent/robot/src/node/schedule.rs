@@ -24,7 +24,7 @@ use crate::core::NeighbourPose;
 /// waits for computing and messages, not for the robots' phase spread.
 ///
 /// ```
-/// use robot::schedule::next_boundary_s;
+/// use robot::node::schedule::next_boundary_s;
 /// assert!((next_boundary_s(10.05, 0.2) - 10.2).abs() < 1e-9);
 /// assert!((next_boundary_s(10.2, 0.2) - 10.4).abs() < 1e-9, "strictly after a boundary");
 /// ```
@@ -109,7 +109,7 @@ impl AsyncSchedule {
     /// At `now_s`: the update to do now, if one is due, and the next one scheduled.
     ///
     /// ```
-    /// use robot::schedule::{AsyncParams, AsyncSchedule};
+    /// use robot::node::schedule::{AsyncParams, AsyncSchedule};
     /// use rand::SeedableRng;
     /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     /// let p = AsyncParams { period_s: 0.2, jitter_s: 0.0, phase_s: 0.05, max_pose_age_s: None };

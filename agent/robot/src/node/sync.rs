@@ -12,8 +12,10 @@
 //!   boundary after the robot starts, and round `k+2` one period after the first
 //!   wall-clock period boundary (a multiple of `retarget-period-s` since the Unix epoch)
 //!   that follows the first round-`k` pose sent. Every robot computes that instant from
-//!   the same poses, so robots sharing a clock start rounds together. A robot that is
-//!   behind (a required member already holds the next round) computes at once.
+//!   the same poses, so robots sharing a clock start rounds together. A round is never
+//!   due less than a period after the one before it, so clocks a little apart cannot
+//!   speed the swarm up. A robot that is behind (a required member already holds the
+//!   next round) computes at once.
 //!   `as-fast-as-possible` starts the next round as soon as the barrier opens.
 //! - **Reach.** A pose's round is bounded ([`SyncDriver::ceiling`]) by what the swarm can
 //!   have reached since this robot entered its round: two rounds plus one per period
@@ -27,15 +29,11 @@ use crate::config::{AgentParams, Pacing};
 use crate::node::barrier::{BarrierDecision, SyncBarrier};
 use crate::node::schedule::next_boundary_s;
 use crate::node::screen::{RoundCeiling, Screened};
-use crate::node::{MemberDrop, NodeEvent, Now, RoundTiming, Shared, StopReason, forget};
+use crate::node::{MIN_WAKE_S, MemberDrop, NodeEvent, Now, RoundTiming, Shared, StopReason, forget};
 
 /// Rounds per second the swarm may advance as fast as possible, for the reach bound: far
 /// above any measured rate (a 4-robot swarm over iceoryx2 runs about 3,000 rounds/s).
 pub const AFAP_ROUNDS_PER_S: f64 = 10_000.0;
-
-/// Shortest wake-up delay when nothing can be done now, seconds: a deadline that falls
-/// due a rounding error early is looked at again just after, never spun on.
-const MIN_WAKE_S: f64 = 1e-4;
 
 #[derive(Debug)]
 pub(super) struct SyncDriver {
@@ -43,6 +41,8 @@ pub(super) struct SyncDriver {
     heartbeat_s: f64,
     next_heartbeat_s: f64,
     next_round_due_s: f64,
+    /// When the next round is due on the shared grid, wall seconds.
+    next_round_due_wall_s: f64,
     waiting_since_s: f64,
     finishing: bool,
     ready_at: Option<Now>,
@@ -58,12 +58,14 @@ impl SyncDriver {
         let heartbeat_s = params.sync.peer_timeout_s / 4.0;
         // Round 1 is due on the first period boundary after the start, so round k+1 comes
         // one period after round k's poses from the first round on.
-        let first_due_s = now.mono_s + (next_boundary_s(now.wall_s, params.retarget_period_s) - now.wall_s);
+        let first_due_wall_s = next_boundary_s(now.wall_s, params.retarget_period_s);
+        let first_due_s = now.mono_s + (first_due_wall_s - now.wall_s);
         Self {
             barrier: SyncBarrier::new(params.core.id, params.sync, now.mono_s),
             heartbeat_s,
             next_heartbeat_s: now.mono_s + heartbeat_s,
             next_round_due_s: first_due_s,
+            next_round_due_wall_s: first_due_wall_s,
             waiting_since_s: now.mono_s,
             finishing: false,
             ready_at: None,
@@ -206,8 +208,12 @@ impl SyncDriver {
         self.next_heartbeat_s = now.mono_s + self.heartbeat_s;
         // Round k+1 (this one) was due on the first period boundary after the first
         // round-k pose was sent, so round k+2 is due one period later; a late round does
-        // not shift the grid.
-        let due_wall_s = next_boundary_s(first_sent_s, period) + period;
+        // not shift the grid. Never less than a period after this round was due: a pose
+        // stamped by a clock running behind falls just before the boundary its round was
+        // computed on, and would otherwise make the next round due at once (a swarm of
+        // clocks 20 ms apart ran 1.7 times the rate).
+        let due_wall_s = (next_boundary_s(first_sent_s, period) + period).max(self.next_round_due_wall_s + period);
+        self.next_round_due_wall_s = due_wall_s;
         self.next_round_due_s = now.mono_s + (due_wall_s - now.wall_s);
         if max_rounds.is_some_and(|m| shared.stamp >= m) {
             self.finishing = true;

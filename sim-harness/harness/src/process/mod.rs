@@ -5,7 +5,7 @@
 //! topic (moving per the scenario's [`crate::light::LightPath::state_at`]), subscribes to
 //! every robot's and every sensor's topic, screens what it hears exactly as the agents do,
 //! and when the agents have finished (or on a stop request) writes the same records as an
-//! in-process run, rebuilt from the observed poses ([`reconstruct`]).
+//! in-process run, rebuilt from the observed poses ([`reconstruct()`]).
 //!
 //! The scenario's `[[events]]` are played on real processes. A robot that dies is killed
 //! with SIGKILL (no clean stop, no report) once the scenario time reaches its death (sync:
@@ -26,7 +26,7 @@
 //! # Layout
 //! - [`children`]: binaries, spawning, reaping, crash leftovers, open-file limits.
 //! - [`observer`]: what the harness hears (screened), and the light it plays.
-//! - [`reconstruct`]: rebuilding the records, the roster, round completeness, latencies.
+//! - [`mod@reconstruct`]: rebuilding the records, the roster, round completeness, latencies.
 //! - [`facts`]: what `multiprocess.json` holds.
 
 pub mod children;

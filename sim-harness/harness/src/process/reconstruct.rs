@@ -250,7 +250,7 @@ fn snapshots(scenario: &Scenario, mode: Mode, roster: &Roster, obs: &Observation
             out
         }
         Mode::Async => {
-            let max_age_s = scenario.file.async_clock.max_pose_age_s.unwrap_or(f64::INFINITY);
+            let max_age_s = scenario.max_pose_age_s();
             let end = obs.poses.iter().map(|p| p.received_s).fold(0.0, f64::max);
             let mut out = Vec::new();
             let mut latest: Vec<Option<ObservedPose>> = vec![None; n];

@@ -85,10 +85,28 @@ impl ClockModel {
         self.offset_s + (1.0 + self.drift) * t_s
     }
 
-    /// The virtual time at which the robot's clock reads `local_s`.
+    /// The first virtual time at which the robot's clock reads `local_s` or later (a node
+    /// woken then sees its deadline reached, not a rounding error short of it).
     #[must_use]
     pub fn virtual_s(&self, local_s: f64) -> f64 {
-        (local_s - self.offset_s) / (1.0 + self.drift)
+        let mut t = (local_s - self.offset_s) / (1.0 + self.drift);
+        // The inverse is off by a few ulps at most (the clock's rate is near 1).
+        if !t.is_finite() {
+            return t;
+        }
+        for _ in 0..64 {
+            if self.local_s(t) >= local_s {
+                break;
+            }
+            t = t.next_up();
+        }
+        for _ in 0..64 {
+            if self.local_s(t.next_down()) < local_s {
+                break;
+            }
+            t = t.next_down();
+        }
+        t
     }
 }
 
@@ -130,5 +148,23 @@ impl FaultPlan {
     #[must_use]
     pub fn compute_s(&self, id: usize) -> f64 {
         self.compute_s.get(id).copied().unwrap_or(0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn a_robot_woken_at_the_virtual_time_of_a_deadline_sees_it_reached() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..100_000 {
+            let clock = ClockModel { offset_s: rng.random_range(-0.05..0.05), drift: rng.random_range(-1e-4..1e-4) };
+            let deadline = rng.random_range(0.0..100.0);
+            let t = clock.virtual_s(deadline);
+            assert!(clock.local_s(t) >= deadline, "{clock:?}: woken at {t}, the clock reads {}", clock.local_s(t));
+            assert!(clock.local_s(t.next_down()) < deadline || t == 0.0, "the first such time");
+        }
     }
 }

@@ -5,6 +5,10 @@
 //! on one topic arrive in publish order unless the link reorders them (jitter larger than
 //! the gap between two frames), a subscriber that joins late gets the latest frame of
 //! every publisher of the topic, and a message is never delivered to its own publisher.
+//! A single-speaker topic (a robot's, a sensor's, the light's) admits only its owner, as
+//! the deployed transports do (iceoryx2 admits one publisher on such a topic; Zenoh's
+//! access control lets a member publish on its own keys only): anyone else's frame on it
+//! is refused at the publisher and counted.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -58,12 +62,15 @@ pub struct Delivery {
 pub struct Network {
     subscribers: BTreeMap<TopicKind, BTreeSet<Endpoint>>,
     latest: BTreeMap<(TopicKind, u64), (Endpoint, Message)>,
+    owners: BTreeMap<TopicKind, Endpoint>,
     cut: BTreeSet<(usize, usize)>,
     isolated: BTreeSet<usize>,
     /// Frames handed to the network.
     pub published: u64,
     /// Frames lost by the links' loss model or a cut.
     pub lost: u64,
+    /// Frames refused because their publisher does not own their single-speaker topic.
+    pub refused: u64,
 }
 
 impl Network {
@@ -76,6 +83,13 @@ impl Network {
             .filter(|(_, (from, _))| *from != to)
             .map(|((_, source), (from, m))| (*from, m.clone(), *source))
             .collect()
+    }
+
+    /// `owner` owns the single-speaker `topic` for the run: nobody else can publish on
+    /// it, whether the owner is up or not.
+    pub fn reserve(&mut self, topic: TopicKind, owner: Endpoint) {
+        debug_assert!(topic.speakers() == bus_schema::topic::Speakers::One);
+        self.owners.insert(topic, owner);
     }
 
     /// `to` no longer hears `topic`.
@@ -140,6 +154,10 @@ impl Network {
         rng: &mut impl Rng,
     ) -> Vec<Delivery> {
         let topic = TopicKind::of(message);
+        if self.owners.get(&topic).is_some_and(|&owner| owner != from) {
+            self.refused += 1;
+            return Vec::new();
+        }
         self.published += 1;
         self.latest.insert((topic, source), (from, message.clone()));
         let to: Vec<Endpoint> = self
@@ -208,6 +226,19 @@ mod tests {
         assert_eq!((d[0].to, d[0].at_s, d[0].source), (Endpoint::Robot(0), 1.1, 11));
         let history = net.subscribe(Endpoint::Observer, topic);
         assert_eq!(history, vec![(Endpoint::Robot(1), join(1), 11)]);
+    }
+
+    #[test]
+    fn only_the_owner_publishes_on_a_reserved_topic() {
+        let mut net = Network::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let topic = TopicKind::Robot { robot_id: 1 };
+        net.reserve(topic, Endpoint::Robot(1));
+        net.subscribe(Endpoint::Robot(0), topic);
+        assert!(net.publish(Endpoint::Stranger, 99, &join(1), 0.0, &LinkModel::default(), &mut rng).is_empty());
+        assert_eq!(net.refused, 1);
+        assert!(net.subscribe(Endpoint::Observer, topic).is_empty(), "a refused frame leaves no history");
+        assert_eq!(net.publish(Endpoint::Robot(1), 11, &join(1), 0.0, &LinkModel::default(), &mut rng).len(), 2);
     }
 
     #[test]

@@ -22,6 +22,7 @@ use std::collections::{BTreeMap, BinaryHeap};
 use bus_schema::message::{
     BeaconMsg, JoinMsg, LeaveMsg, LightTruthMsg, Message, PoseMsg, PreviousPose, ReadingMsg, Stamp,
 };
+use bus_schema::topic::TopicKind;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robot::config::{AgentParams, Mode, Pacing};
@@ -188,6 +189,8 @@ pub struct WorldRun {
     pub frames_published: u64,
     /// Frames lost by the links or cuts.
     pub frames_lost: u64,
+    /// Frames refused at the publisher: a stranger's on a member's topic.
+    pub frames_refused: u64,
     /// Each robot's final report, by id (of its last process).
     pub reports: Vec<Option<robot::node::NodeReport>>,
 }
@@ -295,6 +298,15 @@ impl<'a> World<'a> {
             hostile_sent: 0,
             plan,
         };
+        for i in 0..world.robots.len() {
+            let robot_id = u32::try_from(i).unwrap_or(u32::MAX);
+            world.net.reserve(TopicKind::Robot { robot_id }, Endpoint::Robot(i));
+        }
+        for j in 0..world.sensors.len() {
+            let sensor_id = u32::try_from(j).unwrap_or(u32::MAX);
+            world.net.reserve(TopicKind::Sensor { sensor_id }, Endpoint::Sensor(j));
+        }
+        world.net.reserve(TopicKind::Light, Endpoint::Observer);
         for (index, f) in world.plan.faults.clone().iter().enumerate() {
             let (from, to) = f.window_s();
             world.schedule(from, Event::Fault { index, start: true });
@@ -865,7 +877,13 @@ impl<'a> World<'a> {
             }
             reports.push(report);
         }
-        WorldRun { simulation: self.sim, frames_published: self.net.published, frames_lost: self.net.lost, reports }
+        WorldRun {
+            simulation: self.sim,
+            frames_published: self.net.published,
+            frames_lost: self.net.lost,
+            frames_refused: self.net.refused,
+            reports,
+        }
     }
 }
 
