@@ -15,6 +15,8 @@ fn node(mode: Mode, start_s: f64) -> Node {
         start_readings: 3,
         // Not a power of two: `start + timeout - start` then differs from `timeout`.
         start_timeout_s: 0.3,
+        // Nor this: the stop is due at `start + duration`.
+        duration_s: Some(0.7),
         ..RawConfig::default()
     };
     let params = raw.validate().expect("a valid config");
@@ -24,14 +26,15 @@ fn node(mode: Mode, start_s: f64) -> Node {
 proptest! {
     /// A run once stalled at one instant: the async node asked to be woken at its
     /// start-readings deadline `start + timeout`, but tested `now - start >= timeout`,
-    /// which a rounding error makes false at `now = start + timeout`.
+    /// which a rounding error makes false at `now = start + timeout`. The same held for
+    /// the duration limit, and the node was woken at one instant forever.
     #[test]
     fn woken_at_its_timeout_a_node_moves_its_timeout_on(start_s in -10.0..1.0e6f64, async_ in any::<bool>()) {
         let mut n = node(if async_ { Mode::Async } else { Mode::Sync }, start_s);
         n.handle(Now { mono_s: start_s, wall_s: start_s }, Input::Tick);
         let mut last = start_s;
         let mut did = 0;
-        for _ in 0..50 {
+        for _ in 0..10_000 {
             let Some(t) = n.poll_timeout() else { break };
             // At once again only right after doing something (a round computed).
             prop_assert!(t > last || (t == last && did > 0), "woken at {last}, the node did nothing and asks for {t}");
@@ -42,5 +45,6 @@ proptest! {
             }
             last = t;
         }
+        prop_assert!(n.poll_timeout().is_none(), "the node stops at its duration limit");
     }
 }

@@ -20,19 +20,35 @@ fn kinds(run: &chaos::SeedRun) -> Vec<&'static str> {
 fn the_seeds_that_found_defects_hold_every_invariant() {
     let scenario = paper();
     let rates = ChaosRates::default();
-    for (seed, found) in [
+    for (mode, seed, max_faults, found) in [
         // A restarted robot heard a stranger's forged frames on two robots' topics from
         // the bus's history first, bound those ids to the stranger and refused the
         // genuine robots: it never re-joined (the network admitted a second publisher
         // on a robot's topic, which neither transport does).
-        (94, "restart after a stranger"),
-        (126, "restart after a stranger"),
+        (Mode::Sync, 94, 3, "restart after a stranger"),
+        (Mode::Sync, 126, 3, "restart after a stranger"),
         // A robot computed round 14 with a neighbour's round-17 pose: a pose two rounds
         // ahead stood in for the current round.
-        (199, "a pose two rounds ahead"),
+        (Mode::Sync, 199, 3, "a pose two rounds ahead"),
+        // A node asked to be woken at its duration limit `start + d` but tested
+        // `now - start >= d`, false there by a rounding error: it was woken at one
+        // instant forever (the run hung; the world now calls that a livelock).
+        (Mode::Async, 5, 3, "woken at one instant forever"),
+        (Mode::Async, 327, 3, "woken at one instant forever"),
+        // Robot 0 was frozen and robot 2 cut off; they dropped each other and ran on
+        // alone, eight rounds apart. Robot 0 refused robot 2's poses as beyond reach (its
+        // round ceiling counted from its own round, not from when it was last in step),
+        // and both ended at the light, on top of each other.
+        (Mode::Sync, 5168, 8, "a frozen robot never rejoins"),
+        (Mode::Sync, 5289, 8, "a frozen robot never rejoins"),
+        // Two crashes of robot 2 overlapped: the second restart replaced a running node
+        // without killing it, and the counts of what it was handed were lost.
+        (Mode::Sync, 792, 3, "overlapping crashes"),
+        (Mode::Async, 852, 3, "overlapping crashes"),
     ] {
-        let run = chaos::run_seed(&scenario, Mode::Sync, &rates, seed).expect("the robots' parameters are valid");
-        assert!(run.violations.is_empty(), "seed {seed} ({found}): {:?}", run.violations);
+        let rates = ChaosRates { max_faults, ..rates };
+        let run = chaos::run_seed(&scenario, mode, &rates, seed).expect("the robots' parameters are valid");
+        assert!(run.violations.is_empty(), "{mode:?} seed {seed} ({found}): {:?}", run.violations);
     }
 }
 

@@ -66,15 +66,19 @@ impl ChaosArgs {
         std::fs::create_dir_all(&self.out).with_context(|| format!("creating {}", self.out.display()))?;
         harness::report::write_atomically(&self.out.join("chaos.json"), &serde_json::to_vec_pretty(&report)?)?;
         let reconverged: Vec<f64> = report.runs.iter().filter_map(|r| r.reconverged_after_s).collect();
-        let worst = reconverged.iter().copied().fold(0.0, f64::max);
+        let settling = if scenario.file.light.motion == harness::light::LightMotion::Static {
+            let worst = reconverged.iter().copied().fold(0.0, f64::max);
+            format!("re-converged after the last fault within {worst:.2} s (worst)")
+        } else {
+            "re-convergence not checked (the light moves)".to_owned()
+        };
         println!(
-            "{}: {} seeds in {:.1} s ({:.1} seeds/s), {} failing; re-converged after the last fault within {:.2} s (worst)",
+            "{}: {} seeds in {:.1} s ({:.1} seeds/s), {} failing; {settling}",
             report.scenario,
             report.seeds,
             wall_s,
             report.seeds_per_s,
             failing.len(),
-            worst
         );
         for run in report.runs.iter().filter(|r| !r.violations.is_empty()) {
             let v = &run.violations[0];

@@ -24,7 +24,7 @@
 //! - **Ahead and behind by one.** A live member is never more than one round ahead (it
 //!   needed this robot's round-`k` pose to publish `k+1`), so per member the poses of the
 //!   rounds `k` and `k+1` are kept; advancing to `k+1` discards round `k`. A robot that
-//!   holds a required member's pose of round `k+1` is behind and computes at once
+//!   holds a member's pose of round `k+1` is behind and computes at once
 //!   ([`SyncBarrier::behind`]), without waiting for its pacing.
 //! - **Silent and stalled members are dropped.** A member not heard for
 //!   [`BarrierParams::peer_timeout_s`] is dropped as silent; a required member heard (it
@@ -343,11 +343,14 @@ impl SyncBarrier {
         }
     }
 
-    /// Whether a required member holds a pose of a round after the own one: the swarm is
-    /// ahead, and the next round should be computed at once.
+    /// Whether a member holds a pose of a round after the own one: the swarm is ahead,
+    /// and the next round should be computed at once. Required or not: two robots that
+    /// dropped each other (a partition, a freeze) and ran on alone, one round apart,
+    /// would otherwise stay apart for good, the one ahead refusing the other's poses as
+    /// behind it and the one behind never hurrying.
     pub fn behind(&self) -> bool {
         let own = self.round;
-        self.members.values().any(|m| self.is_required(m) && m.poses.range(own.saturating_add(1)..).next().is_some())
+        self.members.values().any(|m| m.poses.range(own.saturating_add(1)..).next().is_some())
     }
 
     /// Drops silent and stalled members and tells whether round `round() + 1` can start.
@@ -357,12 +360,12 @@ impl SyncBarrier {
         let stalled_since = self.round_started_s;
         let mut gone: Vec<(u32, DropReason)> = Vec::new();
         for (id, m) in &self.members {
-            if now_s - m.last_heard_s >= timeout {
+            if now_s >= m.last_heard_s + timeout {
                 gone.push((*id, DropReason::Silent));
             } else if self.started
                 && self.is_required(m)
                 && Self::usable(m, own).is_none()
-                && now_s - stalled_since >= timeout
+                && now_s >= stalled_since + timeout
             {
                 gone.push((*id, DropReason::Stalled));
             }
@@ -471,6 +474,25 @@ mod tests {
         assert!(matches!(b.poll(0.3), BarrierDecision::Wait { .. }));
         b.on_pose(pose(1, 1), None, 0.3);
         assert!(matches!(b.poll(0.3), BarrierDecision::Wait { .. }), "robot 2 is missing");
+    }
+
+    /// Chaos seed 5168 (`--max-faults 8`): robots 0 and 2 dropped each other in a
+    /// partition and a freeze and ran on alone, robot 2 one round ahead; each ended at
+    /// the light, on top of the other.
+    #[test]
+    fn a_robot_behind_a_member_it_dropped_catches_up_at_once() {
+        let mut b = SyncBarrier::new(0, params(), 0.0);
+        b.on_pose(pose(1, 0), None, 0.0);
+        b.poll(0.0);
+        b.advance(0.0);
+        assert_eq!(b.poll(2.0), BarrierDecision::Proceed { round: 2 });
+        assert_eq!(b.take_dropped(), vec![Dropped { id: 1, reason: DropReason::Silent }]);
+        for k in 2..5 {
+            b.advance(f64::from(k));
+        }
+        // Robot 1 ran on alone and is one round ahead when the partition heals.
+        b.on_pose(pose(1, 5), Some(pose(1, 4)), 5.0);
+        assert!(b.behind(), "robot 0 must hurry to round 5, where robot 1 takes it back");
     }
 
     #[test]

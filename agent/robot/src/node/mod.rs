@@ -273,7 +273,7 @@ impl Shared {
 
     /// The stop due at `now` by the duration limit, if any.
     fn duration_over(&self, now: Now) -> bool {
-        self.params.duration_s.is_some_and(|d| now.mono_s - self.started_at.mono_s >= d)
+        self.duration_deadline_s().is_some_and(|deadline| now.mono_s >= deadline)
     }
 
     fn duration_deadline_s(&self) -> Option<f64> {

@@ -48,8 +48,9 @@ pub(super) struct SyncDriver {
     ready_at: Option<Now>,
     /// When this robot published the pose of its current round, wall seconds.
     own_published_s: f64,
-    /// Whether the robot has computed a round or jumped to the swarm's.
-    in_step: bool,
+    /// Since when the robot is in step with the swarm (it computed a round or jumped to
+    /// the swarm's): the round it was in then, and when (monotonic seconds).
+    in_step_since: Option<(u64, f64)>,
     wake_s: f64,
 }
 
@@ -70,7 +71,7 @@ impl SyncDriver {
             finishing: false,
             ready_at: None,
             own_published_s: now.wall_s,
-            in_step: false,
+            in_step_since: None,
             wake_s: now.mono_s,
         }
     }
@@ -83,23 +84,27 @@ impl SyncDriver {
         self.wake_s
     }
 
-    /// The highest round a pose may carry at `now`: a robot in step with the swarm (it
-    /// has computed a round or jumped to the swarm's) knows the swarm cannot be more than
-    /// two rounds ahead plus what it can have computed since this robot entered its round;
-    /// one not in step yet (just started) cannot tell, and relies on the barrier's
-    /// majority rule for its jump.
+    /// The highest round a pose may carry at `now`. A robot in step with the swarm (it
+    /// computed a round or jumped to the swarm's) at round `r` at time `t` knows the swarm
+    /// was then at most one round ahead, and rounds come at most once a period (pacing),
+    /// so: `r + 2` plus the rounds of `now - t` (with room for clocks 1000 ppm apart).
+    /// Counted from the time it got in step, not from its current round: a robot frozen
+    /// or cut off and dropped runs on behind the swarm, and must still see the swarm's
+    /// rounds to jump back to them. One not in step yet (just started) cannot tell, and
+    /// relies on the barrier's majority rule for its jump.
     pub(super) fn ceiling(&self, shared: &Shared, now: Now) -> RoundCeiling {
-        if !self.in_step {
+        const CLOCK_RATE_SLACK: f64 = 1e-3;
+        let Some((round, since_s)) = self.in_step_since else {
             return RoundCeiling(u64::MAX);
-        }
-        let elapsed = (now.mono_s - self.barrier.round_started_s()).max(0.0);
+        };
+        let elapsed = (now.mono_s - since_s).max(0.0);
         let per_s = match shared.params.pacing {
             Pacing::RealTime => 1.0 / shared.params.retarget_period_s,
             Pacing::AsFastAsPossible => AFAP_ROUNDS_PER_S,
         };
         // Saturating float-to-int: an absurdly long wait allows every round.
-        let more = (elapsed * per_s).ceil() as u64;
-        RoundCeiling(self.barrier.round().saturating_add(2).saturating_add(more))
+        let more = (elapsed * per_s * (1.0 + CLOCK_RATE_SLACK)).ceil() as u64;
+        RoundCeiling(round.max(self.barrier.round()).saturating_add(2).saturating_add(more))
     }
 
     pub(super) fn on_screened(&mut self, now: Now, screened: Screened) {
@@ -120,7 +125,7 @@ impl SyncDriver {
             shared.event(|| NodeEvent::Jumped { from, to: round });
             shared.report.jumps += 1;
             shared.stamp = round;
-            self.in_step = true;
+            self.in_step_since = Some((round, now.mono_s));
             if shared.params.max_rounds.is_some_and(|m| round >= m) {
                 self.finishing = true;
             }
@@ -191,7 +196,7 @@ impl SyncDriver {
             .fold(self.own_published_s, f64::min)
             .clamp(now.wall_s - 2.0 * period, now.wall_s);
         shared.core.set_neighbours(poses);
-        self.in_step = true;
+        self.in_step_since.get_or_insert((self.barrier.round(), now.mono_s));
         let previous = shared.retarget_and_move(now, period, round);
         shared.stamp = self.barrier.advance(now.mono_s);
         shared.previous = Some(previous);

@@ -65,6 +65,9 @@ pub trait Checks {
     fn on_crash(&mut self, _t_s: f64, _robot: usize, _node: &Node) {}
     /// Every retarget period of virtual time: the robots' nodes (`None`: not running).
     fn sample(&mut self, _t_s: f64, _nodes: &[Option<&Node>]) {}
+    /// Robot `robot` asked to be woken at `t_s` again and again without time moving on
+    /// (a livelock: the world stops the run there).
+    fn on_livelock(&mut self, _t_s: f64, _robot: usize) {}
     /// The run is over at `t_s`.
     fn at_end(&mut self, _t_s: f64, _nodes: &[Option<&Node>]) {}
 }
@@ -88,10 +91,18 @@ impl<C: Checks + ?Sized> Checks for &mut C {
     fn sample(&mut self, t_s: f64, nodes: &[Option<&Node>]) {
         (**self).sample(t_s, nodes);
     }
+    fn on_livelock(&mut self, t_s: f64, robot: usize) {
+        (**self).on_livelock(t_s, robot);
+    }
     fn at_end(&mut self, t_s: f64, nodes: &[Option<&Node>]) {
         (**self).at_end(t_s, nodes);
     }
 }
+
+/// Wake-ups of one robot at one instant after which the world calls it a livelock (a
+/// node asks for "now" once after it acted; a thousand times is a node that never
+/// moves its timeout on).
+const LIVELOCK_WAKES: u32 = 1000;
 
 /// Checks nothing.
 struct NoChecks;
@@ -214,6 +225,8 @@ pub struct World<'a> {
     round_parts: BTreeMap<u64, Vec<RoundPart>>,
     record_cells: bool,
     hostile_sent: u64,
+    /// Per fault of the plan: whether it was a crash that killed a running process.
+    killed: Vec<bool>,
 }
 
 impl<'a> World<'a> {
@@ -296,6 +309,7 @@ impl<'a> World<'a> {
             round_parts: BTreeMap::new(),
             record_cells: scenario.robots.len() <= 1_000,
             hostile_sent: 0,
+            killed: vec![false; plan.faults.len()],
             plan,
         };
         for i in 0..world.robots.len() {
@@ -323,6 +337,7 @@ impl<'a> World<'a> {
                 // The scenario's death: the process is killed, never restarted.
                 let index = world.plan.faults.len();
                 world.plan.faults.push(Fault::Crash { robot: i as u32, at_s: d, restart_after_s: None });
+                world.killed.push(false);
                 world.schedule(d, Event::Fault { index, start: true });
             }
         }
@@ -362,6 +377,8 @@ impl<'a> World<'a> {
         let steps = self.scenario.steps;
         let mut next_progress = 0;
         let mut last_t = 0.0;
+        // (robot, instant, wake-ups of it at that instant)
+        let mut repeated_wake = (usize::MAX, f64::NAN, 0_u32);
         self.schedule(0.0, Event::Sample);
         while let Some(Reverse(s)) = self.queue.pop() {
             if s.t_s > self.end_s + 1e-9 || self.all_done(s.t_s) {
@@ -379,6 +396,16 @@ impl<'a> World<'a> {
                 Event::Deliver(d) => self.deliver(s.t_s, d),
                 Event::Wake { robot, generation } => {
                     if self.robots[robot].generation == generation && self.robots[robot].frozen_until_s.is_none() {
+                        if (repeated_wake.0, repeated_wake.1) == (robot, s.t_s) {
+                            repeated_wake.2 += 1;
+                            if repeated_wake.2 >= LIVELOCK_WAKES {
+                                self.checks.on_livelock(s.t_s, robot);
+                                last_t = s.t_s;
+                                break;
+                            }
+                        } else {
+                            repeated_wake = (robot, s.t_s, 1);
+                        }
                         self.step(s.t_s, robot, None);
                     }
                 }
@@ -554,6 +581,18 @@ impl<'a> World<'a> {
         }
     }
 
+    /// Robot `i`'s process dies: its node, subscriptions and held frames are gone.
+    fn crash(&mut self, t_s: f64, i: usize) {
+        if let Some(node) = self.robots[i].node.take() {
+            self.checks.on_crash(t_s, i, &node);
+        }
+        self.net.remove(Endpoint::Robot(i));
+        let r = &mut self.robots[i];
+        r.generation += 1;
+        r.frozen_until_s = None;
+        r.held.clear();
+    }
+
     fn fault(&mut self, t_s: f64, index: usize, start: bool) {
         let fault = self.plan.faults[index].clone();
         match fault {
@@ -563,16 +602,16 @@ impl<'a> World<'a> {
                     return;
                 }
                 if start {
-                    if let Some(node) = self.robots[i].node.take() {
-                        self.checks.on_crash(t_s, i, &node);
-                    }
-                    self.net.remove(Endpoint::Robot(i));
-                    let r = &mut self.robots[i];
-                    r.generation += 1;
-                    r.frozen_until_s = None;
-                    r.held.clear();
+                    self.killed[index] = self.robots[i].node.is_some();
+                    self.crash(t_s, i);
                 } else {
-                    // A new process with the same id: new sources, from its start position.
+                    // A new process with the same id: new sources, from its start
+                    // position. Only for a crash that killed a process: crashes may
+                    // overlap, come before a robot joins or after it died for good.
+                    if !self.killed[index] || self.robots[i].node.is_some() || !self.scenario.lifetimes[i].alive_at(t_s)
+                    {
+                        return;
+                    }
                     self.robots[i].incarnation += 1;
                     let r = &mut self.robots[i];
                     if self.mode == Mode::Async {
