@@ -142,6 +142,13 @@ fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
+/// How far a multi-process sync run's final positions may be from the in-process run's,
+/// metres. The processes run the same robot nodes as the simulator and the barrier hands
+/// every robot the same poses of every round: run alone, `paper` over iceoryx2 and over
+/// Zenoh ends equal bit for bit (5 of 5 runs by hand); under the test suite's load one
+/// position once ended one ulp (1.1e-16 m) apart, for a cause not yet found.
+const PROCESSES_MATCH_IN_PROCESS_M: f64 = 1e-12;
+
 /// Checks a sync multi-process summary against the in-process run of the same scenario.
 fn assert_matches_in_process(summary: &serde_json::Value, scenario: &Scenario, transport: &str) {
     let sim = simulate(scenario, Mode::Sync).expect("in-process run");
@@ -151,7 +158,12 @@ fn assert_matches_in_process(summary: &serde_json::Value, scenario: &Scenario, t
     assert_eq!(got.len(), sim.final_positions.len());
     for (i, (g, want)) in got.iter().zip(&sim.final_positions).enumerate() {
         let d = distance(*g, [want.x, want.y]);
-        assert!(d < 0.02, "robot {i}: {g:?}, in-process ({}, {}): {d}", want.x, want.y);
+        assert!(
+            d <= PROCESSES_MATCH_IN_PROCESS_M,
+            "robot {i}: {g:?}, in-process ({}, {}): {d} m apart",
+            want.x,
+            want.y
+        );
     }
     let light = scenario.light.position;
     let est = &summary["light_estimate_final"];

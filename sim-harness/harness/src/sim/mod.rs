@@ -23,6 +23,7 @@
 pub mod faults;
 pub mod lockstep;
 pub mod network;
+mod stranger;
 pub mod world;
 
 use bus_schema::message::Message;

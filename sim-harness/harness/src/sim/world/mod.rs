@@ -19,11 +19,9 @@
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, BinaryHeap};
 
-use bus_schema::message::{
-    BeaconMsg, JoinMsg, LeaveMsg, LightTruthMsg, Message, PoseMsg, PreviousPose, ReadingMsg, Stamp,
-};
+use bus_schema::message::{LightTruthMsg, Message};
 use bus_schema::topic::TopicKind;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use robot::config::{AgentParams, Mode, Pacing};
 use robot::control::BodyState;
@@ -36,9 +34,10 @@ use sensor::sensor::{ReadingSource, SensorCore};
 use crate::scenario::Scenario;
 use crate::sim::faults::{ClockModel, Fault, FaultPlan};
 use crate::sim::network::{Delivery, Endpoint, Network};
-use crate::sim::{
-    CellRecord, Proximity, RoundRecord, SimulateError, Simulation, StepRecord, mean_position, swarm_metrics,
-};
+use crate::sim::stranger::Stranger;
+
+mod records;
+use crate::sim::{SimulateError, Simulation};
 
 /// Source ids: robots' publishers, sensors' and the stranger's, never equal.
 fn robot_source(robot: usize, incarnation: u32) -> u64 {
@@ -663,75 +662,8 @@ impl<'a> World<'a> {
         }
         self.hostile_sent += 1;
         let k = self.hostile_sent;
-        let n = self.robots.len() as u32;
-        let m = self.sensors.len() as u32;
-        let rng = &mut self.rng;
-        let id = |rng: &mut ChaCha8Rng| {
-            if rng.random::<f64>() < 0.8 { rng.random_range(0..n.max(1)) } else { n + rng.random_range(0..1000) }
-        };
-        let huge = |rng: &mut ChaCha8Rng| match rng.random_range(0..3) {
-            0 => u64::MAX,
-            1 => 1 << 63,
-            _ => rng.random_range(0..1_000_000_000),
-        };
-        let value = |rng: &mut ChaCha8Rng| match rng.random_range(0..5) {
-            0 => f64::NAN,
-            1 => f64::INFINITY,
-            2 => 1e308,
-            3 => -0.5,
-            _ => rng.random_range(0.0..1.0),
-        };
-        let stamp = |rng: &mut ChaCha8Rng, mode: Mode| {
-            let v = huge(rng);
-            if (mode == Mode::Sync) ^ (rng.random::<f64>() < 0.1) { Stamp::Round(v) } else { Stamp::Sequence(v) }
-        };
-        let mode = self.mode;
-        let message = match rng.random_range(0..7) {
-            0 => {
-                let q = self
-                    .scenario
-                    .sensors
-                    .get(rng.random_range(0..m.max(1)) as usize)
-                    .copied()
-                    .unwrap_or(Point::origin());
-                Message::Reading(ReadingMsg {
-                    sensor_id: if rng.random::<f64>() < 0.8 { rng.random_range(0..m.max(1)) } else { m + 7 },
-                    position: [q.x, q.y],
-                    intensity: if rng.random::<f64>() < 0.5 { rng.random_range(0.1..10.0) } else { value(rng) },
-                    sequence: huge(rng),
-                    timestamp_ns: wall_ns(t_s),
-                })
-            }
-            1 | 2 => Message::Pose(PoseMsg {
-                robot_id: id(rng),
-                stamp: stamp(rng, mode),
-                position: [value(rng), value(rng)],
-                velocity: [rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)],
-                timestamp_ns: wall_ns(t_s),
-                previous: if rng.random::<bool>() {
-                    Some(PreviousPose { position: [value(rng), value(rng)], velocity: [0.0, 0.0], timestamp_ns: 0 })
-                } else {
-                    None
-                },
-            }),
-            3 => Message::Join(JoinMsg { robot_id: id(rng), round: huge(rng), timestamp_ns: wall_ns(t_s) }),
-            4 => Message::Leave(LeaveMsg { robot_id: id(rng), round: rng.random_range(0..100), timestamp_ns: 0 }),
-            5 => Message::LightTruth(LightTruthMsg {
-                position: [value(rng), value(rng)],
-                velocity: [0.0, 0.0],
-                c: 1.0,
-                sigma: 0.3,
-                timestamp_ns: 0,
-            }),
-            _ => Message::Beacon(BeaconMsg {
-                robot_id: id(rng),
-                tile: [0, 0],
-                stamp: stamp(rng, mode),
-                position: [value(rng), value(rng)],
-                reach_m: value(rng),
-                timestamp_ns: 0,
-            }),
-        };
+        let stranger = Stranger { robots: self.robots.len() as u32, sensors: &self.scenario.sensors, mode: self.mode };
+        let message = stranger.message(&mut self.rng, wall_ns(t_s));
         // It sends on the topic the message belongs on (a transport drops the rest as
         // misrouted), with a source of its own: it holds no member's identity.
         let source = stranger_source(k % 16);
@@ -740,189 +672,6 @@ impl<'a> World<'a> {
             self.schedule(d.at_s, Event::Deliver(d));
         }
         self.schedule(t_s + 1.0 / rate_hz, Event::Hostile(index));
-    }
-
-    /// Keeps what robot `i`'s event says for the records.
-    fn record(&mut self, t_s: f64, i: usize, event: &NodeEvent) {
-        let NodeEvent::Retargeted { stamp, from, path, retarget, .. } = event else { return };
-        let dt = self.scenario.file.dt_s;
-        let period = self.scenario.file.retarget_period_s;
-        // Sync: body time of the round's start; async: the update's virtual time.
-        let t0 = match self.mode {
-            Mode::Sync => stamp.saturating_sub(1) as f64 * period,
-            Mode::Async => t_s,
-        };
-        let target = retarget.target.point();
-        let r = &mut self.robots[i];
-        // A jump (rejoin) or restart leaves a gap: the body stood where it was.
-        r.timeline.push((t0, *from, target));
-        for (k, b) in path.iter().enumerate() {
-            r.timeline.push((t0 + (k + 1) as f64 * dt, *b, target));
-        }
-        let estimate = retarget.light.estimate().map(|e| e.position);
-        if let Some(e) = estimate {
-            r.estimates.push((t_s, e));
-        }
-        if self.record_cells {
-            self.sim.cells.push(CellRecord {
-                t_s: t0,
-                robot: i as u32,
-                position: from.position,
-                target,
-                cell: retarget.cell.vertices().to_vec(),
-                estimate,
-            });
-        }
-        if self.mode == Mode::Sync {
-            let residual = (target - from.position).norm();
-            let fallback = !matches!(retarget.target, robot::density::CellTarget::Centroid(_));
-            self.round_parts.entry(stamp.saturating_sub(1)).or_default().push((
-                i as u32,
-                retarget.cost,
-                residual,
-                fallback,
-                from.position,
-                estimate,
-            ));
-        }
-    }
-
-    /// The state of robot `i` at virtual time `t_s` (its latest recorded state at or
-    /// before), if it was running then.
-    fn state_at(&self, i: usize, t_s: f64) -> Option<(BodyState, Point)> {
-        let life = self.scenario.lifetimes[i];
-        if !life.alive_at(t_s) {
-            return None;
-        }
-        let tl = &self.robots[i].timeline;
-        let k = tl.partition_point(|(t, _, _)| *t <= t_s + 1e-9);
-        (k > 0).then(|| (tl[k - 1].1, tl[k - 1].2))
-    }
-
-    fn finish(mut self) -> WorldRun {
-        let scenario = self.scenario;
-        let dt = scenario.file.dt_s;
-        let steps = scenario.steps;
-        let n = self.robots.len();
-        for r in &mut self.robots {
-            r.timeline.sort_by(|a, b| a.0.total_cmp(&b.0));
-        }
-        let mut proximity = Proximity::new(scenario.file.robot_radius_m);
-        let (mut tracking_sum, mut tracking_samples) = (0.0, 0_u64);
-        for step in 0..=steps {
-            let t = f64::from(step) * dt;
-            let (light, _) = scenario.light_path.state_at(t);
-            let mut positions = Vec::with_capacity(n);
-            for i in 0..n {
-                if let Some((b, target)) = self.state_at(i, t) {
-                    positions.push((i as u32, b.position));
-                    self.sim.steps.push(StepRecord {
-                        t_s: t,
-                        robot: i as u32,
-                        x: b.position.x,
-                        y: b.position.y,
-                        vx: b.velocity.x,
-                        vy: b.velocity.y,
-                        target_x: target.x,
-                        target_y: target.y,
-                    });
-                }
-            }
-            proximity.observe(&positions);
-            if let Some(mean) = mean_position(&positions) {
-                tracking_sum += (mean - light).norm();
-                tracking_samples += 1;
-            }
-        }
-        self.sim.mean_tracking_error = tracking_sum / tracking_samples.max(1) as f64;
-        self.sim.min_pair_distance = proximity.min_pair_distance;
-        self.sim.contacts = proximity.contacts;
-        let period = scenario.file.retarget_period_s;
-        match self.mode {
-            Mode::Sync => {
-                for (&k, parts) in &self.round_parts {
-                    let t = k as f64 * period;
-                    if t > scenario.file.duration_s - period + 1e-9 {
-                        continue;
-                    }
-                    let (light, _) = scenario.light_path.state_at(t);
-                    let positions: Vec<(u32, Point)> = parts.iter().map(|p| (p.0, p.4)).collect();
-                    let estimate = parts.iter().min_by_key(|p| p.0).and_then(|p| p.5);
-                    let mut cost = parts.iter().map(|p| p.1).sum::<f64>();
-                    if scenario.file.communication_range_m.is_some() || scenario.file.buffered_cells {
-                        // The robots' own cells are range-limited or buffered: H is the
-                        // coverage of the whole region, over full cells.
-                        cost = swarm_metrics(scenario, &positions, estimate).0;
-                    }
-                    let residual = parts.iter().map(|p| p.2).fold(0.0, f64::max);
-                    let fallbacks = parts.iter().filter(|p| p.3).count() as u32;
-                    self.sim.rounds.push(RoundRecord::at(
-                        t,
-                        cost,
-                        residual,
-                        light,
-                        estimate,
-                        fallbacks,
-                        mean_position(&positions),
-                    ));
-                }
-            }
-            Mode::Async => {
-                let rounds = scenario.sync_rounds();
-                for k in 0..rounds {
-                    let t = k as f64 * period;
-                    let (light, _) = scenario.light_path.state_at(t);
-                    let positions: Vec<(u32, Point)> =
-                        (0..n).filter_map(|i| self.state_at(i, t).map(|(b, _)| (i as u32, b.position))).collect();
-                    let estimate = positions.first().and_then(|&(i, _)| {
-                        let e = &self.robots[i as usize].estimates;
-                        let k = e.partition_point(|(te, _)| *te <= t + 1e-9);
-                        (k > 0).then(|| e[k - 1].1)
-                    });
-                    let (cost, residual, fallbacks) = swarm_metrics(scenario, &positions, estimate);
-                    self.sim.rounds.push(RoundRecord::at(
-                        t,
-                        cost,
-                        residual,
-                        light,
-                        estimate,
-                        fallbacks,
-                        mean_position(&positions),
-                    ));
-                }
-            }
-        }
-        self.sim.mark_convergence(scenario.settled_from_s(), scenario.file.convergence_tolerance);
-        let end = f64::from(steps) * dt;
-        self.sim.light_true_final = scenario.light_path.state_at(end).0;
-        self.sim.final_positions = (0..n)
-            .map(|i| {
-                let tl = &self.robots[i].timeline;
-                let k = tl.partition_point(|(t, _, _)| *t <= end + 1e-9);
-                if k > 0 { tl[k - 1].1.position } else { scenario.robots[i] }
-            })
-            .collect();
-        let reporter = (0..n).find(|&i| scenario.lifetimes[i].alive_at(end));
-        self.sim.light_estimate_final = reporter
-            .and_then(|i| self.robots[i].node.as_ref())
-            .and_then(|node| node.core().light_estimate())
-            .map(|e| e.position);
-        let mut reports = Vec::with_capacity(n);
-        for r in &self.robots {
-            let report = r.node.as_ref().map(Node::report);
-            if let Some(rep) = &report {
-                self.sim.rejections = self.sim.rejections + rep.core;
-                self.sim.refusals = self.sim.refusals + rep.refused;
-            }
-            reports.push(report);
-        }
-        WorldRun {
-            simulation: self.sim,
-            frames_published: self.net.published,
-            frames_lost: self.net.lost,
-            frames_refused: self.net.refused,
-            reports,
-        }
     }
 }
 
