@@ -43,6 +43,26 @@ fn bad_scenarios_are_refused_by_field_before_anything_starts() {
         (paper_with("[light]", "[light]\nbrightness = 2.0"), "brightness"),
         (paper_with("duration-s = 10.0", "duration-s = -1.0"), "duration-s"),
         (paper_with("[sensors]", "[sensors]\nnoise-std = -0.1"), "sensors.noise-std"),
+        // Issue 12, bad input: each once ran (a hollow result) or ate the machine.
+        (paper_with("sigma = 0.3", "sigma = 0.0"), "light.sigma"),
+        (paper_with("sigma = 0.3", "sigma = -0.3"), "light.sigma"),
+        (paper_with("grid = [2, 2]", "grid = [100000, 100000]"), "robots"),
+        (paper_with("kp = 3.0", "kp = 1e300"), "gains"),
+        (paper_with("[light]", "robot-radius-m = 10.0\n\n[light]"), "robot-radius-m"),
+        (
+            paper_with(
+                r#"estimator = { kind = "zooming-grid" }"#,
+                r#"estimator = { kind = "global", grid-per-side = 1000000 }"#,
+            ),
+            "grid-per-side",
+        ),
+        (
+            paper_with(
+                r#"centroid-method = { kind = "exact" }"#,
+                r#"centroid-method = { kind = "sampled", points-per-side = 100000 }"#,
+            ),
+            "points-per-side",
+        ),
     ];
     for (text, field) in &cases {
         let dir = tempfile::tempdir().expect("tempdir");

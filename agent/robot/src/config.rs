@@ -445,7 +445,17 @@ impl RawConfig {
         }
         if let Some(b) = self.cell_buffer {
             b.validate().map_err(|e| invalid("cell-buffer.robot-radius-m", e))?;
+            let (lo, hi) = region.bounding_box();
+            let side = (hi.x - lo.x).min(hi.y - lo.y);
+            if 2.0 * b.robot_radius_m >= side {
+                return Err(invalid(
+                    "cell-buffer.robot-radius-m",
+                    format!("a robot of radius {} m does not fit the region (side {side} m)", b.robot_radius_m),
+                ));
+            }
         }
+        self.estimator.validate().map_err(|e| invalid("estimator", e))?;
+        self.centroid_method.validate().map_err(|e| invalid("centroid-method", e))?;
         self.pose_limits.validate().map_err(|e| invalid("pose-limits", e))?;
         let dt_s = positive("dt-s", self.dt_s)?;
         let retarget_period_s = positive("retarget-period-s", self.retarget_period_s)?;
@@ -468,6 +478,12 @@ impl RawConfig {
         }
         if self.max_rounds == Some(0) {
             return Err(invalid("max-rounds", "must be at least 1"));
+        }
+        if self.sync.start_quorum == 0 || self.sync.start_quorum > max_robots as usize {
+            return Err(invalid(
+                "sync.start-quorum",
+                format!("must be 1 (this robot) to max-robots = {max_robots}, got {}", self.sync.start_quorum),
+            ));
         }
         let sync = BarrierParams {
             peer_timeout_s: positive("sync.peer-timeout-s", self.sync.peer_timeout_s)?,
@@ -722,5 +738,23 @@ mod tests {
     fn bad_mode_is_refused() {
         let e = AgentParams::from_toml_str("id = 0\nstart = [0.5, 0.5]\nmode = \"lockstep\"").unwrap_err();
         assert!(e.to_string().contains("lockstep") || e.to_string().contains("mode"), "{e}");
+    }
+
+    /// Issue 12, bad config: each was accepted (a quorum of nobody, gains that overflow
+    /// the body, a robot larger than the region, grids that abort on allocation).
+    #[test]
+    fn values_beyond_what_a_run_can_use_are_refused_by_field() {
+        let base = "id = 0\nstart = [0.5, 0.5]\nmax-robots = 4\n";
+        for (extra, field) in [
+            ("[sync]\nstart-quorum = 0", "sync.start-quorum"),
+            ("[sync]\nstart-quorum = 5", "sync.start-quorum"),
+            ("[gains]\nkp = 1e300", "gains.kp"),
+            ("cell-buffer = { robot-radius-m = 10.0 }", "cell-buffer.robot-radius-m"),
+            ("estimator = { kind = \"global\", grid-per-side = 1000000 }", "estimator"),
+            ("estimator = { kind = \"zooming-grid\", initial-step-fraction = 0.0 }", "estimator"),
+            ("centroid-method = { kind = \"sampled\", points-per-side = 0 }", "centroid-method"),
+        ] {
+            assert_eq!(field_of(&format!("{base}{extra}")), field, "{extra}");
+        }
     }
 }

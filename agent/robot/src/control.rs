@@ -28,11 +28,15 @@ impl Default for ControlGains {
     }
 }
 
+/// The largest gain accepted: `kp` or `kd` of `1e6` (per s² or s) is far past the
+/// stability of any integration step a run uses; `1e300` overflows the body's state.
+pub const MAX_GAIN: f64 = 1e6;
+
 /// Why control gains are unusable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GainsValidateError {
-    /// `kp` or `kd` is not a positive finite number.
-    #[error("gain {name} must be positive and finite, got {value}")]
+    /// `kp` or `kd` is not a positive finite number up to [`MAX_GAIN`].
+    #[error("gain {name} must be positive and at most {MAX_GAIN:e}, got {value}")]
     NonPositiveGain { name: &'static str, value: f64 },
     /// A limit is not a positive finite number.
     #[error("limit {name} must be positive and finite, got {value}")]
@@ -46,7 +50,7 @@ impl ControlGains {
     /// [`GainsValidateError`] naming the offending field.
     pub fn validate(&self) -> Result<(), GainsValidateError> {
         for (name, value) in [("kp", self.kp), ("kd", self.kd)] {
-            if !(value.is_finite() && value > 0.0) {
+            if !(value > 0.0 && value <= MAX_GAIN) {
                 return Err(GainsValidateError::NonPositiveGain { name, value });
             }
         }

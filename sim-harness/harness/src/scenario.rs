@@ -436,9 +436,11 @@ impl Scenario {
         if !(file.coverage_sigma.is_finite() && file.coverage_sigma >= 0.0) {
             return Err(invalid("coverage-sigma", format!("must be finite and >= 0, got {}", file.coverage_sigma)));
         }
-        if !file.light.sigma.is_finite() {
-            return Err(invalid("light.sigma", "must be finite"));
-        }
+        // sigma = 0 would put all the light at one point and none at the sensors: every
+        // reading underflows and the estimate is hollow.
+        positive("light.sigma", file.light.sigma)?;
+        file.estimator.validate().map_err(|e| invalid("estimator", e))?;
+        file.centroid_method.validate().map_err(|e| invalid("centroid-method", e))?;
         file.gains.validate().map_err(|e| invalid("gains", e.to_string()))?;
         file.tracking.validate().map_err(|e| invalid("tracking", e))?;
         if let Some(r) = file.communication_range_m {
@@ -446,6 +448,11 @@ impl Scenario {
         }
         if let Some(r) = file.robot_radius_m {
             positive("robot-radius-m", r)?;
+            let (lo, hi) = region.bounding_box();
+            let side = (hi.x - lo.x).min(hi.y - lo.y);
+            if 2.0 * r >= side {
+                return Err(invalid("robot-radius-m", format!("a robot of radius {r} m does not fit the region")));
+            }
         }
         if file.buffered_cells && file.robot_radius_m.is_none() {
             return Err(invalid("buffered-cells", "needs robot-radius-m"));
@@ -717,6 +724,10 @@ fn lifetimes(
     Ok(lifetimes)
 }
 
+/// The most robots or sensors a scenario places (a million robots take about 1 GB of
+/// records a second of run; ten thousand million took 15 GB before failing).
+pub const MAX_PLACED: usize = 1_000_000;
+
 fn place(
     field: &'static str,
     p: &Placement,
@@ -728,6 +739,14 @@ fn place(
         return Err(invalid(field, "give exactly one of `grid`, `positions`, `random`"));
     }
     let (lo, hi) = region.bounding_box();
+    let count = match (p.grid, &p.positions, p.random) {
+        (Some([nx, ny]), _, _) => u64::from(nx) * u64::from(ny),
+        (_, Some(list), _) => list.len() as u64,
+        (_, _, n) => u64::from(n.unwrap_or(0)),
+    };
+    if count > MAX_PLACED as u64 {
+        return Err(invalid(field, format!("{count} is more than {MAX_PLACED}")));
+    }
     let points: Vec<Point> = if let Some([nx, ny]) = p.grid {
         if nx == 0 || ny == 0 {
             return Err(invalid(field, "grid sizes must be >= 1"));

@@ -105,6 +105,25 @@ pub enum CentroidMethod {
     },
 }
 
+/// The finest sampled centroid grid, per side (a cell's centroid sums its square).
+pub const MAX_POINTS_PER_SIDE: u32 = 2048;
+
+impl CentroidMethod {
+    /// Checks the settings: a sampled grid of 1 to [`MAX_POINTS_PER_SIDE`] points a side.
+    ///
+    /// # Errors
+    /// What is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        match *self {
+            Self::Exact => Ok(()),
+            Self::Sampled { points_per_side } if (1..=MAX_POINTS_PER_SIDE).contains(&points_per_side) => Ok(()),
+            Self::Sampled { points_per_side } => {
+                Err(format!("points-per-side must be 1 to {MAX_POINTS_PER_SIDE}, got {points_per_side}"))
+            }
+        }
+    }
+}
+
 /// Where a robot heads: the centroid of its cell, or a documented fallback.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CellTarget {

@@ -114,7 +114,46 @@ fn default_starts() -> u32 {
     16
 }
 
+/// The largest coarse grid of the global search, per side (the search costs its square
+/// in model evaluations per estimate).
+pub const MAX_GRID_PER_SIDE: u32 = 1024;
+/// The most local minima the global search refines.
+pub const MAX_STARTS: u32 = 1024;
+
 impl Estimator {
+    /// Checks the settings: step fractions in (0, 1] with the smallest no larger than the
+    /// first, a grid of 3 to [`MAX_GRID_PER_SIDE`] points a side, 1 to [`MAX_STARTS`]
+    /// starts.
+    ///
+    /// # Errors
+    /// What is wrong, naming the setting.
+    pub fn validate(&self) -> Result<(), String> {
+        let fraction = |name: &str, v: f64| {
+            if v > 0.0 && v <= 1.0 { Ok(()) } else { Err(format!("{name} must be in (0, 1], got {v}")) }
+        };
+        match *self {
+            Self::ZoomingGrid { initial_step_fraction, min_step_fraction } => {
+                fraction("initial-step-fraction", initial_step_fraction)?;
+                fraction("min-step-fraction", min_step_fraction)?;
+                if min_step_fraction > initial_step_fraction {
+                    return Err(format!(
+                        "min-step-fraction {min_step_fraction} exceeds initial-step-fraction {initial_step_fraction}"
+                    ));
+                }
+            }
+            Self::Global { grid_per_side, starts, min_step_fraction } => {
+                fraction("min-step-fraction", min_step_fraction)?;
+                if !(3..=MAX_GRID_PER_SIDE).contains(&grid_per_side) {
+                    return Err(format!("grid-per-side must be 3 to {MAX_GRID_PER_SIDE}, got {grid_per_side}"));
+                }
+                if !(1..=MAX_STARTS).contains(&starts) {
+                    return Err(format!("starts must be 1 to {MAX_STARTS}, got {starts}"));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The paper's zooming grid with default steps (0.1 down to 1e-5 of the region side).
     pub fn zooming_grid() -> Self {
         Self::ZoomingGrid { initial_step_fraction: default_initial_step(), min_step_fraction: default_min_step() }
