@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
 # Makes a certificate authority, a certificate per swarm member, and the zenoh configs
 # that use them: TLS with mutual authentication, and an access-control list on the
-# router that lets only these members publish or subscribe on the swarm's keys.
+# router that lets these members hear the swarm and each speak only on its own topics:
+#   robot-<id>   on cvt/SWARM/robot/<id>      sensor-<id>  on cvt/SWARM/sensor/<id>
+#   sensors      on cvt/SWARM/sensor/*        observer     on cvt/SWARM/light
+# and each on cvt/SWARM/alive/<name>. (The same table as bus_transport::acl, which
+# tests/security.rs checks against a live router.)
 #
 #   deploy/make-certs.sh OUT_DIR SWARM ROUTER_HOST MEMBER...
 #   deploy/make-certs.sh certs lab router.lab robot-0 robot-1 robot-2 robot-3 sensors observer
@@ -14,7 +18,7 @@
 # The certificate's common name is the member's name, which the ACL matches.
 set -euo pipefail
 if [ $# -lt 4 ]; then
-  sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 fi
 out=$1 swarm=$2 router_host=$3
@@ -37,7 +41,24 @@ leaf() { # NAME SAN
 leaf router "DNS:$router_host,DNS:localhost,IP:127.0.0.1"
 here=$(pwd)
 names=""
+speak_rules="" speak_subjects="" speak_policies=""
+k=0
 for m in "$@"; do
+  case "$m" in
+    robot-[0-9]*) own="cvt/$swarm/robot/${m#robot-}" ;;
+    sensor-[0-9]*) own="cvt/$swarm/sensor/${m#sensor-}" ;;
+    sensors) own="cvt/$swarm/sensor/*" ;;
+    observer) own="cvt/$swarm/light" ;;
+    *) echo "member $m is none of robot-<id>, sensor-<id>, sensors, observer" >&2; exit 2 ;;
+  esac
+  speak_rules="$speak_rules
+      { id: \"speak-$k\", messages: [\"put\", \"delete\", \"declare_queryable\", \"reply\", \"liveliness_token\"],
+        flows: [\"ingress\"], permission: \"allow\", key_exprs: [\"$own\", \"cvt/$swarm/alive/$m\"] },"
+  speak_subjects="$speak_subjects
+      { id: \"member-$k\", cert_common_names: [\"$m\"] },"
+  speak_policies="$speak_policies
+      { rules: [\"speak-$k\"], subjects: [\"member-$k\"] },"
+  k=$((k + 1))
   leaf "$m" "DNS:$m"
   names="$names\"$m\", "
   cat > "$m.json5" <<JSON
@@ -60,8 +81,8 @@ for m in "$@"; do
 JSON
 done
 cat > router.json5 <<JSON
-// The swarm's router: TLS only, client certificates required, and only the members
-// below may put, subscribe, query or reply on cvt/$swarm/**; everything else is denied.
+// The swarm's router: TLS only, client certificates required; the members may hear
+// everything on cvt/$swarm/** and each speak only on its own topics; the rest is denied.
 {
   scouting: { multicast: { enabled: false } },
   transport: {
@@ -79,16 +100,19 @@ cat > router.json5 <<JSON
   access_control: {
     enabled: true,
     default_permission: "deny",
-    rules: [{
-      id: "swarm",
-      messages: ["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
-                 "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"],
-      flows: ["egress", "ingress"],
-      permission: "allow",
-      key_exprs: ["cvt/$swarm/**"],
-    }],
-    subjects: [{ id: "members", cert_common_names: [${names%, }] }],
-    policies: [{ rules: ["swarm"], subjects: ["members"] }],
+    rules: [
+      { id: "hear-in", messages: ["declare_subscriber", "query", "liveliness_query", "declare_liveliness_subscriber"],
+        flows: ["ingress"], permission: "allow", key_exprs: ["cvt/$swarm/**"] },
+      { id: "hear-out", messages: ["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
+                                   "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"],
+        flows: ["egress"], permission: "allow", key_exprs: ["cvt/$swarm/**"] },$speak_rules
+    ],
+    subjects: [
+      { id: "members", cert_common_names: [${names%, }] },$speak_subjects
+    ],
+    policies: [
+      { rules: ["hear-in", "hear-out"], subjects: ["members"] },$speak_policies
+    ],
   },
 }
 JSON

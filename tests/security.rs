@@ -64,20 +64,15 @@ fn client_config(dir: &Path, file: &str) -> PathBuf {
     path
 }
 
-/// The router's config: TLS with client certificates, and the ACL.
-fn router_config(dir: &Path, swarm: &str, members: &[&str]) -> PathBuf {
+/// The router's config: TLS with client certificates, and the per-member ACL
+/// (`bus_transport::acl`: each member speaks only on its own topics).
+fn router_config(dir: &Path, swarm: &SwarmName, members: &[&str]) -> PathBuf {
     let p = |f: &str| dir.join(f).display().to_string();
-    let messages = r#"["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable", "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"]"#;
+    let acl = bus_transport::acl::access_control_json5(swarm, members).expect("members by the ACL's table");
     let text = format!(
         r#"{{
   transport: {{ link: {{ tls: {{ root_ca_certificate: {ca:?}, listen_certificate: {cert:?}, listen_private_key: {key:?}, enable_mtls: true }} }} }},
-  access_control: {{
-    enabled: true,
-    default_permission: "deny",
-    rules: [{{ id: "swarm", messages: {messages}, flows: ["egress", "ingress"], permission: "allow", key_exprs: ["cvt/{swarm}/**"] }}],
-    subjects: [{{ id: "members", cert_common_names: {members:?} }}],
-    policies: [{{ rules: ["swarm"], subjects: ["members"] }}],
-  }},
+  {acl},
 }}"#,
         ca = p("ca.pem"),
         cert = p("router.pem"),
@@ -113,7 +108,7 @@ fn is_pose(r: &Received, id: u32, at: [f64; 2]) -> bool {
 }
 
 #[test]
-fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
+fn only_members_with_certificates_in_the_acl_can_publish_and_each_only_on_its_own_topics() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
     let swarm_text = format!("sec{}", std::process::id());
@@ -121,14 +116,14 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
     let ca = authority("cvt swarm CA");
     let rogue = authority("rogue CA");
     std::fs::write(d.join("ca.pem"), ca.pem()).expect("ca.pem");
-    let members = ["robot-0", "robot-1", "robot-2", "sensors", "observer"];
+    let members = ["robot-0", "robot-1", "robot-2", "robot-3", "sensors", "observer"];
     identity(d, &ca, "router", "router");
     for m in members {
         identity(d, &ca, m, m);
     }
     identity(d, &ca, "intruder", "intruder");
     identity(d, &rogue, "robot-1", "rogue");
-    let router_cfg = router_config(d, &swarm_text, &members);
+    let router_cfg = router_config(d, &swarm, &members);
     let port = bus_transport::backend::free_loopback_port().expect("port");
     let endpoint = format!("tls/localhost:{port}");
     let router = common::Proc(
@@ -208,6 +203,9 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
         }
         for fake in [pose(1, fake_1, 1_000 + sequence), pose(3, fake_3, sequence)] {
             intruder.publish(&fake).expect("the intruder's put is local; the router drops it");
+            // A member with a valid certificate in the ACL forges other members' poses:
+            // the router drops them too (it speaks only on the sensors' topics).
+            sensors.publish(&fake).expect("the member's put is local; the router drops it");
         }
         let bogus = ReadingMsg {
             sensor_id: 0,
@@ -242,13 +240,14 @@ fn only_members_with_certificates_in_the_acl_can_publish_poses_and_readings() {
         assert!(ex.hypot(ey) < 0.05, "agent {id} estimates the light at ({ex}, {ey}): a bogus reading counted");
     }
 
-    // The control: the same robot-3 pose from a member gets through the router.
+    // The control: robot 3's pose from robot 3's certificate gets through the router.
+    let mut robot_3 = Bus::new(swarm.clone(), tls_client(&client_config(d, "robot-3"), &endpoint).expect("robot 3"));
     let control = [0.4, 0.4];
     let end = Instant::now() + Duration::from_secs(10);
     let mut got = Vec::new();
     while !got.iter().any(|r| is_pose(r, 3, control)) {
-        assert!(Instant::now() < end, "a member's pose did not get through: the ACL blocks too much");
-        sensors.publish(&pose(3, control, 1)).expect("publish control");
+        assert!(Instant::now() < end, "a member's own pose did not get through: the ACL blocks too much");
+        robot_3.publish(&pose(3, control, 1)).expect("publish control");
         observer.receive(Duration::from_millis(50), &mut got).expect("receive");
     }
     drop(router);
@@ -288,12 +287,13 @@ fn the_bus_bench_runs_over_tls_with_the_deployed_configs() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
     let swarm = format!("tlsbench{}", std::process::id());
-    make_certs(d, &swarm, &["bench"]);
+    // The bench publishes robot 0's poses: it holds robot 0's certificate.
+    make_certs(d, &swarm, &["robot-0"]);
     let out = Command::new(common::bin("bus-probe"))
         .args(["--transport", "zenoh", "--swarm", &swarm, "--zenoh-config"])
         .arg(d.join("router.json5"))
         .args(["bench", "--link", "tls", "--count", "200", "--rate-hz", "400", "--publisher-zenoh-config"])
-        .arg(d.join("bench.json5"))
+        .arg(d.join("robot-0.json5"))
         .output()
         .expect("run bus-probe bench");
     let text = String::from_utf8_lossy(&out.stdout);

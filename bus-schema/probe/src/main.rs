@@ -9,7 +9,7 @@
 //! bus-probe --transport ipc bench --count 5000 --rate-hz 1000 --wait busy
 //! bus-probe --transport zenoh bench --count 5000 --rate-hz 1000 --wait busy --peer
 //! bus-probe --transport zenoh --swarm bench --zenoh-config certs/router.json5 \
-//!     bench --link tls --publisher-zenoh-config certs/bench.json5
+//!     bench --link tls --publisher-zenoh-config certs/robot-0.json5
 //! bus-probe --transport ipc layout --robots 50 --neighbours 6
 //! ```
 

@@ -12,9 +12,11 @@
 //! - [`ipc`]: the iceoryx2 backend (feature `ipc`).
 //! - [`zenoh`]: the zenoh backend (feature `zenoh`).
 //! - [`backend`]: pick and open a backend at run time.
+//! - [`acl`]: who may say what over Zenoh, the router's per-member access-control list.
 //! - [`clock`]: the monotonic and wall clocks of the processes (`timestamp_ns`).
 //! - `inbox` (private): the bounded blocking frame queue the backends share.
 
+pub mod acl;
 pub mod backend;
 pub mod clock;
 mod inbox;
