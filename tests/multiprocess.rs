@@ -267,6 +267,24 @@ fn shm_files(prefix: &str) -> Vec<String> {
         .collect()
 }
 
+/// Files under iceoryx2's own directory (`/tmp/iceoryx2`, every level) whose names start
+/// with `prefix`.
+fn iceoryx2_dir_files(prefix: &str) -> Vec<String> {
+    fn walk(dir: &Path, prefix: &str, found: &mut Vec<String>) {
+        for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if e.path().is_dir() {
+                walk(&e.path(), prefix, found);
+            } else if name.starts_with(prefix) {
+                found.push(name);
+            }
+        }
+    }
+    let mut found = Vec::new();
+    walk(Path::new("/tmp/iceoryx2"), prefix, &mut found);
+    found
+}
+
 /// Waits (deadline: the watchdog) until every one of the run's `robots` agents has
 /// logged its start (it is on the bus); returns the run's swarm name, read off its
 /// iceoryx2 files (`sh<harness pid>t<stamp>_...`).
@@ -309,11 +327,20 @@ fn a_killed_harness_takes_its_children_along_and_the_next_run_removes_its_shared
     wait_until_no_process_left(&swarm);
     let stale = shm_files(&format!("{swarm}_")).len();
     assert!(stale > 0, "a SIGKILLed harness leaves its shared memory behind");
+    assert!(!iceoryx2_dir_files(&format!("{swarm}_")).is_empty(), "and files in iceoryx2's own directory");
     // The next run removes it before it starts, says so, and runs as usual.
     let (summary, out) = finish(start("paper", &["--transport", "ipc", "--mode", "sync"]));
     let facts = run_facts(out.path());
     assert!(facts["stale_files_removed"].as_u64().expect("count") >= stale as u64, "{facts}");
     assert!(shm_files(&format!("{swarm}_")).is_empty(), "files of the dead run left");
+    // Issue 12, item 14: the entries in iceoryx2's own directory went too.
+    let left = iceoryx2_dir_files(&format!("{swarm}_"));
+    assert!(
+        left.is_empty(),
+        "{} files of the dead run left in /tmp/iceoryx2: {:?}",
+        left.len(),
+        &left[..left.len().min(5)]
+    );
     assert_matches_in_process(&summary, &Scenario::load("paper").expect("paper"), "ipc");
 }
 

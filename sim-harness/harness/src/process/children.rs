@@ -179,10 +179,8 @@ pub fn run_pid(file_name: &str) -> Option<(u32, &str)> {
 /// left behind (a harness killed with SIGKILL cannot clean up; its children die with it).
 /// Returns how many files it removed.
 pub fn remove_dead_runs() -> usize {
-    let Ok(dir) = std::fs::read_dir("/dev/shm") else { return 0 };
     let mut dead_prefixes = std::collections::BTreeSet::new();
-    for entry in dir.flatten() {
-        let name = entry.file_name().to_string_lossy().into_owned();
+    for name in bus_transport::ipc::leftover_file_names() {
         if let Some((pid, prefix)) = run_pid(&name)
             && !Path::new(&format!("/proc/{pid}")).exists()
         {
