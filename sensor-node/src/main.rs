@@ -225,6 +225,7 @@ fn log_report(report: &RunReport) {
         skipped_not_finite = s.not_finite,
         late_periods = c.late_periods,
         truths_heard = c.truths_heard,
+        truths_refused = c.truths_refused,
         publish_failed = report.publish_failed,
         malformed_frames = report.bus.malformed.total(),
         frames_sent = report.bus.transport.frames_sent,

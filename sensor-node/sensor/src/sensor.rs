@@ -88,6 +88,10 @@ pub struct SensorCounts {
     pub late_periods: u64,
     /// `LightTruth` messages heard.
     pub truths_heard: u64,
+    /// `LightTruth` messages refused: a position, `c` or `sigma` that is not finite, or
+    /// `c` negative or `sigma` not positive (the light model has no such light; a light
+    /// of `c = 0` is off, and its zero readings are skipped as non-positive).
+    pub truths_refused: u64,
 }
 
 /// The simulated source: eq. 5 at the sensor for the latest light truth, times
@@ -248,8 +252,13 @@ impl SensorCore {
     /// Takes a message off the bus; only `LightTruth` matters, to a simulated source.
     pub fn on_message(&mut self, message: &Message) {
         if let (Message::LightTruth(t), ReadingSource::Simulated(s)) = (message, &mut self.source) {
-            s.on_truth(t);
             self.counts.truths_heard += 1;
+            let finite = t.position.iter().chain(&[t.c, t.sigma]).all(|v| v.is_finite());
+            if finite && t.c >= 0.0 && t.sigma > 0.0 {
+                s.on_truth(t);
+            } else {
+                self.counts.truths_refused += 1;
+            }
         }
     }
 
@@ -429,6 +438,27 @@ mod tests {
         let mut s = SimulatedSource::new([0.0, 1.0], 0.0, 0.25, 3, 0);
         s.on_truth(&LightTruthMsg { position: [0.0, 0.0], velocity: [0.0, 0.0], c: 2.0, sigma: 0.3, timestamp_ns: 0 });
         assert_eq!(s.next_reading(), Ok(2.25));
+    }
+
+    /// Issue 12, item 13: a forged light with NaN, infinite or non-positive values was
+    /// taken as the light; now it is refused, counted, and the last good light stays.
+    #[test]
+    fn a_light_truth_the_model_cannot_have_is_refused_and_counted() {
+        let p = params("id = 2\nposition = [1, 0]\nrate-hz = 10");
+        let mut core = SensorCore::new(&p, ReadingSource::new(&p, None, None));
+        core.on_message(&truth([0.0, 0.0], 1.0, 0.3));
+        let good = core.poll(0.1, 0, &mut no_files).unwrap().unwrap().intensity;
+        for bad in [
+            truth([f64::NAN, 0.0], 1.0, 0.3),
+            truth([0.0, f64::INFINITY], 1.0, 0.3),
+            truth([0.0, 0.0], -1.0, 0.3),
+            truth([0.0, 0.0], 1.0, 0.0),
+            truth([0.0, 0.0], f64::NAN, 0.3),
+        ] {
+            core.on_message(&bad);
+        }
+        assert_eq!((core.counts().truths_heard, core.counts().truths_refused), (6, 5));
+        assert_eq!(core.poll(0.2, 0, &mut no_files).unwrap().unwrap().intensity, good);
     }
 
     #[test]
