@@ -186,6 +186,13 @@ fn paper_over_iceoryx2_in_sync_matches_the_in_process_run() {
     assert_matches_in_process(&summary, &Scenario::load("paper").expect("paper"), "ipc");
     // A row per observed pose: rounds 0..=50 of 4 robots.
     assert_eq!(trace_rows(out.path()), 51 * 4);
+    // Each agent's own report is kept (issue 12, item 12), and says what it did.
+    for id in 0..4 {
+        let path = out.path().join(format!("children/agent-{id}.report.json"));
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let report: serde_json::Value = serde_json::from_str(&text).expect("a JSON report");
+        assert_eq!(report["node"]["rounds"], 50, "agent {id}: {report}");
+    }
 }
 
 #[test]

@@ -360,7 +360,14 @@ pub fn run(
         exits.push((a.name().to_owned(), exit_text(a.status())));
         match text.lines().rev().find(|l| l.trim_start().starts_with('{')) {
             Some(line) => match serde_json::from_str::<AgentReport>(line) {
-                Ok(r) => reports.push(r),
+                Ok(r) => {
+                    // Kept as the agent wrote it: `children/agent-<id>.report.json`.
+                    let path = children_dir.join(format!("{}.report.json", a.name()));
+                    if let Err(e) = crate::report::write_atomically(&path, line.as_bytes()) {
+                        tracing::warn!(agent = a.name(), error = %e, "could not keep the report");
+                    }
+                    reports.push(r);
+                }
                 Err(e) => tracing::warn!(agent = a.name(), error = %e, "unreadable report"),
             },
             None => tracing::warn!(agent = a.name(), "no report on stdout"),
