@@ -528,3 +528,32 @@ fn a_robot_that_joins_is_started_at_its_time_and_the_five_converge_over_iceoryx2
         assert!(converged >= t0, "converged at {converged} s, before robot 4 was heard at {t0} s");
     }
 }
+
+/// The pid of the running process whose command line holds every one of `parts`.
+fn pid_with(parts: &[&str]) -> Option<u32> {
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+        let cmdline = String::from_utf8_lossy(&std::fs::read(e.path().join("cmdline")).ok()?).replace('\0', " ");
+        parts.iter().all(|p| cmdline.contains(p)).then(|| e.file_name().to_str()?.parse().ok()).flatten()
+    })
+}
+
+/// Issue 12, item 15: an agent killed from outside was reported as "agents finished",
+/// with complete records. Now the run says which agent failed and how, and its records
+/// are partial (exit 1).
+#[test]
+fn an_agent_killed_from_outside_is_reported_as_failed_and_the_records_partial() {
+    let run = start("paper", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"]);
+    let swarm = wait_until_running(&run, 4);
+    let victim = pid_with(&[&swarm, "agent-2.toml"]).expect("agent 2's process");
+    signal(victim, "KILL");
+    let (output, out) = wait_for(run);
+    assert_eq!(output.status.code(), Some(1), "{output:?}");
+    let facts = run_facts(out.path());
+    let stop = facts["stop"].as_str().expect("stop");
+    assert!(stop.contains("1 of the agents failed") && stop.contains("agent-2") && stop.contains("9"), "{stop}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("summary.json")).expect("summary"))
+            .expect("json");
+    assert_eq!(summary["partial"], true, "{summary}");
+    assert_no_process_left(&swarm);
+}

@@ -94,6 +94,9 @@ pub struct AgentReport {
 /// Longest wait for children to stop after SIGTERM before they are killed.
 const STOP_GRACE_S: f64 = 3.0;
 
+/// The stop of a run whose agents all ran to their end.
+const AGENTS_FINISHED: &str = "agents finished";
+
 /// The bus of a run: the observer's endpoint, the router a zenoh run hosts, and the
 /// transport flags the children get.
 struct RunBus {
@@ -315,10 +318,21 @@ pub fn run(
             joiners_stopped = true;
         }
         if running == 0 {
-            break "agents finished".to_owned();
+            // An agent the scenario did not kill that failed (a crash, a SIGKILL from
+            // outside) ends the run with that said: its records stop where it did.
+            let failed: Vec<String> = agents
+                .iter()
+                .zip(&agent_ids)
+                .filter(|(a, i)| !killed[**i] && !a.status().is_some_and(|s| s.success()))
+                .map(|(a, _)| format!("{} ({})", a.name(), exit_text(a.status())))
+                .collect();
+            if failed.is_empty() {
+                break AGENTS_FINISHED.to_owned();
+            }
+            break format!("{} of the agents failed: {}", failed.len(), failed.join(", "));
         }
     };
-    let partial = stop_reason != "agents finished";
+    let partial = stop_reason != AGENTS_FINISHED;
     // Stop whatever still runs: agents first (a clean stop prints their report), then
     // the sensors; keep observing meanwhile.
     let stop_children = |children: &mut [ChildGuard], bus: &mut Bus<Box<dyn Transport>>, obs: &mut Observations| {
