@@ -68,6 +68,10 @@ fn bad_scenarios_are_refused_by_field_before_anything_starts() {
         let dir = tempfile::tempdir().expect("tempdir");
         let out = run(dir.path(), text, &[], None);
         assert_refused(dir.path(), &out, field);
+        // Each problem is told once (a TOML error was printed twice: in the message and
+        // again as its cause).
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.matches("TOML parse error").count() <= 1, "told twice: {err}");
     }
 }
 

@@ -71,7 +71,7 @@ pub const PRESETS: &[(&str, &str)] = &[
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioLoadError {
     /// The TOML does not parse or has unknown or mistyped keys.
-    #[error("scenario TOML: {0}")]
+    #[error("scenario TOML")]
     Toml(#[from] toml::de::Error),
     /// Neither a readable file nor a preset name.
     #[error("scenario {name:?} is neither a readable file ({io}) nor a preset ({presets})")]
