@@ -777,6 +777,18 @@ fn place(
 mod tests {
     use super::*;
 
+    /// An error and its causes, as the command line prints them.
+    fn told(e: &dyn std::error::Error) -> String {
+        let mut text = e.to_string();
+        let mut cause = e.source();
+        while let Some(c) = cause {
+            text += ": ";
+            text += &c.to_string();
+            cause = c.source();
+        }
+        text
+    }
+
     #[test]
     fn the_paper_preset_is_section_v() {
         let s = Scenario::load("paper").unwrap();
@@ -823,7 +835,7 @@ mod tests {
     #[test]
     fn unknown_keys_are_refused_by_name() {
         let err = Scenario::from_str(&format!("{MINIMAL}\n[gains]\nkp = 1.0\nkq = 2.0\n")).unwrap_err();
-        assert!(err.to_string().contains("kq"), "{err}");
+        assert!(told(&err).contains("kq"), "{err}");
     }
 
     #[test]
@@ -870,7 +882,7 @@ mod tests {
         let err = Scenario::load_file_with("paper", &["seed.x=1".into()]).unwrap_err();
         assert!(err.to_string().contains("not a table"), "{err}");
         let err = Scenario::load_file_with("paper", &["no-such-key=1".into()]).unwrap_err();
-        assert!(err.to_string().contains("no-such-key"), "{err}");
+        assert!(told(&err).contains("no-such-key"), "{err}");
     }
 
     #[test]
