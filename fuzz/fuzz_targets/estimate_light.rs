@@ -3,10 +3,10 @@
 //! or an estimate that is finite and inside the region, never a panic.
 #![no_main]
 
-use agent::estimation::{Estimator, Reading, estimate_light};
-use agent::geometry::{ConvexPolygon, Point};
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
+use robot::estimation::{Estimator, Reading, estimate_light};
+use robot::geometry::{ConvexPolygon, Point};
 
 #[derive(Debug, Arbitrary)]
 struct Input {
