@@ -6,6 +6,9 @@
 //! (0, 0), sensors at 1/6, 1/2, 5/6): it publishes a `Reading` on each sensor's topic
 //! every 20 ms, and watches the membership topic. Every wait is on a condition (a child's
 //! exit, a message) with a deadline; children are killed and reaped when a test fails.
+//!
+//! Why one long file: the agent process tests share their spawning, sensor-playing and report
+//! helpers; each test is short.
 // Watchdog deadlines read the clock (never to synchronise: every wait is on a condition).
 #![allow(clippy::disallowed_methods)]
 

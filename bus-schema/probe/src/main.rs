@@ -12,6 +12,9 @@
 //!     bench --link tls --publisher-zenoh-config certs/robot-0.json5
 //! bus-probe --transport ipc layout --robots 50 --neighbours 6
 //! ```
+//!
+//! Why one long file: a test and bench tool whose subcommands (publish, echo, bench, layout)
+//! share its flags and output; nothing else depends on it.
 
 // A probe paces publishers and times deliveries: it reads the wall clock and sleeps.
 #![allow(clippy::disallowed_methods)]

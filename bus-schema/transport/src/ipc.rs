@@ -30,6 +30,9 @@
 //!
 //! Signals: the node is created with `SignalHandlingMode::Disabled`; the
 //! process handles SIGINT/SIGTERM itself.
+//!
+//! Why one long file: one backend, whose services, listeners, wake-up sweep and shared-memory
+//! cleanup share its private state (about 740 lines before the tests, a fifth of them docs).
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;

@@ -28,6 +28,9 @@
 //! grid = [3, 3]
 //! noise-std = 0.0                    # multiplicative log-normal noise, std of log(i)
 //! ```
+//!
+//! Why one long file: a scenario's every key, its defaults, its validation and the presets
+//! belong together (about 780 lines before the tests); the records and runs live elsewhere.
 
 use std::path::Path;
 

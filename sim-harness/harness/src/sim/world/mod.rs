@@ -15,6 +15,9 @@
 //! second model: sync rounds at body time `round * retarget-period-s`, async updates at
 //! the virtual time they ran. [`Checks`] sees every step of the run (the chaos
 //! invariants hook in there).
+//!
+//! Why a long file: the event loop and one handler per event (start, deliver, wake, sensor,
+//! fault, stranger) share the world's state; the records and the stranger are modules apart.
 
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, BinaryHeap};
