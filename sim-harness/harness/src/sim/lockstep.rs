@@ -107,16 +107,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         for &i in &running {
             let r = &robots[i];
             let (b, target) = (r.body(), r.target());
-            out.steps.push(StepRecord {
-                t_s: t,
-                robot: r.id(),
-                x: b.position.x,
-                y: b.position.y,
-                vx: b.velocity.x,
-                vy: b.velocity.y,
-                target_x: target.x,
-                target_y: target.y,
-            });
+            out.steps.push(StepRecord::of(t, r.id(), &b, target));
         }
         out.light_true_final = light_position;
         if step < scenario.steps {

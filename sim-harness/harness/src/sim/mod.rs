@@ -69,6 +69,15 @@ pub struct StepRecord {
     pub target_y: f64,
 }
 
+impl StepRecord {
+    /// Robot `robot`'s body and target at `t_s`.
+    #[must_use]
+    pub fn of(t_s: f64, robot: u32, body: &robot::control::BodyState, target: Point) -> Self {
+        let (p, v) = (body.position, body.velocity);
+        Self { t_s, robot, x: p.x, y: p.y, vx: v.x, vy: v.y, target_x: target.x, target_y: target.y }
+    }
+}
+
 /// The swarm at one retarget instant.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct RoundRecord {

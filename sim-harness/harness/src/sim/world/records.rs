@@ -84,16 +84,7 @@ impl World<'_> {
             for i in 0..n {
                 if let Some((b, target)) = self.state_at(i, t) {
                     positions.push((i as u32, b.position));
-                    self.sim.steps.push(StepRecord {
-                        t_s: t,
-                        robot: i as u32,
-                        x: b.position.x,
-                        y: b.position.y,
-                        vx: b.velocity.x,
-                        vy: b.velocity.y,
-                        target_x: target.x,
-                        target_y: target.y,
-                    });
+                    self.sim.steps.push(StepRecord::of(t, i as u32, &b, target));
                 }
             }
             proximity.observe(&positions);

@@ -29,8 +29,9 @@
 //! noise-std = 0.0                    # multiplicative log-normal noise, std of log(i)
 //! ```
 //!
-//! Why one long file: a scenario's every key, its defaults, its validation and the presets
-//! belong together (about 780 lines before the tests); the records and runs live elsewhere.
+//! A scenario's keys, defaults, validation and presets are here (about 600 lines before
+//! the tests); placements (`placement`), joins and deaths (`events`) and `--set`
+//! (`overrides`) in modules of their own.
 
 use std::path::Path;
 
@@ -45,29 +46,39 @@ use serde::Deserialize;
 
 use crate::light::{LightMotion, LightPath};
 
+mod events;
+mod overrides;
+mod placement;
+
+use events::lifetimes;
+pub use events::{Lifetime, SwarmEvent};
+use overrides::apply_override;
+use placement::place;
+pub use placement::{MAX_PLACED, Placement};
+
 /// The robots' peer timeout in every run of a scenario, seconds: a sync member silent
 /// this long is dropped, an async neighbour's pose this old forgotten.
 pub const PEER_TIMEOUT_S: f64 = 2.0;
 
 /// Shipped presets: name and TOML text.
 pub const PRESETS: &[(&str, &str)] = &[
-    ("paper", include_str!("../scenarios/paper.toml")),
-    ("light-middle", include_str!("../scenarios/light-middle.toml")),
-    ("light-edge", include_str!("../scenarios/light-edge.toml")),
-    ("light-corner", include_str!("../scenarios/light-corner.toml")),
-    ("circle", include_str!("../scenarios/circle.toml")),
-    ("circle-feed-forward", include_str!("../scenarios/circle-feed-forward.toml")),
-    ("line", include_str!("../scenarios/line.toml")),
-    ("random-walk", include_str!("../scenarios/random-walk.toml")),
-    ("swarm-100", include_str!("../scenarios/swarm-100.toml")),
-    ("straggler", include_str!("../scenarios/straggler.toml")),
-    ("lossy-network", include_str!("../scenarios/lossy-network.toml")),
-    ("crowded", include_str!("../scenarios/crowded.toml")),
-    ("robot-dies", include_str!("../scenarios/robot-dies.toml")),
-    ("robot-joins", include_str!("../scenarios/robot-joins.toml")),
-    ("range-limited", include_str!("../scenarios/range-limited.toml")),
-    ("swarm-1000", include_str!("../scenarios/swarm-1000.toml")),
-    ("swarm32", include_str!("../scenarios/swarm32.toml")),
+    ("paper", include_str!("../../scenarios/paper.toml")),
+    ("light-middle", include_str!("../../scenarios/light-middle.toml")),
+    ("light-edge", include_str!("../../scenarios/light-edge.toml")),
+    ("light-corner", include_str!("../../scenarios/light-corner.toml")),
+    ("circle", include_str!("../../scenarios/circle.toml")),
+    ("circle-feed-forward", include_str!("../../scenarios/circle-feed-forward.toml")),
+    ("line", include_str!("../../scenarios/line.toml")),
+    ("random-walk", include_str!("../../scenarios/random-walk.toml")),
+    ("swarm-100", include_str!("../../scenarios/swarm-100.toml")),
+    ("straggler", include_str!("../../scenarios/straggler.toml")),
+    ("lossy-network", include_str!("../../scenarios/lossy-network.toml")),
+    ("crowded", include_str!("../../scenarios/crowded.toml")),
+    ("robot-dies", include_str!("../../scenarios/robot-dies.toml")),
+    ("robot-joins", include_str!("../../scenarios/robot-joins.toml")),
+    ("range-limited", include_str!("../../scenarios/range-limited.toml")),
+    ("swarm-1000", include_str!("../../scenarios/swarm-1000.toml")),
+    ("swarm32", include_str!("../../scenarios/swarm32.toml")),
 ];
 
 /// Why a scenario is unusable. Every variant names the field.
@@ -89,28 +100,6 @@ pub enum ScenarioLoadError {
 
 fn invalid(field: &'static str, problem: impl Into<String>) -> ScenarioLoadError {
     ScenarioLoadError::Invalid { field, problem: problem.into() }
-}
-
-/// Placement of robots or sensors.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
-pub struct Placement {
-    /// `[nx, ny]`: cell-centred grid over the region's bounding box ((i + 1/2) / n).
-    #[serde(default)]
-    pub grid: Option<[u32; 2]>,
-    /// Explicit positions.
-    #[serde(default)]
-    pub positions: Option<Vec<[f64; 2]>>,
-    /// That many uniformly random positions in the region (drawn from the scenario seed).
-    #[serde(default)]
-    pub random: Option<u32>,
-    /// Sensors only: standard deviation of log-intensity noise (multiplicative,
-    /// log-normal), default 0.
-    #[serde(default)]
-    pub noise_std: f64,
-    /// Sensors only: constant ambient light added to every reading, default 0.
-    #[serde(default)]
-    pub ambient: f64,
 }
 
 /// The light: eq. 5's source and how it moves.
@@ -230,61 +219,6 @@ pub struct ScenarioFile {
     /// Robots that die or join during the run, `[[events]]` (default: none).
     #[serde(default)]
     pub events: Vec<SwarmEvent>,
-}
-
-/// A change of the swarm during a run.
-///
-/// ```toml
-/// [[events]]
-/// kind = "dies"       # robot 3 stops for good at 4 s: no more poses, its body stays
-/// at-s = 4.0
-/// robot = 3
-/// [[events]]
-/// kind = "joins"      # a new robot (the next id) starts at rest at (0.9, 0.9) at 2 s
-/// at-s = 2.0
-/// position = [0.9, 0.9]
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(rename_all = "kebab-case", rename_all_fields = "kebab-case", tag = "kind", deny_unknown_fields)]
-pub enum SwarmEvent {
-    /// Robot `robot` stops at `at-s`: it sends nothing more and stands where it stopped.
-    Dies {
-        /// When, seconds.
-        at_s: f64,
-        /// Its id.
-        robot: u32,
-    },
-    /// A new robot starts at `at-s`, at rest at `position`; it takes the next free id
-    /// (after the `[robots]` and the earlier joiners, in the order written).
-    Joins {
-        /// When, seconds.
-        at_s: f64,
-        /// Where, metres.
-        position: [f64; 2],
-    },
-}
-
-/// When a robot is part of the swarm: from `joins_at_s` until `dies_at_s`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Lifetime {
-    /// Start, seconds (0 for the `[robots]`).
-    pub joins_at_s: f64,
-    /// End, seconds, if it dies.
-    pub dies_at_s: Option<f64>,
-}
-
-impl Lifetime {
-    /// Whether the robot joins after the start (a `joins` event), rather than being one
-    /// of the `[robots]`.
-    pub fn joins_mid_run(&self) -> bool {
-        self.joins_at_s > 0.0
-    }
-
-    /// Whether the robot is running at `t_s`.
-    pub fn alive_at(&self, t_s: f64) -> bool {
-        const EPS: f64 = 1e-9;
-        self.joins_at_s <= t_s + EPS && self.dies_at_s.is_none_or(|d| t_s + EPS < d)
-    }
 }
 
 /// Async mode: each robot's clock.
@@ -656,124 +590,6 @@ impl Scenario {
             .filter(|_| self.file.buffered_cells)
             .map(|robot_radius_m| robot::safety::CellBuffer { robot_radius_m })
     }
-}
-
-/// Sets `a.b.c=VALUE` in `table`. Setting one form of a placement (`robots.random`)
-/// drops the others (`grid`, `positions`), which would conflict.
-fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), ScenarioLoadError> {
-    let bad = |problem: &str| ScenarioLoadError::Override { text: text.to_string(), problem: problem.to_string() };
-    let (key, value) = text.split_once('=').ok_or_else(|| bad("expected KEY=VALUE"))?;
-    let path: Vec<&str> = key.trim().split('.').map(str::trim).collect();
-    if path.iter().any(|k| k.is_empty()) {
-        return Err(bad("empty key"));
-    }
-    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {}", value.trim())) {
-        Ok(mut t) => t.remove("v").ok_or_else(|| bad("no value"))?,
-        Err(_) => toml::Value::String(value.trim().to_string()),
-    };
-    let (last, parents) = path.split_last().ok_or_else(|| bad("empty key"))?;
-    let mut here = table;
-    for k in parents {
-        let entry = here.entry((*k).to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        here = entry.as_table_mut().ok_or_else(|| bad(&format!("`{k}` is not a table")))?;
-    }
-    if matches!(parents, ["robots"] | ["sensors"]) && ["grid", "positions", "random"].contains(last) {
-        for other in ["grid", "positions", "random"] {
-            here.remove(other);
-        }
-    }
-    here.insert((*last).to_string(), value);
-    Ok(())
-}
-
-/// Appends the joiners to `robots` and returns every robot's lifetime.
-fn lifetimes(
-    file: &ScenarioFile,
-    region: &ConvexPolygon,
-    robots: &mut Vec<Point>,
-) -> Result<Vec<Lifetime>, ScenarioLoadError> {
-    let mut lifetimes = vec![Lifetime { joins_at_s: 0.0, dies_at_s: None }; robots.len()];
-    let in_run = |at_s: f64| at_s.is_finite() && (0.0..=file.duration_s).contains(&at_s);
-    for event in &file.events {
-        if let SwarmEvent::Joins { at_s, position } = *event {
-            let p = Point::new(position[0], position[1]);
-            if !in_run(at_s) {
-                return Err(invalid("events.at-s", format!("{at_s} is not within the run (0..={})", file.duration_s)));
-            }
-            if !(p.x.is_finite() && p.y.is_finite() && region.contains(p)) {
-                return Err(invalid("events.position", format!("({}, {}) is not in the region", p.x, p.y)));
-            }
-            robots.push(p);
-            lifetimes.push(Lifetime { joins_at_s: at_s, dies_at_s: None });
-        }
-    }
-    for event in &file.events {
-        if let SwarmEvent::Dies { at_s, robot } = *event {
-            if !in_run(at_s) {
-                return Err(invalid("events.at-s", format!("{at_s} is not within the run (0..={})", file.duration_s)));
-            }
-            let Some(life) = lifetimes.get_mut(robot as usize) else {
-                return Err(invalid("events.robot", format!("robot {robot} does not exist ({} robots)", robots.len())));
-            };
-            if life.dies_at_s.is_some() || at_s <= life.joins_at_s {
-                return Err(invalid("events.robot", format!("robot {robot} dies twice or before it joins")));
-            }
-            life.dies_at_s = Some(at_s);
-        }
-    }
-    if !(0..robots.len()).any(|i| lifetimes[i].dies_at_s.is_none()) {
-        return Err(invalid("events", "every robot dies"));
-    }
-    Ok(lifetimes)
-}
-
-/// The most robots or sensors a scenario places (a million robots take about 1 GB of
-/// records a second of run; ten thousand million took 15 GB before failing).
-pub const MAX_PLACED: usize = 1_000_000;
-
-fn place(
-    field: &'static str,
-    p: &Placement,
-    region: &ConvexPolygon,
-    rng: &mut impl Rng,
-) -> Result<Vec<Point>, ScenarioLoadError> {
-    let given = [p.grid.is_some(), p.positions.is_some(), p.random.is_some()].iter().filter(|&&b| b).count();
-    if given != 1 {
-        return Err(invalid(field, "give exactly one of `grid`, `positions`, `random`"));
-    }
-    let (lo, hi) = region.bounding_box();
-    let count = match (p.grid, &p.positions, p.random) {
-        (Some([nx, ny]), _, _) => u64::from(nx) * u64::from(ny),
-        (_, Some(list), _) => list.len() as u64,
-        (_, _, n) => u64::from(n.unwrap_or(0)),
-    };
-    if count > MAX_PLACED as u64 {
-        return Err(invalid(field, format!("{count} is more than {MAX_PLACED}")));
-    }
-    let points: Vec<Point> = if let Some([nx, ny]) = p.grid {
-        if nx == 0 || ny == 0 {
-            return Err(invalid(field, "grid sizes must be >= 1"));
-        }
-        (0..ny)
-            .flat_map(|j| {
-                (0..nx).map(move |i| {
-                    Point::new(
-                        lo.x + (hi.x - lo.x) * (f64::from(i) + 0.5) / f64::from(nx),
-                        lo.y + (hi.y - lo.y) * (f64::from(j) + 0.5) / f64::from(ny),
-                    )
-                })
-            })
-            .collect()
-    } else if let Some(list) = &p.positions {
-        list.iter().map(|&[x, y]| Point::new(x, y)).collect()
-    } else {
-        let n = p.random.unwrap_or(0);
-        (0..n).map(|_| Point::new(rng.random_range(lo.x..=hi.x), rng.random_range(lo.y..=hi.y))).collect()
-    };
-    if let Some(i) = points.iter().position(|q| !(q.x.is_finite() && q.y.is_finite() && region.contains(*q))) {
-        return Err(invalid(field, format!("position {i} ({}, {}) is not in the region", points[i].x, points[i].y)));
-    }
-    Ok(points)
 }
 
 #[cfg(test)]
