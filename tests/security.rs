@@ -23,64 +23,21 @@ use std::time::{Duration, Instant};
 
 use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
 use bus_schema::topic::{SwarmName, TopicKind};
+use bus_transport::tls::{Authority, write_client_config, write_router_config};
 use bus_transport::transport::{Bus, Received};
 use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
-use rcgen::{
-    BasicConstraints, CertificateParams, CertifiedIssuer, DnType, ExtendedKeyUsagePurpose, IsCa, KeyPair,
-    KeyUsagePurpose,
-};
 
-fn authority(name: &str) -> CertifiedIssuer<'static, KeyPair> {
-    let mut params = CertificateParams::new(Vec::<String>::new()).expect("CA params");
-    params.distinguished_name.push(DnType::CommonName, name);
-    params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
-    params.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign, KeyUsagePurpose::DigitalSignature];
-    CertifiedIssuer::self_signed(params, KeyPair::generate().expect("CA key")).expect("CA certificate")
+fn authority(name: &str) -> Authority {
+    Authority::new(name).expect("CA")
 }
 
-/// Writes `<cn>.pem` and `<cn>.key`, signed by `ca`, valid for localhost.
-fn identity(dir: &Path, ca: &CertifiedIssuer<'static, KeyPair>, cn: &str, file: &str) {
-    let mut params = CertificateParams::new(vec!["localhost".to_owned()]).expect("params");
-    params.distinguished_name.push(DnType::CommonName, cn);
-    params.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth];
-    params.key_usages = vec![KeyUsagePurpose::DigitalSignature, KeyUsagePurpose::KeyEncipherment];
-    let key = KeyPair::generate().expect("key");
-    let cert = params.signed_by(&key, ca).expect("sign");
-    std::fs::write(dir.join(format!("{file}.pem")), cert.pem()).expect("write cert");
-    std::fs::write(dir.join(format!("{file}.key")), key.serialize_pem()).expect("write key");
+/// Writes `<file>.pem` and `<file>.key` with common name `cn`, signed by `ca`.
+fn identity(dir: &Path, ca: &Authority, cn: &str, file: &str) {
+    ca.write_identity(dir, cn, file).expect("identity");
 }
 
-/// A client's zenoh config: the swarm CA to check the router, its own certificate.
 fn client_config(dir: &Path, file: &str) -> PathBuf {
-    let p = |f: String| dir.join(f).display().to_string();
-    let text = format!(
-        "{{ transport: {{ link: {{ tls: {{ root_ca_certificate: {:?}, connect_certificate: {:?}, connect_private_key: {:?}, enable_mtls: true }} }} }} }}",
-        p("ca.pem".into()),
-        p(format!("{file}.pem")),
-        p(format!("{file}.key"))
-    );
-    let path = dir.join(format!("{file}.json5"));
-    std::fs::write(&path, text).expect("client config");
-    path
-}
-
-/// The router's config: TLS with client certificates, and the per-member ACL
-/// (`bus_transport::acl`: each member speaks only on its own topics).
-fn router_config(dir: &Path, swarm: &SwarmName, members: &[&str]) -> PathBuf {
-    let p = |f: &str| dir.join(f).display().to_string();
-    let acl = bus_transport::acl::access_control_json5(swarm, members).expect("members by the ACL's table");
-    let text = format!(
-        r#"{{
-  transport: {{ link: {{ tls: {{ root_ca_certificate: {ca:?}, listen_certificate: {cert:?}, listen_private_key: {key:?}, enable_mtls: true }} }} }},
-  {acl},
-}}"#,
-        ca = p("ca.pem"),
-        cert = p("router.pem"),
-        key = p("router.key"),
-    );
-    let path = dir.join("router.json5");
-    std::fs::write(&path, text).expect("router config");
-    path
+    write_client_config(dir, file).expect("client config")
 }
 
 fn tls_client(config: &Path, endpoint: &str) -> Result<ZenohTransport, bus_transport::TransportError> {
@@ -123,7 +80,7 @@ fn only_members_with_certificates_in_the_acl_can_publish_and_each_only_on_its_ow
     }
     identity(d, &ca, "intruder", "intruder");
     identity(d, &rogue, "robot-1", "rogue");
-    let router_cfg = router_config(d, &swarm, &members);
+    let router_cfg = write_router_config(d, &swarm, &members).expect("members by the ACL's table");
     let port = bus_transport::backend::free_loopback_port().expect("port");
     let endpoint = format!("tls/localhost:{port}");
     let router = common::Proc(

@@ -226,6 +226,7 @@ fn log_report(report: &RunReport) {
         late_periods = c.late_periods,
         truths_heard = c.truths_heard,
         truths_refused = c.truths_refused,
+        truths_foreign_source = c.truths_foreign_source,
         publish_failed = report.publish_failed,
         malformed_frames = report.bus.malformed.total(),
         frames_sent = report.bus.transport.frames_sent,

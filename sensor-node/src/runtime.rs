@@ -235,7 +235,7 @@ pub fn run<T: Transport>(
         inbox.clear();
         bus.receive(wait, &mut inbox)?;
         for r in &inbox {
-            core.on_message(&r.message);
+            core.on_message(&r.message, r.source);
         }
     };
     Ok(RunReport { end, counts: core.counts(), publish_failed, bus: bus.stats(), elapsed_s: clock.now_s() - start_s })

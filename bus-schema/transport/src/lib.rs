@@ -13,6 +13,7 @@
 //! - [`zenoh`]: the zenoh backend (feature `zenoh`).
 //! - [`backend`]: pick and open a backend at run time.
 //! - [`acl`]: who may say what over Zenoh, the router's per-member access-control list.
+//! - [`tls`]: run-time certificates and configs for mutual TLS with the ACL (feature `zenoh`).
 //! - [`clock`]: the monotonic and wall clocks of the processes (`timestamp_ns`).
 //! - `inbox` (private): the bounded blocking frame queue the backends share.
 
@@ -23,6 +24,8 @@ mod inbox;
 #[cfg(feature = "ipc")]
 pub mod ipc;
 pub mod memory;
+#[cfg(feature = "zenoh")]
+pub mod tls;
 pub mod transport;
 #[cfg(feature = "zenoh")]
 pub mod zenoh;

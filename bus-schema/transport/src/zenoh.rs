@@ -9,8 +9,9 @@
 //! Latest value for late joiners: every publisher keeps its last frame and serves it from
 //! a queryable on the same key; `subscribe` declares the subscriber, then queries the key.
 //! Every frame carries a 16-byte attachment `publisher_id: u64 LE, sequence: u64 LE`; the
-//! subscriber drops a frame whose sequence is not above the last one it took from that
-//! publisher, so a query reply never duplicates or reorders live frames. External
+//! subscriber drops a reply that repeats a frame already taken (and a live frame that
+//! repeats the reply), so a query reply never duplicates or reorders live frames. The
+//! attachment is a claim, not an identity (see [`crate::acl`]). External
 //! subscribers (the Python script) can ignore the attachment: the payload is the frame.
 //!
 //! Multicast scouting is off unless [`Scouting::Multicast`] is asked for (even if a
@@ -173,20 +174,34 @@ fn parse_attachment(bytes: &[u8]) -> Option<(u64, u64)> {
     Some((id, seq))
 }
 
-/// Last sequence taken per publisher, for one subscribed topic.
-type SeenSequences = Arc<Mutex<HashMap<u64, u64>>>;
+/// What one subscribed topic has taken from each publisher: the newest sequence of its
+/// live frames and of its latest-value replies.
+#[derive(Debug, Clone, Copy, Default)]
+struct Taken {
+    live: Option<u64>,
+    reply: Option<u64>,
+}
 
-/// How far a frame's sequence may run past the last one taken from its publisher and
-/// still move the duplicate filter forward (a gap of lost frames).
-const MAX_SEQUENCE_STEP: u64 = 1024;
+/// [`Taken`] per publisher, for one subscribed topic.
+type SeenSequences = Arc<Mutex<HashMap<u64, Taken>>>;
 
-/// Pushes a frame unless it repeats one already taken (a latest-value reply crossing a
-/// live frame). A frame naming no publisher is dropped and counted: every endpoint of
-/// this bus attaches one. A frame whose sequence jumps further than
-/// [`MAX_SEQUENCE_STEP`] is delivered but does not move the filter, so one forged frame
-/// with a huge sequence cannot make the publisher's real frames look like old ones (the
-/// robot's trust screen judges the frame itself).
-fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], att: Option<Vec<u8>>) {
+/// Where a frame came from: the subscriber (live) or the latest-value query (reply).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Origin {
+    Live,
+    Reply,
+}
+
+/// Pushes a frame unless it repeats one already taken. zenoh hands a subscriber one
+/// publisher's live frames once and in order, so the only repeats are where the
+/// latest-value reply and the live frames cross: a reply older than, or equal to, a
+/// frame already taken is dropped, and so is a live frame not newer than the reply
+/// taken before any live frame. Live frames are otherwise always delivered: a frame
+/// under a copied publisher id (any sequence, `u64::MAX` included) cannot make that
+/// publisher's real frames look like repeats, so it cannot silence them; the robot's
+/// trust screen judges every frame itself. A frame naming no publisher is dropped and
+/// counted: every endpoint of this bus attaches one.
+fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], att: Option<Vec<u8>>, origin: Origin) {
     let Some((id, seq)) = att.as_deref().and_then(parse_attachment) else {
         inbox.count_unattributed();
         return;
@@ -194,11 +209,20 @@ fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], at
     {
         // Poisoning can only come from a panic in this block, which has none.
         let mut seen = seen.lock().unwrap_or_else(PoisonError::into_inner);
-        match seen.get(&id).copied() {
-            Some(last) if seq <= last => return,
-            Some(last) if seq - last > MAX_SEQUENCE_STEP => {}
-            _ => {
-                seen.insert(id, seq);
+        let taken = seen.entry(id).or_default();
+        let newer = |held: Option<u64>| held.is_none_or(|h| seq > h);
+        match origin {
+            Origin::Live => {
+                if taken.live.is_none() && !newer(taken.reply) {
+                    return;
+                }
+                taken.live = Some(seq);
+            }
+            Origin::Reply => {
+                if !(newer(taken.live) && newer(taken.reply)) {
+                    return;
+                }
+                taken.reply = Some(seq);
             }
         }
     }
@@ -321,7 +345,7 @@ impl Transport for ZenohTransport {
             .declare_subscriber(topic.as_str().to_owned())
             .callback(move |sample| {
                 let att = sample.attachment().map(|a| a.to_bytes().into_owned());
-                accept(&inbox, &seen_live, &t, &sample.payload().to_bytes(), att);
+                accept(&inbox, &seen_live, &t, &sample.payload().to_bytes(), att, Origin::Live);
             })
             .wait()
             .map_err(|e| open_err(topic, e))?;
@@ -331,7 +355,7 @@ impl Transport for ZenohTransport {
             .callback(move |reply| {
                 if let Ok(sample) = reply.result() {
                     let att = sample.attachment().map(|a| a.to_bytes().into_owned());
-                    accept(&inbox, &seen, &t, &sample.payload().to_bytes(), att);
+                    accept(&inbox, &seen, &t, &sample.payload().to_bytes(), att, Origin::Reply);
                 }
             })
             // Every publisher's latest, not zenoh's default of one reply per key.
@@ -396,35 +420,48 @@ mod tests {
         assert_eq!(parse_attachment(&[1, 2, 3]), None);
     }
 
-    #[test]
-    fn older_or_repeated_frames_of_a_publisher_are_dropped() {
-        let inbox = Inbox::new(16);
-        let seen: SeenSequences = Arc::default();
-        let t = Topic::light(&bus_schema::topic::SwarmName::new("s").unwrap());
-        for seq in [1, 3, 3, 2, 4] {
-            accept(&inbox, &seen, &t, &[seq as u8], Some(attachment(1, seq)));
-        }
-        accept(&inbox, &seen, &t, &[9], None); // no attachment: dropped, counted
+    fn taken(inbox: &Inbox) -> Vec<u8> {
         let mut out = Vec::new();
         inbox.wait_drain(Duration::ZERO, &mut out);
-        let got: Vec<u8> = out.iter().map(|f| f.payload[0]).collect();
-        assert_eq!(got, vec![1, 3, 4]);
-        assert_eq!(inbox.stats(TransportStats::default()).frames_unattributed, 1);
+        out.iter().map(|f| f.payload[0]).collect()
     }
 
     #[test]
-    fn one_frame_with_a_huge_sequence_does_not_silence_its_publisher() {
-        // A copied publisher id with sequence u64::MAX, then the real frames 5, 6.
+    fn a_reply_crossing_the_live_frames_is_taken_once() {
+        let inbox = Inbox::new(16);
+        let seen: SeenSequences = Arc::default();
+        let t = Topic::light(&bus_schema::topic::SwarmName::new("s").unwrap());
+        // The reply (3) comes first; live 3 repeats it, live 4 is new; a late reply of 4
+        // repeats the live one.
+        accept(&inbox, &seen, &t, &[3], Some(attachment(1, 3)), Origin::Reply);
+        accept(&inbox, &seen, &t, &[3], Some(attachment(1, 3)), Origin::Live);
+        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Live);
+        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Reply);
+        // Another publisher: live first, then its older reply.
+        accept(&inbox, &seen, &t, &[7], Some(attachment(2, 7)), Origin::Live);
+        accept(&inbox, &seen, &t, &[6], Some(attachment(2, 6)), Origin::Reply);
+        accept(&inbox, &seen, &t, &[9], None, Origin::Live); // no attachment: dropped, counted
+        assert_eq!(taken(&inbox), vec![3, 4, 7]);
+        assert_eq!(inbox.stats(TransportStats::default()).frames_unattributed, 1);
+    }
+
+    /// Issue 12, item 5, and the Python stranger's copied-id frames (`tests/stranger.rs`):
+    /// a frame under a copied publisher id with sequence u64::MAX, or with the next
+    /// sequence, silenced the publisher's real frames (they looked like repeats).
+    #[test]
+    fn frames_under_a_copied_publisher_id_do_not_silence_its_publisher() {
         let inbox = Inbox::new(16);
         let seen: SeenSequences = Arc::default();
         let t = Topic::robot(&bus_schema::topic::SwarmName::new("s").unwrap(), 2);
-        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)));
-        accept(&inbox, &seen, &t, &[0xFF], Some(attachment(1, u64::MAX)));
-        accept(&inbox, &seen, &t, &[5], Some(attachment(1, 5)));
-        accept(&inbox, &seen, &t, &[6], Some(attachment(1, 6)));
-        let mut out = Vec::new();
-        inbox.wait_drain(Duration::ZERO, &mut out);
-        let got: Vec<u8> = out.iter().map(|f| f.payload[0]).collect();
-        assert_eq!(got, vec![4, 0xFF, 5, 6], "the forged frame goes on to the screen; the real ones still pass");
+        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Live);
+        accept(&inbox, &seen, &t, &[0xFF], Some(attachment(1, u64::MAX)), Origin::Live);
+        accept(&inbox, &seen, &t, &[5], Some(attachment(1, 5)), Origin::Live);
+        accept(&inbox, &seen, &t, &[0xFE], Some(attachment(1, 6)), Origin::Live);
+        accept(&inbox, &seen, &t, &[6], Some(attachment(1, 6)), Origin::Live);
+        assert_eq!(
+            taken(&inbox),
+            vec![4, 0xFF, 5, 0xFE, 6],
+            "the forged frames go on to the screen; the real ones still pass"
+        );
     }
 }

@@ -92,6 +92,10 @@ pub struct SensorCounts {
     /// `c` negative or `sigma` not positive (the light model has no such light; a light
     /// of `c = 0` is off, and its zero readings are skipped as non-positive).
     pub truths_refused: u64,
+    /// `LightTruth` messages refused because they came from another publisher than the
+    /// light's: the first publisher of a valid light holds the light topic for the run
+    /// (one light per run; a second publisher is a stranger).
+    pub truths_foreign_source: u64,
 }
 
 /// The simulated source: eq. 5 at the sensor for the latest light truth, times
@@ -226,6 +230,8 @@ pub struct SensorCore {
     sequence: u64,
     next_tick_s: f64,
     counts: SensorCounts,
+    /// The publisher whose light is taken (the first of a valid light).
+    light_source: Option<u64>,
 }
 
 impl SensorCore {
@@ -240,6 +246,7 @@ impl SensorCore {
             sequence: 0,
             next_tick_s: 0.0,
             counts: SensorCounts::default(),
+            light_source: None,
         }
     }
 
@@ -249,15 +256,20 @@ impl SensorCore {
         matches!(self.source, ReadingSource::Simulated(_))
     }
 
-    /// Takes a message off the bus; only `LightTruth` matters, to a simulated source.
-    pub fn on_message(&mut self, message: &Message) {
+    /// Takes a message off the bus from publisher `source` (the transport's identity,
+    /// the bus's `ReceivedFrame::source`); only `LightTruth` matters, to a
+    /// simulated source, and only from the light's own publisher.
+    pub fn on_message(&mut self, message: &Message, source: u64) {
         if let (Message::LightTruth(t), ReadingSource::Simulated(s)) = (message, &mut self.source) {
             self.counts.truths_heard += 1;
             let finite = t.position.iter().chain(&[t.c, t.sigma]).all(|v| v.is_finite());
-            if finite && t.c >= 0.0 && t.sigma > 0.0 {
-                s.on_truth(t);
-            } else {
+            if !(finite && t.c >= 0.0 && t.sigma > 0.0) {
                 self.counts.truths_refused += 1;
+            } else if self.light_source.is_some_and(|owner| owner != source) {
+                self.counts.truths_foreign_source += 1;
+            } else {
+                self.light_source = Some(source);
+                s.on_truth(t);
             }
         }
     }
@@ -287,7 +299,7 @@ impl SensorCore {
     /// let mut no_files = |_: &std::path::Path| -> std::io::Result<String> { unreachable!() };
     /// assert_eq!(core.poll(0.0, 0, &mut no_files), Some(Err(SensorReadError::NoTruthYet)));
     /// core.on_message(&Message::LightTruth(LightTruthMsg { position: [0.0, 0.0],
-    ///     velocity: [0.0, 0.0], c: 3.0, sigma: 0.3, timestamp_ns: 0 }));
+    ///     velocity: [0.0, 0.0], c: 3.0, sigma: 0.3, timestamp_ns: 0 }), 1);
     /// // Next sample at 0.5 s; at r = 1 the reading is c = 3.
     /// assert_eq!(core.poll(0.4, 0, &mut no_files), None);
     /// let r = core.poll(0.5, 7, &mut no_files).unwrap().unwrap();
@@ -360,6 +372,9 @@ mod tests {
     use super::*;
     use crate::config::SensorConfig;
 
+    /// The light's publisher in these tests.
+    const LIGHT: u64 = 1;
+
     fn params(text: &str) -> SensorParams {
         SensorConfig::from_str(text).unwrap().validate().unwrap()
     }
@@ -378,7 +393,7 @@ mod tests {
         // i = r^-0.3 = (sqrt(2)/6)^-0.3.
         let p = params("id = 0\nposition = [0.16666666666666666, 0.16666666666666666]");
         let mut core = SensorCore::new(&p, ReadingSource::new(&p, None, None));
-        core.on_message(&truth([0.0, 0.0], 1.0, 0.3));
+        core.on_message(&truth([0.0, 0.0], 1.0, 0.3), LIGHT);
         let r = core.poll(0.0, 0, &mut no_files).unwrap().unwrap();
         let expected = (2.0_f64.sqrt() / 6.0).powf(-0.3);
         assert!((r.intensity - expected).abs() < 1e-12, "{}", r.intensity);
@@ -399,7 +414,7 @@ mod tests {
     fn light_on_the_sensor_is_skipped_as_not_finite() {
         let p = params("id = 0\nposition = [0.5, 0.5]");
         let mut core = SensorCore::new(&p, ReadingSource::new(&p, None, None));
-        core.on_message(&truth([0.5, 0.5], 1.0, 0.3));
+        core.on_message(&truth([0.5, 0.5], 1.0, 0.3), LIGHT);
         assert!(matches!(core.poll(0.0, 0, &mut no_files), Some(Err(SensorReadError::NotFinite { .. }))));
         assert_eq!(core.counts().skipped.not_finite, 1);
     }
@@ -408,7 +423,7 @@ mod tests {
     fn zero_light_is_skipped_as_non_positive() {
         let p = params("id = 0\nposition = [1, 0]");
         let mut core = SensorCore::new(&p, ReadingSource::new(&p, None, None));
-        core.on_message(&truth([0.0, 0.0], 0.0, 0.3));
+        core.on_message(&truth([0.0, 0.0], 0.0, 0.3), LIGHT);
         assert_eq!(core.poll(0.0, 0, &mut no_files), Some(Err(SensorReadError::NonPositive { value: 0.0 })));
     }
 
@@ -446,7 +461,7 @@ mod tests {
     fn a_light_truth_the_model_cannot_have_is_refused_and_counted() {
         let p = params("id = 2\nposition = [1, 0]\nrate-hz = 10");
         let mut core = SensorCore::new(&p, ReadingSource::new(&p, None, None));
-        core.on_message(&truth([0.0, 0.0], 1.0, 0.3));
+        core.on_message(&truth([0.0, 0.0], 1.0, 0.3), LIGHT);
         let good = core.poll(0.1, 0, &mut no_files).unwrap().unwrap().intensity;
         for bad in [
             truth([f64::NAN, 0.0], 1.0, 0.3),
@@ -455,10 +470,28 @@ mod tests {
             truth([0.0, 0.0], 1.0, 0.0),
             truth([0.0, 0.0], f64::NAN, 0.3),
         ] {
-            core.on_message(&bad);
+            core.on_message(&bad, LIGHT);
         }
         assert_eq!((core.counts().truths_heard, core.counts().truths_refused), (6, 5));
         assert_eq!(core.poll(0.2, 0, &mut no_files).unwrap().unwrap().intensity, good);
+    }
+
+    /// Issue 12, item 13 (found again by the Python stranger, `tests/stranger.rs`): a
+    /// second publisher's light of the same law at another place was taken, so the
+    /// sensors read a light that was not there. Now the light's first publisher holds
+    /// the light topic; another's light is refused and counted.
+    #[test]
+    fn a_light_from_another_publisher_than_the_lights_is_refused_and_counted() {
+        let p = params("id = 2\nposition = [1, 0]\nrate-hz = 10");
+        let mut core = SensorCore::new(&p, ReadingSource::new(&p, None, None));
+        core.on_message(&truth([0.0, 0.0], 1.0, 0.3), LIGHT);
+        let good = core.poll(0.1, 0, &mut no_files).unwrap().unwrap().intensity;
+        core.on_message(&truth([0.9, 0.0], 1.0, 0.3), LIGHT + 1);
+        assert_eq!(core.counts().truths_foreign_source, 1);
+        assert_eq!(core.poll(0.2, 0, &mut no_files).unwrap().unwrap().intensity, good);
+        // The light's own publisher still moves it.
+        core.on_message(&truth([0.9, 0.0], 1.0, 0.3), LIGHT);
+        assert!(core.poll(0.35, 0, &mut no_files).unwrap().unwrap().intensity > good);
     }
 
     #[test]
@@ -466,7 +499,7 @@ mod tests {
         let p = params("id = 2\nposition = [1, 0]\nrate-hz = 10");
         let mut core = SensorCore::new(&p, ReadingSource::new(&p, None, None));
         assert!(matches!(core.poll(0.0, 0, &mut no_files), Some(Err(_))));
-        core.on_message(&truth([0.0, 0.0], 1.0, 0.3));
+        core.on_message(&truth([0.0, 0.0], 1.0, 0.3), LIGHT);
         let a = core.poll(0.1, 0, &mut no_files).unwrap().unwrap();
         let b = core.poll(0.2, 0, &mut no_files).unwrap().unwrap();
         assert_eq!((a.sequence, b.sequence), (0, 1));
@@ -478,7 +511,7 @@ mod tests {
     fn late_loop_drops_missed_periods_without_a_burst() {
         let p = params("id = 0\nposition = [1, 0]\nrate-hz = 10");
         let mut core = SensorCore::new(&p, ReadingSource::new(&p, None, None));
-        core.on_message(&truth([0.0, 0.0], 1.0, 0.3));
+        core.on_message(&truth([0.0, 0.0], 1.0, 0.3), LIGHT);
         assert!(matches!(core.poll(0.0, 0, &mut no_files), Some(Ok(_))));
         // Due at 0.1 s, polled at 0.35 s: 2 whole periods late (0.1, 0.2 dropped), one
         // reading now, the next due at 0.4 s.
@@ -549,7 +582,7 @@ mod tests {
         let p = params("id = 0\nposition = [0, 0]\n[source.iio]");
         let mut core = SensorCore::new(&p, ReadingSource::new(&p, None, None));
         assert!(!core.wants_light_truth());
-        core.on_message(&truth([0.0, 0.0], 1.0, 0.3));
+        core.on_message(&truth([0.0, 0.0], 1.0, 0.3), LIGHT);
         assert_eq!(core.counts().truths_heard, 0);
     }
 }

@@ -17,7 +17,7 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, bail};
 use bus_transport::backend::TransportKind;
-use harness::process::Options;
+use harness::process::{Options, ZenohSecurity};
 use harness::scenario::{Scenario, ScenarioFile};
 use robot::config::{Mode, Pacing};
 use transport_args::parse_from_str;
@@ -134,6 +134,11 @@ pub struct MultiArgs {
     /// Multi-process runs: readings per second of each sensor-node.
     #[arg(long, default_value_t = 50.0)]
     pub sensor_rate_hz: f64,
+    /// Zenoh runs: tls (mutual TLS with a certificate per member, made for the run, and
+    /// the router's per-member access-control list) or none (plain TCP on loopback: any
+    /// process on the host can publish as any member).
+    #[arg(long, default_value = "tls", value_parser = parse_from_str::<ZenohSecurity>, value_name = "tls|none")]
+    pub zenoh_security: ZenohSecurity,
 }
 
 impl MultiArgs {
@@ -151,6 +156,7 @@ impl MultiArgs {
             pacing: self.pacing,
             bin_dir: self.bin_dir.clone(),
             sensor_rate_hz: self.sensor_rate_hz,
+            zenoh_security: self.zenoh_security,
         }))
     }
 }

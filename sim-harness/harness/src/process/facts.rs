@@ -34,6 +34,12 @@ pub struct RunFacts {
     pub pacing: Pacing,
     /// zenoh router endpoint (zenoh runs).
     pub router: Option<String>,
+    /// Zenoh runs: `"mutual-tls+acl"` (each member identified by its certificate and
+    /// allowed to speak only on its own topics) or `"none"`.
+    pub zenoh_security: Option<&'static str>,
+    /// The observer's bus counters: frames received, overflowed (its inbox full), without
+    /// a publisher, malformed, misrouted.
+    pub observer_bus: bus_transport::BusStats,
     /// Which light the records' cells use.
     pub cells_density: &'static str,
     /// Poses observed (first copy of each robot and stamp).

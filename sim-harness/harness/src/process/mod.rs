@@ -80,6 +80,8 @@ pub struct Options {
     pub bin_dir: Option<PathBuf>,
     /// Readings per second of every sensor-node.
     pub sensor_rate_hz: f64,
+    /// Zenoh runs: mutual TLS with the ACL (default), or plain TCP.
+    pub zenoh_security: ZenohSecurity,
 }
 
 /// What an `agent` process prints when it ends: its node's report and its bus counters.
@@ -97,59 +99,141 @@ const STOP_GRACE_S: f64 = 3.0;
 /// The stop of a run whose agents all ran to their end.
 const AGENTS_FINISHED: &str = "agents finished";
 
-/// The bus of a run: the observer's endpoint, the router a zenoh run hosts, and the
-/// transport flags the children get.
+/// Who may speak on a multi-process Zenoh run's bus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ZenohSecurity {
+    /// Mutual TLS with the per-member access-control list (default): the harness makes
+    /// a CA and one certificate per member for the run ([`bus_transport::tls`]); each
+    /// child connects with its own, and the router lets it speak only on its own topics.
+    #[default]
+    MutualTls,
+    /// Plain TCP on loopback, no identities: any process on the host can publish as any
+    /// member (see `docs/robustness.md`, "Trust model"). For tools that hold no
+    /// certificate, e.g. the Python subscriber example.
+    None,
+}
+
+/// A `--zenoh-security` value that is neither `tls` nor `none`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown zenoh security {0:?}: expected tls or none")]
+pub struct ZenohSecurityParseError(String);
+
+impl std::str::FromStr for ZenohSecurity {
+    type Err = ZenohSecurityParseError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "tls" => Ok(Self::MutualTls),
+            "none" => Ok(Self::None),
+            other => Err(ZenohSecurityParseError(other.to_owned())),
+        }
+    }
+}
+
+/// The bus of a run: the observer's endpoint (over zenoh, the router's session), the transport
+/// flags every child gets, and each member's own credentials (mutual TLS).
 struct RunBus {
     bus: Bus<Box<dyn Transport>>,
-    router: Option<bus_transport::zenoh::ZenohTransport>,
     router_endpoint: Option<String>,
     child_args: Vec<String>,
     prefix: String,
+    /// The run's certificates and configs; the directory goes with the run.
+    credentials: Option<(tempfile::TempDir, bus_transport::tls::SwarmCredentials)>,
 }
 
-fn open_run_bus(backend: Backend, swarm: &SwarmName, swarm_size: usize) -> anyhow::Result<RunBus> {
+impl RunBus {
+    /// The transport flags of the child named `member` (`robot-<id>`, `sensor-<id>`).
+    fn args_of(&self, member: &str) -> Vec<std::ffi::OsString> {
+        let mut args: Vec<std::ffi::OsString> = self.child_args.iter().map(Into::into).collect();
+        if let Some((_, c)) = &self.credentials {
+            args.push("--zenoh-config".into());
+            args.push(c.member_config(member).into());
+        }
+        args
+    }
+}
+
+/// The members of a run by the ACL's names: every robot and every sensor (the observer
+/// is the router's own session).
+fn run_members(robots: usize, sensors: usize) -> Vec<String> {
+    (0..robots).map(|i| format!("robot-{i}")).chain((0..sensors).map(|j| format!("sensor-{j}"))).collect()
+}
+
+fn open_run_bus(
+    backend: Backend,
+    security: ZenohSecurity,
+    swarm: &SwarmName,
+    members: &[String],
+    swarm_size: usize,
+) -> anyhow::Result<RunBus> {
     let swarm_text = swarm.as_str().to_owned();
     let prefix = format!("{swarm_text}_");
-    let mut router = None;
-    let mut router_endpoint = None;
-    let (observer_cfg, child_args): (BackendConfig, Vec<String>) = match backend {
+    match backend {
         Backend::Ipc => {
             iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
             let mut c = bus_transport::ipc::IpcConfig::new(swarm_size);
             c.prefix = Some(prefix.clone());
             c.node_name = "harness".into();
-            let args = ["--transport", "ipc", "--swarm", &swarm_text, "--swarm-size", &swarm_size.to_string()]
+            let child_args = ["--transport", "ipc", "--swarm", &swarm_text, "--swarm-size", &swarm_size.to_string()]
                 .into_iter()
                 .map(str::to_owned)
                 .chain(["--ipc-prefix".to_owned(), prefix.clone()])
                 .collect();
-            (BackendConfig::Ipc(c), args)
+            let transport = open_transport(&BackendConfig::Ipc(c)).context("opening the observer's transport")?;
+            Ok(RunBus {
+                bus: Bus::new(swarm.clone(), transport),
+                router_endpoint: None,
+                child_args,
+                prefix,
+                credentials: None,
+            })
         }
         Backend::Zenoh => {
             use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
             let port = bus_transport::backend::free_loopback_port().context("choosing a loopback port")?;
-            let endpoint = format!("tcp/127.0.0.1:{port}");
-            router = Some(
-                ZenohTransport::new(&ZenohConfig {
-                    mode: ZenohMode::Router,
-                    listen: vec![endpoint.clone()],
-                    ..ZenohConfig::default()
-                })
-                .context("starting the zenoh router")?,
-            );
-            router_endpoint = Some(endpoint.clone());
-            let c = ZenohConfig { mode: ZenohMode::Client, connect: vec![endpoint.clone()], ..ZenohConfig::default() };
-            let args =
+            let mut credentials = None;
+            let (listen, endpoint, router_file) = match security {
+                ZenohSecurity::MutualTls => {
+                    let dir = tempfile::Builder::new()
+                        .prefix("cvt-tls-")
+                        .tempdir()
+                        .context("a directory for the run's certificates")?;
+                    let names: Vec<&str> = members.iter().map(String::as_str).collect();
+                    let c = bus_transport::tls::SwarmCredentials::create(dir.path(), swarm, &names)
+                        .context("making the run's certificates")?;
+                    let file = c.router_config();
+                    credentials = Some((dir, c));
+                    (format!("tls/127.0.0.1:{port}"), format!("tls/localhost:{port}"), Some(file))
+                }
+                ZenohSecurity::None => {
+                    let e = format!("tcp/127.0.0.1:{port}");
+                    (e.clone(), e, None)
+                }
+            };
+            // The observer is the router's own session: it hears every member without a
+            // link of its own (no queue between the router and the records to drop
+            // frames from when the host is busy) and plays the light from it.
+            let router = ZenohTransport::new(&ZenohConfig {
+                mode: ZenohMode::Router,
+                listen: vec![listen],
+                config_file: router_file,
+                ..ZenohConfig::default()
+            })
+            .context("starting the zenoh router")?;
+            let child_args =
                 ["--transport", "zenoh", "--swarm", &swarm_text, "--zenoh-mode", "client", "--connect", &endpoint]
                     .into_iter()
                     .map(str::to_owned)
                     .collect();
-            (BackendConfig::Zenoh(c), args)
+            Ok(RunBus {
+                bus: Bus::new(swarm.clone(), Box::new(router)),
+                router_endpoint: Some(endpoint),
+                child_args,
+                prefix,
+                credentials,
+            })
         }
         Backend::Mem => anyhow::bail!("a multi-process run needs --transport ipc or zenoh"),
-    };
-    let transport = open_transport(&observer_cfg).context("opening the observer's transport")?;
-    Ok(RunBus { bus: Bus::new(swarm.clone(), transport), router, router_endpoint, child_args, prefix })
+    }
 }
 
 /// Runs `scenario` as separate processes and writes `summary.json`, `trace.csv`,
@@ -180,8 +264,12 @@ pub fn run(
     let swarm_text = run_swarm_name();
     let swarm = SwarmName::new(&swarm_text).context("swarm name")?;
     let swarm_size = n + m + 4;
-    let RunBus { mut bus, router, router_endpoint, child_args, prefix } =
-        open_run_bus(opts.backend, &swarm, swarm_size)?;
+    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &run_members(n, m), swarm_size)?;
+    let member_args: Vec<Vec<std::ffi::OsString>> = (0..n)
+        .map(|i| run_bus.args_of(&format!("robot-{i}")))
+        .chain((0..m).map(|j| run_bus.args_of(&format!("sensor-{j}"))))
+        .collect();
+    let RunBus { mut bus, router_endpoint, prefix, credentials, .. } = run_bus;
     for robot_id in 0..n as u32 {
         bus.subscribe(TopicKind::Robot { robot_id })?;
     }
@@ -204,7 +292,7 @@ pub fn run(
             .args(["--rate-hz", &opts.sensor_rate_hz.to_string(), "--source", "simulated"])
             .args(["--noise-std", &sp.noise_std.to_string(), "--ambient", &sp.ambient.to_string()])
             .args(["--seed", &scenario.file.seed.to_string(), "--duration-s", &(watchdog_s + 30.0).to_string()])
-            .args(&child_args);
+            .args(&member_args[n + k]);
         let name = format!("sensor-{k}");
         sensors.push(ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))?);
     }
@@ -217,7 +305,7 @@ pub fn run(
         let path = children_dir.join(format!("agent-{i}.toml"));
         write_atomically(&path, toml::to_string(&cfg).context("agent config TOML")?.as_bytes())?;
         let mut cmd = Command::new(&agent_bin);
-        cmd.arg("--config").arg(&path).args(&child_args);
+        cmd.arg("--config").arg(&path).args(&member_args[i]);
         let name = format!("agent-{i}");
         ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))
     };
@@ -403,8 +491,9 @@ pub fn run(
     drop(sensors);
     let children_cpu_s = cpu_s(libc::RUSAGE_CHILDREN);
     let harness_cpu_s = cpu_s(libc::RUSAGE_SELF);
+    let observer_bus = bus.stats();
     drop(bus);
-    drop(router);
+    drop(credentials);
     if opts.backend == Backend::Ipc {
         let _ = bus_transport::ipc::remove_prefix_leftovers(&prefix);
     }
@@ -457,6 +546,11 @@ pub fn run(
         backend: opts.backend,
         pacing: opts.pacing,
         router: router_endpoint,
+        observer_bus,
+        zenoh_security: (opts.backend == Backend::Zenoh).then_some(match opts.zenoh_security {
+            ZenohSecurity::MutualTls => "mutual-tls+acl",
+            ZenohSecurity::None => "none",
+        }),
         cells_density: "light estimated by the harness from the readings it heard (agent core estimator)",
         poses_observed: obs.poses.len(),
         readings_observed: obs.readings.len(),

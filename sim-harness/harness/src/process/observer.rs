@@ -35,6 +35,9 @@ pub struct ObservedPose {
     pub velocity: [f64; 2],
     /// Observer clock when it arrived, seconds since the agents were started.
     pub received_s: f64,
+    /// Sync: taken from the `previous` of the robot's next pose (its own frame was lost
+    /// on the way to the observer); `received_s` is then when the next one arrived.
+    pub carried: bool,
 }
 
 /// One sensor reading the observer heard.
@@ -117,15 +120,21 @@ impl Observations {
                 continue;
             };
             match screened {
-                Screened::Pose { pose, .. } => {
-                    if self.seen.insert((pose.id, pose.stamp)) {
-                        self.poses.push(ObservedPose {
-                            robot: pose.id,
-                            stamp: pose.stamp,
-                            position: [pose.position.x, pose.position.y],
-                            velocity: [pose.velocity.x, pose.velocity.y],
-                            received_s: now_s,
-                        });
+                Screened::Pose { pose, previous } => {
+                    // A sync frame also carries the robot's pose of the round before: a
+                    // round whose own frame the observer lost is still recorded.
+                    let carried = previous.filter(|p| p.stamp + 1 == pose.stamp).map(|p| (p, true));
+                    for (p, carried) in carried.into_iter().chain([(pose, false)]) {
+                        if self.seen.insert((p.id, p.stamp)) {
+                            self.poses.push(ObservedPose {
+                                robot: p.id,
+                                stamp: p.stamp,
+                                position: [p.position.x, p.position.y],
+                                velocity: [p.velocity.x, p.velocity.y],
+                                received_s: now_s,
+                                carried,
+                            });
+                        }
                     }
                 }
                 Screened::Reading(q) => {
@@ -264,5 +273,25 @@ mod tests {
         assert_eq!(obs.poses[0].position, [0.5, 0.5]);
         let r = obs.refusals();
         assert_eq!((r.foreign_source, r.non_finite, r.outside_region, r.round_beyond_reach), (1, 1, 1, 1));
+    }
+
+    /// The Python stranger's run (`tests/stranger.rs`) lost whole rounds from the records
+    /// whenever the observer missed one robot's frame, though the next frame carried the
+    /// lost pose: now the round is recorded from it, marked `carried`, once.
+    #[test]
+    fn a_pose_lost_on_the_way_to_the_observer_is_recorded_from_the_next_frame() {
+        let scenario = Scenario::load("paper").unwrap();
+        let mut obs = Observations::new(&scenario, Mode::Sync);
+        let mut next = pose(2, 4, 0.6);
+        if let Message::Pose(p) = &mut next.message {
+            p.previous = Some(bus_schema::message::PreviousPose {
+                position: [0.55, 0.5],
+                velocity: [0.0, 0.0],
+                timestamp_ns: 0,
+            });
+        }
+        obs.record(&[pose(2, 2, 0.5), next.clone(), next], 1.0, RoundCeiling(50));
+        let got: Vec<(u64, f64, bool)> = obs.poses.iter().map(|p| (p.stamp, p.position[0], p.carried)).collect();
+        assert_eq!(got, vec![(2, 0.5, false), (3, 0.55, true), (4, 0.6, false)]);
     }
 }

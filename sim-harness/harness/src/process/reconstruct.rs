@@ -112,11 +112,12 @@ impl Roster {
 /// Per-round timings seen by the observer (sync): for round `k >= 1`, from the first
 /// `Round(k)` pose to the last robot's `Round(k + 1)` pose, seconds, over rounds every
 /// robot completed (`robots(k)` of them in round `k`). Round 0 is left out: its span is
-/// the start-up of every process.
+/// the start-up of every process; so are rounds with a pose carried by the next frame
+/// (its arrival time is not its own).
 pub fn sync_round_latencies(robots: impl Fn(u64) -> usize, poses: &[ObservedPose]) -> Vec<f64> {
     let mut first: BTreeMap<u64, f64> = BTreeMap::new();
     let mut last: BTreeMap<u64, (usize, f64)> = BTreeMap::new();
-    for p in poses {
+    for p in poses.iter().filter(|p| !p.carried) {
         let f = first.entry(p.stamp).or_insert(p.received_s);
         *f = f.min(p.received_s);
         let l = last.entry(p.stamp).or_insert((0, f64::NEG_INFINITY));
@@ -505,7 +506,7 @@ mod tests {
     use crate::process::reconstruct::ReportedRound;
 
     fn pose(robot: u32, stamp: u64, x: f64, y: f64, received_s: f64) -> ObservedPose {
-        ObservedPose { robot, stamp, position: [x, y], velocity: [0.0, 0.0], received_s }
+        ObservedPose { robot, stamp, position: [x, y], velocity: [0.0, 0.0], received_s, carried: false }
     }
 
     #[test]
@@ -531,6 +532,7 @@ mod tests {
                 position: [s.x, s.y],
                 velocity: [s.vx, s.vy],
                 received_s: 1.0 + k as f64,
+                carried: false,
             });
         }
         // Heard after the first rounds (a late subscription): still the estimate in use.

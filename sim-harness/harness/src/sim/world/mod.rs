@@ -52,6 +52,8 @@ fn sensor_source(sensor: usize) -> u64 {
 fn stranger_source(k: u64) -> u64 {
     (3 << 48) | k
 }
+/// The simulated light's publisher (the harness's observer in a process run).
+const LIGHT_SOURCE: u64 = 4 << 48;
 
 /// What the run's checks see: every node after every step, and what it published.
 pub trait Checks {
@@ -560,7 +562,7 @@ impl<'a> World<'a> {
             sigma: light.sigma,
             timestamp_ns: wall_ns(t_s),
         });
-        self.sensors[j].on_message(&truth);
+        self.sensors[j].on_message(&truth, LIGHT_SOURCE);
         let mut no_files = |_: &std::path::Path| -> std::io::Result<String> {
             Err(std::io::Error::other("a simulated sensor reads no files"))
         };
