@@ -237,7 +237,8 @@ fn log_report(report: &RunReport) {
 fn main() -> Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info,zenoh=warn".into()),
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| format!("info,zenoh=warn,{}", bus_transport::QUIET_LOG_DIRECTIVES).into()),
         )
         .with_writer(std::io::stderr)
         // Colour codes only on a terminal: logs redirected to files stay plain text.

@@ -107,6 +107,14 @@ pub enum SensorRunError {
         /// The OS error.
         error: std::io::Error,
     },
+    /// The replay file is larger than [`MAX_REPLAY_BYTES`] (or endless, like a device).
+    #[error("replay file {path} is larger than {max_bytes} bytes (an endless device, or not a replay)")]
+    ReplayTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// The limit.
+        max_bytes: u64,
+    },
     /// The replay file is malformed.
     #[error("replay file {path}: {error}")]
     ReplayParse {
@@ -153,13 +161,32 @@ pub fn open_source(params: &SensorParams) -> Result<ReadingSource, SensorRunErro
             Ok(ReadingSource::new(params, Some(path), None))
         }
         SourceParams::Replay { path, .. } => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|error| SensorRunError::ReplayRead { path: path.clone(), error })?;
+            let text = read_replay_file(path)?;
             let track: ReplayTrack =
                 parse_replay_csv(&text).map_err(|error| SensorRunError::ReplayParse { path: path.clone(), error })?;
             Ok(ReadingSource::new(params, None, Some(track)))
         }
     }
+}
+
+/// The largest replay file read, bytes: 64 MiB, about four million rows of
+/// `t_s,intensity` (a day at 50 Hz). A larger file, or an endless one (`/dev/zero`), is
+/// refused before it fills the memory.
+pub const MAX_REPLAY_BYTES: u64 = 64 << 20;
+
+fn read_replay_file(path: &std::path::Path) -> Result<String, SensorRunError> {
+    use std::io::Read;
+    let read_err = |error| SensorRunError::ReplayRead { path: path.to_path_buf(), error };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .map_err(read_err)?
+        .take(MAX_REPLAY_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(read_err)?;
+    if bytes.len() as u64 > MAX_REPLAY_BYTES {
+        return Err(SensorRunError::ReplayTooLarge { path: path.to_path_buf(), max_bytes: MAX_REPLAY_BYTES });
+    }
+    String::from_utf8(bytes).map_err(|e| read_err(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))
 }
 
 /// Runs one sensor on `bus` until `stop` says so or a stopping replay ends: subscribes
@@ -328,5 +355,18 @@ mod tests {
         let e = open_source(&params).unwrap_err();
         assert!(matches!(e, SensorRunError::ReplayRead { .. }));
         assert!(e.to_string().contains("/nonexistent/r.csv"));
+    }
+
+    /// Issue 12, item 10: `--replay-path /dev/zero` (an endless device) was read into
+    /// memory to the end, which never came. Now it is refused at the size limit.
+    #[test]
+    fn an_endless_replay_file_is_refused_at_the_size_limit() {
+        let params = SensorConfig::from_str("id = 0\nposition = [0, 0]\n[source.replay]\npath = \"/dev/zero\"")
+            .unwrap()
+            .validate()
+            .unwrap();
+        let e = open_source(&params).unwrap_err();
+        assert!(matches!(e, SensorRunError::ReplayTooLarge { max_bytes: MAX_REPLAY_BYTES, .. }), "{e}");
+        assert!(e.to_string().contains("/dev/zero"), "{e}");
     }
 }

@@ -187,7 +187,10 @@ fn open_bus(args: &TransportArgs, node: &str) -> Result<Bus<Box<dyn Transport>>>
 
 fn main() -> Result<()> {
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| format!("warn,{}", bus_transport::QUIET_LOG_DIRECTIVES).into()),
+        )
         .with_writer(std::io::stderr)
         // Colour codes only on a terminal: logs redirected to files stay plain text.
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))

@@ -117,9 +117,15 @@ impl Default for IpcConfig {
     }
 }
 
+/// Every frame's user header: its publisher's sequence (1, 2, ...), so a subscriber
+/// counts the frames safe overflow overwrote before it read them.
+type FrameHeader = u64;
+
 struct IpcPublisher {
-    pubsub: PubSubFactory<ipc::Service, [u8], ()>,
-    publisher: Publisher<ipc::Service, [u8], ()>,
+    pubsub: PubSubFactory<ipc::Service, [u8], FrameHeader>,
+    publisher: Publisher<ipc::Service, [u8], FrameHeader>,
+    /// The sequence of the next frame (its user header).
+    sequence: FrameHeader,
     /// Index into `IpcTransport::families`.
     family: usize,
     event_id: EventId,
@@ -127,7 +133,9 @@ struct IpcPublisher {
 }
 
 struct IpcSubscriber {
-    subscriber: Subscriber<ipc::Service, [u8], ()>,
+    subscriber: Subscriber<ipc::Service, [u8], FrameHeader>,
+    /// The last sequence taken from each publisher: a gap is frames overwritten unread.
+    last: HashMap<u64, FrameHeader>,
     /// Index into `IpcTransport::families`.
     family: usize,
     event_id: usize,
@@ -137,11 +145,30 @@ struct IpcSubscriber {
 }
 
 impl IpcSubscriber {
-    /// Appends every sample waiting in shared memory (no system call).
-    fn take_all(&self, topic: &Topic, out: &mut Vec<ReceivedFrame>) -> Result<(), TransportError> {
+    /// Appends every sample waiting in shared memory (no system call); adds to
+    /// `overwritten` the frames a publisher sent that were overwritten before this
+    /// subscriber read them (safe overflow), from the gaps in its sequence. The count of
+    /// a publisher starts at the first of its frames this subscriber reads.
+    fn take_all(
+        &mut self,
+        topic: &Topic,
+        out: &mut Vec<ReceivedFrame>,
+        overwritten: &mut u64,
+    ) -> Result<(), TransportError> {
         while let Some(sample) = self.subscriber.receive().map_err(|e| io_err("receive", e))? {
             let id = sample.header().publisher_id().value();
             let source = (id as u64) ^ ((id >> 64) as u64);
+            let sequence = *sample.user_header();
+            match self.last.get(&source) {
+                Some(&last) if sequence <= last => {}
+                Some(&last) => {
+                    *overwritten += sequence - last - 1;
+                    self.last.insert(source, sequence);
+                }
+                None => {
+                    self.last.insert(source, sequence);
+                }
+            }
             out.push(ReceivedFrame { topic: topic.clone(), payload: sample.payload().to_vec(), source });
         }
         Ok(())
@@ -395,13 +422,14 @@ impl IpcTransport {
         ServiceName::new(topic.as_str()).map_err(|e| open_err(topic, e))
     }
 
-    fn open_pubsub(&self, topic: &Topic) -> Result<PubSubFactory<ipc::Service, [u8], ()>, TransportError> {
+    fn open_pubsub(&self, topic: &Topic) -> Result<PubSubFactory<ipc::Service, [u8], FrameHeader>, TransportError> {
         let n = self.config.ports();
         let publishers = if owned_by_one(topic) { 1 } else { n };
         let service = self
             .node
             .service_builder(&Self::service_name(topic)?)
             .publish_subscribe::<[u8]>()
+            .user_header::<FrameHeader>()
             .max_publishers(publishers)
             .max_subscribers(n)
             .max_nodes(n)
@@ -501,7 +529,8 @@ impl IpcTransport {
             .history_request(1)
             .create()
             .map_err(|e| open_err(topic, e))?;
-        self.subscribers.insert(topic.clone(), IpcSubscriber { subscriber, family, event_id, polled });
+        self.subscribers
+            .insert(topic.clone(), IpcSubscriber { subscriber, last: HashMap::new(), family, event_id, polled });
         if !polled {
             self.by_event.entry((family, event_id)).or_default().push(topic.clone());
         }
@@ -528,13 +557,15 @@ impl IpcTransport {
         fired.sort_unstable();
         fired.dedup();
         let before = out.len();
+        let mut overwritten = 0;
         for topic in fired.iter().filter_map(|key| self.by_event.get(key)).flatten() {
-            let Some(s) = self.subscribers.get(topic) else { continue };
-            s.take_all(topic, out)?;
+            let Some(s) = self.subscribers.get_mut(topic) else { continue };
+            s.take_all(topic, out, &mut overwritten)?;
         }
-        for (topic, s) in self.subscribers.iter().filter(|(_, s)| s.polled) {
-            s.take_all(topic, out)?;
+        for (topic, s) in self.subscribers.iter_mut().filter(|(_, s)| s.polled) {
+            s.take_all(topic, out, &mut overwritten)?;
         }
+        self.stats.frames_overflowed += overwritten;
         self.stats.count_received(&out[before..]);
         Ok(out.len() - before)
     }
@@ -566,9 +597,11 @@ impl IpcTransport {
     /// Takes every available sample from shared memory: no system call.
     fn take_samples(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let before = out.len();
-        for (topic, s) in &self.subscribers {
-            s.take_all(topic, out)?;
+        let mut overwritten = 0;
+        for (topic, s) in &mut self.subscribers {
+            s.take_all(topic, out, &mut overwritten)?;
         }
+        self.stats.frames_overflowed += overwritten;
         self.stats.count_received(&out[before..]);
         Ok(out.len() - before)
     }
@@ -658,8 +691,10 @@ impl Transport for IpcTransport {
             self.families[family].notifier = Some(notifier);
         }
         let event_id = EventId::new(wake_event_id(topic, self.config.max_event_id()));
-        self.publishers
-            .insert(topic.clone(), IpcPublisher { pubsub, publisher, family, event_id, subscribers_seen: 0 });
+        self.publishers.insert(
+            topic.clone(),
+            IpcPublisher { pubsub, publisher, sequence: 0, family, event_id, subscribers_seen: 0 },
+        );
         Ok(())
     }
 
@@ -669,7 +704,9 @@ impl Transport for IpcTransport {
         }
         let p =
             self.publishers.get_mut(topic).ok_or_else(|| TransportError::NotAdvertised { topic: topic.to_string() })?;
-        let sample = p.publisher.loan_slice_uninit(frame.len()).map_err(|e| io_err("publish", e))?;
+        let mut sample = p.publisher.loan_slice_uninit(frame.len()).map_err(|e| io_err("publish", e))?;
+        p.sequence += 1;
+        *sample.user_header_mut() = p.sequence;
         sample.write_from_slice(frame).send().map_err(|e| io_err("publish", e))?;
         p.subscribers_seen = p.pubsub.dynamic_config().number_of_subscribers();
         let (family, id) = (p.family, p.event_id);

@@ -30,4 +30,13 @@ pub mod transport;
 #[cfg(feature = "zenoh")]
 pub mod zenoh;
 
+/// Log directives every binary adds to its default filter (when `RUST_LOG` is unset).
+///
+/// A zenoh router warns once per latest-value query that a queryable answered too late
+/// ("Didn't receive final reply for query"). Every `subscribe` asks every publisher of
+/// its topic for its last frame, so at a few hundred agents on a loaded host that is
+/// tens of thousands of warnings about a query whose answer the live frames replace
+/// anyway; they are shown at `RUST_LOG=zenoh=debug`.
+pub const QUIET_LOG_DIRECTIVES: &str = "zenoh::net::routing::dispatcher::queries=error";
+
 pub use transport::{Bus, BusStats, Received, ReceivedFrame, Transport, TransportError, TransportStats};

@@ -585,3 +585,29 @@ impl Backend for ZenohBackend {
 
 #[cfg(feature = "zenoh")]
 conformance!(zenoh, ZenohBackend::new());
+
+/// Issue 12, item 12: over iceoryx2, frames a flood pushed out of a subscriber's buffer
+/// (safe overflow) before it read them were lost without a trace (82,140 of 150,000).
+/// Now every frame's header carries its publisher's sequence and the gaps are counted.
+#[cfg(feature = "ipc")]
+#[test]
+fn frames_overwritten_before_they_were_read_are_counted_over_iceoryx2() {
+    let mut b = IpcBackend::new();
+    let topic = Topic::robot(b.swarm(), 1);
+    let mut publisher = b.endpoint();
+    let mut subscriber = b.endpoint();
+    publisher.advertise(&topic).unwrap();
+    subscriber.subscribe(&topic).unwrap();
+    wait_for_subscriber(&mut publisher, &topic);
+    // The first frame read from a publisher starts its count.
+    publisher.publish(&topic, &frame(1, 1)).unwrap();
+    let mut got = collect_until(&mut subscriber, |got| !got.is_empty());
+    let sent = 201_u64; // the buffer holds 32 (IpcConfig::buffer_depth)
+    for seq in 2..=sent {
+        publisher.publish(&topic, &frame(1, seq)).unwrap();
+    }
+    got.extend(collect_until(&mut subscriber, |got| got.last().is_some_and(|f| parse(f).1 == sent)));
+    let stats = subscriber.stats();
+    assert!(got.len() < sent as usize, "nothing was overwritten: the test shows nothing");
+    assert_eq!(stats.frames_overflowed + got.len() as u64, sent, "every frame sent is received or counted: {stats:?}");
+}

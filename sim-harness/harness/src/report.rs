@@ -34,6 +34,9 @@ pub struct Summary {
     pub convergence_tolerance: f64,
     /// Final positions by robot id.
     pub final_positions: Vec<[f64; 2]>,
+    /// Robots never heard (a joiner that never started before the run ended): their
+    /// `final_positions` entry is their scenario start, not a position reached.
+    pub never_started: Vec<u32>,
     /// The true light at the end.
     pub light_true_final: [f64; 2],
     /// Robot 0's estimate at the end (null if none).
@@ -99,6 +102,7 @@ impl Summary {
             converged_at_s: sim.converged_at_s,
             convergence_tolerance: scenario.file.convergence_tolerance,
             final_positions: sim.final_positions.iter().map(|p| [p.x, p.y]).collect(),
+            never_started: sim.never_started.clone(),
             light_true_final: [sim.light_true_final.x, sim.light_true_final.y],
             light_estimate_final: sim.light_estimate_final.map(|p| [p.x, p.y]),
             final_cost_h: last.map_or(f64::NAN, |r| r.cost_h),
@@ -158,6 +162,9 @@ impl Summary {
         if self.robots <= 16 {
             s +=
                 &format!("final positions {}\n", self.final_positions.iter().map(fmt_pt).collect::<Vec<_>>().join(" "));
+        }
+        if !self.never_started.is_empty() {
+            s += &format!("never started (final positions are their starts): robots {:?}\n", self.never_started);
         }
         s += &format!(
             "{} messages, {} bytes | wall time {:.3} s",

@@ -18,6 +18,9 @@ pub enum ToolInputError {
     /// A point is not finite.
     #[error("points[{0}] is not finite")]
     NonFinitePoint(usize),
+    /// A point lies outside the region (a robot is always inside it).
+    #[error("points[{0}] = ({1}, {2}) is outside the region")]
+    PointOutsideRegion(usize, f64, f64),
     /// A density parameter is out of range.
     #[error("density: sigma must be finite and >= 0, got {0}")]
     Sigma(f64),
@@ -71,10 +74,12 @@ pub fn cells_json(input: &str) -> Result<String, ToolInputError> {
         .iter()
         .enumerate()
         .map(|(i, &[x, y])| {
-            if x.is_finite() && y.is_finite() {
-                Ok(Site { id: i as u32, position: Point::new(x, y) })
-            } else {
+            if !(x.is_finite() && y.is_finite()) {
                 Err(ToolInputError::NonFinitePoint(i))
+            } else if !region.contains(Point::new(x, y)) {
+                Err(ToolInputError::PointOutsideRegion(i, x, y))
+            } else {
+                Ok(Site { id: i as u32, position: Point::new(x, y) })
             }
         })
         .collect::<Result<_, _>>()?;
@@ -180,5 +185,13 @@ mod tests {
     #[test]
     fn unknown_fields_are_an_error() {
         assert!(cells_json(r#"{"region":[0,0,1,1],"points":[],"density":"uniform","extra":1}"#).is_err());
+    }
+
+    /// Issue 12, item 15: a point at (1e308, 0) was accepted and its cell computed.
+    #[test]
+    fn points_outside_the_region_are_an_error_naming_the_point() {
+        let err = cells_json(r#"{"region":[0,0,1,1],"points":[[0.5,0.5],[1e308,0]],"density":"uniform"}"#).unwrap_err();
+        assert!(matches!(err, ToolInputError::PointOutsideRegion(1, _, _)), "{err}");
+        assert!(err.to_string().contains("points[1]"), "{err}");
     }
 }

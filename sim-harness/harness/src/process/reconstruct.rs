@@ -401,11 +401,14 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
     // Every robot's last pose heard (or its start: a joiner never heard), then the last
     // snapshot's poses: a dead robot stays where it was last heard.
     out.final_positions = scenario.robots.clone();
+    let mut heard = vec![false; n];
     for p in &obs.poses {
         if (p.robot as usize) < n {
             out.final_positions[p.robot as usize] = Point::new(p.position[0], p.position[1]);
+            heard[p.robot as usize] = true;
         }
     }
+    out.never_started = (0..n as u32).filter(|&i| !heard[i as usize]).collect();
     for s in &last_snapshot {
         out.final_positions[s.id as usize] = s.position;
     }
@@ -636,6 +639,19 @@ mod tests {
         assert_eq!(rounds.latest, k_join + 3, "once heard, the joiner is waited for");
         assert_eq!(rounds.roster().settled_from_s(&scenario), (k_join + 4) as f64 * period);
         assert_eq!(Roster::new(&scenario, Mode::Sync).settled_from_s(&scenario), f64::INFINITY, "never heard");
+    }
+
+    /// Issue 12, item 15: a joiner whose process never started (the run stopped before its
+    /// join) was listed in `final_positions` at its start as if it had been there.
+    #[test]
+    fn a_joiner_never_heard_is_named_as_never_started() {
+        let scenario = Scenario::load("robot-joins").unwrap(); // robot 4 joins at 4 s
+        let poses: Vec<ObservedPose> = (0..5).flat_map(|k| round_of(k, 0..4, [0.9, 0.9])).collect();
+        let r = reconstruct(&scenario, Mode::Sync, &Observations::of(&scenario, Mode::Sync, poses)).unwrap();
+        assert_eq!(r.never_started, vec![4]);
+        let summary = crate::report::Summary::of(&scenario, Mode::Sync, &r, 1.0);
+        assert_eq!(summary.never_started, vec![4]);
+        assert!(summary.human().contains("never started"), "{}", summary.human());
     }
 
     #[test]

@@ -158,6 +158,9 @@ pub struct Simulation {
     pub cells: Vec<CellRecord>,
     /// Final positions, by robot id.
     pub final_positions: Vec<Point>,
+    /// Robots never heard (a joiner whose process never started before the run ended):
+    /// their `final_positions` entry is their scenario start, not a position reached.
+    pub never_started: Vec<u32>,
     /// The light at the end.
     pub light_true_final: Point,
     /// The reporting robot's final estimate.
