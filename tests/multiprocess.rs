@@ -480,6 +480,11 @@ fn a_robot_that_dies_is_killed_and_the_four_left_reconverge_over_iceoryx2() {
     assert_eq!(played_events(&facts), [(4, "dies".to_owned())], "{facts}");
     let exit = exit_of(&facts, "agent-4");
     assert!(exit.contains("signal: 9"), "robot 4 was not killed: {exit}");
+    // Issue 12, item 12: a run with a killed agent reported no barrier latency at all.
+    // The four survivors report every round they waited for (75 rounds, the first is
+    // start-up), the wait for the dead one included.
+    let samples = facts["round_latency_samples"].as_u64().expect("samples");
+    assert!(samples >= 70, "barrier latency of {samples} rounds: {facts}");
     // Killed once round 19 (3.8 s), its last before the death at 4 s, was complete (a
     // round later if the observer lagged); the barrier keeps it at most one round ahead
     // of the newest complete one. The others go on.

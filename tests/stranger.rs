@@ -34,11 +34,16 @@ fn stranger_script() -> PathBuf {
 
 /// `sim-harness run paper` over Zenoh in real time, with `extra` flags.
 fn start_run(out: &Path, extra: &[&str]) -> Proc {
+    start_run_over("zenoh", out, extra)
+}
+
+/// `sim-harness run paper` over `transport` in real time, with `extra` flags.
+fn start_run_over(transport: &str, out: &Path, extra: &[&str]) -> Proc {
     let harness = bin("sim-harness");
     let dir = harness.parent().expect("bin dir").to_path_buf();
     Proc::spawn(
         Command::new(harness)
-            .args(["run", "paper", "--transport", "zenoh", "--mode", "sync", "--pacing", "real-time", "--out"])
+            .args(["run", "paper", "--transport", transport, "--mode", "sync", "--pacing", "real-time", "--out"])
             .arg(out)
             .args(extra)
             .env("CVT_BIN_DIR", dir)
@@ -239,4 +244,58 @@ fn on_the_default_tls_bus_a_stranger_cannot_connect_and_a_stolen_sensor_certific
     // sensor 0, and a sequence 2^63 under the sensor's copied publisher id.
     assert!(r["foreign_source"].as_u64().expect("count") > 0, "{r}");
     assert!(r["sequence_jump"].as_u64().expect("count") > 0, "{r}");
+}
+
+/// Over iceoryx2 the trust boundary is the host's user: the run's service files are its
+/// user's alone (another user cannot open them), and within the user each member's
+/// topic admits one publisher. The stranger (PyPI `iceoryx2`, `tests/python/ipc_stranger.py`)
+/// opens every member's topic with the right types and is refused a publisher on each;
+/// the ghost robots it creates are heard by nobody; the run ends undisturbed.
+#[test]
+fn over_iceoryx2_a_python_stranger_on_the_host_gets_no_members_topic() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("run");
+    let mut run = start_run_over("ipc", &out, &[]);
+    let agent = child_args(&mut run, &out, "agent-3.toml");
+    let (swarm, prefix) = (flag(&agent, "--swarm"), flag(&agent, "--ipc-prefix"));
+    // The services' files: readable by their user only.
+    let services = Path::new("/tmp/iceoryx2/services");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(services).expect("iceoryx2 services").flatten() {
+        if entry.file_name().to_string_lossy().starts_with(&prefix) {
+            let mode = entry.metadata().expect("metadata").permissions().mode() & 0o777;
+            assert_eq!(mode & 0o077, 0, "{:?} is open to others: {mode:o}", entry.path());
+            checked += 1;
+        }
+    }
+    assert!(checked > 13, "the run's services were not found ({checked})");
+
+    let py = python(&["iceoryx2"], "\"iceoryx2==0.10.*\"");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/ipc_stranger.py");
+    let mut p = Proc::spawn(
+        Command::new(py)
+            .arg(script)
+            .args(["--prefix", &prefix, "--swarm", &swarm, "--robots", "6", "--sensors", "9"])
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit()),
+    );
+    assert!(p.wait_exit(Instant::now() + WATCHDOG).success(), "the stranger failed");
+    let report = test_support::last_json_line(&p.stdout());
+    let verdict = |t: &str| report[format!("cvt/{swarm}/{t}")].as_str().unwrap_or("missing").to_owned();
+    let members: Vec<String> = (0..4)
+        .map(|i| format!("robot/{i}"))
+        .chain((0..9).map(|j| format!("sensor/{j}")))
+        .chain(["light".into()])
+        .collect();
+    for t in &members {
+        let v = verdict(t);
+        assert!(v.starts_with("refused") && v.contains("ExceedsMaxSupportedPublishers"), "{t}: {v}");
+    }
+    for ghost in ["robot/4", "robot/5"] {
+        assert!(verdict(ghost).starts_with("published"), "{ghost}: {}", verdict(ghost));
+    }
+    let stdout = finish(&mut run);
+    assert_undisturbed(&out, &stdout);
 }
