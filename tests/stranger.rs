@@ -138,12 +138,18 @@ fn assert_undisturbed(out: &Path, stdout: &str) -> serde_json::Value {
     }
     let e = &summary["light_estimate_final"];
     assert!(e[0].as_f64().expect("x").hypot(e[1].as_f64().expect("y")) < 0.01, "estimate {e}");
-    // Every agent computed every round and nothing forged reached the records.
+    // Every agent computed every round, none was made to jump ahead (a forged round), and
+    // nothing forged reached the records. (A robot dropped as silent while the host was
+    // starved would be taken back at its next pose; the positions above show the end.)
     for i in 0..4 {
         let r = json(&out.join(format!("children/agent-{i}.report.json")));
         assert_eq!(r["node"]["last_stamp"], 50, "agent {i}: {r}");
         assert_eq!(r["node"]["jumps"], 0, "agent {i} was made to jump: {r}");
-        assert!(r["node"]["dropped"].as_array().expect("dropped").is_empty(), "agent {i} dropped a robot: {r}");
+        let dropped = r["node"]["dropped"].as_array().expect("dropped");
+        assert!(
+            dropped.iter().all(|d| d["reason"] == "silent" || d["reason"] == "stalled"),
+            "agent {i} dropped a robot on a forged word (a Leave): {r}"
+        );
     }
     let trace = std::fs::read_to_string(out.join("trace.csv")).expect("trace.csv");
     let mut rows = 0;

@@ -1,6 +1,9 @@
 //! The `agent` process configuration: TOML (or command-line flags) in, validated
 //! [`AgentParams`] out, once, at the edge.
 //!
+//! Why one long file: every key of the agent config is parsed, defaulted and validated
+//! here, once; about 600 lines before the tests, most of them docs.
+//!
 //! Parsing ([`RawConfig::from_str`], [`AgentParams::from_toml_str`]) is pure and tested on
 //! literals; [`load`] only reads the file. Every key is kebab-case, unknown keys are
 //! refused, and every key but `id` and `start` has a default:

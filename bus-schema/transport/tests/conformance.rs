@@ -1,6 +1,9 @@
 //! One conformance suite for the `Transport` contract, written once as generic functions
 //! over a [`Backend`] factory and instantiated for every backend compiled in.
 //!
+//! Why one long file: one generic test per clause of the `Transport` contract, each
+//! instantiated for every backend.
+//!
 //! Isolation: each test gets its own swarm name, its own iceoryx2 prefix and its own zenoh
 //! router on a loopback port chosen at run time (multicast off). Waits are conditions
 //! with a deadline; nothing sleeps to synchronise.

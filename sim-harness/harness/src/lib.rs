@@ -11,8 +11,10 @@
 //!   records; optionally play the simulated light for its sensor-nodes.
 //! - [`chaos`]: deterministic fault simulation: fault schedules per seed, invariants.
 //! - [`compare`]: sync against async on the same scenario and seeds.
+//! - [`page`]: a run's `index.html`, the run player fed from its records.
 //! - [`plot`]: SVG and PNG plots of runs, comparisons and sweeps.
 //! - [`report`]: `summary.json`, trace and round CSVs, written atomically.
+//! - [`recording`]: `run.mcap`, the run as ROS 2 messages.
 //! - [`tools`]: the `cells` and `estimate` JSON tools.
 //! - [`study`]: the estimator study (how often the zooming grid misses the global minimum).
 
@@ -20,8 +22,10 @@ pub mod chaos;
 pub mod compare;
 pub mod light;
 pub mod observe;
+pub mod page;
 pub mod plot;
 pub mod process;
+pub mod recording;
 pub mod report;
 pub mod scenario;
 pub mod sim;

@@ -347,7 +347,9 @@ mod tests {
             assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{name}.svg is whole");
         }
         let index = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
-        for needle in ["paths.png", "metrics.png", "metrics.svg", "summary.json", "converged"] {
+        for needle in
+            ["paths.png", "metrics.png", "metrics.svg", "summary.json", "run.mcap", "converged", "player-data"]
+        {
             assert!(index.contains(needle), "index.html lacks {needle}");
         }
     }

@@ -227,9 +227,13 @@ pub fn write_run(dir: &Path, summary: &Summary, sim: &Simulation) -> anyhow::Res
 /// I/O, serialisation and drawing errors, with the path.
 pub fn write_report(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &Simulation) -> anyhow::Result<()> {
     write_run(dir, summary, sim)?;
+    crate::recording::write_run_mcap(dir, scenario, summary, sim)?;
     let figures = crate::plot::write_plots(dir, scenario, sim)?;
-    let title = format!("{} ({:?}, {})", summary.scenario, summary.mode, summary.transport);
-    write_index(dir, &title, &summary.human(), &figures, &["summary.json", "trace.csv", "rounds.csv"])
+    let mode = format!("{:?}", summary.mode).to_lowercase();
+    let title = format!("{} ({mode}, {})", summary.scenario, summary.transport);
+    let run = crate::page::player_run(&mode, scenario, sim);
+    let files = ["summary.json", "trace.csv", "rounds.csv", crate::recording::FILE];
+    crate::page::write_player_index(dir, &title, &[run], &summary.human(), &files, &figures)
 }
 
 /// Writes `index.html` into `dir`: a title, a text block (a summary or a table), each

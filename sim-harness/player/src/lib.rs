@@ -27,6 +27,6 @@ mod render;
 pub mod run;
 mod wire;
 
-pub use render::render_html;
+pub use render::{Notes, render_html, render_page};
 pub use run::{Frame, PlayerRun, RobotFrame, Scale, Series};
 pub use wire::{PageRenderError, QUANTUM_OF_SIDE};

@@ -51,14 +51,49 @@ const SCRIPT_JS: &str = include_str!("../assets/player.js");
 /// # Ok::<(), run_player::PageRenderError>(())
 /// ```
 pub fn render_html(title: &str, runs: &[PlayerRun]) -> Result<String, PageRenderError> {
+    render_page(title, runs, &Notes::default())
+}
+
+/// What a page shows below the player: a text block (a run's summary) and links to the
+/// files beside it (its records and plots). Both are HTML-escaped.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Notes {
+    /// Preformatted text, e.g. the run's summary.
+    pub text: String,
+    /// `(label, relative href)` pairs.
+    pub links: Vec<(String, String)>,
+}
+
+/// [`render_html`] with `notes` below the player.
+///
+/// # Errors
+/// As [`render_html`].
+pub fn render_page(title: &str, runs: &[PlayerRun], notes: &Notes) -> Result<String, PageRenderError> {
     let page = encode_page(runs)?;
     // Plain structs of numbers, strings and vectors: serialising them cannot fail.
     let json = serde_json::to_string(&page).expect("wire structs always serialise");
     let title = escape_html(title);
     let data = escape_script_json(&json);
+    let mut notes_html = String::new();
+    if !notes.text.is_empty() {
+        notes_html += &format!("<pre>{}</pre>\n", escape_html(&notes.text));
+    }
+    if !notes.links.is_empty() {
+        notes_html += "<ul>\n";
+        for (label, href) in &notes.links {
+            notes_html += &format!("<li><a href=\"{}\">{}</a></li>\n", escape_html(href), escape_html(label));
+        }
+        notes_html += "</ul>\n";
+    }
     Ok(fill_template(
         TEMPLATE_HTML,
-        &[("{{TITLE}}", &title), ("{{STYLE}}", STYLE_CSS), ("{{SCRIPT}}", SCRIPT_JS), ("{{DATA}}", &data)],
+        &[
+            ("{{TITLE}}", &title),
+            ("{{STYLE}}", STYLE_CSS),
+            ("{{SCRIPT}}", SCRIPT_JS),
+            ("{{DATA}}", &data),
+            ("{{NOTES}}", &notes_html),
+        ],
     ))
 }
 

@@ -46,12 +46,31 @@ impl CompareArgs {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         harness::report::write_atomically(&out.join("compare.json"), &serde_json::to_vec_pretty(&comparison)?)?;
         let first = Scenario::from_file(file)?;
+        // The first seed's runs as ROS 2 recordings, one per mode (a multi-process run
+        // wrote its own with its records).
+        let recordings: Vec<String> = ["sync", "async"]
+            .iter()
+            .map(|mode| format!("seed-{}-{mode}/{}", first.file.seed, harness::recording::FILE))
+            .collect();
+        if self.multi.transport == TransportKind::Mem {
+            for ((summary, sim), path) in comparison.runs.iter().zip([&sync, &asynchronous]).zip(&recordings) {
+                let dir = out.join(path).parent().map(std::path::Path::to_path_buf).context("recording folder")?;
+                std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+                harness::recording::write_run_mcap(&dir, &first, summary, sim)?;
+            }
+        }
         let figures = harness::plot::write_compare_plot(out, &first, &sync, &asynchronous)?;
         let title = format!("{}: sync against async", comparison.scenario);
-        harness::report::write_index(out, &title, &comparison.table(), &figures, &["compare.json"])?;
+        let runs = [
+            harness::page::player_run("sync", &first, &sync),
+            harness::page::player_run("async", &first, &asynchronous),
+        ];
+        let files: Vec<&str> = std::iter::once("compare.json").chain(recordings.iter().map(String::as_str)).collect();
+        harness::page::write_player_index(out, &title, &runs, &comparison.table(), &files, &figures)?;
         print!("{}", comparison.table());
         println!(
-            "compare.json, plots (compare, paths-sync, paths-async: SVG and PNG) and index.html in {}",
+            "compare.json, run.mcap per mode, plots (compare, paths-sync, paths-async: SVG and PNG) and index.html (the \
+             player, both modes on one clock) in {}",
             out.display()
         );
         Ok(())

@@ -9,9 +9,12 @@
 //! - [`signal`]: `kill -NAME`.
 //! - [`wait_until`]: a condition with a deadline.
 //! - [`python`]: `python3` with the packages a test needs, or a failure saying what to install.
+//! - [`chromium`]: headless Chromium for the browser tests.
 
 // Deadlines read the clock; every wait is on a condition.
 #![allow(clippy::disallowed_methods)]
+
+pub mod chromium;
 
 use std::io::Read;
 use std::net::SocketAddr;

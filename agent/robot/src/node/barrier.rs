@@ -1,5 +1,8 @@
 //! The sync-mode barrier and the membership it is built on, as a pure state machine.
 //!
+//! Why one long file: the barrier's rules are one state machine; about 440 lines before
+//! its 16 tests.
+//!
 //! Round `k` is the round of the pose a robot last published: its round-0 pose is its
 //! start position, its round-`k+1` pose is where it stands after the move computed from
 //! round-`k` poses. **Round `k+1` starts for a robot when it holds round-`k` poses from

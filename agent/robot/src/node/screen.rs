@@ -1,6 +1,9 @@
 //! Who may say what: the trust screen every message off the bus passes before anything
 //! acts on it. The robot node and the harness's observer use the same screen.
 //!
+//! Why one long file: every refusal kind, its rule and its count live together; about
+//! 600 lines before the tests.
+//!
 //! A claimed id in a frame is not an identity. Identity comes from the transport: the
 //! topic a frame arrived on (every robot and sensor publishes on a topic of its own, and
 //! the bus drops a message found on another's topic), and the [`Source`] the transport

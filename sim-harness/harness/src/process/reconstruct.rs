@@ -1,6 +1,9 @@
 //! Rebuilding a multi-process run's records from what the observer heard, with the
 //! robots' own maths:
 //!
+//! Why one long file: the sync and async rebuilding, the roster and the latencies read
+//! the same observed poses; about 500 lines before the tests.
+//!
 //! - **sync**: the snapshot of round `k` is the robots' first `Round(k)` poses, at body
 //!   time `k * retarget-period-s`; a pose `Round(k)` is the pose after round `k`'s move,
 //!   so `Round(0)` is the start and the last round's poses are the final positions.

@@ -31,6 +31,12 @@ impl World<'_> {
         if let Some(e) = estimate {
             r.estimates.push((t_s, e));
         }
+        // A sync joiner enters the swarm's round, which may have started (in body time)
+        // before its join time: the trace starts at the join, and so do its cells and its
+        // part in the round metrics.
+        if !self.scenario.lifetimes[i].alive_at(t0) {
+            return;
+        }
         if self.record_cells {
             self.sim.cells.push(CellRecord {
                 t_s: t0,

@@ -1,0 +1,98 @@
+//! A run's `index.html`: the run player ([`run_player`]) fed from the run's records, with
+//! the summary and links to the records and plots below it. `compare` puts both modes
+//! on one page and one clock.
+//!
+//! One frame per retarget: the robots where the trace has them at that instant, their
+//! targets, and their Voronoi cells when the run recorded them (in-process runs up to
+//! 1,000 robots; a multi-process run's records have no cells, and its page draws none).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use run_player::{Frame, Notes, PlayerRun, RobotFrame, Scale, Series};
+
+use crate::report::write_atomically;
+use crate::scenario::Scenario;
+use crate::sim::Simulation;
+
+/// Key of an instant: nanoseconds (run times are sums of the same steps in the trace,
+/// the rounds and the cells, so they match to far below a nanosecond).
+fn key(t_s: f64) -> i64 {
+    (t_s * 1e9).round() as i64
+}
+
+/// The player's view of one run.
+#[must_use]
+pub fn player_run(label: &str, scenario: &Scenario, sim: &Simulation) -> PlayerRun {
+    let mut cells: BTreeMap<(i64, u32), &crate::sim::CellRecord> = BTreeMap::new();
+    for c in &sim.cells {
+        cells.insert((key(c.t_s), c.robot), c);
+    }
+    let mut robots_at: BTreeMap<i64, Vec<RobotFrame>> = sim.rounds.iter().map(|r| (key(r.t_s), Vec::new())).collect();
+    for s in &sim.steps {
+        let k = key(s.t_s);
+        if let Some(robots) = robots_at.get_mut(&k) {
+            let cell = cells.get(&(k, s.robot));
+            // A rebuilt async record knows no target (NaN): the page shows the position.
+            let target =
+                if s.target_x.is_finite() && s.target_y.is_finite() { [s.target_x, s.target_y] } else { [s.x, s.y] };
+            robots.push(RobotFrame {
+                id: s.robot,
+                position_m: [s.x, s.y],
+                target_m: cell.map_or(target, |c| [c.target.x, c.target.y]),
+                cell_m: cell.map_or_else(Vec::new, |c| c.cell.iter().map(|p| [p.x, p.y]).collect()),
+            });
+        }
+    }
+    let frames = sim
+        .rounds
+        .iter()
+        .filter_map(|r| {
+            let robots = robots_at.remove(&key(r.t_s))?;
+            let estimate =
+                (r.estimate_x.is_finite() && r.estimate_y.is_finite()).then_some([r.estimate_x, r.estimate_y]);
+            Some(Frame { t_s: r.t_s, robots, light_m: [r.light_x, r.light_y], estimate_m: estimate })
+        })
+        .collect();
+    let series = |name: &str, unit: &str, scale, value: fn(&crate::sim::RoundRecord) -> f64| Series {
+        name: name.into(),
+        unit: unit.into(),
+        points: sim.rounds.iter().map(|r| [r.t_s, value(r)]).collect(),
+        scale,
+    };
+    PlayerRun {
+        label: label.into(),
+        region_m: scenario.file.region,
+        sensors_m: scenario.sensors.iter().map(|q| [q.x, q.y]).collect(),
+        frames,
+        metrics: vec![
+            series("coverage cost H", "", Scale::Log, |r| r.cost_h),
+            series("largest centroid residual", "m", Scale::Log, |r| r.max_centroid_residual),
+            series("tracking error", "m", Scale::Linear, |r| r.tracking_error),
+        ],
+    }
+}
+
+/// Writes `dir/index.html`: the player for `runs`, then `text` and links to `files`
+/// (records) and to each of `figures` (plots, as `<name>.svg` and `<name>.png`).
+///
+/// # Errors
+/// A run the player refuses (non-finite coordinates, time going back) and I/O errors.
+pub fn write_player_index(
+    dir: &Path,
+    title: &str,
+    runs: &[PlayerRun],
+    text: &str,
+    files: &[&str],
+    figures: &[&str],
+) -> anyhow::Result<()> {
+    let links = files
+        .iter()
+        .map(|f| ((*f).to_owned(), (*f).to_owned()))
+        .chain(figures.iter().flat_map(|f| {
+            ["svg", "png"].map(|ext| (format!("plot {f} ({})", ext.to_uppercase()), format!("{f}.{ext}")))
+        }))
+        .collect();
+    let html = run_player::render_page(title, runs, &Notes { text: text.to_owned(), links })?;
+    write_atomically(&dir.join("index.html"), html.as_bytes())
+}

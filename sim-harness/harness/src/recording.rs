@@ -1,0 +1,219 @@
+//! `run.mcap`: a run's records as ROS 2 messages (CDR, `ros2msg` schemas in the file), for
+//! Foxglove, Lichtblick, the Rerun viewer, `ros2 bag` and Python readers; no ROS install
+//! is needed to read it. Written beside `summary.json` by every run that writes records
+//! (in-process, multi-process, `observe`, and `compare` once per mode).
+//!
+//! Message times are the run's own time base: seconds since the run's start (simulated
+//! body time in-process and in sync runs; the observer's clock in async multi-process
+//! runs), as nanoseconds from 0. The file's `run` metadata names the scenario, seed,
+//! mode, transport and that time base.
+//!
+//! | topic | type | when |
+//! |---|---|---|
+//! | `/swarm/poses` | `geometry_msgs/msg/PoseArray` | each retarget, robots in id order (`frame_id` is `world;robots=<ids>`) |
+//! | `/robot_<id>/pose` | `geometry_msgs/msg/PoseStamped` | every step of the trace |
+//! | `/swarm/cells` | `visualization_msgs/msg/MarkerArray` | each retarget whose cells were recorded (in-process runs up to 1,000 robots): a closed `LINE_STRIP` per cell (namespace `cells`) and a `SPHERE` per centroid (namespace `centroids`), marker id = robot id; `DELETE` for a robot gone since the last one |
+//! | `/light/true`, `/light/estimate` | `geometry_msgs/msg/PointStamped` | each retarget (the estimate once there is one) |
+//! | `/region` | `geometry_msgs/msg/PolygonStamped` | once, at 0 |
+//! | `/metrics/cost_h`, `/metrics/max_centroid_residual`, `/metrics/tracking_error` | `std_msgs/msg/Float64` | each retarget |
+//!
+//! Frame: `world` (the region's coordinates, metres, z = 0).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use anyhow::Context;
+use robot::geometry::Point;
+use ros2_wire::mcap_recorder::{FileMetadata, McapRecorder};
+use ros2_wire::msgs::builtin_interfaces::Time;
+use ros2_wire::msgs::geometry_msgs::{
+    Point as RosPoint, Point32, PointStamped, Polygon, PolygonStamped, Pose, PoseArray, PoseStamped, Quaternion,
+    Vector3,
+};
+use ros2_wire::msgs::std_msgs::{ColorRGBA, Float64, Header};
+use ros2_wire::msgs::visualization_msgs::{Marker, MarkerArray};
+
+use crate::report::Summary;
+use crate::scenario::Scenario;
+use crate::sim::Simulation;
+
+/// The frame every message is in.
+pub const FRAME: &str = "world";
+
+/// The file's name in a run's folder.
+pub const FILE: &str = "run.mcap";
+
+fn ns(t_s: f64) -> u64 {
+    // Run times are finite and >= 0; a negative or NaN time maps to 0.
+    (t_s.max(0.0) * 1e9).round() as u64
+}
+
+fn header(t_s: f64, frame_id: &str) -> Header {
+    Header { stamp: Time::from_nanos(ns(t_s) as i64), frame_id: frame_id.to_owned() }
+}
+
+fn point(p: Point) -> RosPoint {
+    RosPoint { x: p.x, y: p.y, z: 0.0 }
+}
+
+fn pose_at(x: f64, y: f64, vx: f64, vy: f64) -> Pose {
+    // Facing the direction of motion (a holonomic body has none at rest).
+    let orientation = if vx.hypot(vy) > 1e-9 { Quaternion::from_yaw(vy.atan2(vx)) } else { Quaternion::IDENTITY };
+    Pose { position: RosPoint { x, y, z: 0.0 }, orientation }
+}
+
+fn colour(robot: u32, alpha: f32) -> ColorRGBA {
+    // A fixed hue per robot (golden-angle steps), full saturation.
+    let h = (robot as f32 * 137.508).rem_euclid(360.0) / 60.0;
+    let x = 1.0 - (h.rem_euclid(2.0) - 1.0).abs();
+    let (r, g, b) = match h as u32 {
+        0 => (1.0, x, 0.0),
+        1 => (x, 1.0, 0.0),
+        2 => (0.0, 1.0, x),
+        3 => (0.0, x, 1.0),
+        4 => (x, 0.0, 1.0),
+        _ => (1.0, 0.0, x),
+    };
+    ColorRGBA { r, g, b, a: alpha }
+}
+
+/// Writes `dir/run.mcap` for `sim` (atomically: a temporary file, then a rename).
+///
+/// # Errors
+/// I/O and encoding errors.
+pub fn write_run_mcap(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &Simulation) -> anyhow::Result<()> {
+    let path = dir.join(FILE);
+    let tmp = dir.join(format!(".{FILE}.tmp"));
+    let entries: BTreeMap<String, String> = [
+        ("scenario", summary.scenario.clone()),
+        ("seed", summary.seed.to_string()),
+        ("mode", format!("{:?}", summary.mode).to_lowercase()),
+        ("transport", summary.transport.clone()),
+        ("robots", summary.robots.to_string()),
+        ("frame", FRAME.to_owned()),
+        ("time_base", "seconds since the run's start (sync and in-process: body time), as nanoseconds".to_owned()),
+        ("partial", summary.partial.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_owned(), v))
+    .collect();
+    let mut rec = McapRecorder::create(&tmp, &FileMetadata { name: "run".into(), entries })
+        .with_context(|| format!("creating {}", tmp.display()))?;
+
+    let region = rec.channel::<PolygonStamped>("/region")?;
+    let [x0, y0, x1, y1] = scenario.file.region;
+    let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)];
+    let polygon =
+        Polygon { points: corners.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect() };
+    rec.write(&region, 0, &PolygonStamped { header: header(0.0, FRAME), polygon })?;
+
+    // Every step of every robot, on the robot's own topic.
+    let mut robot_topics = BTreeMap::new();
+    for s in &sim.steps {
+        if !robot_topics.contains_key(&s.robot) {
+            let c = rec.channel::<PoseStamped>(&format!("/robot_{}/pose", s.robot))?;
+            robot_topics.insert(s.robot, c);
+        }
+        let msg = PoseStamped { header: header(s.t_s, FRAME), pose: pose_at(s.x, s.y, s.vx, s.vy) };
+        rec.write(&robot_topics[&s.robot], ns(s.t_s), &msg)?;
+    }
+
+    // Each retarget: the swarm's poses (from the trace at the retarget's time).
+    let poses = rec.channel::<PoseArray>("/swarm/poses")?;
+    let mut at_retarget: BTreeMap<u64, Vec<&crate::sim::StepRecord>> = BTreeMap::new();
+    let retargets: BTreeSet<u64> = sim.rounds.iter().map(|r| ns(r.t_s)).collect();
+    for s in &sim.steps {
+        if retargets.contains(&ns(s.t_s)) {
+            at_retarget.entry(ns(s.t_s)).or_default().push(s);
+        }
+    }
+    for (t, steps) in &at_retarget {
+        let ids: Vec<String> = steps.iter().map(|s| s.robot.to_string()).collect();
+        let t_s = *t as f64 / 1e9;
+        let array = PoseArray {
+            header: header(t_s, &format!("{FRAME};robots={}", ids.join(","))),
+            poses: steps.iter().map(|s| pose_at(s.x, s.y, s.vx, s.vy)).collect(),
+        };
+        rec.write(&poses, *t, &array)?;
+    }
+
+    // Each retarget whose cells were recorded: the cells with their centroids.
+    let cells = rec.channel::<MarkerArray>("/swarm/cells")?;
+    let mut shown: BTreeSet<u32> = BTreeSet::new();
+    let mut k = 0;
+    while k < sim.cells.len() {
+        let t = sim.cells[k].t_s;
+        let end = sim.cells[k..].iter().position(|c| c.t_s != t).map_or(sim.cells.len(), |n| k + n);
+        let round = &sim.cells[k..end];
+        let now: BTreeSet<u32> = round.iter().map(|c| c.robot).collect();
+        let mut markers = Vec::with_capacity(2 * round.len());
+        for c in round {
+            let mut outline: Vec<RosPoint> = c.cell.iter().map(|&p| point(p)).collect();
+            if let Some(&first) = outline.first() {
+                outline.push(first);
+            }
+            markers.push(Marker {
+                header: header(t, FRAME),
+                ns: "cells".into(),
+                id: c.robot as i32,
+                r#type: Marker::LINE_STRIP,
+                action: Marker::ADD,
+                pose: Pose::default(),
+                scale: Vector3 { x: 0.003, y: 0.0, z: 0.0 },
+                color: colour(c.robot, 1.0),
+                points: outline,
+                ..Marker::default()
+            });
+            markers.push(Marker {
+                header: header(t, FRAME),
+                ns: "centroids".into(),
+                id: c.robot as i32,
+                r#type: Marker::SPHERE,
+                action: Marker::ADD,
+                pose: Pose { position: point(c.target), orientation: Quaternion::IDENTITY },
+                scale: Vector3 { x: 0.015, y: 0.015, z: 0.015 },
+                color: colour(c.robot, 0.8),
+                ..Marker::default()
+            });
+        }
+        for gone in shown.difference(&now) {
+            for ns_name in ["cells", "centroids"] {
+                markers.push(Marker {
+                    header: header(t, FRAME),
+                    ns: ns_name.into(),
+                    id: *gone as i32,
+                    action: Marker::DELETE,
+                    ..Marker::default()
+                });
+            }
+        }
+        rec.write(&cells, ns(t), &MarkerArray { markers })?;
+        shown = now;
+        k = end;
+    }
+
+    // Each retarget: the light, its estimate and the metrics.
+    let light = rec.channel::<PointStamped>("/light/true")?;
+    let estimate = rec.channel::<PointStamped>("/light/estimate")?;
+    let cost = rec.channel::<Float64>("/metrics/cost_h")?;
+    let residual = rec.channel::<Float64>("/metrics/max_centroid_residual")?;
+    let tracking = rec.channel::<Float64>("/metrics/tracking_error")?;
+    for r in &sim.rounds {
+        let t = ns(r.t_s);
+        rec.write(
+            &light,
+            t,
+            &PointStamped { header: header(r.t_s, FRAME), point: RosPoint { x: r.light_x, y: r.light_y, z: 0.0 } },
+        )?;
+        if r.estimate_x.is_finite() && r.estimate_y.is_finite() {
+            let p = RosPoint { x: r.estimate_x, y: r.estimate_y, z: 0.0 };
+            rec.write(&estimate, t, &PointStamped { header: header(r.t_s, FRAME), point: p })?;
+        }
+        rec.write(&cost, t, &Float64 { data: r.cost_h })?;
+        rec.write(&residual, t, &Float64 { data: r.max_centroid_residual })?;
+        rec.write(&tracking, t, &Float64 { data: r.tracking_error })?;
+    }
+    rec.finish()?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
