@@ -5,7 +5,8 @@
 //! and 1e308 poses, rounds near 2^64 and 10^9, poses without an attachment, copied
 //! publisher ids with sequence 2^64 - 1, ghost Joins, a forged Leave and a forged light.
 //!
-//! Shown, on the default bus (mutual TLS, a certificate per member, the per-member ACL):
+//! Shown, on the default bus (mutual TLS over QUIC, a certificate per member, the
+//! per-member ACL):
 //! a stranger without a certificate cannot connect at all; with a stolen sensor's
 //! certificate it is heard only on that sensor's topic, where the screen refuses it.
 //! On an open bus (`--zenoh-security none`): nothing it sends steers, stalls or loses
@@ -216,7 +217,7 @@ fn on_the_default_tls_bus_a_stranger_cannot_connect_and_a_stolen_sensor_certific
     let mut run = start_run(&out, &[]);
     let agent = child_args(&mut run, &out, "agent-0.toml");
     let (swarm, endpoint) = (flag(&agent, "--swarm"), flag(&agent, "--connect"));
-    assert!(endpoint.starts_with("tls/"), "the default bus is TLS: {endpoint}");
+    assert!(endpoint.starts_with("quic/"), "the default bus is mutual TLS over QUIC: {endpoint}");
     let facts_security = "mutual-tls+acl";
 
     // A stolen certificate: sensor 0's (its process's own config).
@@ -225,9 +226,10 @@ fn on_the_default_tls_bus_a_stranger_cannot_connect_and_a_stolen_sensor_certific
     let attacker = spawn_stranger(&swarm, &endpoint, Some(&config));
     let started = Instant::now();
 
-    // No certificate: the router does not let it in, over TLS or plain TCP.
-    let tcp = endpoint.replace("tls/localhost", "tcp/127.0.0.1");
-    for ep in [&endpoint, &tcp] {
+    // No certificate: the router does not let it in, over QUIC, TLS or plain TCP.
+    let tls = endpoint.replace("quic/", "tls/");
+    let tcp = endpoint.replace("quic/localhost", "tcp/127.0.0.1");
+    for ep in [&endpoint, &tls, &tcp] {
         let mut p = spawn_stranger(&swarm, ep, None);
         p.wait_exit(Instant::now() + Duration::from_secs(60));
         let (report, code) = stop_stranger(p);

@@ -110,12 +110,14 @@ pub fn write_run_mcap(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &
     // Every step of every robot, on the robot's own topic.
     let mut robot_topics = BTreeMap::new();
     for s in &sim.steps {
-        if !robot_topics.contains_key(&s.robot) {
-            let c = rec.channel::<PoseStamped>(&format!("/robot_{}/pose", s.robot))?;
-            robot_topics.insert(s.robot, c);
-        }
+        let channel = match robot_topics.entry(s.robot) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(e) => {
+                e.insert(rec.channel::<PoseStamped>(&format!("/robot_{}/pose", s.robot))?)
+            }
+        };
         let msg = PoseStamped { header: header(s.t_s, FRAME), pose: pose_at(s.x, s.y, s.vx, s.vy) };
-        rec.write(&robot_topics[&s.robot], ns(s.t_s), &msg)?;
+        rec.write(channel, ns(s.t_s), &msg)?;
     }
 
     // Each retarget: the swarm's poses (from the trace at the retarget's time).

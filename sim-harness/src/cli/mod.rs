@@ -134,8 +134,8 @@ pub struct MultiArgs {
     /// Multi-process runs: readings per second of each sensor-node.
     #[arg(long, default_value_t = 50.0)]
     pub sensor_rate_hz: f64,
-    /// Zenoh runs: tls (mutual TLS with a certificate per member, made for the run, and
-    /// the router's per-member access-control list) or none (plain TCP on loopback: any
+    /// Zenoh runs: tls (mutual TLS over QUIC with a certificate per member, made for the
+    /// run, and the router's per-member access-control list) or none (plain TCP on loopback: any
     /// process on the host can publish as any member).
     #[arg(long, default_value = "tls", value_parser = parse_from_str::<ZenohSecurity>, value_name = "tls|none")]
     pub zenoh_security: ZenohSecurity,

@@ -102,8 +102,8 @@ const AGENTS_FINISHED: &str = "agents finished";
 /// Who may speak on a multi-process Zenoh run's bus.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ZenohSecurity {
-    /// Mutual TLS with the per-member access-control list (default): the harness makes
-    /// a CA and one certificate per member for the run ([`bus_transport::tls`]); each
+    /// Mutual TLS over QUIC with the per-member access-control list (default): the
+    /// harness makes a CA and one certificate per member for the run ([`bus_transport::tls`]); each
     /// child connects with its own, and the router lets it speak only on its own topics.
     #[default]
     MutualTls,
@@ -202,7 +202,12 @@ fn open_run_bus(
                         .context("making the run's certificates")?;
                     let file = c.router_config();
                     credentials = Some((dir, c));
-                    (format!("tls/127.0.0.1:{port}"), format!("tls/localhost:{port}"), Some(file))
+                    // QUIC, not `tls/`: zenoh-link-tls 1.10 reads and writes one rustls
+                    // connection from two tasks at once (eclipse-zenoh/zenoh#2557), and
+                    // under load a process crashes (SIGSEGV in its `tx-0` thread; seen
+                    // here). QUIC's send and receive streams are separate objects; it
+                    // takes the same certificates, mutual authentication and ACL.
+                    (format!("quic/127.0.0.1:{port}"), format!("quic/localhost:{port}"), Some(file))
                 }
                 ZenohSecurity::None => {
                     let e = format!("tcp/127.0.0.1:{port}");

@@ -3,7 +3,6 @@
 
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
 
 pub use test_support::chromium::*;
 
