@@ -1,7 +1,7 @@
 //! [`McapRecorder`]: writes typed ROS 2 messages to an MCAP file (profile `ros2`, schemas
 //! `ros2msg`, messages `cdr`), the format of rosbag2 and of Foxglove, Lichtblick and Rerun.
 //!
-//! Files are chunked and uncompressed (the `mcap` crate's compression features compile C).
+//! Files are chunked, each chunk compressed with zstd.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -117,8 +117,11 @@ impl<W: Write + Seek> McapRecorder<W> {
     /// # Errors
     /// [`McapRecordError::Mcap`] if a record cannot be written.
     pub fn new(writer: W, metadata: &FileMetadata) -> Result<Self, McapRecordError> {
-        let mut writer =
-            mcap::WriteOptions::new().profile(PROFILE).library(LIBRARY).compression(None).create(writer)?;
+        let mut writer = mcap::WriteOptions::new()
+            .profile(PROFILE)
+            .library(LIBRARY)
+            .compression(Some(mcap::Compression::Zstd))
+            .create(writer)?;
         writer.write_metadata(&mcap::records::Metadata {
             name: metadata.name.clone(),
             metadata: metadata.entries.clone(),

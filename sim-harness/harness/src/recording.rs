@@ -84,6 +84,9 @@ fn colour(robot: u32, alpha: f32) -> ColorRGBA {
 pub fn write_run_mcap(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &Simulation) -> anyhow::Result<()> {
     let path = dir.join(FILE);
     let tmp = dir.join(format!(".{FILE}.tmp"));
+    // How long the recording takes is a figure of docs/recordings.md, logged at info.
+    #[allow(clippy::disallowed_methods)]
+    let started = std::time::Instant::now();
     let entries: BTreeMap<String, String> = [
         ("scenario", summary.scenario.clone()),
         ("seed", summary.seed.to_string()),
@@ -217,5 +220,7 @@ pub fn write_run_mcap(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &
     }
     rec.finish()?;
     std::fs::rename(&tmp, &path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+    tracing::info!(bytes, steps = sim.steps.len(), seconds = started.elapsed().as_secs_f64(), "run.mcap written");
     Ok(())
 }

@@ -208,14 +208,29 @@ pub fn csv_bytes<T: Serialize>(rows: &[T]) -> anyhow::Result<Vec<u8>> {
     w.into_inner().context("finishing CSV")
 }
 
-/// Writes `summary.json`, `trace.csv` and `rounds.csv` into `dir` (created if needed).
+/// Above this many trace rows (robots x steps), `trace.csv` holds only the rows at the
+/// retargets (about 70 MB of CSV; a 10,000-robot run passes it within 5 s of body time).
+/// `run.mcap` always holds every step.
+pub const TRACE_CSV_FULL_ROWS: usize = 1_000_000;
+
+/// Writes `summary.json`, `trace.csv` and `rounds.csv` into `dir` (created if needed);
+/// `trace.csv` is decimated to the retargets above [`TRACE_CSV_FULL_ROWS`].
 ///
 /// # Errors
 /// I/O and serialisation errors, with the path.
 pub fn write_run(dir: &Path, summary: &Summary, sim: &Simulation) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_atomically(&dir.join("summary.json"), &serde_json::to_vec_pretty(summary)?)?;
-    write_atomically(&dir.join("trace.csv"), &csv_bytes(&sim.steps)?)?;
+    if sim.steps.len() > TRACE_CSV_FULL_ROWS {
+        // Large runs: `run.mcap` is the complete record; the CSV keeps the retargets.
+        let retargets: std::collections::BTreeSet<i64> =
+            sim.rounds.iter().map(|r| (r.t_s * 1e9).round() as i64).collect();
+        let kept: Vec<&crate::sim::StepRecord> =
+            sim.steps.iter().filter(|s| retargets.contains(&((s.t_s * 1e9).round() as i64))).collect();
+        write_atomically(&dir.join("trace.csv"), &csv_bytes(&kept)?)?;
+    } else {
+        write_atomically(&dir.join("trace.csv"), &csv_bytes(&sim.steps)?)?;
+    }
     write_atomically(&dir.join("rounds.csv"), &csv_bytes(&sim.rounds)?)?;
     Ok(())
 }

@@ -3,7 +3,6 @@
 
 #![allow(dead_code)]
 
-
 pub use test_support::chromium::*;
 
 use run_player::{Frame, PlayerRun, RobotFrame, Scale, Series};
