@@ -21,31 +21,19 @@ import argparse
 import ctypes
 import json
 import math
-import struct
 import sys
 
 import iceoryx2 as iox2
 
-
-def varint(n):
-    out = bytearray()
-    while True:
-        b = n & 0x7F
-        n >>= 7
-        if n:
-            out.append(b | 0x80)
-        else:
-            out.append(b)
-            return bytes(out)
+import forge
 
 
 def forged(kind, ident):
-    head = varint(2)  # schema version
     if kind == "robot":
-        return head + varint(0) + varint(ident) + varint(0) + varint(1) + struct.pack("<dddd", math.nan, math.nan, 0, 0) + varint(0) + b"\x00"
+        return forge.pose(ident, forge.ROUND, 1, math.nan, math.nan)
     if kind == "sensor":
-        return head + varint(1) + varint(ident) + struct.pack("<ddd", 0.5, 0.5, 1e6) + varint(2**63) + varint(0)
-    return head + varint(2) + struct.pack("<dddddd", 0.9, 0.9, 0, 0, 1.0, 0.3) + varint(0)
+        return forge.reading(ident, 0.5, 0.5, 1e6, 2**63)
+    return forge.light_truth(0.9, 0.9, 1.0, 0.3)
 
 
 def main():

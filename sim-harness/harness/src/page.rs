@@ -15,43 +15,48 @@ use crate::report::write_atomically;
 use crate::scenario::Scenario;
 use crate::sim::Simulation;
 
-/// Key of an instant: nanoseconds (run times are sums of the same steps in the trace,
-/// the rounds and the cells, so they match to far below a nanosecond).
-fn key(t_s: f64) -> i64 {
-    (t_s * 1e9).round() as i64
-}
+use crate::sim::instant_ns as key;
 
 /// The player's view of one run.
 #[must_use]
 pub fn player_run(label: &str, scenario: &Scenario, sim: &Simulation) -> PlayerRun {
-    let mut cells: BTreeMap<(i64, u32), &crate::sim::CellRecord> = BTreeMap::new();
+    let mut cells: BTreeMap<(u64, u32), &crate::sim::CellRecord> = BTreeMap::new();
     for c in &sim.cells {
         cells.insert((key(c.t_s), c.robot), c);
     }
-    let mut robots_at: BTreeMap<i64, Vec<RobotFrame>> = sim.rounds.iter().map(|r| (key(r.t_s), Vec::new())).collect();
-    for s in &sim.steps {
-        let k = key(s.t_s);
-        if let Some(robots) = robots_at.get_mut(&k) {
-            let cell = cells.get(&(k, s.robot));
-            // A rebuilt async record knows no target (NaN): the page shows the position.
-            let target =
-                if s.target_x.is_finite() && s.target_y.is_finite() { [s.target_x, s.target_y] } else { [s.x, s.y] };
-            robots.push(RobotFrame {
-                id: s.robot,
-                position_m: [s.x, s.y],
-                target_m: cell.map_or(target, |c| [c.target.x, c.target.y]),
-                cell_m: cell.map_or_else(Vec::new, |c| c.cell.iter().map(|p| [p.x, p.y]).collect()),
-            });
-        }
-    }
+    let mut robots_at: BTreeMap<u64, Vec<RobotFrame>> = sim
+        .steps_at_retargets()
+        .into_iter()
+        .map(|(k, steps)| {
+            let robots = steps
+                .into_iter()
+                .map(|s| {
+                    let cell = cells.get(&(k, s.robot));
+                    // A rebuilt async record knows no target (NaN): the page shows the position.
+                    let target = if s.target_x.is_finite() && s.target_y.is_finite() {
+                        [s.target_x, s.target_y]
+                    } else {
+                        [s.x, s.y]
+                    };
+                    RobotFrame {
+                        id: s.robot,
+                        position_m: [s.x, s.y],
+                        target_m: cell.map_or(target, |c| [c.target.x, c.target.y]),
+                        cell_m: cell.map_or_else(Vec::new, |c| c.cell.iter().map(|p| [p.x, p.y]).collect()),
+                    }
+                })
+                .collect();
+            (k, robots)
+        })
+        .collect();
     let frames = sim
         .rounds
         .iter()
-        .filter_map(|r| {
-            let robots = robots_at.remove(&key(r.t_s))?;
+        .map(|r| {
+            let robots = robots_at.remove(&key(r.t_s)).unwrap_or_default();
             let estimate =
                 (r.estimate_x.is_finite() && r.estimate_y.is_finite()).then_some([r.estimate_x, r.estimate_y]);
-            Some(Frame { t_s: r.t_s, robots, light_m: [r.light_x, r.light_y], estimate_m: estimate })
+            Frame { t_s: r.t_s, robots, light_m: [r.light_x, r.light_y], estimate_m: estimate }
         })
         .collect();
     let series = |name: &str, unit: &str, scale, value: fn(&crate::sim::RoundRecord) -> f64| Series {

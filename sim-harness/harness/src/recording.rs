@@ -43,10 +43,7 @@ pub const FRAME: &str = "world";
 /// The file's name in a run's folder.
 pub const FILE: &str = "run.mcap";
 
-fn ns(t_s: f64) -> u64 {
-    // Run times are finite and >= 0; a negative or NaN time maps to 0.
-    (t_s.max(0.0) * 1e9).round() as u64
-}
+use crate::sim::instant_ns as ns;
 
 fn header(t_s: f64, frame_id: &str) -> Header {
     Header { stamp: Time::from_nanos(ns(t_s) as i64), frame_id: frame_id.to_owned() }
@@ -60,6 +57,11 @@ fn pose_at(x: f64, y: f64, vx: f64, vy: f64) -> Pose {
     // Facing the direction of motion (a holonomic body has none at rest).
     let orientation = if vx.hypot(vy) > 1e-9 { Quaternion::from_yaw(vy.atan2(vx)) } else { Quaternion::IDENTITY };
     Pose { position: RosPoint { x, y, z: 0.0 }, orientation }
+}
+
+/// Robot `robot`'s marker in `namespace` at `t_s`, doing `action`; the rest default.
+fn marker(t_s: f64, namespace: &str, robot: u32, action: i32) -> Marker {
+    Marker { header: header(t_s, FRAME), ns: namespace.into(), id: robot as i32, action, ..Marker::default() }
 }
 
 fn colour(robot: u32, alpha: f32) -> ColorRGBA {
@@ -125,13 +127,7 @@ pub fn write_run_mcap(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &
 
     // Each retarget: the swarm's poses (from the trace at the retarget's time).
     let poses = rec.channel::<PoseArray>("/swarm/poses")?;
-    let mut at_retarget: BTreeMap<u64, Vec<&crate::sim::StepRecord>> = BTreeMap::new();
-    let retargets: BTreeSet<u64> = sim.rounds.iter().map(|r| ns(r.t_s)).collect();
-    for s in &sim.steps {
-        if retargets.contains(&ns(s.t_s)) {
-            at_retarget.entry(ns(s.t_s)).or_default().push(s);
-        }
-    }
+    let at_retarget = sim.steps_at_retargets();
     for (t, steps) in &at_retarget {
         let ids: Vec<String> = steps.iter().map(|s| s.robot.to_string()).collect();
         let t_s = *t as f64 / 1e9;
@@ -158,38 +154,24 @@ pub fn write_run_mcap(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &
                 outline.push(first);
             }
             markers.push(Marker {
-                header: header(t, FRAME),
-                ns: "cells".into(),
-                id: c.robot as i32,
                 r#type: Marker::LINE_STRIP,
-                action: Marker::ADD,
                 pose: Pose::default(),
                 scale: Vector3 { x: 0.003, y: 0.0, z: 0.0 },
                 color: colour(c.robot, 1.0),
                 points: outline,
-                ..Marker::default()
+                ..marker(t, "cells", c.robot, Marker::ADD)
             });
             markers.push(Marker {
-                header: header(t, FRAME),
-                ns: "centroids".into(),
-                id: c.robot as i32,
                 r#type: Marker::SPHERE,
-                action: Marker::ADD,
                 pose: Pose { position: point(c.target), orientation: Quaternion::IDENTITY },
                 scale: Vector3 { x: 0.015, y: 0.015, z: 0.015 },
                 color: colour(c.robot, 0.8),
-                ..Marker::default()
+                ..marker(t, "centroids", c.robot, Marker::ADD)
             });
         }
         for gone in shown.difference(&now) {
-            for ns_name in ["cells", "centroids"] {
-                markers.push(Marker {
-                    header: header(t, FRAME),
-                    ns: ns_name.into(),
-                    id: *gone as i32,
-                    action: Marker::DELETE,
-                    ..Marker::default()
-                });
+            for namespace in ["cells", "centroids"] {
+                markers.push(marker(t, namespace, *gone, Marker::DELETE));
             }
         }
         rec.write(&cells, ns(t), &MarkerArray { markers })?;

@@ -223,10 +223,7 @@ pub fn write_run(dir: &Path, summary: &Summary, sim: &Simulation) -> anyhow::Res
     write_atomically(&dir.join("summary.json"), &serde_json::to_vec_pretty(summary)?)?;
     if sim.steps.len() > TRACE_CSV_FULL_ROWS {
         // Large runs: `run.mcap` is the complete record; the CSV keeps the retargets.
-        let retargets: std::collections::BTreeSet<i64> =
-            sim.rounds.iter().map(|r| (r.t_s * 1e9).round() as i64).collect();
-        let kept: Vec<&crate::sim::StepRecord> =
-            sim.steps.iter().filter(|s| retargets.contains(&((s.t_s * 1e9).round() as i64))).collect();
+        let kept: Vec<&crate::sim::StepRecord> = sim.steps_at_retargets().into_values().flatten().collect();
         write_atomically(&dir.join("trace.csv"), &csv_bytes(&kept)?)?;
     } else {
         write_atomically(&dir.join("trace.csv"), &csv_bytes(&sim.steps)?)?;

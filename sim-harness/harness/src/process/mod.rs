@@ -152,7 +152,7 @@ impl RunBus {
     }
 }
 
-/// The members of a run by the ACL's names: every robot and every sensor (the observer
+/// The members of a run by the ACL's names: every robot, then every sensor (the observer
 /// is the router's own session).
 fn run_members(robots: usize, sensors: usize) -> Vec<String> {
     (0..robots).map(|i| format!("robot-{i}")).chain((0..sensors).map(|j| format!("sensor-{j}"))).collect()
@@ -269,11 +269,10 @@ pub fn run(
     let swarm_text = run_swarm_name();
     let swarm = SwarmName::new(&swarm_text).context("swarm name")?;
     let swarm_size = n + m + 4;
-    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &run_members(n, m), swarm_size)?;
-    let member_args: Vec<Vec<std::ffi::OsString>> = (0..n)
-        .map(|i| run_bus.args_of(&format!("robot-{i}")))
-        .chain((0..m).map(|j| run_bus.args_of(&format!("sensor-{j}"))))
-        .collect();
+    let members = run_members(n, m);
+    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &members, swarm_size)?;
+    // In `members`' order: robots 0..n, then sensors.
+    let member_args: Vec<Vec<std::ffi::OsString>> = members.iter().map(|name| run_bus.args_of(name)).collect();
     let RunBus { mut bus, router_endpoint, prefix, credentials, .. } = run_bus;
     for robot_id in 0..n as u32 {
         bus.subscribe(TopicKind::Robot { robot_id })?;

@@ -185,7 +185,30 @@ pub struct Simulation {
     pub refusals: robot::node::screen::Refusals,
 }
 
+/// A record time as whole nanoseconds, the key that matches a step, a round and a cell
+/// record of one instant (run times are sums of the same steps, equal to far below a
+/// nanosecond). Times before 0 map to 0.
+#[must_use]
+pub fn instant_ns(t_s: f64) -> u64 {
+    (t_s.max(0.0) * 1e9).round() as u64
+}
+
 impl Simulation {
+    /// The trace at each retarget (each time in `rounds`), in trace order, keyed by
+    /// [`instant_ns`]; a retarget without trace rows has no entry.
+    #[must_use]
+    pub fn steps_at_retargets(&self) -> std::collections::BTreeMap<u64, Vec<&StepRecord>> {
+        let mut at: std::collections::BTreeMap<u64, Vec<&StepRecord>> =
+            self.rounds.iter().map(|r| (instant_ns(r.t_s), Vec::new())).collect();
+        for s in &self.steps {
+            if let Some(rows) = at.get_mut(&instant_ns(s.t_s)) {
+                rows.push(s);
+            }
+        }
+        at.retain(|_, rows| !rows.is_empty());
+        at
+    }
+
     /// Counts one broadcast frame.
     pub fn count_frame(&mut self, frame: &Message) {
         self.messages_sent += 1;

@@ -1,0 +1,117 @@
+//! The iceoryx2 backend's files: the prefix that isolates a run's files, the config that
+//! carries it, and removing what dead nodes and finished prefixes leave behind in
+//! `/dev/shm` and iceoryx2's own directory.
+
+use std::path::Path;
+
+use iceoryx2::prelude::*;
+
+use super::start_err;
+use crate::transport::TransportError;
+
+/// Checks an iceoryx2 file prefix: 1 to 40 bytes of `[A-Za-z0-9_.-]`.
+///
+/// # Errors
+/// A message saying what is wrong with it.
+pub fn validate_prefix(prefix: &str) -> Result<(), String> {
+    if prefix.is_empty() || prefix.len() > 40 {
+        return Err(format!("{prefix:?} must be 1 to 40 bytes long"));
+    }
+    if let Some(c) = prefix.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-'))) {
+        return Err(format!("{prefix:?} holds {c:?}; only A-Z, a-z, 0-9, '_', '.' and '-' are allowed"));
+    }
+    Ok(())
+}
+
+/// The iceoryx2 config for `prefix` (the global config, prefix replaced).
+///
+/// # Errors
+/// [`TransportError::Start`] if the prefix is not a valid file name.
+pub fn iceoryx2_config(prefix: Option<&str>) -> Result<iceoryx2::config::Config, TransportError> {
+    let mut cfg = iceoryx2::config::Config::global_config().clone();
+    if let Some(p) = prefix {
+        cfg.global.prefix = FileName::new(p.as_bytes()).map_err(start_err)?;
+    }
+    Ok(cfg)
+}
+
+/// Removes the resources of every dead node under `cfg`; returns how many it removed.
+///
+/// # Errors
+/// [`TransportError::Start`] if the node list cannot be read.
+pub fn remove_dead_nodes(cfg: &iceoryx2::config::Config) -> Result<usize, TransportError> {
+    let mut removed = 0;
+    Node::<ipc::Service>::list(cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            match view.try_remove_stale_resources() {
+                Ok(()) => removed += 1,
+                Err(e) => tracing::warn!(error = ?e, "could not remove a dead iceoryx2 node"),
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(start_err)?;
+    Ok(removed)
+}
+
+/// Deletes the files iceoryx2 leaves for `prefix` after every process of it has ended:
+/// in `/dev/shm` (one 16-byte `global_mgmt` object per prefix survives a clean run; a
+/// killed run leaves all its segments) and in iceoryx2's own directory (default
+/// `/tmp/iceoryx2`: event sockets at the top, static service files in `services/`, node
+/// monitors in `nodes/`, port and service tags in `nodes/<node>/`, the node directory
+/// itself once empty). Returns
+/// how many files it removed. Call it only when no process uses `prefix`, e.g. at the end
+/// of a test or a benchmark with a prefix of its own.
+///
+/// # Errors
+/// The I/O error if `/dev/shm` cannot be listed; files that vanish meanwhile, and an
+/// iceoryx2 directory that does not exist, are ignored.
+pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
+    if prefix.is_empty() {
+        return Ok(0);
+    }
+    let remove_in = |dir: &Path| -> usize {
+        let Ok(entries) = std::fs::read_dir(dir) else { return 0 };
+        entries
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(prefix) && std::fs::remove_file(e.path()).is_ok())
+            .count()
+    };
+    std::fs::read_dir("/dev/shm")?;
+    let mut removed = remove_in(Path::new("/dev/shm"));
+    let global = &iceoryx2::config::Config::default().global;
+    removed += remove_in(Path::new(&global.root_path().to_string()));
+    removed += remove_in(Path::new(&global.service_dir().to_string()));
+    removed += remove_in(Path::new(&global.node_dir().to_string()));
+    if let Ok(nodes) = std::fs::read_dir(global.node_dir().to_string()) {
+        for node in nodes.flatten() {
+            let n = remove_in(&node.path());
+            if n > 0 {
+                removed += n;
+                // Empty now: the node was this prefix's alone (fails harmlessly if not).
+                let _ = std::fs::remove_dir(node.path());
+            }
+        }
+    }
+    Ok(removed)
+}
+
+/// The names of the files in `/dev/shm`, at the top of iceoryx2's own directory and in
+/// its `services/` and `nodes/`: where a caller finds the prefixes of dead runs (it knows how its
+/// prefixes are made) to hand to [`remove_prefix_leftovers`].
+#[must_use]
+pub fn leftover_file_names() -> Vec<String> {
+    let global = &iceoryx2::config::Config::default().global;
+    let mut names = Vec::new();
+    for dir in [
+        "/dev/shm".to_owned(),
+        global.root_path().to_string(),
+        global.service_dir().to_string(),
+        global.node_dir().to_string(),
+    ] {
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            names.extend(entries.flatten().map(|e| e.file_name().to_string_lossy().into_owned()));
+        }
+    }
+    names
+}
