@@ -32,7 +32,7 @@
 //! process handles SIGINT/SIGTERM itself.
 //!
 //! Its files on disk (the prefix rule, the config, dead nodes' and a prefix's leftovers)
-//! are in [`files`], re-exported here.
+//! are in `ipc/files.rs`, re-exported here.
 //!
 //! Why one long file: one backend, whose services, listeners and wake-up sweep share its
 //! private state (about 640 lines before the tests, a fifth of them docs).
