@@ -38,9 +38,14 @@ fn harness(args: &[&str], out: &Path) -> String {
 
 /// Runs the checker on `dir` and returns its report (it must find no failure).
 fn check(dir: &Path) -> serde_json::Value {
+    check_with(dir, &[])
+}
+
+/// [`check`] with more of the checker's arguments.
+fn check_with(dir: &Path, args: &[&str]) -> serde_json::Value {
     let py = python(&["mcap", "mcap_ros2", "rosbags"], "mcap mcap-ros2-support rosbags");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_run_mcap.py");
-    let out = Command::new(py).arg(script).arg(dir).output().expect("run the checker");
+    let out = Command::new(py).arg(script).arg(dir).args(args).output().expect("run the checker");
     let report = test_support::last_json_line(&String::from_utf8_lossy(&out.stdout));
     assert!(
         out.status.success() && report["failures"].as_array().is_some_and(Vec::is_empty),
@@ -59,7 +64,8 @@ fn the_paper_runs_recording_holds_its_records_for_third_party_readers() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("paper");
     harness(&["run", "paper"], &out);
-    let r = check(&out);
+    // The paper's light: i = 1 / r^0.3 from (0, 0), noise-free.
+    let r = check_with(&out, &["--light", "1,0.3,0,0"]);
     // 4 robots x 201 steps, 50 retargets of each per-retarget topic, the region once.
     for robot in 0..4 {
         assert_eq!(count(&r, &format!("/robot_{robot}/pose")), 201, "{r}");
@@ -68,6 +74,16 @@ fn the_paper_runs_recording_holds_its_records_for_third_party_readers() {
         assert_eq!(count(&r, topic), 50, "{topic}: {r}");
     }
     assert_eq!(count(&r, "/region"), 1);
+    assert_eq!(count(&r, "/sensors"), 1);
+    // The 3 x 3 sensors at 1/6, 1/2, 5/6, each with its readings.
+    let sensors = r["sensors"].as_object().expect("sensors");
+    assert_eq!(sensors.len(), 9, "{r}");
+    for (id, at) in sensors {
+        let (x, y) = (at[0].as_f64().unwrap_or(f64::NAN), at[1].as_f64().unwrap_or(f64::NAN));
+        let on_grid = |v: f64| [1.0 / 6.0, 0.5, 5.0 / 6.0].iter().any(|g| (v - g).abs() < 1e-12);
+        assert!(on_grid(x) && on_grid(y), "sensor {id} at ({x}, {y})");
+        assert!(count(&r, &format!("/sensor_{id}/illuminance")) >= 50, "{id}: {r}");
+    }
 }
 
 #[test]
@@ -85,8 +101,12 @@ fn a_multi_process_runs_recording_holds_its_rebuilt_records() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("ipc");
     harness(&["run", "paper", "--transport", "ipc"], &out);
-    let r = check(&out);
-    assert!(count(&r, "/swarm/poses") >= 45, "{r}");
+    let r = check_with(&out, &["--light", "1,0.3,0,0"]);
+    let retargets = count(&r, "/swarm/poses");
+    assert!(retargets >= 45, "{r}");
+    // The cells rebuilt from the recorded poses, one array per retarget; the readings heard.
+    assert_eq!(count(&r, "/swarm/cells"), retargets, "{r}");
+    assert!((0..9).all(|id| count(&r, &format!("/sensor_{id}/illuminance")) >= 1), "{r}");
 }
 
 #[test]

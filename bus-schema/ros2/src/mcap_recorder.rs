@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::RosMessage;
 use crate::cdr::{self, CdrEncodeError};
+use crate::rmw_zenoh::QosProfile;
 
 /// MCAP profile of ROS 2 recordings.
 pub const PROFILE: &str = "ros2";
@@ -19,6 +20,13 @@ pub const PROFILE: &str = "ros2";
 pub const SCHEMA_ENCODING: &str = "ros2msg";
 /// MCAP message encoding of CDR payloads.
 pub const MESSAGE_ENCODING: &str = "cdr";
+/// Channel metadata key of the offered QoS profiles (rosbag2's YAML).
+pub const OFFERED_QOS_KEY: &str = "offered_qos_profiles";
+/// Channel metadata key of the channel type's RIHS01 hash (rosbag2 Jazzy and later).
+pub const TYPE_HASH_KEY: &str = "topic_type_hash";
+/// The QoS [`McapRecorder::channel`] records: `rclcpp::QoS(10)` as rmw_zenoh completes it
+/// (reliable, volatile, keep last 10, infinite durations, automatic liveliness).
+pub const RECORDED_QOS: QosProfile = QosProfile { depth: 10, ..QosProfile::RMW_ZENOH_DEFAULT };
 /// The `library` field of the MCAP header.
 const LIBRARY: &str = concat!("ros2-wire ", env!("CARGO_PKG_VERSION"));
 
@@ -142,6 +150,22 @@ impl<W: Write + Seek> McapRecorder<W> {
     /// # Errors
     /// [`McapRecordError::Mcap`] if a record cannot be written.
     pub fn channel<T: RosMessage>(&mut self, topic: &str) -> Result<McapChannel<T>, McapRecordError> {
+        self.channel_with_qos(topic, &RECORDED_QOS)
+    }
+
+    /// [`Self::channel`] with the QoS the channel says it was offered with (for example
+    /// transient local for a topic written once, so a player latches it).
+    ///
+    /// Like rosbag2, each channel's metadata holds `offered_qos_profiles` (rosbag2's YAML,
+    /// [`QosProfile::rosbag2_yaml`]) and `topic_type_hash` (the RIHS01 hash of `T`).
+    ///
+    /// # Errors
+    /// [`McapRecordError::Mcap`] if a record cannot be written.
+    pub fn channel_with_qos<T: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: &QosProfile,
+    ) -> Result<McapChannel<T>, McapRecordError> {
         let description = &T::DESCRIPTION;
         let schema_id = match self.schema_ids.get(description.ros_name) {
             Some(&id) => id,
@@ -152,7 +176,11 @@ impl<W: Write + Seek> McapRecorder<W> {
                 id
             }
         };
-        let channel_id = self.writer.add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())?;
+        let metadata = BTreeMap::from([
+            (OFFERED_QOS_KEY.to_owned(), qos.rosbag2_yaml()),
+            (TYPE_HASH_KEY.to_owned(), description.type_hash().to_string()),
+        ]);
+        let channel_id = self.writer.add_channel(schema_id, topic, MESSAGE_ENCODING, &metadata)?;
         Ok(McapChannel {
             recorder_id: self.recorder_id,
             channel_id,
@@ -231,6 +259,25 @@ mod tests {
         // MCAP magic at both ends.
         assert_eq!(&bytes[..8], b"\x89MCAP0\r\n");
         assert_eq!(&bytes[bytes.len() - 8..], b"\x89MCAP0\r\n");
+    }
+
+    #[test]
+    fn every_channel_carries_its_qos_and_type_hash_like_rosbag2() {
+        let mut recorder = McapRecorder::new(Cursor::new(Vec::new()), &metadata()).unwrap();
+        let latched = QosProfile { durability: crate::rmw_zenoh::Durability::TransientLocal, ..RECORDED_QOS };
+        let a = recorder.channel::<Float64>("/a").unwrap();
+        let b = recorder.channel_with_qos::<PointStamped>("/b", &latched).unwrap();
+        recorder.write(&a, 1, &Float64 { data: 1.0 }).unwrap();
+        recorder.write(&b, 2, &PointStamped::default()).unwrap();
+        let bytes = recorder.finish().unwrap().into_inner();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let by_topic = |topic: &str| summary.channels.values().find(|c| c.topic == topic).unwrap().clone();
+        let (a, b) = (by_topic("/a"), by_topic("/b"));
+        assert_eq!(a.metadata[TYPE_HASH_KEY], Float64::DESCRIPTION.type_hash().to_string());
+        assert_eq!(b.metadata[TYPE_HASH_KEY], PointStamped::DESCRIPTION.type_hash().to_string());
+        assert_eq!(a.metadata[OFFERED_QOS_KEY], RECORDED_QOS.rosbag2_yaml());
+        // Transient local is durability 1.
+        assert!(b.metadata[OFFERED_QOS_KEY].contains("\n  durability: 1\n"), "{}", b.metadata[OFFERED_QOS_KEY]);
     }
 
     #[test]

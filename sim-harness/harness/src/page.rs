@@ -3,8 +3,9 @@
 //! on one page and one clock.
 //!
 //! One frame per retarget: the robots where the trace has them at that instant, their
-//! targets, and their Voronoi cells when the run recorded them (in-process runs up to
-//! 1,000 robots; a multi-process run's records have no cells, and its page draws none).
+//! targets, and their Voronoi cells when the run recorded them (runs of up to
+//! [`crate::sim::CELLS_RECORDED_UP_TO`] robots; a multi-process run's cells are rebuilt
+//! from the poses the observer recorded).
 
 use std::collections::BTreeMap;
 use std::path::Path;

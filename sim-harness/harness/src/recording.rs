@@ -12,26 +12,32 @@
 //! |---|---|---|
 //! | `/swarm/poses` | `geometry_msgs/msg/PoseArray` | each retarget, robots in id order (`frame_id` is `world;robots=<ids>`) |
 //! | `/robot_<id>/pose` | `geometry_msgs/msg/PoseStamped` | every step of the trace |
-//! | `/swarm/cells` | `visualization_msgs/msg/MarkerArray` | each retarget whose cells were recorded (in-process runs up to 1,000 robots): a closed `LINE_STRIP` per cell (namespace `cells`) and a `SPHERE` per centroid (namespace `centroids`), marker id = robot id; `DELETE` for a robot gone since the last one |
+//! | `/swarm/cells` | `visualization_msgs/msg/MarkerArray` | each retarget whose cells were recorded (runs of up to 1,000 robots; a multi-process run's cells are rebuilt from the recorded poses): a closed `LINE_STRIP` per cell (namespace `cells`) and a `SPHERE` per centroid (namespace `centroids`), marker id = robot id; `DELETE` for a robot gone since the last one |
 //! | `/light/true`, `/light/estimate` | `geometry_msgs/msg/PointStamped` | each retarget (the estimate once there is one) |
+//! | `/sensor_<id>/illuminance` | `sensor_msgs/msg/Illuminance` | each reading (the paper's dimensionless `i(q)` in the `illuminance` field; `frame_id` is `sensor_<id>`) |
+//! | `/sensors` | `visualization_msgs/msg/MarkerArray` | once, at 0: a `CUBE` per sensor (namespace `sensors`, marker id = sensor id) |
 //! | `/region` | `geometry_msgs/msg/PolygonStamped` | once, at 0 |
 //! | `/metrics/cost_h`, `/metrics/max_centroid_residual`, `/metrics/tracking_error` | `std_msgs/msg/Float64` | each retarget |
 //!
-//! Frame: `world` (the region's coordinates, metres, z = 0).
+//! Frame: `world` (the region's coordinates, metres, z = 0). Every channel carries
+//! rosbag2's `offered_qos_profiles` and `topic_type_hash` metadata; `/region` and
+//! `/sensors` are offered transient local (latched), the rest as `rclcpp::QoS(10)`.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 use anyhow::Context;
 use robot::geometry::Point;
-use ros2_wire::mcap_recorder::{FileMetadata, McapRecorder};
+use ros2_wire::mcap_recorder::{FileMetadata, McapRecorder, RECORDED_QOS};
 use ros2_wire::msgs::builtin_interfaces::Time;
 use ros2_wire::msgs::geometry_msgs::{
     Point as RosPoint, Point32, PointStamped, Polygon, PolygonStamped, Pose, PoseArray, PoseStamped, Quaternion,
     Vector3,
 };
+use ros2_wire::msgs::sensor_msgs::Illuminance;
 use ros2_wire::msgs::std_msgs::{ColorRGBA, Float64, Header};
 use ros2_wire::msgs::visualization_msgs::{Marker, MarkerArray};
+use ros2_wire::rmw_zenoh::{Durability, QosProfile};
 
 use crate::report::Summary;
 use crate::scenario::Scenario;
@@ -105,12 +111,41 @@ pub fn write_run_mcap(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &
     let mut rec = McapRecorder::create(&tmp, &FileMetadata { name: "run".into(), entries })
         .with_context(|| format!("creating {}", tmp.display()))?;
 
-    let region = rec.channel::<PolygonStamped>("/region")?;
+    let latched = QosProfile { durability: Durability::TransientLocal, depth: 1, ..RECORDED_QOS };
+    let region = rec.channel_with_qos::<PolygonStamped>("/region", &latched)?;
     let [x0, y0, x1, y1] = scenario.file.region;
     let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)];
     let polygon =
         Polygon { points: corners.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect() };
     rec.write(&region, 0, &PolygonStamped { header: header(0.0, FRAME), polygon })?;
+
+    // The sensors where they stand, then every reading on the sensor's own topic.
+    let sensors = rec.channel_with_qos::<MarkerArray>("/sensors", &latched)?;
+    let markers = (scenario.sensors.iter().enumerate())
+        .map(|(id, &p)| Marker {
+            r#type: Marker::CUBE,
+            pose: Pose { position: point(p), orientation: Quaternion::IDENTITY },
+            scale: Vector3 { x: 0.02, y: 0.02, z: 0.02 },
+            color: ColorRGBA { r: 0.4, g: 0.4, b: 0.4, a: 1.0 },
+            ..marker(0.0, "sensors", id as u32, Marker::ADD)
+        })
+        .collect();
+    rec.write(&sensors, 0, &MarkerArray { markers })?;
+    let mut sensor_topics = BTreeMap::new();
+    for r in &sim.readings {
+        let channel = match sensor_topics.entry(r.sensor) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(e) => {
+                e.insert(rec.channel::<Illuminance>(&format!("/sensor_{}/illuminance", r.sensor))?)
+            }
+        };
+        let msg = Illuminance {
+            header: header(r.t_s, &format!("sensor_{}", r.sensor)),
+            illuminance: r.intensity,
+            variance: 0.0,
+        };
+        rec.write(channel, ns(r.t_s), &msg)?;
+    }
 
     // Every step of every robot, on the robot's own topic.
     let mut robot_topics = BTreeMap::new();

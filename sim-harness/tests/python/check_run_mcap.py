@@ -2,7 +2,7 @@
 """Reads a run's ``run.mcap`` with readers no one here wrote and compares it with the run's
 own records (``trace.csv``, ``rounds.csv``, ``summary.json`` in the same folder).
 
-Usage: check_run_mcap.py RUN_DIR [--mcap FILE]
+Usage: check_run_mcap.py RUN_DIR [--mcap FILE] [--light C,SIGMA,X,Y]
 
 Every message is decoded twice: by ``mcap`` + ``mcap-ros2-support`` (from the ``ros2msg``
 schema in the file) and by ``rosbags`` (its own ROS 2 Jazzy type store, so a schema that
@@ -14,10 +14,16 @@ differs from the real ROS type fails to decode). Then:
 - ``/light/true``, ``/light/estimate`` and ``/metrics/*`` hold ``rounds.csv``'s columns;
 - ``/swarm/cells`` (when present) has a closed line strip and a centroid per robot, a
   DELETE for each robot gone since the retarget before, and marker ids that are robot ids;
+- each robot's last pose is its final position in ``summary.json`` (bit for bit);
+- every channel carries rosbag2's ``offered_qos_profiles`` and a ``topic_type_hash`` equal
+  to the RIHS01 hash ``rosbags`` computes for the channel's type;
+- ``/sensors`` has a marker per sensor, and each sensor's readings are on
+  ``/sensor_<id>/illuminance`` in time order; with ``--light C,SIGMA,X,Y`` (a static,
+  noise-free light) each reading is ``C / |q - (X, Y)|^SIGMA`` at the sensor's position;
 - the metadata names the run's scenario, seed and mode.
 
-Prints one JSON line ``{"messages": N, "by_topic": {...}, "failures": [...]}``; exit 0
-when there are no failures.
+Prints one JSON line ``{"messages": N, "by_topic": {...}, "sensors": {id: [x, y]},
+"failures": [...]}``; exit 0 when there are no failures.
 """
 
 import argparse
@@ -40,6 +46,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("run_dir")
     ap.add_argument("--mcap", default=None)
+    ap.add_argument("--light", default=None, help="C,SIGMA,X,Y of a static noise-free light")
     args = ap.parse_args()
     run = args.run_dir
     path = args.mcap or os.path.join(run, "run.mcap")
@@ -53,6 +60,15 @@ def main():
         if reader.get_header().profile != "ros2":
             failures.append("profile is not ros2")
         metadata = {r.name: dict(r.metadata) for r in reader.iter_metadata()}
+        summary_records = reader.get_summary()
+        for channel in summary_records.channels.values():
+            schema = summary_records.schemas[channel.schema_id]
+            want = typestore.hash_rihs01(schema.name)
+            if channel.metadata.get("topic_type_hash") != want:
+                failures.append(f"{channel.topic}: topic_type_hash {channel.metadata.get('topic_type_hash')!r}, "
+                                f"rosbags computes {want}")
+            if not channel.metadata.get("offered_qos_profiles", "").startswith("- history: "):
+                failures.append(f"{channel.topic}: no offered_qos_profiles")
         for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
             counts[channel.topic] += 1
             try:
@@ -95,6 +111,38 @@ def main():
                 failures.append(f"robot {robot} at {row['t_s']}: ({p.x}, {p.y}) against ({row['x']}, {row['y']})")
             if other is not None and (other.pose.position.x, other.pose.position.y) != (p.x, p.y):
                 failures.append(f"robot {robot} at {row['t_s']}: rosbags reads another position")
+
+    for robot, (x, y) in enumerate(summary["final_positions"]):
+        got = by_topic.get(f"/robot_{robot}/pose", [])
+        if got and (got[-1][2].pose.position.x, got[-1][2].pose.position.y) != (x, y):
+            failures.append(f"robot {robot}: last pose is not summary.json's final position ({x}, {y})")
+
+    sensors = {}
+    for _, _, m, _ in by_topic.get("/sensors", []):
+        for marker in m.markers:
+            sensors[marker.id] = (marker.pose.position.x, marker.pose.position.y)
+    law = [float(v) for v in args.light.split(",")] if args.light else None
+    for topic, got in by_topic.items():
+        if not (topic.startswith("/sensor_") and topic.endswith("/illuminance")):
+            continue
+        sensor = int(topic[len("/sensor_"):-len("/illuminance")])
+        if sensor not in sensors:
+            failures.append(f"{topic}: sensor {sensor} has no marker on /sensors")
+            continue
+        times = [log_time for (log_time, _, _, _) in got]
+        if times != sorted(times):
+            failures.append(f"{topic}: readings out of time order")
+        for log_time, name, m, other in got:
+            if name != "sensor_msgs/msg/Illuminance" or m.header.frame_id != f"sensor_{sensor}":
+                failures.append(f"{topic} at {log_time}: {name} in frame {m.header.frame_id!r}")
+            if other is not None and other.illuminance != m.illuminance:
+                failures.append(f"{topic} at {log_time}: rosbags reads another illuminance")
+            if law:
+                c, sigma, lx, ly = law
+                qx, qy = sensors[sensor]
+                want = c / ((qx - lx) ** 2 + (qy - ly) ** 2) ** (sigma / 2)
+                if abs(m.illuminance - want) > 1e-12 * want:
+                    failures.append(f"{topic} at {log_time}: {m.illuminance}, the light law gives {want}")
 
     arrays = by_topic.get("/swarm/poses", [])
     if len(arrays) != len(rounds):
@@ -145,7 +193,8 @@ def main():
             failures.append(f"cells at {log_time}: deleted {sorted(deleted)}, gone {sorted(shown - now)}")
         shown = now
 
-    print(json.dumps({"messages": sum(counts.values()), "by_topic": counts, "failures": failures[:50]}), flush=True)
+    report = {"messages": sum(counts.values()), "by_topic": counts, "sensors": sensors, "failures": failures[:50]}
+    print(json.dumps(report), flush=True)
     return 1 if failures else 0
 
 

@@ -178,6 +178,33 @@ impl QosProfile {
             unless_default(qos.liveliness_lease.nsec, default.liveliness_lease.nsec),
         )
     }
+
+    /// rosbag2's text of this profile as an `offered_qos_profiles` entry: a one-element
+    /// YAML list, enums as their `rmw/types.h` numbers and durations as `sec`/`nsec`, the
+    /// form every rosbag2 release reads (Humble writes it; Jazzy and later also accept
+    /// it). The MCAP `ros2` profile requires this key on every channel.
+    ///
+    /// ```
+    /// use ros2_wire::rmw_zenoh::QosProfile;
+    ///
+    /// let yaml = QosProfile::keep_last(10).rosbag2_yaml();
+    /// assert!(yaml.starts_with("- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n"));
+    /// assert!(yaml.ends_with("  avoid_ros_namespace_conventions: false\n"));
+    /// ```
+    pub fn rosbag2_yaml(&self) -> String {
+        let duration = |name: &str, d: RmwDuration| format!("  {name}:\n    sec: {}\n    nsec: {}\n", d.sec, d.nsec);
+        format!(
+            "- history: {}\n  depth: {}\n  reliability: {}\n  durability: {}\n{}{}  liveliness: {}\n{}  avoid_ros_namespace_conventions: false\n",
+            self.history as u64,
+            self.depth,
+            self.reliability as u64,
+            self.durability as u64,
+            duration("deadline", self.deadline),
+            duration("lifespan", self.lifespan),
+            self.liveliness as u64,
+            duration("liveliness_lease_duration", self.liveliness_lease),
+        )
+    }
 }
 
 #[cfg(test)]

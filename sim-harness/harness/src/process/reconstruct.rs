@@ -27,7 +27,10 @@ use robot::node::NodeReport;
 
 use crate::process::observer::{Observations, ObservedPose, ObservedReading};
 use crate::scenario::Scenario;
-use crate::sim::{Mode, Proximity, RoundRecord, SimulateError, Simulation, StepRecord};
+use crate::sim::{
+    CELLS_RECORDED_UP_TO, CellRecord, Mode, Proximity, ReadingRecord, RoundRecord, SimulateError, Simulation,
+    StepRecord,
+};
 
 /// Which robots a multi-process run expects at a scenario time: those the scenario's
 /// lifetimes have running then, a joiner only from its first pose heard (its process
@@ -339,6 +342,7 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
     let mut proximity = Proximity::new(scenario.file.robot_radius_m);
     let last_index = snaps.len().saturating_sub(1);
     let settled_from_s = roster.settled_from_s(scenario);
+    let record_cells = n <= CELLS_RECORDED_UP_TO;
     let mut last_snapshot: Vec<Site> = Vec::new();
     for (index, snap) in snaps.iter().enumerate() {
         let until_s = all_heard_s.map_or(snap.readings_until_s, |a| snap.readings_until_s.max(a));
@@ -353,6 +357,15 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
             for core in &mut cores {
                 let _ = core.on_reading(reading);
             }
+            // Sync: at the body time of the first retarget that could use it; async: when
+            // it was heard.
+            let t_s = if mode == Mode::Sync { snap.t_s } else { r.received_s };
+            out.readings.push(ReadingRecord {
+                t_s,
+                sensor: r.sensor,
+                position: reading.position,
+                intensity: r.intensity,
+            });
             next_reading += 1;
         }
         // The robots running at this snapshot (a dead one's last pose and a joiner not yet
@@ -363,6 +376,7 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
             .map(|p| Site { id: p.robot, position: Point::new(p.position[0], p.position[1]) })
             .collect();
         let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
+        let mut cells = Vec::new();
         for (p, me) in snap.poses.iter().zip(&sites) {
             let core = &mut cores[p.robot as usize];
             core.set_body(robot::control::BodyState {
@@ -380,6 +394,16 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
             if mode == Mode::Sync {
                 targets.insert((p.robot, p.stamp), r.target.point());
             }
+            if record_cells {
+                cells.push(CellRecord {
+                    t_s: snap.t_s,
+                    robot: p.robot,
+                    position: me.position,
+                    target: r.target.point(),
+                    cell: r.cell.vertices().to_vec(),
+                    estimate: r.light.estimate().map(|e| e.position),
+                });
+            }
         }
         proximity.observe(&sites.iter().map(|s| (s.id, s.position)).collect::<Vec<_>>());
         let light = light_at(snap.t_s);
@@ -391,11 +415,22 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
         if mode == Mode::Async || index < last_index {
             let mean = Point::from(mean);
             out.rounds.push(RoundRecord::at(snap.t_s, cost_h, max_residual, light, estimate, fallbacks, Some(mean)));
+            out.cells.append(&mut cells);
         }
         if index == last_index {
             last_snapshot = sites;
             out.light_true_final = light;
         }
+    }
+    // Async: the readings heard after the last snapshot are records too (a sync run's
+    // have no round to be stamped with).
+    if mode == Mode::Async {
+        out.readings.extend(readings[next_reading..].iter().map(|r| ReadingRecord {
+            t_s: r.received_s,
+            sensor: r.sensor,
+            position: Point::new(r.position[0], r.position[1]),
+            intensity: r.intensity,
+        }));
     }
     out.mark_convergence(settled_from_s, scenario.file.convergence_tolerance);
     out.mean_tracking_error = tracking_sum / snaps.len().max(1) as f64;
@@ -510,6 +545,7 @@ mod tests {
     use super::*;
     use crate::process::observer::ObservedReading;
     use crate::process::reconstruct::ReportedRound;
+    use crate::sim::instant_ns;
 
     fn pose(robot: u32, stamp: u64, x: f64, y: f64, received_s: f64) -> ObservedPose {
         ObservedPose { robot, stamp, position: [x, y], velocity: [0.0, 0.0], received_s, carried: false }
@@ -555,6 +591,19 @@ mod tests {
         assert_eq!(r.final_positions, sim.final_positions);
         assert_eq!(r.steps.len(), 51 * 4);
         assert!(r.steps.iter().filter(|s| s.t_s < 9.9).all(|s| s.target_x.is_finite()));
+        // The cells rebuilt from the poses are the cells the robots used.
+        assert_eq!(r.cells.len(), sim.cells.len());
+        for (a, b) in r.cells.iter().zip(&sim.cells) {
+            assert_eq!((a.robot, instant_ns(a.t_s)), (b.robot, instant_ns(b.t_s)));
+            assert_eq!(a.cell.len(), b.cell.len(), "{a:?} {b:?}");
+            for (p, q) in a.cell.iter().zip(&b.cell).chain([(&a.target, &b.target)]) {
+                assert!((p - q).norm() < 1e-12, "{a:?} {b:?}");
+            }
+        }
+        // Each reading is recorded at the first retarget that used it.
+        assert_eq!(r.readings.len(), scenario.sensors.len());
+        assert!(r.readings.iter().all(|x| x.t_s == 0.0));
+        assert_eq!(r.readings[4].intensity, scenario.light.intensity_at(scenario.sensors[4]));
     }
 
     #[test]

@@ -130,6 +130,25 @@ impl RoundRecord {
     }
 }
 
+/// Runs of up to this many robots record every robot's cell at every retarget
+/// ([`Simulation::cells`]); larger runs record none (a 10,000-robot run would hold
+/// hundreds of megabytes of polygons).
+pub const CELLS_RECORDED_UP_TO: usize = 1_000;
+
+/// A sensor's reading as it was published (in-process) or heard (multi-process).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReadingRecord {
+    /// Run time, seconds: when it was published in-process; in a multi-process sync run,
+    /// the body time of the first retarget that could use it; else the observer's clock.
+    pub t_s: f64,
+    /// Sensor id.
+    pub sensor: u32,
+    /// Where the sensor stands, metres.
+    pub position: Point,
+    /// The intensity it read (the paper's `i(q)`, dimensionless).
+    pub intensity: f64,
+}
+
 /// One robot's cell and target at one retarget, for the recordings and the player.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CellRecord {
@@ -154,8 +173,11 @@ pub struct Simulation {
     pub steps: Vec<StepRecord>,
     /// Per-retarget swarm metrics.
     pub rounds: Vec<RoundRecord>,
-    /// Per-retarget cells and targets, by time then robot (when recorded).
+    /// Per-retarget cells and targets, by time then robot (runs of up to
+    /// [`CELLS_RECORDED_UP_TO`] robots).
     pub cells: Vec<CellRecord>,
+    /// The sensors' readings, by time.
+    pub readings: Vec<ReadingRecord>,
     /// Final positions, by robot id.
     pub final_positions: Vec<Point>,
     /// Robots never heard (a joiner whose process never started before the run ended):

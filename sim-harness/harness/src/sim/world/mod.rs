@@ -40,7 +40,7 @@ use crate::sim::network::{Delivery, Endpoint, Network};
 use crate::sim::stranger::Stranger;
 
 mod records;
-use crate::sim::{SimulateError, Simulation};
+use crate::sim::{CELLS_RECORDED_UP_TO, ReadingRecord, SimulateError, Simulation};
 
 /// Source ids: robots' publishers, sensors' and the stranger's, never equal.
 fn robot_source(robot: usize, incarnation: u32) -> u64 {
@@ -311,7 +311,7 @@ impl<'a> World<'a> {
                 ..Simulation::default()
             },
             round_parts: BTreeMap::new(),
-            record_cells: scenario.robots.len() <= 1_000,
+            record_cells: scenario.robots.len() <= CELLS_RECORDED_UP_TO,
             hostile_sent: 0,
             killed: vec![false; plan.faults.len()],
             plan,
@@ -572,6 +572,12 @@ impl<'a> World<'a> {
         }
         {
             for reading in readings {
+                self.sim.readings.push(ReadingRecord {
+                    t_s,
+                    sensor: reading.sensor_id,
+                    position: Point::new(reading.position[0], reading.position[1]),
+                    intensity: reading.intensity,
+                });
                 let m = Message::Reading(reading);
                 self.sim.count_frame(&m);
                 let link = self.plan.link;
