@@ -17,6 +17,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 mod cli;
+mod ros2;
 mod runtime;
 
 use anyhow::{Context, Result};
@@ -77,7 +78,17 @@ fn run(cli: &Cli, params: robot::config::AgentParams) -> Result<()> {
         z.liveliness_token = Some(Topic::alive(&swarm, &node)?);
     }
     let transport = open_transport(&backend).context("opening the transport")?;
-    let report = runtime::run(params, transport, &shutdown)?;
+    let ros = match &params.ros2 {
+        Some(ros2) => {
+            let body = match &params.body {
+                robot::config::BodyParams::Ros2(b) => Some(b),
+                robot::config::BodyParams::Simulated => None,
+            };
+            Some(ros2::RosSide::open(params.core.id, ros2, body).context("opening the ROS 2 node")?)
+        }
+        None => None,
+    };
+    let report = runtime::run(params, transport, ros, &shutdown)?;
     let line = serde_json::to_string(&report).context("encoding the report")?;
     println!("{line}");
     Ok(())

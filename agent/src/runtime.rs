@@ -8,6 +8,10 @@
 //! 3. hand every frame that arrived to the node, with the transport's publisher identity
 //!    and the time, then a tick; on SIGINT/SIGTERM (the `shutdown` flag) a stop.
 //!
+//! With a ROS 2 side ([`crate::ros2`]) the loop also hands the robot's measured pose to
+//! the node, publishes each round's swarm topics, and commands the robot at its control
+//! rate (the loop then also wakes when the next command is due).
+//!
 //! Clocks: monotonic seconds since the start for the node's timeouts, the wall clock (Unix
 //! time) for timestamps and the pacing grid, so hosts must keep their clocks in step
 //! (NTP/PTP) for async pose ages and shared pacing.
@@ -22,6 +26,8 @@ use robot::config::AgentParams;
 use robot::node::screen::Source;
 use robot::node::{Input, Node, NodeBuildError, NodeEvent, NodeReport, Now, Output, Wake};
 
+use crate::ros2::{RosReport, RosSide, RosSideError};
+
 /// Longest single block in `receive`, seconds: bounds the reaction time to a shutdown.
 pub const MAX_BLOCK_S: f64 = 0.05;
 
@@ -31,6 +37,9 @@ const FINAL_DRAIN_S: f64 = 0.1;
 /// Why a run could not start or went wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// The ROS 2 side failed (no pose from the robot in time, Zenoh refused).
+    #[error(transparent)]
+    Ros2(#[from] RosSideError),
     /// The swarm name is invalid.
     #[error("swarm: {0}")]
     Swarm(#[from] SwarmNameParseError),
@@ -49,6 +58,9 @@ pub struct ProcessReport {
     pub node: NodeReport,
     /// The bus's counters.
     pub bus: BusStats,
+    /// The ROS 2 side, when the agent is a ROS 2 node.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ros2: Option<RosReport>,
 }
 
 /// Both clocks, read together.
@@ -63,15 +75,33 @@ impl Clocks {
 /// Runs one robot until its node stops (round limit, duration, or `shutdown`).
 ///
 /// `transport` must have been created on this thread (iceoryx2 ports are not `Send`).
+/// With `ros`, the agent's ROS 2 node publishes its swarm topics, and a ROS 2 robot may
+/// be the body: its first pose is the start, each round starts from its latest pose, the
+/// body follows each round's plan and is stopped when the run ends.
 ///
 /// # Errors
-/// [`RunError`] for a bad swarm name, parameters the node refuses, or a failing bus.
-pub fn run<T: Transport>(params: AgentParams, transport: T, shutdown: &AtomicBool) -> Result<ProcessReport, RunError> {
+/// [`RunError`] for a bad swarm name, parameters the node refuses, a failing bus, or no
+/// pose from the robot in time.
+pub fn run<T: Transport>(
+    mut params: AgentParams,
+    transport: T,
+    mut ros: Option<RosSide>,
+    shutdown: &AtomicBool,
+) -> Result<ProcessReport, RunError> {
     let mut bus = Bus::new(SwarmName::new(&params.swarm)?, transport);
     let clocks = Clocks(clock::Monotonic::start());
-    let (id, mode, swarm) = (params.core.id, params.mode, params.swarm.clone());
+    let (id, mode, swarm, dt_s) = (params.core.id, params.mode, params.swarm.clone(), params.dt_s);
+    if let Some(side) = &mut ros
+        && let Some(first) = side.wait_first_pose(|| clocks.now().mono_s)?
+    {
+        if !params.core.region.contains(first.position) {
+            return Err(RosSideError::OutsideRegion { x: first.position.x, y: first.position.y }.into());
+        }
+        tracing::info!(id, position = ?first.position, "robot's first pose: the start");
+        params.start = first.position;
+    }
     let mut node = Node::new(params, clocks.now())?;
-    node.record_events(tracing::enabled!(tracing::Level::INFO));
+    node.record_events(ros.is_some() || tracing::enabled!(tracing::Level::INFO));
     let mut inbox = Vec::new();
     let mut started = false;
     loop {
@@ -82,11 +112,18 @@ pub fn run<T: Transport>(params: AgentParams, transport: T, shutdown: &AtomicBoo
                 Output::Subscribe { topic, wake: Wake::Polled } => drop(bus.subscribe_polled(topic)?),
                 Output::Unsubscribe(topic) => bus.unsubscribe(topic)?,
                 Output::Stopped(reason) => {
+                    if let Some(side) = &mut ros {
+                        side.stop_body(clock::unix_ns()).map_err(RosSideError::from)?;
+                    }
                     // zenoh sends from its own threads: give the Leave a moment to go out
                     // by blocking on the bus, not by sleeping.
                     inbox.clear();
                     bus.receive(Duration::from_secs_f64(FINAL_DRAIN_S), &mut inbox)?;
-                    let report = ProcessReport { node: node.report(), bus: bus.stats() };
+                    let report = ProcessReport {
+                        node: node.report(),
+                        bus: bus.stats(),
+                        ros2: ros.as_ref().map(RosSide::report),
+                    };
                     tracing::info!(id, ?reason, rounds = report.node.rounds, position = ?report.node.final_position, "agent stopped");
                     return Ok(report);
                 }
@@ -99,12 +136,26 @@ pub fn run<T: Transport>(params: AgentParams, transport: T, shutdown: &AtomicBoo
         }
         while let Some(event) = node.poll_event() {
             log(&event);
+            if let Some(side) = &mut ros {
+                side.on_event(&event, dt_s).map_err(RosSideError::from)?;
+            }
         }
         let now = clocks.now();
-        let wait_s = node.poll_timeout().map_or(MAX_BLOCK_S, |t| (t - now.mono_s).clamp(0.0, MAX_BLOCK_S));
+        if let Some(side) = &mut ros {
+            side.control(now).map_err(RosSideError::from)?;
+        }
+        // The node's next wake-up, or the body's next command, whichever comes first.
+        let due_s = match (node.poll_timeout(), ros.as_ref().and_then(RosSide::control_due_s)) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        let wait_s = due_s.map_or(MAX_BLOCK_S, |t| (t - now.mono_s).clamp(0.0, MAX_BLOCK_S));
         inbox.clear();
         bus.receive(Duration::from_secs_f64(wait_s), &mut inbox)?;
         let now = clocks.now();
+        if let Some(measured) = ros.as_mut().and_then(|side| side.measured(now.mono_s)) {
+            node.handle(now, Input::Body(measured));
+        }
         for r in &inbox {
             node.handle(now, Input::Message { message: &r.message, source: Source(r.source) });
         }
@@ -145,7 +196,7 @@ mod tests {
         let hub = MemoryHub::new();
         let stop = AtomicBool::new(false);
         let report =
-            run(params(0, 0.25, 0.25, "max-rounds = 5\npacing = \"as-fast-as-possible\""), hub.connect(), &stop)
+            run(params(0, 0.25, 0.25, "max-rounds = 5\npacing = \"as-fast-as-possible\""), hub.connect(), None, &stop)
                 .unwrap()
                 .node;
         assert_eq!((report.stop, report.rounds, report.last_stamp), (Some(StopReason::MaxRounds), 5, 5));
@@ -162,7 +213,7 @@ mod tests {
         watcher.subscribe(TopicKind::Robot { robot_id: 1 }).unwrap();
         let stop = AtomicBool::new(true);
         let report =
-            run(params(1, 0.5, 0.5, "mode = \"async\"\npacing = \"real-time\""), hub.connect(), &stop).unwrap();
+            run(params(1, 0.5, 0.5, "mode = \"async\"\npacing = \"real-time\""), hub.connect(), None, &stop).unwrap();
         assert_eq!(report.node.stop, Some(StopReason::Shutdown));
         let mut got = Vec::new();
         watcher.receive(Duration::from_secs(1), &mut got).unwrap();
@@ -180,8 +231,8 @@ mod tests {
         let (a, b) = std::thread::scope(|s| {
             let (ta, tb) = (hub.connect(), hub.connect());
             let stop = &stop;
-            let a = s.spawn(move || run(params(0, 0.25, 0.25, extra), ta, stop).unwrap().node);
-            let b = s.spawn(move || run(params(1, 0.75, 0.25, extra), tb, stop).unwrap().node);
+            let a = s.spawn(move || run(params(0, 0.25, 0.25, extra), ta, None, stop).unwrap().node);
+            let b = s.spawn(move || run(params(1, 0.75, 0.25, extra), tb, None, stop).unwrap().node);
             (a.join().unwrap(), b.join().unwrap())
         });
         for r in [&a, &b] {

@@ -15,6 +15,7 @@
 //! - [`estimation`]: light position, intensity and drop-off from readings (zooming grid and global).
 //! - [`control`]: the damped second-order law and the double-integrator body.
 //! - [`tracking`]: following a moving light (velocity feed-forward).
+//! - [`unicycle`]: driving a differential-drive robot along the planned motion.
 //! - [`safety`]: buffered cells for robots of a radius (collision safety under stale poses).
 //! - [`core`]: one robot's maths as a state machine: neighbours, readings, retarget, step.
 //! - [`node`]: the robot node: trust screen, sync barrier, async schedule, the protocol.
@@ -29,3 +30,4 @@ pub mod geometry;
 pub mod node;
 pub mod safety;
 pub mod tracking;
+pub mod unicycle;

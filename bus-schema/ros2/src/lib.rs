@@ -30,10 +30,12 @@
 //! - [`description`]: `RosMessage`, type descriptions, `ros2msg` text, RIHS01 `TypeHash`.
 //! - [`msgs`]: the message structs, one module per ROS package.
 //! - [`rmw_zenoh`]: key expressions, attachment, liveliness tokens and their QoS field.
-//! - [`mcap_recorder`]: `McapRecorder`, typed channels, file metadata.
+//! - `mcap_recorder`: `McapRecorder`, typed channels, file metadata (feature `mcap`, on by
+//!   default).
 
 pub mod cdr;
 pub mod description;
+#[cfg(feature = "mcap")]
 pub mod mcap_recorder;
 pub mod msgs;
 pub mod rmw_zenoh;

@@ -13,6 +13,8 @@
 //! - [`zenoh`]: the zenoh backend (feature `zenoh`).
 //! - [`backend`]: pick and open a backend at run time.
 //! - [`acl`]: who may say what over Zenoh, the router's per-member access-control list.
+//! - [`ros2`]: ROS 2 topics over Zenoh as rmw_zenoh speaks them: nodes, publishers,
+//!   subscriptions (feature `zenoh`).
 //! - [`tls`]: run-time certificates and configs for mutual TLS with the ACL (feature `zenoh`).
 //! - [`clock`]: the monotonic and wall clocks of the processes (`timestamp_ns`).
 //! - `inbox` (private): the bounded blocking frame queue the backends share.
@@ -24,6 +26,8 @@ mod inbox;
 #[cfg(feature = "ipc")]
 pub mod ipc;
 pub mod memory;
+#[cfg(feature = "zenoh")]
+pub mod ros2;
 #[cfg(feature = "zenoh")]
 pub mod tls;
 pub mod transport;

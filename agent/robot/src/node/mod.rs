@@ -70,7 +70,9 @@ impl Now {
         Self { mono_s: t_s, wall_s: t_s }
     }
 
-    fn wall_ns(self) -> u64 {
+    /// The wall clock as Unix nanoseconds (0 before the epoch), the stamp of messages.
+    #[must_use]
+    pub fn wall_ns(self) -> u64 {
         // Saturating float-to-int: a clock before the epoch stamps 0.
         (self.wall_s * 1e9).round().max(0.0) as u64
     }
@@ -86,6 +88,12 @@ pub enum Input<'a> {
         /// Its publisher.
         source: Source,
     },
+    /// The body's measured state (a real robot's odometry or motion capture, in the
+    /// region's frame): the next retarget starts from it instead of the state the node
+    /// integrated. Between retargets the published pose stays the one of the stamp. A
+    /// state that is not finite or lies outside the region is refused and counted
+    /// ([`NodeReport::body_refused`]).
+    Body(BodyState),
     /// Time passed: act on whatever came due.
     Tick,
     /// Shut down cleanly: say Leave and stop.
@@ -176,6 +184,8 @@ struct Shared {
     started_at: Now,
     report: NodeReport,
     stopped: bool,
+    /// The latest measured body state, taken by the next retarget.
+    measured: Option<BodyState>,
 }
 
 impl Shared {
@@ -238,6 +248,9 @@ impl Shared {
     /// Retargets at `now` against the neighbours the core holds, moves the body for
     /// `body_time_s` of body time and records the event; returns the pose before the move.
     fn retarget_and_move(&mut self, now: Now, body_time_s: f64, stamp: u64) -> PreviousPose {
+        if let Some(measured) = self.measured.take() {
+            self.core.set_body(measured);
+        }
         let from = self.core.body();
         let used: Vec<crate::core::NeighbourPose> =
             if self.record_events { self.core.neighbours().values().copied().collect() } else { Vec::new() };
@@ -329,6 +342,7 @@ impl Node {
             started_at: now,
             report,
             stopped: false,
+            measured: None,
             params,
         };
         let id = shared.id();
@@ -401,6 +415,7 @@ impl Node {
         }
         match input {
             Input::Message { message, source } => self.on_message(now, message, source),
+            Input::Body(body) => self.on_body(body),
             Input::Tick => self.drive(now),
             Input::Stop => {
                 self.finish(now);
@@ -478,6 +493,16 @@ impl Node {
         match &mut self.driver {
             Driver::Sync(s) => s.on_screened(now, screened),
             Driver::Async(a) => a.on_screened(&mut self.shared, screened),
+        }
+    }
+
+    fn on_body(&mut self, body: BodyState) {
+        let finite = [body.position.x, body.position.y, body.velocity.x, body.velocity.y].iter().all(|v| v.is_finite());
+        if finite && self.shared.params.core.region.contains(body.position) {
+            self.shared.measured = Some(body);
+            self.shared.report.body_measurements += 1;
+        } else {
+            self.shared.report.body_refused += 1;
         }
     }
 

@@ -82,6 +82,12 @@ pub struct NodeReport {
     pub jumps: u64,
     /// Sync rounds computed with a member's next-round pose standing in for a missing one.
     pub substitutions: u64,
+    /// Measured body states taken ([`crate::node::Input::Body`]: a real robot's pose).
+    #[serde(default)]
+    pub body_measurements: u64,
+    /// Measured body states refused: not finite, or outside the region.
+    #[serde(default)]
+    pub body_refused: u64,
     /// Run time on the node's monotonic clock, seconds.
     pub wall_time_s: f64,
     /// When the pose of the current stamp was first published, Unix ns (heartbeats
@@ -111,6 +117,8 @@ impl NodeReport {
             dropped: Vec::new(),
             jumps: 0,
             substitutions: 0,
+            body_measurements: 0,
+            body_refused: 0,
             wall_time_s: 0.0,
             last_published_ns: 0,
         }

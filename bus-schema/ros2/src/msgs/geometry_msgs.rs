@@ -69,6 +69,22 @@ impl Quaternion {
         let half = 0.5 * yaw_rad;
         Self { x: 0.0, y: 0.0, z: half.sin(), w: half.cos() }
     }
+
+    /// The rotation about +z, radians in `(-pi, pi]`: the heading of a body on the
+    /// ground plane (any roll and pitch are ignored). Not finite for a non-finite
+    /// quaternion.
+    ///
+    /// ```
+    /// use ros2_wire::msgs::geometry_msgs::Quaternion;
+    /// assert!((Quaternion::from_yaw(2.0).yaw() - 2.0).abs() < 1e-12);
+    /// assert!((Quaternion::from_yaw(-3.0).yaw() + 3.0).abs() < 1e-12);
+    /// assert_eq!(Quaternion::IDENTITY.yaw(), 0.0);
+    /// ```
+    pub fn yaw(&self) -> f64 {
+        let siny_cosp = 2.0 * (self.w * self.z + self.x * self.y);
+        let cosy_cosp = 1.0 - 2.0 * (self.y * self.y + self.z * self.z);
+        siny_cosp.atan2(cosy_cosp)
+    }
 }
 
 ros_message! {

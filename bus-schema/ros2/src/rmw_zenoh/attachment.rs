@@ -67,6 +67,22 @@ impl Attachment {
         bytes
     }
 
+    /// A publisher GID derived from its liveliness token, as rmw_zenoh derives one from
+    /// the entity: the first 16 bytes of the token's SHA-256, so a publisher keeps its
+    /// GID across restarts and two publishers never share one.
+    ///
+    /// ```
+    /// use ros2_wire::rmw_zenoh::Attachment;
+    /// assert_ne!(Attachment::gid_of_token("@ros2_lv/0/a/0/1/MP"), Attachment::gid_of_token("@ros2_lv/0/a/0/2/MP"));
+    /// ```
+    pub fn gid_of_token(token: &str) -> [u8; GID_LEN] {
+        use sha2::Digest;
+        let digest = sha2::Sha256::digest(token.as_bytes());
+        let mut gid = [0u8; GID_LEN];
+        gid.copy_from_slice(&digest[..GID_LEN]);
+        gid
+    }
+
     /// Parses the 33-byte form.
     ///
     /// # Errors

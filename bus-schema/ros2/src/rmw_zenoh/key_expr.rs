@@ -5,12 +5,15 @@ use crate::RosMessage;
 /// Type hash field written by distributions without type hashes (Humble).
 pub const TYPE_HASH_NOT_SUPPORTED: &str = "TypeHashNotSupported";
 
-/// The ROS 2 distribution of the peers, where it changes the wire.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// The ROS 2 distribution of the peers, where it changes the wire (`jazzy` or `humble` in
+/// configuration files).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum RosDistro {
     /// Humble: no type hashes (`TypeHashNotSupported`).
     Humble,
     /// Jazzy, Kilted, Rolling: RIHS01 type hashes.
+    #[default]
     Jazzy,
 }
 
@@ -83,6 +86,23 @@ pub(super) fn check_ros_name(what: &'static str, name: &str, allow_root: bool) -
         }
     }
     Ok(())
+}
+
+/// Checks a topic name (`/robot_0/odom`, or relative `odom`) or, with `namespace`, a
+/// namespace (`/robot_0`, or `/`): `/`-separated tokens of ASCII letters, digits and `_`,
+/// none empty, none starting with a digit.
+///
+/// ```
+/// use ros2_wire::rmw_zenoh::check_name;
+/// assert!(check_name("/robot_0/odom", false).is_ok());
+/// assert!(check_name("/", true).is_ok());
+/// assert!(check_name("/robot 0", true).is_err());
+/// ```
+///
+/// # Errors
+/// [`KeyExprBuildError::InvalidName`] saying what is wrong.
+pub fn check_name(name: &str, namespace: bool) -> Result<(), KeyExprBuildError> {
+    check_ros_name(if namespace { "namespace" } else { "topic" }, name, namespace)
 }
 
 /// `name` with every `/` replaced by `%`, as rmw_zenoh writes names inside liveliness

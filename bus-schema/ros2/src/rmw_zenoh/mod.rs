@@ -19,6 +19,8 @@ mod liveliness;
 mod qos;
 
 pub use attachment::{Attachment, AttachmentDecodeError, GID_LEN};
-pub use key_expr::{KeyExprBuildError, RosDistro, TYPE_HASH_NOT_SUPPORTED, TopicType, mangle_name, topic_key_expr};
+pub use key_expr::{
+    KeyExprBuildError, RosDistro, TYPE_HASH_NOT_SUPPORTED, TopicType, check_name, mangle_name, topic_key_expr,
+};
 pub use liveliness::{ADMIN_SPACE, EntityKind, NodeIdentity, node_token, publisher_token, subscription_token};
 pub use qos::{Durability, History, Liveliness, QosProfile, Reliability, RmwDuration};

@@ -43,10 +43,17 @@
 //! phase-s = 0.0                   # first update this long after the start
 //! # max-pose-age-s = 1.0          # forget older poses (default sync.peer-timeout-s)
 //! ```
+//!
+//! The `[body]` and `[ros2]` tables (a ROS 2 robot as the body, the agent as a ROS 2
+//! node) are in [`body`].
 
 use std::path::Path;
 
 use serde::Deserialize;
+
+pub mod body;
+
+pub use body::{BodyParams, PoseType, RawBody, RawRos2, RawRos2Body, Ros2BodyParams, Ros2Params};
 
 use crate::control::ControlGains;
 use crate::core::AgentConfig;
@@ -271,6 +278,12 @@ pub struct RawConfig {
     /// The `[async]` table.
     #[serde(default, rename = "async")]
     pub async_: RawAsync,
+    /// The `[ros2]` table. Default none: the agent is no ROS 2 node.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ros2: Option<RawRos2>,
+    /// The `[body]` table. Default the simulated double integrator.
+    #[serde(default)]
+    pub body: RawBody,
 }
 
 fn default_swarm() -> String {
@@ -381,6 +394,10 @@ pub struct AgentParams {
     pub sync: BarrierParams,
     /// Clock parameters (async).
     pub async_: AsyncParams,
+    /// The agent as a ROS 2 node, if it is one.
+    pub ros2: Option<Ros2Params>,
+    /// What the agent moves.
+    pub body: BodyParams,
 }
 
 fn positive(field: &'static str, v: f64) -> Result<f64, ConfigValidateError> {
@@ -526,6 +543,19 @@ impl RawConfig {
             }
             None => None,
         };
+        let ros2 = self.ros2.as_ref().map(|r| r.validate(id)).transpose()?;
+        let body = match &self.body {
+            RawBody::Simulated => BodyParams::Simulated,
+            RawBody::Ros2(b) => {
+                if ros2.is_none() {
+                    return Err(invalid("body.kind", "\"ros2\" needs a [ros2] table (the router to reach the robot)"));
+                }
+                if self.pacing != Pacing::RealTime {
+                    return Err(invalid("pacing", "a ROS 2 body moves in real time: pacing must be \"real-time\""));
+                }
+                BodyParams::Ros2(b.validate()?)
+            }
+        };
         let core = AgentConfig {
             id,
             region,
@@ -557,6 +587,8 @@ impl RawConfig {
             sensor_positions,
             sync,
             async_,
+            ros2,
+            body,
         })
     }
 }
@@ -722,7 +754,7 @@ mod tests {
     fn the_documented_example_parses_to_the_defaults() {
         // The module docs' TOML block, with `id` and `start` set and every other key at its
         // documented default: it must mean exactly what an empty file means.
-        let source = include_str!("config.rs");
+        let source = include_str!("mod.rs");
         let block: String = source
             .lines()
             .skip_while(|l| !l.starts_with("//! ```toml"))
