@@ -3,7 +3,8 @@
 //! PyPI `eclipse-zenoh` and `rosbags`, rmw_zenoh's key layout, attachment and liveliness
 //! tokens) over one Zenoh router, and `tests/python/ros2_graph.py` sees the graph as
 //! `ros2 topic list` and `ros2 topic echo` would: the agents' nodes and topics from their
-//! liveliness tokens, every sample decoded by `rosbags` with its type hash checked.
+//! liveliness tokens, every sample decoded by `rosbags` with its type hash checked, and
+//! the observer's mirror of the swarm (`sim-harness observe --ros2-connect`).
 //!
 //! Shown: the unicycles reach the paper's square within 0.02 m of the in-process
 //! double-integrator run of the same length; an agent whose robot never publishes a pose fails with an
@@ -174,6 +175,18 @@ fn four_agents_drive_four_ros2_unicycles_to_the_papers_square() {
     let swarm = unique("ros");
     let (_router, endpoint) = router(dir);
     let _sensors = sensors(dir, &scenario, &swarm, &endpoint);
+    // An observer that records the run and mirrors it as ROS 2 topics under /swarm.
+    let observed = dir.join("observe");
+    let mut observer = Proc::spawn(
+        Command::new(bin("sim-harness"))
+            .args(["observe", "paper", "--set", "duration-s=15", "--mode", "sync", "--duration-s", "90", "--out"])
+            .arg(&observed)
+            .args(["--transport", "zenoh", "--zenoh-mode", "client", "--connect", &endpoint, "--swarm", &swarm])
+            .args(["--ros2-connect", &endpoint])
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(std::fs::File::create(dir.join("observer.log")).expect("log")),
+    );
     // The robots stand at the paper's starts, facing four different ways.
     let robots: Vec<StandIn> = (scenario.robots.iter().enumerate())
         .map(|(i, p)| stand_in_robot(dir, i, p.x, p.y, i as f64 * 1.7 - 2.0, &endpoint))
@@ -188,6 +201,7 @@ fn four_agents_drive_four_ros2_unicycles_to_the_papers_square() {
         .args(["--expect-topic", "/robot_0/cvt/pose", "--expect-topic", "/robot_1/cvt/cell"])
         .args(["--expect-topic", "/robot_2/cvt/target", "--expect-topic", "/robot_3/cvt/light_estimate"])
         .args(["--expect-topic", "/robot_0/cmd_vel", "--expect-topic", "/robot_0/odom"])
+        .args(["--expect-topic", "/swarm/robot_2/pose", "--expect-topic", "/swarm/sensor_4/illuminance"])
         .output()
         .expect("ros2_graph.py");
     let seen = test_support::last_json_line(&String::from_utf8_lossy(&graph.stdout));
@@ -198,8 +212,10 @@ fn four_agents_drive_four_ros2_unicycles_to_the_papers_square() {
     assert_eq!(topics["/robot_0/cmd_vel"]["type"], "geometry_msgs/msg/Twist", "{seen}");
     assert_eq!(topics["/robot_0/odom"]["type"], "nav_msgs/msg/Odometry", "{seen}");
     assert_eq!(topics["/robot_0/cvt/pose"]["last"]["header"]["frame_id"], "world", "{seen}");
+    assert_eq!(topics["/swarm/sensor_4/illuminance"]["type"], "sensor_msgs/msg/Illuminance", "{seen}");
     let nodes = seen["nodes"].to_string();
     assert!((0..4).all(|i| nodes.contains(&format!("cvt_agent_{i}"))), "{seen}");
+    assert!(nodes.contains("/swarm/cvt_observer"), "{seen}");
 
     let deadline = Instant::now() + DEADLINE;
     let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(deadline)).collect();
@@ -212,6 +228,13 @@ fn four_agents_drive_four_ros2_unicycles_to_the_papers_square() {
         assert_eq!(body["poses"]["malformed"], 0, "agent {id}: {r}");
         assert!(r["node"]["body_measurements"].as_u64().unwrap_or(0) > 100, "agent {id}: {r}");
     }
+    // The observer ends when every robot has left, with the records of the run.
+    let status = observer.wait_exit(deadline);
+    assert!(status.success(), "observer: {status}\n{}", log(dir, "observer.log"));
+    let facts: serde_json::Value = serde_json::from_str(&log(&observed, "observe.json")).expect("observe.json");
+    assert_eq!(facts["stop"], "every robot left", "{facts}");
+    assert!(facts["ros2_published"].as_u64().unwrap_or(0) > 4 * 70, "{facts}");
+    assert!(observed.join("run.mcap").is_file());
     // The robots where they stopped.
     for (id, robot) in robots.iter().enumerate() {
         test_support::signal(robot.proc.id(), "TERM");
@@ -230,6 +253,7 @@ fn four_agents_drive_four_ros2_unicycles_to_the_papers_square() {
         );
         assert!(last["cmds"].as_u64().unwrap_or(0) > 100, "robot {id}: {last}");
         assert_eq!(last["malformed"], 0, "robot {id}: {last}");
+        assert_eq!(last["last_cmd"], serde_json::json!([0.0, 0.0]), "robot {id}: {last}");
         // The agent's last command was a stop: the robot stood still once the agent ended.
         let agent_pose = &reports[id]["ros2"]["body"]["last_pose"];
         let moved =

@@ -8,9 +8,17 @@
 //! at `duration`, on SIGINT/SIGTERM, or once every robot it heard has said Leave. With
 //! `publish_light` it also plays the scenario's light for simulated sensor-nodes (sync:
 //! the light advances with the complete rounds, `CompleteRounds`; async: with the wall
-//! clock). It starts nothing and publishes no pose.
+//! clock). It starts nothing and publishes no pose on the swarm's bus.
+//!
+//! With `ros2` the observer is also a ROS 2 node (`cvt_observer`, rmw_zenoh's layout, see
+//! `docs/ros2.md`) that mirrors what it accepts, live: each robot's pose on
+//! `<namespace>/robot_<id>/pose` (`geometry_msgs/msg/PoseStamped`) and each sensor's
+//! readings on `<namespace>/sensor_<id>/illuminance` (`sensor_msgs/msg/Illuminance`), in
+//! frame `world`, stamped with the observer's wall clock: a swarm whose agents are no ROS
+//! 2 nodes is still visible to `ros2 topic echo`.
 
-use std::collections::BTreeSet;
+use std::collections::btree_map::Entry;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -18,9 +26,15 @@ use anyhow::Context;
 use bus_schema::topic::{SwarmName, TopicKind};
 use bus_transport::backend::{BackendConfig, open_transport};
 use bus_transport::clock;
+use bus_transport::ros2::{RosNode, RosNodeConfig, RosPublisher};
 use bus_transport::transport::Bus;
+use ros2_wire::msgs::builtin_interfaces::Time;
+use ros2_wire::msgs::geometry_msgs::{Point as RosPoint, Pose, PoseStamped, Quaternion};
+use ros2_wire::msgs::sensor_msgs::Illuminance;
+use ros2_wire::msgs::std_msgs::Header;
+use ros2_wire::rmw_zenoh::QosProfile;
 
-use crate::process::observer::{LightPlayer, Observations, SLICE};
+use crate::process::observer::{LightPlayer, Observations, ObservedPose, ObservedReading, SLICE};
 use crate::process::reconstruct::{CompleteRounds, reconstruct};
 use crate::report::Summary;
 use crate::scenario::Scenario;
@@ -40,7 +54,54 @@ pub struct ObserveOptions {
     pub duration_s: f64,
     /// Play the scenario's light (for `sensor-node --source simulated`).
     pub publish_light: bool,
+    /// Mirror the swarm as ROS 2 topics through this node.
+    pub ros2: Option<RosNodeConfig>,
 }
+
+/// The ROS 2 mirror of what the observer accepts.
+struct RosMirror {
+    node: RosNode,
+    poses: BTreeMap<u32, RosPublisher<PoseStamped>>,
+    readings: BTreeMap<u32, RosPublisher<Illuminance>>,
+    published: u64,
+}
+
+impl RosMirror {
+    fn header(wall_ns: u64, frame: &str) -> Header {
+        Header { stamp: Time::from_nanos(i64::try_from(wall_ns).unwrap_or(i64::MAX)), frame_id: frame.to_owned() }
+    }
+
+    fn pose(&mut self, p: &ObservedPose, wall_ns: u64) -> anyhow::Result<()> {
+        let publisher = match self.poses.entry(p.robot) {
+            Entry::Occupied(e) => e.into_mut(),
+            Entry::Vacant(e) => e.insert(self.node.publisher(&format!("robot_{}/pose", p.robot), &ROS2_QOS)?),
+        };
+        let [vx, vy] = p.velocity;
+        let heading = if vx.hypot(vy) > 1e-9 { vy.atan2(vx) } else { 0.0 };
+        let pose = Pose {
+            position: RosPoint { x: p.position[0], y: p.position[1], z: 0.0 },
+            orientation: Quaternion::from_yaw(heading),
+        };
+        publisher.publish(&PoseStamped { header: Self::header(wall_ns, "world"), pose }, wall_ns)?;
+        self.published += 1;
+        Ok(())
+    }
+
+    fn reading(&mut self, r: &ObservedReading, wall_ns: u64) -> anyhow::Result<()> {
+        let publisher = match self.readings.entry(r.sensor) {
+            Entry::Occupied(e) => e.into_mut(),
+            Entry::Vacant(e) => e.insert(self.node.publisher(&format!("sensor_{}/illuminance", r.sensor), &ROS2_QOS)?),
+        };
+        let frame = format!("sensor_{}", r.sensor);
+        let msg = Illuminance { header: Self::header(wall_ns, &frame), illuminance: r.intensity, variance: 0.0 };
+        publisher.publish(&msg, wall_ns)?;
+        self.published += 1;
+        Ok(())
+    }
+}
+
+/// The QoS of the mirror's topics: `rclcpp::QoS(10)`.
+const ROS2_QOS: QosProfile = QosProfile::keep_last(10);
 
 /// Why an observation ended, and what it saw.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -57,6 +118,8 @@ pub struct ObserveFacts {
     pub readings_observed: usize,
     /// Wall time observed, seconds.
     pub observed_s: f64,
+    /// Samples mirrored as ROS 2 topics (with `ros2`).
+    pub ros2_published: u64,
 }
 
 /// Watches the swarm, then writes the records into `out`.
@@ -84,6 +147,15 @@ pub fn observe(
     } else {
         None
     };
+    let mut mirror = match &opts.ros2 {
+        Some(config) => Some(RosMirror {
+            node: RosNode::open(config).context("opening the observer's ROS 2 node")?,
+            poses: BTreeMap::new(),
+            readings: BTreeMap::new(),
+            published: 0,
+        }),
+        None => None,
+    };
     let started = clock::Monotonic::start();
     let mut obs = Observations::new(scenario, opts.mode);
     let ceiling = match opts.mode {
@@ -107,7 +179,17 @@ pub fn observe(
         heard.clear();
         bus.receive(SLICE, &mut heard)?;
         let before = obs.poses.len();
+        let readings_before = obs.readings.len();
         obs.record(&heard, started.now_s(), ceiling);
+        if let Some(mirror) = mirror.as_mut() {
+            let wall_ns = clock::unix_ns();
+            for p in &obs.poses[before..] {
+                mirror.pose(p, wall_ns)?;
+            }
+            for r in &obs.readings[readings_before..] {
+                mirror.reading(r, wall_ns)?;
+            }
+        }
         rounds.add(&obs.poses[before..]);
         robots.extend(obs.poses[before..].iter().map(|p| p.robot));
         sensors.extend(obs.readings.iter().map(|r| r.sensor));
@@ -130,6 +212,7 @@ pub fn observe(
         poses_observed: obs.poses.len(),
         readings_observed: obs.readings.len(),
         observed_s,
+        ros2_published: mirror.as_ref().map_or(0, |m| m.published),
     };
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     crate::report::write_atomically(&out.join("observe.json"), &serde_json::to_vec_pretty(&facts)?)?;

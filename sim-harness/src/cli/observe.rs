@@ -24,8 +24,29 @@ pub struct ObserveArgs {
     /// Output folder.
     #[arg(long, default_value = "out/observe")]
     out: PathBuf,
+    /// Also mirror the swarm as ROS 2 topics (rmw_zenoh's layout) through this Zenoh
+    /// router, e.g. a ROS 2 host's rmw_zenohd at tcp/127.0.0.1:7447 (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    ros2_connect: Vec<String>,
+    /// With --ros2-connect: ROS_DOMAIN_ID.
+    #[arg(long, default_value_t = 0)]
+    ros2_domain_id: u32,
+    /// With --ros2-connect: the namespace of the mirrored topics.
+    #[arg(long, default_value = "/swarm")]
+    ros2_namespace: String,
+    /// With --ros2-connect: the peers' distribution (type hashes since Jazzy).
+    #[arg(long, default_value = "jazzy", value_parser = parse_distro, value_name = "jazzy|humble")]
+    ros2_distro: ros2_wire::rmw_zenoh::RosDistro,
     #[command(flatten)]
     transport: TransportArgs,
+}
+
+fn parse_distro(text: &str) -> Result<ros2_wire::rmw_zenoh::RosDistro, String> {
+    match text {
+        "jazzy" => Ok(ros2_wire::rmw_zenoh::RosDistro::Jazzy),
+        "humble" => Ok(ros2_wire::rmw_zenoh::RosDistro::Humble),
+        other => Err(format!("{other:?} is not jazzy or humble")),
+    }
 }
 
 impl ObserveArgs {
@@ -41,6 +62,13 @@ impl ObserveArgs {
             backend: self.transport.backend("observer")?,
             duration_s: self.duration_s,
             publish_light: self.publish_light,
+            ros2: (!self.ros2_connect.is_empty()).then(|| bus_transport::ros2::RosNodeConfig {
+                connect: self.ros2_connect.clone(),
+                domain_id: self.ros2_domain_id,
+                namespace: self.ros2_namespace.clone(),
+                name: "cvt_observer".to_owned(),
+                distro: self.ros2_distro,
+            }),
         };
         let stop = stop_on_signals()?;
         let (summary, facts, _) = harness::observe::observe(&scenario, &opts, &self.out, &stop)?;
