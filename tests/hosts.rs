@@ -17,165 +17,10 @@
 
 mod common;
 
-use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use bus_schema::message::Message;
-use bus_schema::topic::{SwarmName, TopicKind};
-use bus_transport::transport::Bus;
-use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
-
-fn ip(args: &[&str]) {
-    let out = Command::new("ip").args(args).output().expect("run ip");
-    assert!(out.status.success(), "ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
-}
-
-/// Whether this process may create network namespaces.
-fn can_make_namespaces() -> bool {
-    let probe = format!("cvtprobe{}", std::process::id());
-    let ok = Command::new("ip").args(["netns", "add", &probe]).output().is_ok_and(|o| o.status.success());
-    if ok {
-        let _ = Command::new("ip").args(["netns", "del", &probe]).status();
-    }
-    ok
-}
-
-/// The namespaces and links of one test; removed on drop.
-struct Hosts {
-    tag: String,
-    subnet: String,
-}
-
-impl Hosts {
-    const HOSTS: [&'static str; 3] = ["a", "b", "c"];
-
-    /// Namespaces named after this process, on the subnet `10.<net>.<pid % 250 + 1>.0/24`
-    /// (each test its own `net`: the root namespace routes every test's subnet).
-    fn new(net: u8) -> Self {
-        let pid = std::process::id();
-        let tag = format!("cvt{}", pid % 100_000);
-        let subnet = format!("10.{net}.{}", pid % 250 + 1);
-        let hosts = Hosts { tag, subnet };
-        let r = hosts.ns("r");
-        ip(&["netns", "add", &r]);
-        ip(&["-n", &r, "link", "set", "lo", "up"]);
-        ip(&["-n", &r, "link", "add", "br0", "type", "bridge"]);
-        ip(&["-n", &r, "addr", "add", &format!("{}.1/24", hosts.subnet), "dev", "br0"]);
-        ip(&["-n", &r, "link", "set", "br0", "up"]);
-        for (k, h) in Self::HOSTS.iter().enumerate() {
-            let ns = hosts.ns(h);
-            ip(&["netns", "add", &ns]);
-            ip(&["-n", &ns, "link", "set", "lo", "up"]);
-            let (inner, outer) = (hosts.veth(h), format!("{}p{h}", hosts.tag));
-            ip(&["link", "add", &inner, "netns", &ns, "type", "veth", "peer", "name", &outer, "netns", &r]);
-            ip(&["-n", &ns, "addr", "add", &format!("{}.{}/24", hosts.subnet, k + 2), "dev", &inner]);
-            ip(&["-n", &ns, "link", "set", &inner, "up"]);
-            ip(&["-n", &r, "link", "set", &outer, "master", "br0"]);
-            ip(&["-n", &r, "link", "set", &outer, "up"]);
-        }
-        // The test process's own link, from the root namespace.
-        let (inner, outer) = (format!("{}t", hosts.tag), format!("{}pt", hosts.tag));
-        ip(&["link", "add", &inner, "type", "veth", "peer", "name", &outer, "netns", &r]);
-        ip(&["addr", "add", &format!("{}.254/24", hosts.subnet), "dev", &inner]);
-        ip(&["link", "set", &inner, "up"]);
-        ip(&["-n", &r, "link", "set", &outer, "master", "br0"]);
-        ip(&["-n", &r, "link", "set", &outer, "up"]);
-        hosts
-    }
-
-    fn ns(&self, host: &str) -> String {
-        format!("{}{host}", self.tag)
-    }
-
-    fn veth(&self, host: &str) -> String {
-        format!("{}v{host}", self.tag)
-    }
-
-    fn router(&self) -> String {
-        format!("tcp/{}.1:7447", self.subnet)
-    }
-
-    /// `program args` inside host `host`'s namespace, output to `log`.
-    fn spawn(&self, host: &str, program: &Path, args: &[String], log: &Path) -> common::Proc {
-        let log_file = std::fs::File::create(log).expect("log file");
-        let child = Command::new("ip")
-            .args(["netns", "exec", &self.ns(host)])
-            .arg(program)
-            .args(args)
-            .env("RUST_LOG", "info")
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(log_file)
-            .spawn()
-            .expect("spawn in namespace");
-        common::Proc(child)
-    }
-
-    fn set_link(&self, host: &str, up: bool) {
-        ip(&["-n", &self.ns(host), "link", "set", &self.veth(host), if up { "up" } else { "down" }]);
-    }
-}
-
-impl Drop for Hosts {
-    fn drop(&mut self) {
-        // Deleting a namespace kills nothing, but removes its links (and their peers).
-        let _ = Command::new("ip").args(["link", "del", &format!("{}t", self.tag)]).status();
-        for h in ["a", "b", "c", "r"] {
-            let _ = Command::new("ip").args(["netns", "del", &self.ns(h)]).status();
-        }
-    }
-}
-
-/// Robot id -> (latest sequence, when it arrived), as the test sees the bus.
-struct Watch {
-    bus: Bus<ZenohTransport>,
-    latest: std::collections::BTreeMap<u32, (u64, Instant)>,
-}
-
-impl Watch {
-    fn new(router: &str, swarm: &SwarmName) -> Self {
-        let t = ZenohTransport::new(&ZenohConfig {
-            mode: ZenohMode::Client,
-            connect: vec![router.to_owned()],
-            ..ZenohConfig::default()
-        })
-        .expect("the test's zenoh client");
-        let mut bus = Bus::new(swarm.clone(), t);
-        for id in 0..4 {
-            bus.subscribe(TopicKind::Robot { robot_id: id }).expect("subscribe");
-        }
-        Watch { bus, latest: Default::default() }
-    }
-
-    /// Receives until `done` holds or `within` passes (then fails, saying `what`).
-    fn until(&mut self, what: &str, within: Duration, mut done: impl FnMut(&Self) -> bool) {
-        let end = Instant::now() + within;
-        let mut heard = Vec::new();
-        while !done(self) {
-            assert!(Instant::now() < end, "{what}: not within {within:?}; latest {:?}", self.seqs());
-            heard.clear();
-            self.bus.receive(Duration::from_millis(50), &mut heard).expect("receive");
-            for r in &heard {
-                if let Message::Pose(p) = &r.message {
-                    self.latest.insert(p.robot_id, (p.stamp.value(), Instant::now()));
-                }
-            }
-        }
-    }
-
-    fn seq(&self, id: u32) -> u64 {
-        self.latest.get(&id).map_or(0, |l| l.0)
-    }
-
-    fn silent_for(&self, id: u32) -> Duration {
-        self.latest.get(&id).map_or(Duration::MAX, |l| l.1.elapsed())
-    }
-
-    fn seqs(&self) -> Vec<(u32, u64)> {
-        self.latest.iter().map(|(&id, l)| (id, l.0)).collect()
-    }
-}
+use bus_schema::topic::SwarmName;
+use common::netns::{Hosts, Watch, can_make_namespaces};
 
 #[test]
 fn an_async_swarm_on_three_hosts_survives_a_cut_link_and_the_robot_rejoins() {
@@ -236,7 +81,7 @@ fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
     let mut observer = hosts.spawn("r", &common::bin("sim-harness"), &observer_args, &logs.path().join("observer.log"));
     let router_addr = format!("{}.1:7447", hosts.subnet).parse().expect("address");
     common::wait_for_listener(router_addr, &logs.path().join("observer.log"));
-    let mut watch = Watch::new(&router, &swarm);
+    let mut watch = Watch::new(&router, &swarm, None);
     // Sensors 0-4 on host a, 5-8 on host b, on the paper's 3 x 3 grid.
     let mut sensors = Vec::new();
     for k in 0..9_u32 {

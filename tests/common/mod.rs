@@ -3,6 +3,8 @@
 // Deadlines read the clock; the waits are on conditions (a child's exit, a port).
 #![allow(clippy::disallowed_methods, dead_code)]
 
+pub mod netns;
+
 use std::io::Read;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};

@@ -74,7 +74,24 @@ impl Authority {
     /// # Errors
     /// Key generation, signing or writing.
     pub fn write_identity(&self, dir: &Path, common_name: &str, file: &str) -> Result<(), TlsError> {
-        let mut params = CertificateParams::new(vec!["localhost".to_owned(), "127.0.0.1".to_owned()])?;
+        self.write_identity_for(dir, common_name, file, &[])
+    }
+
+    /// [`Self::write_identity`], also valid for the host names and addresses in `names`
+    /// (a router's, as its clients dial it).
+    ///
+    /// # Errors
+    /// Key generation, signing or writing.
+    pub fn write_identity_for(
+        &self,
+        dir: &Path,
+        common_name: &str,
+        file: &str,
+        names: &[String],
+    ) -> Result<(), TlsError> {
+        let mut sans = vec!["localhost".to_owned(), "127.0.0.1".to_owned()];
+        sans.extend(names.iter().filter(|n| !sans.contains(n)).cloned().collect::<Vec<_>>());
+        let mut params = CertificateParams::new(sans)?;
         params.distinguished_name.push(DnType::CommonName, common_name);
         params.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth];
         params.key_usages = vec![KeyUsagePurpose::DigitalSignature, KeyUsagePurpose::KeyEncipherment];
@@ -99,15 +116,21 @@ fn quoted(dir: &Path, file: &str) -> String {
 /// # Errors
 /// Writing the file.
 pub fn write_client_config(dir: &Path, file: &str) -> Result<PathBuf, TlsError> {
-    let text = format!(
-        "{{ transport: {{ link: {{ tls: {{ root_ca_certificate: {}, connect_certificate: {}, connect_private_key: {}, enable_mtls: true }} }} }} }}\n",
-        quoted(dir, "ca.pem"),
-        quoted(dir, &format!("{file}.pem")),
-        quoted(dir, &format!("{file}.key")),
-    );
     let path = dir.join(format!("{file}.json5"));
-    write(&path, &text)?;
+    write(&path, &client_config_json5(dir, file))?;
     Ok(path)
+}
+
+/// The text of a client's zenoh config that checks the router against `certs/ca.pem` and
+/// presents `certs/<file>.pem` (mutual TLS).
+#[must_use]
+pub fn client_config_json5(certs: &Path, file: &str) -> String {
+    format!(
+        "{{ transport: {{ link: {{ tls: {{ root_ca_certificate: {}, connect_certificate: {}, connect_private_key: {}, enable_mtls: true }} }} }} }}\n",
+        quoted(certs, "ca.pem"),
+        quoted(certs, &format!("{file}.pem")),
+        quoted(certs, &format!("{file}.key")),
+    )
 }
 
 /// Writes `router.json5`: TLS with client certificates checked against `ca.pem`, and the
@@ -116,16 +139,25 @@ pub fn write_client_config(dir: &Path, file: &str) -> Result<PathBuf, TlsError> 
 /// # Errors
 /// A member outside the ACL's table, or writing the file.
 pub fn write_router_config(dir: &Path, swarm: &SwarmName, members: &[&str]) -> Result<PathBuf, TlsError> {
-    let acl = access_control_json5(swarm, members)?;
-    let text = format!(
-        "{{\n  transport: {{ link: {{ tls: {{ root_ca_certificate: {}, listen_certificate: {}, listen_private_key: {}, enable_mtls: true }} }} }},\n  {acl},\n}}\n",
-        quoted(dir, "ca.pem"),
-        quoted(dir, "router.pem"),
-        quoted(dir, "router.key"),
-    );
     let path = dir.join("router.json5");
-    write(&path, &text)?;
+    write(&path, &router_config_json5(dir, swarm, members)?)?;
     Ok(path)
+}
+
+/// The text of the router's zenoh config: TLS with client certificates checked against
+/// `certs/ca.pem`, its identity `certs/router.pem`, and the access-control list of
+/// `members` ([`access_control_json5`]).
+///
+/// # Errors
+/// A member outside the ACL's table.
+pub fn router_config_json5(certs: &Path, swarm: &SwarmName, members: &[&str]) -> Result<String, TlsError> {
+    let acl = access_control_json5(swarm, members)?;
+    Ok(format!(
+        "{{\n  transport: {{ link: {{ tls: {{ root_ca_certificate: {}, listen_certificate: {}, listen_private_key: {}, enable_mtls: true }} }} }},\n  {acl},\n}}\n",
+        quoted(certs, "ca.pem"),
+        quoted(certs, "router.pem"),
+        quoted(certs, "router.key"),
+    ))
 }
 
 /// A swarm's credentials in one directory (the table in the module docs).

@@ -11,6 +11,8 @@
 //!   records; optionally play the simulated light for its sensor-nodes.
 //! - [`chaos`]: deterministic fault simulation: fault schedules per seed, invariants.
 //! - [`compare`]: sync against async on the same scenario and seeds.
+//! - [`deploy`]: a swarm deployed from one file: validation, member commands, certificates
+//!   and the per-host launcher's supervision.
 //! - [`page`]: a run's `index.html`, the run player fed from its records.
 //! - [`plot`]: SVG and PNG plots of runs, comparisons and sweeps.
 //! - [`report`]: `summary.json`, trace and round CSVs, written atomically.
@@ -20,6 +22,7 @@
 
 pub mod chaos;
 pub mod compare;
+pub mod deploy;
 pub mod light;
 pub mod observe;
 pub mod page;

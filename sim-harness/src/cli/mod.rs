@@ -2,6 +2,7 @@
 
 mod chaos;
 mod compare;
+mod launch;
 mod observe;
 mod range_sweep;
 mod router;
@@ -56,6 +57,13 @@ pub enum Command {
     /// A zenoh router for a swarm spread over hosts: agents, sensor-nodes and observers
     /// connect to it as clients. Runs until SIGINT/SIGTERM.
     Router(router::RouterArgs),
+    /// Start, supervise and stop this host's members of a swarm file: its router,
+    /// observer, sensor-nodes and agents (restarted when they fail). Runs until
+    /// SIGINT/SIGTERM, which every member gets to leave cleanly.
+    Launch(launch::LaunchArgs),
+    /// Make a swarm file's certificates: a CA, the router's identity and one per member
+    /// (the common name is the member's name, which the router's ACL matches).
+    Certs(launch::CertsArgs),
     /// List the shipped scenario presets.
     Scenarios,
     /// Voronoi cells, masses and centroids: JSON on stdin, JSON on stdout.
@@ -77,6 +85,8 @@ impl Command {
             Command::RangeSweep(a) => a.run(),
             Command::Observe(a) => a.run(),
             Command::Router(a) => a.run(),
+            Command::Launch(a) => a.run(),
+            Command::Certs(a) => a.run(),
             Command::Scenarios => tools::scenarios(),
             Command::Cells => tools::cells(),
             Command::Estimate => tools::estimate(),
