@@ -435,9 +435,9 @@ fn cvt_residual(scenario: &Scenario, positions: &[[f64; 2]], robots: &[u32]) -> 
         .iter()
         .map(|&id| Site { id, position: Point::new(positions[id as usize][0], positions[id as usize][1]) })
         .collect();
-    let [x0, y0, x1, y1] = scenario.file.region;
+    let [x0, y0, x1, y1] = scenario.file.parameters.region;
     let region = ConvexPolygon::rectangle(x0, y0, x1, y1).expect("region");
-    let density = robot::density::Gaussian::new(scenario.light.position, scenario.file.coverage_sigma);
+    let density = robot::density::Gaussian::new(scenario.light.position, scenario.file.parameters.coverage_sigma);
     robot::density::max_centroid_residual(&sites, &region, &density)
 }
 

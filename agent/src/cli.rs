@@ -154,12 +154,12 @@ impl Cli {
             raw.start = self.start;
         }
         set(&mut raw.mode, &self.mode);
-        set(&mut raw.region, &self.region);
-        set(&mut raw.coverage_sigma, &self.coverage_sigma);
-        set(&mut raw.gains.kp, &self.kp);
-        set(&mut raw.gains.kd, &self.kd);
-        set(&mut raw.dt_s, &self.dt_s);
-        set(&mut raw.retarget_period_s, &self.retarget_period_s);
+        set(&mut raw.parameters.region, &self.region);
+        set(&mut raw.parameters.coverage_sigma, &self.coverage_sigma);
+        set(&mut raw.parameters.gains.kp, &self.kp);
+        set(&mut raw.parameters.gains.kd, &self.kd);
+        set(&mut raw.parameters.dt_s, &self.dt_s);
+        set(&mut raw.parameters.retarget_period_s, &self.retarget_period_s);
         set(&mut raw.pacing, &self.pacing);
         if self.duration_s.is_some() {
             raw.duration_s = self.duration_s;

@@ -256,11 +256,7 @@ fn a_bad_config_exits_non_zero_naming_the_field() {
         (&["--max-robots", "0"], None, "max-robots"),
         (&["--swarm-size", "0"], None, "swarm-size"),
         (&["--start", "2.0,0.5"], None, "start"),
-        (
-            &[],
-            Some("id = 1\nstart = [0.5, 0.5]\ncell-buffer = { robot-radius-m = -0.1 }\n"),
-            "cell-buffer.robot-radius-m",
-        ),
+        (&[], Some("id = 1\nstart = [0.5, 0.5]\nrobot-radius-m = -0.1\nbuffered-cells = true\n"), "robot-radius-m"),
     ];
     for (flags, config, field) in cases {
         let args: Vec<&str> = start.iter().chain(flags.iter()).copied().collect();

@@ -80,14 +80,14 @@ impl PoseLimits {
     ///
     /// # Errors
     /// A description naming the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::InvalidValue> {
         for (name, v) in [("max-speed-m-per-s", self.max_speed_m_per_s), ("source-hold-s", self.source_hold_s)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name} must be positive and finite, got {v}"));
+                return Err(crate::InvalidValue::new(name, format!("must be positive and finite, got {v}")));
             }
         }
         if self.max_sequence_step == 0 {
-            return Err("max-sequence-step must be at least 1".to_owned());
+            return Err(crate::InvalidValue::new("max-sequence-step", "must be at least 1"));
         }
         Ok(())
     }
@@ -107,16 +107,16 @@ pub enum AgentBuildError {
     BadCoverageSigma(f64),
     /// Bad tracking filter gains.
     #[error("tracking: {0}")]
-    Tracking(String),
+    Tracking(crate::InvalidValue),
     /// The communication range is not a positive finite distance.
     #[error("communication range must be positive and finite, got {0}")]
     BadRange(f64),
     /// The cell buffer's robot radius is not a positive finite distance.
-    #[error("cell-buffer: {0}")]
-    BadCellBuffer(String),
+    #[error("robot-radius-m: {0}")]
+    BadCellBuffer(crate::InvalidValue),
     /// A pose limit is not a positive finite number.
     #[error("pose-limits: {0}")]
-    BadPoseLimits(String),
+    BadPoseLimits(crate::InvalidValue),
 }
 
 /// A neighbour's broadcast pose as the robot holds it.

@@ -31,3 +31,29 @@ pub mod node;
 pub mod safety;
 pub mod tracking;
 pub mod unicycle;
+
+/// A setting out of its range: which key, and what is wrong with its value. What every
+/// `validate` of a configuration value returns; the config loaders wrap it with the path
+/// of the table it is in (`estimator`, `gains`).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{key} {problem}")]
+pub struct InvalidValue {
+    /// The key, kebab-case as written (`points-per-side`).
+    pub key: &'static str,
+    /// What is wrong (`must be 1 to 1000, got 0`).
+    pub problem: String,
+}
+
+impl InvalidValue {
+    /// `key` is wrong: `problem`.
+    pub fn new(key: &'static str, problem: impl Into<String>) -> Self {
+        Self { key, problem: problem.into() }
+    }
+}
+
+impl From<InvalidValue> for String {
+    /// Its message, for the loaders that report errors as text with the table's path.
+    fn from(e: InvalidValue) -> Self {
+        e.to_string()
+    }
+}

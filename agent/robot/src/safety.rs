@@ -20,11 +20,14 @@ impl CellBuffer {
     ///
     /// # Errors
     /// A description when the radius is not positive and finite.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::InvalidValue> {
         if self.robot_radius_m.is_finite() && self.robot_radius_m > 0.0 {
             Ok(())
         } else {
-            Err(format!("robot-radius-m must be positive and finite, got {}", self.robot_radius_m))
+            Err(crate::InvalidValue::new(
+                "robot-radius-m",
+                format!("must be positive and finite, got {}", self.robot_radius_m),
+            ))
         }
     }
 

@@ -55,14 +55,14 @@ impl Tracking {
     ///
     /// # Errors
     /// A message naming the gain when `alpha` is not in (0, 1] or `beta` not in (0, 2).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::InvalidValue> {
         match *self {
             Self::Lloyd => Ok(()),
             Self::FeedForward { alpha, .. } if !(alpha > 0.0 && alpha <= 1.0) => {
-                Err(format!("alpha must be in (0, 1], got {alpha}"))
+                Err(crate::InvalidValue::new("alpha", format!("must be in (0, 1], got {alpha}")))
             }
             Self::FeedForward { beta, .. } if !(beta > 0.0 && beta < 2.0) => {
-                Err(format!("beta must be in (0, 2), got {beta}"))
+                Err(crate::InvalidValue::new("beta", format!("must be in (0, 2), got {beta}")))
             }
             Self::FeedForward { .. } => Ok(()),
         }
@@ -150,8 +150,8 @@ mod tests {
 
     #[test]
     fn gains_out_of_range_are_named() {
-        assert!(Tracking::FeedForward { alpha: 0.0, beta: 0.2 }.validate().unwrap_err().contains("alpha"));
-        assert!(Tracking::FeedForward { alpha: 0.5, beta: 2.0 }.validate().unwrap_err().contains("beta"));
+        assert_eq!(Tracking::FeedForward { alpha: 0.0, beta: 0.2 }.validate().unwrap_err().key, "alpha");
+        assert_eq!(Tracking::FeedForward { alpha: 0.5, beta: 2.0 }.validate().unwrap_err().key, "beta");
         assert!(Tracking::feed_forward().validate().is_ok() && Tracking::Lloyd.validate().is_ok());
     }
 }

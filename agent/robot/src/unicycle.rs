@@ -79,7 +79,7 @@ impl UnicycleTracker {
     ///
     /// # Errors
     /// The name of the first value that is not a positive finite number.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::InvalidValue> {
         for (name, v) in [
             ("max-speed-m-per-s", self.max_speed_m_per_s),
             ("max-turn-rad-per-s", self.max_turn_rad_per_s),
@@ -87,7 +87,7 @@ impl UnicycleTracker {
             ("turn-gain-per-s", self.turn_gain_per_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name} must be a positive number, got {v}"));
+                return Err(crate::InvalidValue::new(name, format!("must be a positive number, got {v}")));
             }
         }
         Ok(())
@@ -242,7 +242,7 @@ mod tests {
     #[test]
     fn validation_names_the_bad_value() {
         let bad = UnicycleTracker { turn_gain_per_s: 0.0, ..UnicycleTracker::default() };
-        assert!(bad.validate().is_err_and(|e| e.starts_with("turn-gain-per-s")));
+        assert!(bad.validate().is_err_and(|e| e.key == "turn-gain-per-s"));
         assert!(UnicycleTracker::default().validate().is_ok());
     }
 }

@@ -27,8 +27,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use bus_transport::backend::{TransportKind, open_transport};
-use bus_transport::zenoh::ZenohMode;
+use bus_transport::backend::{BackendConfig, TransportKind, open_transport};
+use bus_transport::zenoh::{ZenohMode, ZenohTransport};
 use transport_args::TransportArgs;
 
 #[path = "../../transport/cli/transport_args.rs"]
@@ -329,15 +329,11 @@ fn router(args: &TransportArgs) -> Result<()> {
     }
     let mut a = args.clone();
     a.zenoh_mode = ZenohMode::Router;
-    let mut t = open_transport(&a.backend("router")?)?;
+    let BackendConfig::Zenoh(config) = a.backend("router")? else { bail!("router needs --transport zenoh") };
+    let mut router = ZenohTransport::new(&config)?;
     println!("ready");
     std::io::stdout().flush()?;
-    let closed = stdin_closed_flag();
-    let mut sink = Vec::new();
-    while !closed.load(Ordering::SeqCst) {
-        sink.clear();
-        t.receive(Duration::from_millis(100), &mut sink)?;
-    }
+    router.serve_until(&stdin_closed_flag())?;
     Ok(())
 }
 

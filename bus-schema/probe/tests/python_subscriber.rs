@@ -6,18 +6,11 @@
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
+
+use test_support::Proc;
 
 const PROBE: &str = env!("CARGO_BIN_EXE_bus-probe");
-
-struct Guard(Child);
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 fn python_zenoh_available() -> bool {
     Command::new("python3")
@@ -32,7 +25,7 @@ fn script() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../python/subscribe_poses.py")
 }
 
-fn read_ready(child: &mut Guard) -> BufReader<std::process::ChildStdout> {
+fn read_ready(child: &mut Proc) -> BufReader<std::process::ChildStdout> {
     let mut out = BufReader::new(child.0.stdout.take().expect("stdout"));
     let mut line = String::new();
     out.read_line(&mut line).expect("read");
@@ -58,7 +51,7 @@ fn python_subscriber_prints_poses_from_a_rust_publisher() {
     let port = bus_transport::zenoh::free_loopback_port().expect("port");
     let ep = format!("tcp/127.0.0.1:{port}");
     let swarm = format!("py{}", std::process::id());
-    let mut router = Guard(
+    let mut router = Proc(
         Command::new(PROBE)
             .args(["--transport", "zenoh", "--listen", &ep, "router"])
             .stdin(Stdio::piped())
@@ -67,7 +60,7 @@ fn python_subscriber_prints_poses_from_a_rust_publisher() {
             .expect("router"),
     );
     let _r = read_ready(&mut router);
-    let mut py = Guard(
+    let mut py = Proc(
         Command::new("python3")
             .arg(script())
             .args(["--connect", &ep, "--swarm", &swarm, "--count", "5", "--timeout", "20"])

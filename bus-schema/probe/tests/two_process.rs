@@ -6,30 +6,18 @@
 //! or leaks.
 
 use std::io::{BufRead, BufReader, Read};
-use std::process::{Child, ChildStdout, Command, Stdio};
+use std::process::{ChildStdout, Command, Stdio};
+
+use test_support::{Proc, unique};
 
 const PROBE: &str = env!("CARGO_BIN_EXE_bus-probe");
 
-/// Kills and reaps the child when dropped.
-struct Guard(Child);
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn unique(tag: &str) -> String {
-    format!("{tag}{}", std::process::id())
-}
-
-fn spawn(args: &[String]) -> Guard {
-    Guard(Command::new(PROBE).args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().expect("spawn bus-probe"))
+fn spawn(args: &[String]) -> Proc {
+    Proc(Command::new(PROBE).args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().expect("spawn bus-probe"))
 }
 
 /// Reads the child's first line, which must be `ready`.
-fn expect_ready(child: &mut Guard) -> BufReader<ChildStdout> {
+fn expect_ready(child: &mut Proc) -> BufReader<ChildStdout> {
     let mut out = BufReader::new(child.0.stdout.take().expect("stdout"));
     let mut line = String::new();
     out.read_line(&mut line).expect("read ready");
@@ -42,8 +30,8 @@ fn strings(v: &[&str]) -> Vec<String> {
 }
 
 /// Runs echo (already spawned, `ready` read) against a publisher and checks 5 poses.
-fn check_echo_receives_five_poses(mut echo: Guard, mut out: BufReader<ChildStdout>, publisher_args: Vec<String>) {
-    let mut publisher = Guard(Command::new(PROBE).args(publisher_args).stdout(Stdio::null()).spawn().expect("spawn"));
+fn check_echo_receives_five_poses(mut echo: Proc, mut out: BufReader<ChildStdout>, publisher_args: Vec<String>) {
+    let mut publisher = Proc(Command::new(PROBE).args(publisher_args).stdout(Stdio::null()).spawn().expect("spawn"));
     assert!(publisher.0.wait().expect("wait publisher").success(), "publisher failed");
     let mut text = String::new();
     out.read_to_string(&mut text).expect("read echo");

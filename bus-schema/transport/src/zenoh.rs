@@ -281,6 +281,22 @@ impl ZenohTransport {
         &self.session
     }
 
+    /// A router's life: keeps the session (and so the routing) up until `stop` is raised,
+    /// looking at it every 100 ms. The one router loop of the workspace (`sim-harness
+    /// router`, `bus-probe router`).
+    ///
+    /// # Errors
+    /// [`TransportError`] when the session fails.
+    pub fn serve_until(&mut self, stop: &std::sync::atomic::AtomicBool) -> Result<(), TransportError> {
+        let mut nothing = Vec::new();
+        // Nothing is subscribed: receive only waits, in slices, for the stop flag.
+        while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+            nothing.clear();
+            self.receive(Duration::from_millis(100), &mut nothing)?;
+        }
+        Ok(())
+    }
+
     fn publisher_id(&self, topic: &Topic) -> u64 {
         let mut h = std::collections::hash_map::DefaultHasher::new();
         self.session.zid().to_string().hash(&mut h);

@@ -12,7 +12,6 @@
 // `wait_for_subscriber` is the poll interval of a condition wait, not synchronisation.
 #![allow(clippy::disallowed_methods)]
 
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use bus_schema::codec::{FrameDecodeErrorKind, decode, encode};
@@ -23,12 +22,7 @@ use bus_transport::transport::{Bus, ReceivedFrame, Transport};
 /// Watchdog for every wait in this suite.
 const DEADLINE: Duration = Duration::from_secs(10);
 
-static COUNTER: AtomicUsize = AtomicUsize::new(0);
-
-/// A name unique to this test in this process and across processes (nextest).
-fn unique(tag: &str) -> String {
-    format!("{tag}{}x{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed))
-}
+use test_support::unique;
 
 /// Makes connected endpoints of one backend.
 pub trait Backend {

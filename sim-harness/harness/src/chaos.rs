@@ -391,7 +391,7 @@ pub fn run_plan(
     let end_s = scenario.file.duration_s;
     World::new(&scenario, mode, plan.clone())?.record_cells(false).with_checks(&mut checks).run();
     // Liveness: after the last fault, every robot still running computes again soon.
-    let period = scenario.file.retarget_period_s;
+    let period = scenario.file.parameters.retarget_period_s;
     let bound = quiet_from_s + PEER_TIMEOUT_S + 2.0 * period;
     if bound < end_s - period {
         let running: Vec<usize> = (0..scenario.robots.len())

@@ -47,25 +47,31 @@ impl LightMotion {
     ///
     /// # Errors
     /// A description of the bad parameter.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), robot::InvalidValue> {
         let positive = |v: f64| v.is_finite() && v > 0.0;
         match *self {
             Self::Static => Ok(()),
             Self::Circle { center, radius, period_s } => {
                 if !(positive(radius) && positive(period_s) && center.iter().all(|c| c.is_finite())) {
-                    return Err("radius and period-s must be positive, center finite".into());
+                    return Err(robot::InvalidValue::new(
+                        "circle",
+                        "radius and period-s must be positive, center finite",
+                    ));
                 }
                 Ok(())
             }
             Self::Line { to, period_s } => {
                 if !(positive(period_s) && to.iter().all(|c| c.is_finite())) {
-                    return Err("period-s must be positive, to finite".into());
+                    return Err(robot::InvalidValue::new("line", "period-s must be positive, to finite"));
                 }
                 Ok(())
             }
             Self::RandomWalk { speed_m_per_s, turn_std_rad, step_s } => {
                 if !(positive(speed_m_per_s) && positive(step_s) && turn_std_rad.is_finite() && turn_std_rad >= 0.0) {
-                    return Err("speed-m-per-s and step-s must be positive, turn-std-rad finite and >= 0".into());
+                    return Err(robot::InvalidValue::new(
+                        "random-walk",
+                        "speed-m-per-s and step-s must be positive, turn-std-rad finite and >= 0",
+                    ));
                 }
                 Ok(())
             }

@@ -68,7 +68,7 @@ pub fn player_run(label: &str, scenario: &Scenario, sim: &Simulation) -> PlayerR
     };
     PlayerRun {
         label: label.into(),
-        region_m: scenario.file.region,
+        region_m: scenario.file.parameters.region,
         sensors_m: scenario.sensors.iter().map(|q| [q.x, q.y]).collect(),
         frames,
         metrics: vec![

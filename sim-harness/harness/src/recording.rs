@@ -113,7 +113,7 @@ pub fn write_run_mcap(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &
 
     let latched = QosProfile { durability: Durability::TransientLocal, depth: 1, ..RECORDED_QOS };
     let region = rec.channel_with_qos::<PolygonStamped>("/region", &latched)?;
-    let [x0, y0, x1, y1] = scenario.file.region;
+    let [x0, y0, x1, y1] = scenario.file.parameters.region;
     let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)];
     let polygon =
         Polygon { points: corners.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect() };

@@ -43,8 +43,9 @@ pub fn run(trials: u32, sensors: u32, seed: u64) -> EstimatorStudy {
         }
         let c: f64 = rng.random_range(0.5..5.0);
         let drop: f64 = rng.random_range(0.2..3.0);
+        let source = sensor::light::LightSource { position: light, c, sigma: drop };
         let readings: Vec<Reading> =
-            pts.iter().map(|&q| Reading { position: q, intensity: c / (q - light).norm().powf(drop) }).collect();
+            pts.iter().map(|&q| Reading { position: q, intensity: source.intensity_at(q) }).collect();
         let (Ok(z), Ok(g)) = (
             estimate_light(&readings, &region, &Estimator::zooming_grid()),
             estimate_light(&readings, &region, &Estimator::global()),

@@ -204,7 +204,7 @@ pub fn range_sweep(
     let mut runs = Vec::new();
     for range_m in ranges.iter().copied().map(Some).chain([None]) {
         let mut file = base.clone();
-        file.communication_range_m = range_m;
+        file.parameters.communication_range_m = range_m;
         let scenario = Scenario::from_file(file).map_err(|source| SweepError::Scenario { sensors: 0, source })?;
         let sim = simulate(&scenario, Mode::Sync)?;
         runs.push(RangeRun {
@@ -285,7 +285,7 @@ mod tests {
     #[test]
     fn onboard_readings_lower_the_least_sensor_count_on_the_paper_scenario() {
         let mut base = Scenario::load_file("paper").unwrap();
-        base.estimator = robot::estimation::Estimator::global();
+        base.parameters.estimator = robot::estimation::Estimator::global();
         let runs = run(&base, 1..=4, &[0.0], 1, || {}).unwrap();
         let l = lines(&runs);
         let without = l.iter().find(|l| !l.onboard).unwrap().least_sensors;

@@ -81,6 +81,8 @@ fn the_member_files_are_written_and_certificates_checked_by_name() {
     let e = certs::check_host(&deployment, "c").expect_err("no certificates");
     assert!(e.to_string().contains("sensor-6") && e.to_string().contains("sim-harness certs"), "{e}");
     certs::make(&deployment).expect("certificates");
+    let acl = std::fs::read_to_string(tmp.path().join("certs/acl.json5")).expect("acl.json5");
+    assert!(acl.contains("cvt/paper/robot/3") && acl.contains("\"robot-3\""), "{acl}");
     certs::check_host(&deployment, "a").expect("every member of a has its certificate");
     // A certificate made out to another member is refused.
     let dir = tmp.path().join("certs");

@@ -31,7 +31,7 @@ fn a_sync_swarm_with_clocks_apart_keeps_the_period() {
     plan.clocks = [-0.018, 0.0056, 0.0167, 0.0054].map(|offset_s| ClockModel { offset_s, drift: 0.0 }).to_vec();
     let mut times = RoundTimes::default();
     World::new(&scenario, Mode::Sync, plan).expect("valid").with_checks(&mut times).run();
-    let period = scenario.file.retarget_period_s;
+    let period = scenario.file.parameters.retarget_period_s;
     let rounds = scenario.sync_rounds() as usize;
     assert_eq!(times.0.len(), rounds);
     let took_s = times.0[rounds - 1] - times.0[0];

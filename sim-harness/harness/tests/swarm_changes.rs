@@ -18,7 +18,7 @@ fn first_seen_s(sim: &Simulation, robot: u32) -> Option<f64> {
 fn final_residual(scenario: &Scenario, sim: &Simulation, running: &[u32]) -> f64 {
     let sites: Vec<robot::geometry::Site> =
         running.iter().map(|&id| robot::geometry::Site { id, position: sim.final_positions[id as usize] }).collect();
-    let density = robot::density::Gaussian::new(sim.light_true_final, scenario.file.coverage_sigma);
+    let density = robot::density::Gaussian::new(sim.light_true_final, scenario.file.parameters.coverage_sigma);
     robot::density::max_centroid_residual(&sites, &scenario.region, &density)
 }
 

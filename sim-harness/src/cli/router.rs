@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use bus_transport::Transport;
 use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
 
 use super::stop_on_signals;
@@ -31,11 +30,7 @@ impl RouterArgs {
         let mut router = ZenohTransport::new(&config).context("starting the zenoh router")?;
         println!("zenoh router {} listening on {}", router.session().zid(), self.listen.join(", "));
         let stop = stop_on_signals()?;
-        let mut nothing = Vec::new();
-        // Nothing is subscribed: receive only waits, in slices, for the stop flag.
-        while !stop.load(std::sync::atomic::Ordering::SeqCst) {
-            router.receive(std::time::Duration::from_millis(200), &mut nothing)?;
-        }
+        router.serve_until(&stop)?;
         println!("zenoh router stopped");
         Ok(())
     }

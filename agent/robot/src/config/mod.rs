@@ -52,14 +52,13 @@ use std::path::Path;
 use serde::Deserialize;
 
 pub mod body;
+pub mod parameters;
 
 pub use body::{BodyParams, PoseType, RawBody, RawRos2, RawRos2Body, Ros2BodyParams, Ros2Params};
+pub use parameters::{Parameters, ValidParameters};
 
-use crate::control::ControlGains;
 use crate::core::AgentConfig;
-use crate::density::CentroidMethod;
-use crate::estimation::Estimator;
-use crate::geometry::{ConvexPolygon, Point};
+use crate::geometry::Point;
 use crate::node::barrier::BarrierParams;
 use crate::node::schedule::AsyncParams;
 
@@ -191,7 +190,7 @@ pub struct RawAsync {
 /// serialises back to the same TOML (the harness writes its children's configurations
 /// from it).
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "kebab-case")]
 pub struct RawConfig {
     /// Robot id (required).
     pub id: Option<u32>,
@@ -212,43 +211,11 @@ pub struct RawConfig {
     /// Default sync.
     #[serde(default)]
     pub mode: Mode,
-    /// `[x0, y0, x1, y1]`. Default the unit square.
-    #[serde(default = "default_region")]
-    pub region: [f64; 4],
-    /// Default 100.
-    #[serde(default = "default_coverage_sigma")]
-    pub coverage_sigma: f64,
-    /// Default kp = kd = 3.
-    #[serde(default)]
-    pub gains: ControlGains,
-    /// Default [`Estimator::global`].
-    #[serde(default)]
-    pub estimator: Estimator,
-    /// Default exact.
-    #[serde(default)]
-    pub centroid_method: CentroidMethod,
-    /// Default `{ kind = "lloyd" }` (the paper's law); `{ kind = "feed-forward" }` follows
-    /// a moving light (see `robot::tracking`).
-    #[serde(default)]
-    pub tracking: crate::tracking::Tracking,
-    /// Default none (unlimited): neighbours farther than this are ignored and the cell is
-    /// range-limited (see `robot::geometry::range_limited_cell`), metres.
-    #[serde(default)]
-    pub communication_range_m: Option<f64>,
-    /// Default none (point robots): `{ robot-radius-m = r }` retargets in the buffered
-    /// cell (see `robot::safety`).
-    #[serde(default)]
-    pub cell_buffer: Option<crate::safety::CellBuffer>,
-    /// Default `{ max-speed-m-per-s = 10, source-hold-s = 2 }`: poses reporting a faster
-    /// speed are refused, and a robot id belongs to one publisher at a time.
-    #[serde(default)]
-    pub pose_limits: crate::core::PoseLimits,
-    /// Default 0.05 s.
-    #[serde(default = "default_dt")]
-    pub dt_s: f64,
-    /// Default 0.2 s.
-    #[serde(default = "default_retarget_period")]
-    pub retarget_period_s: f64,
+    /// The shared robot parameters ([`Parameters`]: region, coverage-sigma, dt-s,
+    /// retarget-period-s, gains, estimator, centroid-method, tracking,
+    /// communication-range-m, robot-radius-m, buffered-cells, pose-limits).
+    #[serde(flatten)]
+    pub parameters: Parameters,
     /// Default real-time.
     #[serde(default)]
     pub pacing: Pacing,
@@ -284,6 +251,10 @@ pub struct RawConfig {
     /// The `[body]` table. Default the simulated double integrator.
     #[serde(default)]
     pub body: RawBody,
+    /// Keys neither this file nor the shared section knows: refused by
+    /// [`RawConfig::from_str`].
+    #[serde(flatten, skip_serializing)]
+    pub unknown: toml::Table,
 }
 
 fn default_swarm() -> String {
@@ -295,20 +266,8 @@ fn default_swarm_size() -> usize {
 fn default_max_sensors() -> u32 {
     16
 }
-fn default_region() -> [f64; 4] {
-    [0.0, 0.0, 1.0, 1.0]
-}
-fn default_coverage_sigma() -> f64 {
-    100.0
-}
 fn default_start_timeout() -> f64 {
     10.0
-}
-fn default_dt() -> f64 {
-    0.05
-}
-fn default_retarget_period() -> f64 {
-    0.2
 }
 
 impl Default for RawConfig {
@@ -415,7 +374,9 @@ impl RawConfig {
     /// [`toml::de::Error`].
     #[allow(clippy::should_implement_trait)] // mirrors `toml::from_str`; FromStr would hide the error type
     pub fn from_str(text: &str) -> Result<Self, toml::de::Error> {
-        toml::from_str(text)
+        let raw: Self = toml::from_str(text)?;
+        parameters::refuse_unknown(&raw.unknown).map_err(serde::de::Error::custom)?;
+        Ok(raw)
     }
 
     /// Checks every value and builds the parameters.
@@ -441,51 +402,11 @@ impl RawConfig {
                 format!("must exceed the id {id} (pose topics 0..max-robots are subscribed), got {max_robots}"),
             ));
         }
-        let [x0, y0, x1, y1] = self.region;
-        let region = ConvexPolygon::rectangle(x0, y0, x1, y1).map_err(|e| invalid("region", e.to_string()))?;
+        let shared = &self.parameters;
+        let ValidParameters { region, dt_s, retarget_period_s, steps_per_retarget } = shared.validate()?;
         let start = Point::new(sx, sy);
         if !(sx.is_finite() && sy.is_finite() && region.contains(start)) {
-            return Err(invalid("start", format!("({sx}, {sy}) is not a point of the region {:?}", self.region)));
-        }
-        non_negative("coverage-sigma", self.coverage_sigma)?;
-        self.gains.validate().map_err(|e| {
-            let field = match &e {
-                crate::control::GainsValidateError::NonPositiveGain { name: "kp", .. } => "gains.kp",
-                crate::control::GainsValidateError::NonPositiveGain { .. } => "gains.kd",
-                crate::control::GainsValidateError::NonPositiveLimit { name: "max-speed-m-per-s", .. } => {
-                    "gains.max-speed-m-per-s"
-                }
-                crate::control::GainsValidateError::NonPositiveLimit { .. } => "gains.max-accel-m-per-s2",
-            };
-            invalid(field, e.to_string())
-        })?;
-        self.tracking.validate().map_err(|e| invalid("tracking", e))?;
-        if let Some(r) = self.communication_range_m {
-            positive("communication-range-m", r)?;
-        }
-        if let Some(b) = self.cell_buffer {
-            b.validate().map_err(|e| invalid("cell-buffer.robot-radius-m", e))?;
-            let (lo, hi) = region.bounding_box();
-            let side = (hi.x - lo.x).min(hi.y - lo.y);
-            if 2.0 * b.robot_radius_m >= side {
-                return Err(invalid(
-                    "cell-buffer.robot-radius-m",
-                    format!("a robot of radius {} m does not fit the region (side {side} m)", b.robot_radius_m),
-                ));
-            }
-        }
-        self.estimator.validate().map_err(|e| invalid("estimator", e))?;
-        self.centroid_method.validate().map_err(|e| invalid("centroid-method", e))?;
-        self.pose_limits.validate().map_err(|e| invalid("pose-limits", e))?;
-        let dt_s = positive("dt-s", self.dt_s)?;
-        let retarget_period_s = positive("retarget-period-s", self.retarget_period_s)?;
-        let ratio = retarget_period_s / dt_s;
-        let steps = ratio.round();
-        if (ratio - steps).abs() > 1e-9 * ratio.max(1.0) || steps < 1.0 || steps > f64::from(u32::MAX) {
-            return Err(invalid(
-                "retarget-period-s",
-                format!("must be a whole multiple of dt-s = {dt_s}, got {retarget_period_s}"),
-            ));
+            return Err(invalid("start", format!("({sx}, {sy}) is not a point of the region {:?}", shared.region)));
         }
         if self.mode == Mode::Async && self.pacing == Pacing::AsFastAsPossible {
             return Err(invalid(
@@ -559,14 +480,14 @@ impl RawConfig {
         let core = AgentConfig {
             id,
             region,
-            gains: self.gains,
-            coverage_sigma: self.coverage_sigma,
-            estimator: self.estimator,
-            centroid_method: self.centroid_method,
-            tracking: self.tracking,
-            range_m: self.communication_range_m,
-            cell_buffer: self.cell_buffer,
-            pose_limits: self.pose_limits,
+            gains: shared.gains,
+            coverage_sigma: shared.coverage_sigma,
+            estimator: shared.estimator,
+            centroid_method: shared.centroid_method,
+            tracking: shared.tracking,
+            range_m: shared.communication_range_m,
+            cell_buffer: shared.cell_buffer(),
+            pose_limits: shared.pose_limits,
         };
         Ok(AgentParams {
             core,
@@ -578,7 +499,7 @@ impl RawConfig {
             mode: self.mode,
             dt_s,
             retarget_period_s,
-            steps_per_retarget: steps as u32,
+            steps_per_retarget,
             pacing: self.pacing,
             duration_s: self.duration_s,
             max_rounds: self.max_rounds,
@@ -644,6 +565,8 @@ pub fn parse_numbers<const N: usize>(text: &str) -> Result<[f64; N], String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::density::CentroidMethod;
+    use crate::estimation::Estimator;
 
     fn field_of(text: &str) -> &'static str {
         match AgentParams::from_toml_str(text) {
@@ -784,7 +707,8 @@ mod tests {
             ("[sync]\nstart-quorum = 0", "sync.start-quorum"),
             ("[sync]\nstart-quorum = 5", "sync.start-quorum"),
             ("[gains]\nkp = 1e300", "gains.kp"),
-            ("cell-buffer = { robot-radius-m = 10.0 }", "cell-buffer.robot-radius-m"),
+            ("robot-radius-m = 10.0\nbuffered-cells = true", "robot-radius-m"),
+            ("buffered-cells = true", "buffered-cells"),
             ("estimator = { kind = \"global\", grid-per-side = 1000000 }", "estimator"),
             ("estimator = { kind = \"zooming-grid\", initial-step-fraction = 0.0 }", "estimator"),
             ("centroid-method = { kind = \"sampled\", points-per-side = 0 }", "centroid-method"),

@@ -113,13 +113,14 @@ impl CentroidMethod {
     ///
     /// # Errors
     /// What is wrong.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), crate::InvalidValue> {
         match *self {
             Self::Exact => Ok(()),
             Self::Sampled { points_per_side } if (1..=MAX_POINTS_PER_SIDE).contains(&points_per_side) => Ok(()),
-            Self::Sampled { points_per_side } => {
-                Err(format!("points-per-side must be 1 to {MAX_POINTS_PER_SIDE}, got {points_per_side}"))
-            }
+            Self::Sampled { points_per_side } => Err(crate::InvalidValue::new(
+                "points-per-side",
+                format!("must be 1 to {MAX_POINTS_PER_SIDE}, got {points_per_side}"),
+            )),
         }
     }
 }

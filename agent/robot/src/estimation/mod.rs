@@ -127,27 +127,35 @@ impl Estimator {
     ///
     /// # Errors
     /// What is wrong, naming the setting.
-    pub fn validate(&self) -> Result<(), String> {
-        let fraction = |name: &str, v: f64| {
-            if v > 0.0 && v <= 1.0 { Ok(()) } else { Err(format!("{name} must be in (0, 1], got {v}")) }
+    pub fn validate(&self) -> Result<(), crate::InvalidValue> {
+        let fraction = |name: &'static str, v: f64| {
+            if v > 0.0 && v <= 1.0 {
+                Ok(())
+            } else {
+                Err(crate::InvalidValue::new(name, format!("must be in (0, 1], got {v}")))
+            }
         };
         match *self {
             Self::ZoomingGrid { initial_step_fraction, min_step_fraction } => {
                 fraction("initial-step-fraction", initial_step_fraction)?;
                 fraction("min-step-fraction", min_step_fraction)?;
                 if min_step_fraction > initial_step_fraction {
-                    return Err(format!(
-                        "min-step-fraction {min_step_fraction} exceeds initial-step-fraction {initial_step_fraction}"
+                    return Err(crate::InvalidValue::new(
+                        "min-step-fraction",
+                        format!("{min_step_fraction} exceeds initial-step-fraction {initial_step_fraction}"),
                     ));
                 }
             }
             Self::Global { grid_per_side, starts, min_step_fraction } => {
                 fraction("min-step-fraction", min_step_fraction)?;
                 if !(3..=MAX_GRID_PER_SIDE).contains(&grid_per_side) {
-                    return Err(format!("grid-per-side must be 3 to {MAX_GRID_PER_SIDE}, got {grid_per_side}"));
+                    return Err(crate::InvalidValue::new(
+                        "grid-per-side",
+                        format!("must be 3 to {MAX_GRID_PER_SIDE}, got {grid_per_side}"),
+                    ));
                 }
                 if !(1..=MAX_STARTS).contains(&starts) {
-                    return Err(format!("starts must be 1 to {MAX_STARTS}, got {starts}"));
+                    return Err(crate::InvalidValue::new("starts", format!("must be 1 to {MAX_STARTS}, got {starts}")));
                 }
             }
         }

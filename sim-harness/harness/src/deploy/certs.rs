@@ -5,7 +5,8 @@
 //! the router's identity (`router.pem`, `router.key`, valid for the host names and
 //! addresses in `router.connect`) and one identity per member (`robot-<id>`,
 //! `sensor-<id>`, `observer`: `NAME.pem`, `NAME.key`), each certificate's common name
-//! being the member's name, which the router's ACL matches. The CA's key is not kept:
+//! being the member's name, which the router's ACL matches, and `acl.json5`, that ACL
+//! (each member may speak only on its own topics). The CA's key is not kept:
 //! adding a member means making the set again. Copy `ca.pem` and a host's members' files
 //! to that host; the launcher writes the zenoh configs (and the router's ACL) itself.
 
@@ -36,6 +37,10 @@ pub fn make(deployment: &Deployment) -> anyhow::Result<Vec<String>> {
         ca.write_identity(dir, name, name)?;
         names.push(name.to_owned());
     }
+    // The router's access-control list, for reading: the launcher writes the same list
+    // into the router's config when it starts it.
+    let acl = bus_transport::acl::access_control_json5(&deployment.swarm, &deployment.member_names())?;
+    std::fs::write(dir.join("acl.json5"), format!("{{\n  {acl}\n}}\n")).context("writing acl.json5")?;
     Ok(names)
 }
 

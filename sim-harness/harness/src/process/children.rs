@@ -148,8 +148,9 @@ pub fn exit_text(status: Option<std::process::ExitStatus>) -> String {
 
 /// User + system CPU seconds of `who` (`RUSAGE_SELF`, `RUSAGE_CHILDREN`).
 pub fn cpu_s(who: libc::c_int) -> f64 {
-    // SAFETY: getrusage fills the struct we own.
+    // SAFETY: rusage is plain data; all zeroes is a valid value.
     let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: getrusage fills the struct we own.
     if unsafe { libc::getrusage(who, &mut u) } != 0 {
         return f64::NAN;
     }
@@ -205,8 +206,9 @@ pub const IPC_FILES_BASE: u64 = 64;
 /// A message naming `robots` with the need, the limit and the fix.
 pub fn ensure_ipc_file_limit(robots: usize, sensors: usize) -> anyhow::Result<u64> {
     let need = IPC_FILES_BASE + IPC_FILES_PER_TOPIC * (robots + sensors + 1) as u64;
-    // SAFETY: getrlimit/setrlimit fill and read the struct we own.
+    // SAFETY: rlimit is plain data; all zeroes is a valid value.
     let mut lim: libc::rlimit = unsafe { std::mem::zeroed() };
+    // SAFETY: getrlimit fills the struct we own.
     if unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) } != 0 {
         bail!("reading the open-file limit: {}", std::io::Error::last_os_error());
     }
@@ -215,6 +217,7 @@ pub fn ensure_ipc_file_limit(robots: usize, sensors: usize) -> anyhow::Result<u6
     }
     if lim.rlim_max >= need {
         let raised = libc::rlimit { rlim_cur: need.max(lim.rlim_cur), rlim_max: lim.rlim_max };
+        // SAFETY: setrlimit reads the struct we own.
         if unsafe { libc::setrlimit(libc::RLIMIT_NOFILE, &raised) } == 0 {
             tracing::info!(from = lim.rlim_cur, to = raised.rlim_cur, "raised the open-file limit for the agents");
             return Ok(raised.rlim_cur);

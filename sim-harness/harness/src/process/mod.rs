@@ -282,7 +282,7 @@ pub fn run(
     }
     bus.advertise(TopicKind::Light)?;
 
-    let period = scenario.file.retarget_period_s;
+    let period = scenario.file.parameters.retarget_period_s;
     // Generous: start-up plus the run (real time) plus slack for a loaded host.
     let watchdog_s = 60.0 + 4.0 * scenario.file.duration_s;
     let mut light = LightPlayer::start(&mut bus, scenario, opts.mode)?;

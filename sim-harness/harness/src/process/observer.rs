@@ -214,7 +214,7 @@ impl LightPlayer {
         now_s: f64,
     ) -> Result<(), TransportError> {
         let t = match self.mode {
-            Mode::Sync => rounds.latest as f64 * scenario.file.retarget_period_s,
+            Mode::Sync => rounds.latest as f64 * scenario.file.parameters.retarget_period_s,
             Mode::Async => now_s,
         };
         if t != self.t || now_s - self.last_sent_s >= SLICE.as_secs_f64() {

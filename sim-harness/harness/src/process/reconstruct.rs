@@ -53,7 +53,7 @@ impl Roster {
     pub fn new(scenario: &Scenario, mode: Mode) -> Self {
         Self {
             mode,
-            period_s: scenario.file.retarget_period_s,
+            period_s: scenario.file.parameters.retarget_period_s,
             lifetimes: scenario.lifetimes.clone(),
             first_heard_s: vec![None; scenario.lifetimes.len()],
         }
@@ -227,7 +227,7 @@ struct Snapshot {
 ///   agents have forgotten it too). A snapshot needs a pose of every robot expected.
 fn snapshots(scenario: &Scenario, mode: Mode, roster: &Roster, obs: &Observations) -> Vec<Snapshot> {
     let n = scenario.robots.len();
-    let period = scenario.file.retarget_period_s;
+    let period = scenario.file.parameters.retarget_period_s;
     match mode {
         Mode::Sync => {
             let mut by_round: BTreeMap<u64, Vec<Option<ObservedPose>>> = BTreeMap::new();
@@ -339,7 +339,7 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
     // Sync targets by (robot, round), for the trace.
     let mut targets: BTreeMap<(u32, u64), Point> = BTreeMap::new();
     let mut tracking_sum = 0.0;
-    let mut proximity = Proximity::new(scenario.file.robot_radius_m);
+    let mut proximity = Proximity::new(scenario.file.parameters.robot_radius_m);
     let last_index = snaps.len().saturating_sub(1);
     let settled_from_s = roster.settled_from_s(scenario);
     let record_cells = n <= CELLS_RECORDED_UP_TO;
@@ -455,7 +455,7 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
         .map_or(cores.first(), |s| cores.get(s.id as usize))
         .and_then(|c| c.light_estimate())
         .map(|e| e.position);
-    let period = scenario.file.retarget_period_s;
+    let period = scenario.file.parameters.retarget_period_s;
     let mut steps: Vec<StepRecord> = obs
         .poses
         .iter()
@@ -654,7 +654,7 @@ mod tests {
     #[test]
     fn a_dead_robot_is_not_waited_for_after_its_death_and_stays_where_it_was_last_heard() {
         let scenario = Scenario::load("robot-dies").unwrap(); // robot 4 dies at 4 s
-        let k_death = (4.0 / scenario.file.retarget_period_s).round() as u64;
+        let k_death = (4.0 / scenario.file.parameters.retarget_period_s).round() as u64;
         let at4 = [0.5, 0.9];
         let mut rounds = CompleteRounds::new(&scenario);
         rounds.add(&round_of(k_death - 1, 0..4, at4));
@@ -676,7 +676,7 @@ mod tests {
     #[test]
     fn a_joiner_is_waited_for_from_its_first_pose_heard_and_convergence_counts_from_there() {
         let scenario = Scenario::load("robot-joins").unwrap(); // robot 4 joins at 4 s
-        let period = scenario.file.retarget_period_s;
+        let period = scenario.file.parameters.retarget_period_s;
         let k_join = (4.0 / period).round() as u64;
         let at4 = [0.9, 0.9];
         let mut rounds = CompleteRounds::new(&scenario);

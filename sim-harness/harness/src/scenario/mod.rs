@@ -36,10 +36,8 @@
 use std::path::Path;
 
 use rand::{Rng, SeedableRng};
+use robot::config::Parameters;
 use robot::config::{Mode, Pacing, RawAsync, RawConfig, RawSync};
-use robot::control::ControlGains;
-use robot::density::CentroidMethod;
-use robot::estimation::Estimator;
 use robot::geometry::{ConvexPolygon, Point};
 use sensor::light::LightSource;
 use serde::Deserialize;
@@ -128,81 +126,34 @@ fn paper_drop_off() -> f64 {
 fn default_duration() -> f64 {
     10.0
 }
-fn default_dt() -> f64 {
-    0.05
-}
-fn default_retarget() -> f64 {
-    0.2
-}
-fn default_coverage_sigma() -> f64 {
-    100.0
-}
 fn default_tolerance() -> f64 {
     0.01
 }
 
 /// The scenario as written in TOML.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(rename_all = "kebab-case")]
 pub struct ScenarioFile {
     /// Short name, used in reports.
     pub name: String,
     /// One line on what the scenario shows.
     #[serde(default)]
     pub description: String,
-    /// `[x0, y0, x1, y1]`, metres.
-    pub region: [f64; 4],
     /// Simulated time, seconds (default 10).
     #[serde(default = "default_duration")]
     pub duration_s: f64,
-    /// Body integration step, seconds (default 0.05).
-    #[serde(default = "default_dt")]
-    pub dt_s: f64,
-    /// Time between retargets, seconds (default 0.2; a whole number of steps).
-    #[serde(default = "default_retarget")]
-    pub retarget_period_s: f64,
-    /// Coverage Gaussian drop-off rate, 1/m^2 (default 100).
-    #[serde(default = "default_coverage_sigma")]
-    pub coverage_sigma: f64,
     /// Convergence tolerance, metres (default 0.01).
     #[serde(default = "default_tolerance")]
     pub convergence_tolerance: f64,
     /// RNG seed (default 0).
     #[serde(default)]
     pub seed: u64,
-    /// Light estimator (default: global).
-    #[serde(default)]
-    pub estimator: Estimator,
-    /// Centroid method (default: exact).
-    #[serde(default)]
-    pub centroid_method: CentroidMethod,
-    /// How robots follow a moving light (default: the paper's Lloyd law), e.g.
-    /// `tracking = { kind = "feed-forward" }`.
-    #[serde(default)]
-    pub tracking: robot::tracking::Tracking,
     /// Robots carry a light sensor of their own (simulator only): at every retarget each
     /// robot reads the light where it stands (with the sensors' noise and ambient) and
     /// keeps its last [`crate::sim::lockstep::ONBOARD_HISTORY`] such readings next to the
     /// static ones. Default false.
     #[serde(default)]
     pub onboard_sensors: bool,
-    /// Communication range of the robots, metres (default: unlimited). With a range a
-    /// robot hears only the neighbours within it and uses the range-limited cell of
-    /// Cortés, Martínez and Bullo (its cell intersected with the disk of radius R/2).
-    #[serde(default)]
-    pub communication_range_m: Option<f64>,
-    /// The robots' radius, metres (default: point robots). Two robots closer than twice
-    /// it are in contact; runs count contacts.
-    #[serde(default)]
-    pub robot_radius_m: Option<f64>,
-    /// Retarget in buffered cells (the cell shrunk by the robot radius plus the distance a
-    /// neighbour may have moved since its pose was sent, `robot::safety`). Needs
-    /// `robot-radius-m`. Default false.
-    #[serde(default)]
-    pub buffered_cells: bool,
-    /// Control gains (default kp = kd = 3).
-    #[serde(default)]
-    pub gains: ControlGains,
     /// The light.
     pub light: LightSpec,
     /// Robot placement.
@@ -219,6 +170,15 @@ pub struct ScenarioFile {
     /// Robots that die or join during the run, `[[events]]` (default: none).
     #[serde(default)]
     pub events: Vec<SwarmEvent>,
+    /// The robots' parameters, the section the agent config shares
+    /// ([`robot::config::Parameters`]: region, coverage-sigma, dt-s, retarget-period-s,
+    /// gains, estimator, centroid-method, tracking, communication-range-m,
+    /// robot-radius-m, buffered-cells, pose-limits), one spelling and one set of defaults.
+    #[serde(flatten)]
+    pub parameters: Parameters,
+    /// Keys neither the scenario nor the shared section knows: refused when loaded.
+    #[serde(flatten)]
+    pub unknown: toml::Table,
 }
 
 /// Async mode: each robot's clock.
@@ -344,7 +304,10 @@ impl Scenario {
         for text in overrides {
             apply_override(&mut table, text)?;
         }
-        Ok(table.try_into()?)
+        let file: ScenarioFile = table.try_into()?;
+        robot::config::parameters::refuse_unknown(&file.unknown)
+            .map_err(|e| ScenarioLoadError::Toml(<toml::de::Error as serde::de::Error>::custom(e)))?;
+        Ok(file)
     }
 
     /// Validates a parsed scenario.
@@ -356,8 +319,8 @@ impl Scenario {
     }
 
     fn validate(file: ScenarioFile) -> Result<Self, ScenarioLoadError> {
-        let [x0, y0, x1, y1] = file.region;
-        let region = ConvexPolygon::rectangle(x0, y0, x1, y1).map_err(|e| invalid("region", e.to_string()))?;
+        let shared = file.parameters.validate().map_err(|e| invalid(e.field, e.reason))?;
+        let region = shared.region;
         let positive = |field: &'static str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -366,43 +329,13 @@ impl Scenario {
             }
         };
         positive("duration-s", file.duration_s)?;
-        positive("dt-s", file.dt_s)?;
-        positive("retarget-period-s", file.retarget_period_s)?;
         positive("convergence-tolerance", file.convergence_tolerance)?;
         positive("light.c", file.light.c)?;
-        if !(file.coverage_sigma.is_finite() && file.coverage_sigma >= 0.0) {
-            return Err(invalid("coverage-sigma", format!("must be finite and >= 0, got {}", file.coverage_sigma)));
-        }
         // sigma = 0 would put all the light at one point and none at the sensors: every
         // reading underflows and the estimate is hollow.
         positive("light.sigma", file.light.sigma)?;
-        file.estimator.validate().map_err(|e| invalid("estimator", e))?;
-        file.centroid_method.validate().map_err(|e| invalid("centroid-method", e))?;
-        file.gains.validate().map_err(|e| invalid("gains", e.to_string()))?;
-        file.tracking.validate().map_err(|e| invalid("tracking", e))?;
-        if let Some(r) = file.communication_range_m {
-            positive("communication-range-m", r)?;
-        }
-        if let Some(r) = file.robot_radius_m {
-            positive("robot-radius-m", r)?;
-            let (lo, hi) = region.bounding_box();
-            let side = (hi.x - lo.x).min(hi.y - lo.y);
-            if 2.0 * r >= side {
-                return Err(invalid("robot-radius-m", format!("a robot of radius {r} m does not fit the region")));
-            }
-        }
-        if file.buffered_cells && file.robot_radius_m.is_none() {
-            return Err(invalid("buffered-cells", "needs robot-radius-m"));
-        }
-        let ratio = file.retarget_period_s / file.dt_s;
-        let steps_per_retarget = ratio.round();
-        if (ratio - steps_per_retarget).abs() > 1e-9 * ratio || steps_per_retarget < 1.0 {
-            return Err(invalid(
-                "retarget-period-s",
-                format!("must be a whole multiple of dt-s ({}), got {}", file.dt_s, file.retarget_period_s),
-            ));
-        }
-        let steps = (file.duration_s / file.dt_s).round();
+        let steps_per_retarget = f64::from(shared.steps_per_retarget);
+        let steps = (file.duration_s / shared.dt_s).round();
         if steps > 1e8 {
             return Err(invalid("duration-s", "more than 1e8 steps"));
         }
@@ -449,7 +382,7 @@ impl Scenario {
                 ));
             }
         }
-        let period = a.period_s.unwrap_or(file.retarget_period_s);
+        let period = a.period_s.unwrap_or(file.parameters.retarget_period_s);
         if !(a.jitter_s.is_finite() && a.jitter_s >= 0.0 && a.jitter_s < period) {
             return Err(invalid("async.jitter-s", format!("must be in [0, period = {period}), got {}", a.jitter_s)));
         }
@@ -489,7 +422,7 @@ impl Scenario {
     /// Sync rounds in the run: `duration-s / retarget-period-s`, at least 1.
     #[must_use]
     pub fn sync_rounds(&self) -> u64 {
-        (self.file.duration_s / self.file.retarget_period_s).round().max(1.0) as u64
+        (self.file.duration_s / self.file.parameters.retarget_period_s).round().max(1.0) as u64
     }
 
     /// The phase of robot `id`'s async clock, seconds: drawn uniformly over
@@ -498,7 +431,7 @@ impl Scenario {
     #[must_use]
     pub fn async_phase_s(&self, id: u32) -> f64 {
         let clock = self.file.async_clock;
-        let period = clock.period_s.unwrap_or(self.file.retarget_period_s);
+        let period = clock.period_s.unwrap_or(self.file.parameters.retarget_period_s);
         let spread = clock.phase_spread_s.unwrap_or(period);
         if spread <= 0.0 {
             return 0.0;
@@ -530,11 +463,11 @@ impl Scenario {
         let start = self.robots.get(i).map(|p| [p.x, p.y]);
         let joins_at_s = self.lifetimes.get(i).map_or(0.0, |l| l.joins_at_s);
         let clock = f.async_clock;
-        let period = clock.period_s.unwrap_or(f.retarget_period_s);
+        let period = clock.period_s.unwrap_or(f.parameters.retarget_period_s);
         let slowdown = clock.straggler.filter(|st| st.robot == id).map_or(1.0, |st| st.slowdown);
         let (duration_s, max_rounds) = match mode {
             Mode::Sync => (None, Some(self.sync_rounds())),
-            Mode::Async => (Some((f.duration_s - joins_at_s).max(f.retarget_period_s)), None),
+            Mode::Async => (Some((f.duration_s - joins_at_s).max(f.parameters.retarget_period_s)), None),
         };
         RawConfig {
             id: Some(id),
@@ -542,16 +475,7 @@ impl Scenario {
             max_robots: Some(u32::try_from(self.robots.len()).unwrap_or(u32::MAX)),
             max_sensors: u32::try_from(self.sensors.len()).unwrap_or(u32::MAX),
             mode,
-            region: f.region,
-            coverage_sigma: f.coverage_sigma,
-            gains: f.gains,
-            estimator: f.estimator,
-            centroid_method: f.centroid_method,
-            tracking: f.tracking,
-            communication_range_m: f.communication_range_m,
-            cell_buffer: self.cell_buffer(),
-            dt_s: f.dt_s,
-            retarget_period_s: f.retarget_period_s,
+            parameters: f.parameters.clone(),
             pacing: if mode == Mode::Async { Pacing::RealTime } else { pacing },
             duration_s,
             max_rounds,
@@ -585,16 +509,15 @@ impl Scenario {
 
     /// The robots' cell buffer: their radius when `buffered-cells` is on.
     pub fn cell_buffer(&self) -> Option<robot::safety::CellBuffer> {
-        self.file
-            .robot_radius_m
-            .filter(|_| self.file.buffered_cells)
-            .map(|robot_radius_m| robot::safety::CellBuffer { robot_radius_m })
+        self.file.parameters.cell_buffer()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use robot::density::CentroidMethod;
+    use robot::estimation::Estimator;
 
     /// An error and its causes, as the command line prints them.
     fn told(e: &dyn std::error::Error) -> String {
@@ -619,7 +542,10 @@ mod tests {
         assert!((s.sensors[0] - Point::new(1.0 / 6.0, 1.0 / 6.0)).norm() < 1e-15);
         assert!((s.sensors[4] - Point::new(0.5, 0.5)).norm() < 1e-15);
         assert_eq!((s.steps_per_retarget, s.steps), (4, 200));
-        assert_eq!((s.file.gains.kp, s.file.gains.kd, s.file.coverage_sigma), (3.0, 3.0, 100.0));
+        assert_eq!(
+            (s.file.parameters.gains.kp, s.file.parameters.gains.kd, s.file.parameters.coverage_sigma),
+            (3.0, 3.0, 100.0)
+        );
         assert_eq!(s.light, LightSource { position: Point::new(0.0, 0.0), c: 1.0, sigma: 0.3 });
     }
 
@@ -636,7 +562,7 @@ mod tests {
     #[test]
     fn defaults_are_the_papers() {
         let s = Scenario::from_str(MINIMAL).unwrap();
-        assert_eq!((s.file.dt_s, s.file.retarget_period_s, s.file.duration_s), (0.05, 0.2, 10.0));
+        assert_eq!((s.file.parameters.dt_s, s.file.parameters.retarget_period_s, s.file.duration_s), (0.05, 0.2, 10.0));
         assert_eq!(s.light.sigma, 0.3);
     }
 
@@ -676,11 +602,11 @@ mod tests {
             "centroid-method = { kind = \"sampled\", points-per-side = 50 }\nestimator = { kind = \"zooming-grid\", min-step-fraction = 1e-4 }\n[gains]\nkd = 2.0\n[light]",
         );
         let s = Scenario::from_str(&text).unwrap();
-        assert_eq!(s.file.centroid_method, CentroidMethod::Sampled { points_per_side: 50 });
+        assert_eq!(s.file.parameters.centroid_method, CentroidMethod::Sampled { points_per_side: 50 });
         assert!(
-            matches!(s.file.estimator, Estimator::ZoomingGrid { min_step_fraction, .. } if min_step_fraction == 1e-4)
+            matches!(s.file.parameters.estimator, Estimator::ZoomingGrid { min_step_fraction, .. } if min_step_fraction == 1e-4)
         );
-        assert_eq!((s.file.gains.kp, s.file.gains.kd), (3.0, 2.0));
+        assert_eq!((s.file.parameters.gains.kp, s.file.parameters.gains.kd), (3.0, 2.0));
     }
 
     #[test]
@@ -691,7 +617,7 @@ mod tests {
         )
         .unwrap();
         assert_eq!(file.async_clock.jitter_s, 0.01);
-        assert!(matches!(file.tracking, robot::tracking::Tracking::FeedForward { .. }));
+        assert!(matches!(file.parameters.tracking, robot::tracking::Tracking::FeedForward { .. }));
         assert_eq!(file.name, "other");
         // `robots.random` replaces the preset's grid instead of conflicting with it.
         let s = Scenario::from_file(Scenario::load_file_with("paper", &["robots.random=7".into()]).unwrap()).unwrap();

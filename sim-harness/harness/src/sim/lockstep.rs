@@ -49,17 +49,17 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         .collect::<Result<_, _>>()?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.file.seed);
     let model = ReadingModel { noise_std: scenario.file.sensors.noise_std, ambient: scenario.file.sensors.ambient };
-    let dt = scenario.file.dt_s;
+    let dt = scenario.file.parameters.dt_s;
     let mut out = Simulation {
         steps: Vec::with_capacity(robots.len() * (scenario.steps as usize + 1)),
         light_true_final: scenario.light.position,
         min_pair_distance: f64::INFINITY,
-        contacts: scenario.file.robot_radius_m.map(|_| 0),
+        contacts: scenario.file.parameters.robot_radius_m.map(|_| 0),
         ..Simulation::default()
     };
     let (mut tracking_sum, mut tracking_samples) = (0.0, 0_u64);
     let mut round = 0_u64;
-    let mut proximity = Proximity::new(scenario.file.robot_radius_m);
+    let mut proximity = Proximity::new(scenario.file.parameters.robot_radius_m);
     for step in 0..=scenario.steps {
         let t = f64::from(step) * dt;
         let (light_position, _) = scenario.light_path.state_at(t);
@@ -91,7 +91,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
                 }
             }
             let mut record = retarget_all(&mut robots, &running, t, light_position, round, &mut out);
-            if scenario.file.communication_range_m.is_some() || scenario.file.buffered_cells {
+            if scenario.file.parameters.communication_range_m.is_some() || scenario.file.parameters.buffered_cells {
                 // The robots' own cells are range-limited or buffered: H is the coverage
                 // of the whole region, over full cells.
                 let estimate = running.first().and_then(|&i| robots[i].light_estimate()).map(|e| e.position);

@@ -321,12 +321,12 @@ type IndexedPoint = GeomWithData<[f64; 2], u32>;
 #[must_use]
 pub fn swarm_metrics(scenario: &Scenario, positions: &[(u32, Point)], estimate: Option<Point>) -> (f64, f64, u32) {
     let density: Box<dyn Density> = match estimate {
-        Some(e) => Box::new(Gaussian::new(e, scenario.file.coverage_sigma)),
+        Some(e) => Box::new(Gaussian::new(e, scenario.file.parameters.coverage_sigma)),
         None => Box::new(Uniform),
     };
     let tree = RTree::bulk_load(positions.iter().map(|(id, p)| GeomWithData::new([p.x, p.y], *id)).collect());
     let margin = scenario.cell_buffer().map_or(0.0, |b| b.robot_radius_m);
-    let range = scenario.file.communication_range_m;
+    let range = scenario.file.parameters.communication_range_m;
     let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
     for &(id, p) in positions {
         let me = Site { id, position: p };
@@ -335,7 +335,7 @@ pub fn swarm_metrics(scenario: &Scenario, positions: &[(u32, Point)], estimate: 
             .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) })
             .collect();
         let full = robot_cell(&me, nearest.iter().map(|&s| (s, 0.0)), &scenario.region, None, 0.0);
-        let method = scenario.file.centroid_method;
+        let method = scenario.file.parameters.centroid_method;
         let (target, moments) = cell_target(density.as_ref(), &full, p, method, None);
         cost_h += moments.cost_about(p);
         let target = if range.is_some() || margin > 0.0 {

@@ -266,7 +266,7 @@ impl<'a> World<'a> {
             });
         }
         let sp = &scenario.file.sensors;
-        let rate_hz = 1.0 / scenario.file.retarget_period_s;
+        let rate_hz = 1.0 / scenario.file.parameters.retarget_period_s;
         let sensors = scenario
             .sensors
             .iter()
@@ -306,7 +306,7 @@ impl<'a> World<'a> {
             progress: Box::new(|_, _| {}),
             sim: Simulation {
                 min_pair_distance: f64::INFINITY,
-                contacts: scenario.file.robot_radius_m.map(|_| 0),
+                contacts: scenario.file.parameters.robot_radius_m.map(|_| 0),
                 light_true_final: scenario.light.position,
                 ..Simulation::default()
             },
@@ -377,7 +377,7 @@ impl<'a> World<'a> {
 
     /// Runs to the scenario's end and builds the records.
     pub fn run(mut self) -> WorldRun {
-        let dt = self.scenario.file.dt_s;
+        let dt = self.scenario.file.parameters.dt_s;
         let steps = self.scenario.steps;
         let mut next_progress = 0;
         let mut last_t = 0.0;
@@ -417,7 +417,7 @@ impl<'a> World<'a> {
                 Event::Sample => {
                     let nodes: Vec<Option<&Node>> = self.robots.iter().map(|r| r.node.as_ref()).collect();
                     self.checks.sample(s.t_s, &nodes);
-                    self.schedule(s.t_s + self.scenario.file.retarget_period_s, Event::Sample);
+                    self.schedule(s.t_s + self.scenario.file.parameters.retarget_period_s, Event::Sample);
                 }
             }
             last_t = s.t_s;
@@ -443,7 +443,7 @@ impl<'a> World<'a> {
         match self.mode {
             Mode::Sync => {
                 let round = self.robots.iter().filter_map(|r| r.node.as_ref()).map(Node::stamp).min().unwrap_or(0);
-                round as f64 * self.scenario.file.retarget_period_s
+                round as f64 * self.scenario.file.parameters.retarget_period_s
             }
             Mode::Async => t_s,
         }
@@ -626,7 +626,7 @@ impl<'a> World<'a> {
                     let r = &mut self.robots[i];
                     if self.mode == Mode::Async {
                         let left = self.scenario.file.duration_s - t_s;
-                        r.params.duration_s = Some(left.max(self.scenario.file.retarget_period_s));
+                        r.params.duration_s = Some(left.max(self.scenario.file.parameters.retarget_period_s));
                     }
                     r.params.sync.start_quorum = 1;
                     self.start_robot(t_s, i);

@@ -13,8 +13,8 @@ impl World<'_> {
     /// Keeps what robot `i`'s event says for the records.
     pub(super) fn record(&mut self, t_s: f64, i: usize, event: &NodeEvent) {
         let NodeEvent::Retargeted { stamp, from, path, retarget, .. } = event else { return };
-        let dt = self.scenario.file.dt_s;
-        let period = self.scenario.file.retarget_period_s;
+        let dt = self.scenario.file.parameters.dt_s;
+        let period = self.scenario.file.parameters.retarget_period_s;
         // Sync: body time of the round's start; async: the update's virtual time.
         let t0 = match self.mode {
             Mode::Sync => stamp.saturating_sub(1) as f64 * period,
@@ -75,13 +75,13 @@ impl World<'_> {
 
     pub(super) fn finish(mut self) -> WorldRun {
         let scenario = self.scenario;
-        let dt = scenario.file.dt_s;
+        let dt = scenario.file.parameters.dt_s;
         let steps = scenario.steps;
         let n = self.robots.len();
         for r in &mut self.robots {
             r.timeline.sort_by(|a, b| a.0.total_cmp(&b.0));
         }
-        let mut proximity = Proximity::new(scenario.file.robot_radius_m);
+        let mut proximity = Proximity::new(scenario.file.parameters.robot_radius_m);
         let (mut tracking_sum, mut tracking_samples) = (0.0, 0_u64);
         for step in 0..=steps {
             let t = f64::from(step) * dt;
@@ -102,7 +102,7 @@ impl World<'_> {
         self.sim.mean_tracking_error = tracking_sum / tracking_samples.max(1) as f64;
         self.sim.min_pair_distance = proximity.min_pair_distance;
         self.sim.contacts = proximity.contacts;
-        let period = scenario.file.retarget_period_s;
+        let period = scenario.file.parameters.retarget_period_s;
         match self.mode {
             Mode::Sync => {
                 for (&k, parts) in &self.round_parts {
@@ -114,7 +114,9 @@ impl World<'_> {
                     let positions: Vec<(u32, Point)> = parts.iter().map(|p| (p.0, p.4)).collect();
                     let estimate = parts.iter().min_by_key(|p| p.0).and_then(|p| p.5);
                     let mut cost = parts.iter().map(|p| p.1).sum::<f64>();
-                    if scenario.file.communication_range_m.is_some() || scenario.file.buffered_cells {
+                    if scenario.file.parameters.communication_range_m.is_some()
+                        || scenario.file.parameters.buffered_cells
+                    {
                         // The robots' own cells are range-limited or buffered: H is the
                         // coverage of the whole region, over full cells.
                         cost = swarm_metrics(scenario, &positions, estimate).0;
