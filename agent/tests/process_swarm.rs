@@ -127,8 +127,15 @@ fn four_agents_reach_the_corner_light<T: Transport>(mut bus: Bus<T>, transport: 
             spawn_agent(&[common.clone(), strings(&["--id", &id.to_string(), "--start", start])].concat())
         })
         .collect();
-    let (statuses, heard) = play_sensors_until_exit(&mut bus, &mut children);
+    let (statuses, mut heard) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
+    // A Leave sent just before its agent exited may still be on its way (zenoh delivers
+    // from its own threads): wait for the four, with a deadline.
+    let is_leave = |r: &Received| matches!(r.message, Message::Leave(_));
+    let end = Instant::now() + Duration::from_secs(5);
+    while heard.iter().filter(|r| is_leave(r)).count() < 4 && Instant::now() < end {
+        bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
+    }
     let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
     let finals: Vec<[f64; 2]> = reports.iter().map(position).collect();
     for (id, r) in reports.iter().enumerate() {

@@ -181,7 +181,7 @@ impl Parameters {
 /// `deny_unknown_fields` would.
 ///
 /// # Errors
-/// `unknown key `<key>``, for the first key in `rest`.
+/// ``unknown key `KEY` `` for the first key in `rest`.
 pub fn refuse_unknown(rest: &toml::Table) -> Result<(), String> {
     match rest.keys().next() {
         Some(key) => Err(format!("unknown key `{key}`")),

@@ -272,12 +272,15 @@ impl Shared {
         }
     }
 
-    /// Says Leave and stops.
+    /// Repeats the last pose, says Leave and stops.
     fn stop(&mut self, now: Now, reason: StopReason) {
         if self.stopped {
             return;
         }
         self.stopped = true;
+        // The last pose goes out once more: no later pose carries it (as `previous`), so
+        // one lost frame would otherwise cost every listener the last round.
+        self.publish_pose_again();
         let m = Message::Leave(LeaveMsg { robot_id: self.id(), round: self.stamp, timestamp_ns: now.wall_ns() });
         self.outputs.push_back(Output::Publish(m));
         self.report.stop = Some(reason);
