@@ -19,10 +19,11 @@
 //! latest pose is older than `pose-timeout-s`, when the agent stops, and when this value is
 //! dropped (an error ends the run).
 
-use ros2_wire::msgs::builtin_interfaces::Time;
 use ros2_wire::msgs::geometry_msgs::{
     Point as RosPoint, Point32, PointStamped, Polygon, PolygonStamped, Pose, PoseStamped, Quaternion, Twist, Vector3,
 };
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use ros2_wire::msgs::nav_msgs::Odometry;
 use ros2_wire::msgs::std_msgs::Header;
 use ros2_wire::rmw_zenoh::QosProfile;
@@ -34,14 +35,14 @@ use robot::geometry::{Point, Vector};
 use robot::node::{NodeEvent, Now};
 use robot::unicycle::{Plan, UnicycleCommand, UnicyclePose};
 
-/// The frame of every message the agent publishes.
-pub const FRAME: &str = "world";
+/// Motion-capture poses closer than this (by their stamps) give no new velocity, s.
+const MIN_POSE_INTERVAL_S: f64 = 1e-3;
 
 /// The QoS of every topic: `rclcpp::QoS(10)`.
-const QOS: QosProfile = QosProfile::keep_last(10);
+const QOS: QosProfile = QosProfile::SWARM_TOPICS;
 
 fn header(wall_ns: u64) -> Header {
-    Header { stamp: Time::from_nanos(i64::try_from(wall_ns).unwrap_or(i64::MAX)), frame_id: FRAME.to_owned() }
+    Header::at(wall_ns, ros2_wire::WORLD_FRAME)
 }
 
 fn ros_point(p: Point) -> RosPoint {
@@ -82,6 +83,17 @@ pub struct BodyReport {
     pub last_pose: Option<[f64; 3]>,
 }
 
+/// What waiting for the body's first pose gave.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FirstPose {
+    /// The body is simulated: nothing to wait for.
+    NoBody,
+    /// The robot's first pose.
+    Pose(BodyState),
+    /// The agent was asked to stop while it waited.
+    Stopped,
+}
+
 /// The pose subscription of either type.
 enum PoseInput {
     Odometry(RosSubscription<Odometry>),
@@ -95,8 +107,9 @@ struct RosBody {
     cmd_vel: RosPublisher<Twist>,
     /// The latest pose: when it arrived (monotonic s), where, and the body state.
     latest: Option<(f64, UnicyclePose, BodyState)>,
-    /// The previous motion-capture pose (for its velocity).
-    previous: Option<(f64, Point)>,
+    /// The previous motion-capture pose: its stamp (s) and position, and the velocity
+    /// taken from it.
+    previous: Option<(f64, Point, Vector)>,
     plan: Option<Plan>,
     last_command_s: f64,
     stopped_by_watchdog: bool,
@@ -178,20 +191,23 @@ impl RosSide {
         Ok(Self { node, topics, body, published: 0 })
     }
 
-    /// Waits (blocking, up to `first-pose-timeout-s`) for the body's first pose and returns
-    /// it; `None` without a ROS 2 body.
+    /// Waits (blocking, up to `first-pose-timeout-s`) for the body's first pose; gives up
+    /// at once when `stop` is raised.
     ///
     /// # Errors
     /// [`RosSideError::NoPose`] when none came in time.
-    pub fn wait_first_pose(&mut self, now_s: impl Fn() -> f64) -> Result<Option<BodyState>, RosSideError> {
-        let Some(body) = &mut self.body else { return Ok(None) };
+    pub fn wait_first_pose(&mut self, now_s: impl Fn() -> f64, stop: &AtomicBool) -> Result<FirstPose, RosSideError> {
+        let Some(body) = &mut self.body else { return Ok(FirstPose::NoBody) };
         let start = now_s();
         let deadline = start + body.params.first_pose_timeout_s;
         loop {
             let t = now_s();
             body.take_poses(t);
             if let Some((_, _, state)) = body.latest {
-                return Ok(Some(state));
+                return Ok(FirstPose::Pose(state));
+            }
+            if stop.load(Ordering::SeqCst) {
+                return Ok(FirstPose::Stopped);
             }
             if t >= deadline {
                 return Err(RosSideError::NoPose {
@@ -223,14 +239,9 @@ impl RosSide {
         let Some(topics) = &mut self.topics else { return Ok(()) };
         let ns = at.wall_ns();
         let end = path.last().copied().unwrap_or(*from);
-        let heading = if end.velocity.norm() > 1e-9 { end.velocity.y.atan2(end.velocity.x) } else { 0.0 };
-        topics.pose.publish(
-            &PoseStamped {
-                header: header(ns),
-                pose: Pose { position: ros_point(end.position), orientation: Quaternion::from_yaw(heading) },
-            },
-            ns,
-        )?;
+        let orientation = Quaternion::facing(end.velocity.x, end.velocity.y);
+        let pose = Pose { position: ros_point(end.position), orientation };
+        topics.pose.publish(&PoseStamped { header: header(ns), pose }, ns)?;
         let points =
             retarget.cell.vertices().iter().map(|p| Point32 { x: p.x as f32, y: p.y as f32, z: 0.0 }).collect();
         topics.cell.publish(&PolygonStamped { header: header(ns), polygon: Polygon { points } }, ns)?;
@@ -251,7 +262,8 @@ impl RosSide {
     /// [`RosError`] when the command cannot be sent.
     pub fn control(&mut self, now: Now) -> Result<(), RosError> {
         let Some(body) = &mut self.body else { return Ok(()) };
-        if now.mono_s - body.last_command_s < body.params.control_period_s {
+        // Against the due time `control_due_s` reports, so a wake-up at it always sends.
+        if now.mono_s < body.last_command_s + body.params.control_period_s {
             return Ok(());
         }
         let fresh = body.latest.filter(|(t, _, _)| now.mono_s - t <= body.params.pose_timeout_s);
@@ -346,8 +358,8 @@ impl RosBody {
 
     /// Takes the poses that arrived at `now_s`; whether a new one was kept.
     fn take_poses(&mut self, now_s: f64) -> bool {
-        // (position, heading, velocity if the message has one)
-        let mut arrived: Vec<(Point, f64, Option<Vector>)> = Vec::new();
+        // (position, heading, velocity if the message has one, else its stamp in s)
+        let mut arrived: Vec<(Point, f64, Result<Vector, f64>)> = Vec::new();
         match &self.poses {
             PoseInput::Odometry(s) => {
                 let mut got = Vec::new();
@@ -358,7 +370,7 @@ impl RosBody {
                     // The twist is in the body frame: turn it into the region's.
                     let (v, w) = (o.twist.twist.linear.x, o.twist.twist.linear.y);
                     let (c, s) = (heading.cos(), heading.sin());
-                    (Point::new(p.x, p.y), heading, Some(Vector::new(c * v - s * w, s * v + c * w)))
+                    (Point::new(p.x, p.y), heading, Ok(Vector::new(c * v - s * w, s * v + c * w)))
                 }));
             }
             PoseInput::PoseStamped(s) => {
@@ -366,22 +378,37 @@ impl RosBody {
                 s.drain(&mut got);
                 arrived.extend(got.iter().map(|m| {
                     let p = m.pose.position;
-                    (Point::new(p.x, p.y), m.pose.orientation.yaw(), None)
+                    let stamp_s = m.header.stamp.as_nanos() as f64 * 1e-9;
+                    (Point::new(p.x, p.y), m.pose.orientation.yaw(), Err(stamp_s))
                 }));
             }
         }
         let mut kept = false;
         for (position, heading, velocity) in arrived {
-            let velocity = velocity.unwrap_or_else(|| match self.previous {
-                Some((t, q)) if now_s > t => (position - q) / (now_s - t),
-                _ => Vector::zeros(),
-            });
+            let velocity = match velocity {
+                Ok(v) => v,
+                Err(stamp_s) => {
+                    // Motion capture: the velocity between successive poses by their
+                    // stamps (several arrive per drain), at most the robot's top speed;
+                    // poses closer than 1 ms keep the last velocity.
+                    let v = match self.previous {
+                        Some((t, _, v)) if stamp_s - t < MIN_POSE_INTERVAL_S => v,
+                        Some((t, q, _)) => (position - q) / (stamp_s - t),
+                        None => Vector::zeros(),
+                    };
+                    let top = self.params.tracker.max_speed_m_per_s;
+                    let v = if v.norm() > top { v * (top / v.norm()) } else { v };
+                    if stamp_s.is_finite() && position.x.is_finite() && position.y.is_finite() {
+                        self.previous = Some((stamp_s, position, v));
+                    }
+                    v
+                }
+            };
             let finite = [position.x, position.y, heading, velocity.x, velocity.y].iter().all(|v| v.is_finite());
             if !finite {
                 self.report.poses_refused += 1;
                 continue;
             }
-            self.previous = Some((now_s, position));
             let pose = UnicyclePose { position, heading_rad: heading };
             self.latest = Some((now_s, pose, BodyState { position, velocity }));
             kept = true;

@@ -26,7 +26,7 @@ use robot::config::AgentParams;
 use robot::node::screen::Source;
 use robot::node::{Input, Node, NodeBuildError, NodeEvent, NodeReport, Now, Output, Wake};
 
-use crate::ros2::{RosReport, RosSide, RosSideError};
+use crate::ros2::{FirstPose, RosReport, RosSide, RosSideError};
 
 /// Longest single block in `receive`, seconds: bounds the reaction time to a shutdown.
 pub const MAX_BLOCK_S: f64 = 0.05;
@@ -91,14 +91,25 @@ pub fn run<T: Transport>(
     let mut bus = Bus::new(SwarmName::new(&params.swarm)?, transport);
     let clocks = Clocks(clock::Monotonic::start());
     let (id, mode, swarm, dt_s) = (params.core.id, params.mode, params.swarm.clone(), params.dt_s);
-    if let Some(side) = &mut ros
-        && let Some(first) = side.wait_first_pose(|| clocks.now().mono_s)?
-    {
-        if !params.core.region.contains(first.position) {
-            return Err(RosSideError::OutsideRegion { x: first.position.x, y: first.position.y }.into());
+    if let Some(side) = &mut ros {
+        match side.wait_first_pose(|| clocks.now().mono_s, shutdown)? {
+            FirstPose::NoBody => {}
+            FirstPose::Pose(first) => {
+                if !params.core.region.contains(first.position) {
+                    return Err(RosSideError::OutsideRegion { x: first.position.x, y: first.position.y }.into());
+                }
+                tracing::info!(id, position = ?first.position, "robot's first pose: the start");
+                params.start = first.position;
+            }
+            FirstPose::Stopped => {
+                // Asked to stop before the robot reported a pose: nothing was published.
+                tracing::info!(id, "stopped while waiting for the robot's first pose");
+                let mut node = NodeReport::new(id, mode);
+                node.stop = Some(robot::node::StopReason::Shutdown);
+                let ros2 = ros.as_ref().map(RosSide::report);
+                return Ok(ProcessReport { node, bus: bus.stats(), ros2 });
+            }
         }
-        tracing::info!(id, position = ?first.position, "robot's first pose: the start");
-        params.start = first.position;
     }
     let mut node = Node::new(params, clocks.now())?;
     node.record_events(ros.is_some() || tracing::enabled!(tracing::Level::INFO));

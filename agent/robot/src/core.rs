@@ -112,7 +112,7 @@ pub enum AgentBuildError {
     #[error("communication range must be positive and finite, got {0}")]
     BadRange(f64),
     /// The cell buffer's robot radius is not a positive finite distance.
-    #[error("robot-radius-m: {0}")]
+    #[error("{0}")]
     BadCellBuffer(crate::InvalidValue),
     /// A pose limit is not a positive finite number.
     #[error("pose-limits: {0}")]

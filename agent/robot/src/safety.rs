@@ -7,7 +7,8 @@
 //! the poses are stale, and a neighbour may have moved since it sent one; the buffer then
 //! adds that distance, the neighbour's speed bound times the pose's age.
 
-/// The buffer of a robot's cell: `cell-buffer = { robot-radius-m = 0.05 }`.
+/// The buffer of a robot's cell: `robot-radius-m = 0.05` with `buffered-cells = true` in
+/// the parameters (`robot::config::Parameters`).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
 pub struct CellBuffer {

@@ -2,7 +2,7 @@
 //! retarget starts from the latest measurement, the pose of a stamp stays one value, and
 //! measurements that are not finite or lie outside the region are refused and counted.
 
-use bus_schema::message::{Message, PoseMsg};
+use bus_schema::message::{Message, PoseMsg, Stamp};
 use robot::config::{Mode, Pacing, RawConfig};
 use robot::control::BodyState;
 use robot::geometry::{Point, Vector};
@@ -83,4 +83,32 @@ fn measurements_that_are_not_finite_or_outside_the_region_are_refused_and_counte
     let report = node.report();
     assert_eq!((report.body_measurements, report.body_refused), (1, 5));
     assert!(report.final_position.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn without_a_new_measurement_the_next_round_starts_from_the_last_one_at_rest() {
+    let mut node = lone_robot();
+    let _ = poses(&mut node);
+    let at = |t: f64| Now { mono_s: t, wall_s: t };
+    let mut moving = body(0.4, 0.4);
+    moving.velocity = Vector::new(0.1, 0.0);
+    node.handle(at(0.01), Input::Body(moving));
+    // No pose after this one (a stale robot).
+    let (mut done, mut published) = (Vec::new(), Vec::new());
+    for k in 2..40 {
+        node.handle(at(f64::from(k) * 0.01), Input::Tick);
+        done.extend(retargets(&mut node));
+        published.extend(poses(&mut node));
+    }
+    assert!(done.len() >= 2, "{done:?}");
+    assert_eq!(done[0].1, moving);
+    // The next round plans from where the robot was measured, at rest, not from the end
+    // of the plan it may not have driven.
+    assert_eq!(done[1].1, body(0.4, 0.4));
+    // `previous` of the next pose is the pose that was broadcast, not the measurement.
+    let k = done[0].0;
+    let sent = published.iter().find(|p| p.stamp == Stamp::Round(k)).expect("round k's pose");
+    let next = published.iter().find(|p| p.stamp == Stamp::Round(k + 1)).expect("round k + 1's pose");
+    assert_eq!(next.previous.map(|p| p.position), Some(sent.position));
+    assert_ne!(sent.position, [0.4, 0.4]);
 }

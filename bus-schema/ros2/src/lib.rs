@@ -41,3 +41,7 @@ pub mod msgs;
 pub mod rmw_zenoh;
 
 pub use description::{RosMessage, TypeHash};
+
+/// The frame of the swarm's region (metres, z = 0) in every message this workspace
+/// writes: recordings, the agents' topics, the observer's mirror.
+pub const WORLD_FRAME: &str = "world";

@@ -166,8 +166,12 @@ impl RosNode {
         let key = topic_key_expr(self.identity.domain_id, &topic, &topic_type)?;
         let entity = self.entity_id();
         let token_key = publisher_token(&self.identity, entity, &topic, &topic_type, qos)?;
-        let publisher =
-            self.session.declare_publisher(key.clone()).wait().map_err(|e| declare_err("publisher", &key, e))?;
+        // Blocking under congestion, not dropping: a dropped `cmd_vel` stop would leave a
+        // robot moving (the topics are a few samples per second each).
+        let publisher = (self.session.declare_publisher(key.clone()))
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .wait()
+            .map_err(|e| declare_err("publisher", &key, e))?;
         let token = (self.session.liveliness().declare_token(token_key.clone()).wait())
             .map_err(|e| declare_err("token", &token_key, e))?;
         Ok(RosPublisher {

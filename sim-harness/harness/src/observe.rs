@@ -28,7 +28,6 @@ use bus_transport::backend::{BackendConfig, open_transport};
 use bus_transport::clock;
 use bus_transport::ros2::{RosNode, RosNodeConfig, RosPublisher};
 use bus_transport::transport::Bus;
-use ros2_wire::msgs::builtin_interfaces::Time;
 use ros2_wire::msgs::geometry_msgs::{Point as RosPoint, Pose, PoseStamped, Quaternion};
 use ros2_wire::msgs::sensor_msgs::Illuminance;
 use ros2_wire::msgs::std_msgs::Header;
@@ -64,25 +63,20 @@ struct RosMirror {
     poses: BTreeMap<u32, RosPublisher<PoseStamped>>,
     readings: BTreeMap<u32, RosPublisher<Illuminance>>,
     published: u64,
+    failed: u64,
 }
 
 impl RosMirror {
-    fn header(wall_ns: u64, frame: &str) -> Header {
-        Header { stamp: Time::from_nanos(i64::try_from(wall_ns).unwrap_or(i64::MAX)), frame_id: frame.to_owned() }
-    }
-
     fn pose(&mut self, p: &ObservedPose, wall_ns: u64) -> anyhow::Result<()> {
         let publisher = match self.poses.entry(p.robot) {
             Entry::Occupied(e) => e.into_mut(),
             Entry::Vacant(e) => e.insert(self.node.publisher(&format!("robot_{}/pose", p.robot), &ROS2_QOS)?),
         };
-        let [vx, vy] = p.velocity;
-        let heading = if vx.hypot(vy) > 1e-9 { vy.atan2(vx) } else { 0.0 };
         let pose = Pose {
             position: RosPoint { x: p.position[0], y: p.position[1], z: 0.0 },
-            orientation: Quaternion::from_yaw(heading),
+            orientation: Quaternion::facing(p.velocity[0], p.velocity[1]),
         };
-        publisher.publish(&PoseStamped { header: Self::header(wall_ns, "world"), pose }, wall_ns)?;
+        publisher.publish(&PoseStamped { header: Header::at(wall_ns, ros2_wire::WORLD_FRAME), pose }, wall_ns)?;
         self.published += 1;
         Ok(())
     }
@@ -93,7 +87,7 @@ impl RosMirror {
             Entry::Vacant(e) => e.insert(self.node.publisher(&format!("sensor_{}/illuminance", r.sensor), &ROS2_QOS)?),
         };
         let frame = format!("sensor_{}", r.sensor);
-        let msg = Illuminance { header: Self::header(wall_ns, &frame), illuminance: r.intensity, variance: 0.0 };
+        let msg = Illuminance { header: Header::at(wall_ns, &frame), illuminance: r.intensity, variance: 0.0 };
         publisher.publish(&msg, wall_ns)?;
         self.published += 1;
         Ok(())
@@ -101,7 +95,7 @@ impl RosMirror {
 }
 
 /// The QoS of the mirror's topics: `rclcpp::QoS(10)`.
-const ROS2_QOS: QosProfile = QosProfile::keep_last(10);
+const ROS2_QOS: QosProfile = QosProfile::SWARM_TOPICS;
 
 /// Why an observation ended, and what it saw.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -120,6 +114,8 @@ pub struct ObserveFacts {
     pub observed_s: f64,
     /// Samples mirrored as ROS 2 topics (with `ros2`).
     pub ros2_published: u64,
+    /// Samples the mirror could not send.
+    pub ros2_failed: u64,
 }
 
 /// Watches the swarm, then writes the records into `out`.
@@ -153,6 +149,7 @@ pub fn observe(
             poses: BTreeMap::new(),
             readings: BTreeMap::new(),
             published: 0,
+            failed: 0,
         }),
         None => None,
     };
@@ -182,12 +179,19 @@ pub fn observe(
         let readings_before = obs.readings.len();
         obs.record(&heard, started.now_s(), ceiling);
         if let Some(mirror) = mirror.as_mut() {
+            // The mirror is a view: a sample it cannot send is logged and counted, and
+            // the records go on.
             let wall_ns = clock::unix_ns();
+            let mut sent: Vec<anyhow::Result<()>> = Vec::new();
             for p in &obs.poses[before..] {
-                mirror.pose(p, wall_ns)?;
+                sent.push(mirror.pose(p, wall_ns));
             }
             for r in &obs.readings[readings_before..] {
-                mirror.reading(r, wall_ns)?;
+                sent.push(mirror.reading(r, wall_ns));
+            }
+            for e in sent.into_iter().filter_map(Result::err) {
+                mirror.failed += 1;
+                tracing::warn!(error = %e, "ROS 2 mirror: a sample was not sent");
             }
         }
         rounds.add(&obs.poses[before..]);
@@ -213,6 +217,7 @@ pub fn observe(
         readings_observed: obs.readings.len(),
         observed_s,
         ros2_published: mirror.as_ref().map_or(0, |m| m.published),
+        ros2_failed: mirror.as_ref().map_or(0, |m| m.failed),
     };
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     crate::report::write_atomically(&out.join("observe.json"), &serde_json::to_vec_pretty(&facts)?)?;

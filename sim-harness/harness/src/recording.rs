@@ -29,7 +29,6 @@ use std::path::Path;
 use anyhow::Context;
 use robot::geometry::Point;
 use ros2_wire::mcap_recorder::{FileMetadata, McapRecorder, RECORDED_QOS};
-use ros2_wire::msgs::builtin_interfaces::Time;
 use ros2_wire::msgs::geometry_msgs::{
     Point as RosPoint, Point32, PointStamped, Polygon, PolygonStamped, Pose, PoseArray, PoseStamped, Quaternion,
     Vector3,
@@ -44,7 +43,7 @@ use crate::scenario::Scenario;
 use crate::sim::Simulation;
 
 /// The frame every message is in.
-pub const FRAME: &str = "world";
+pub const FRAME: &str = ros2_wire::WORLD_FRAME;
 
 /// The file's name in a run's folder.
 pub const FILE: &str = "run.mcap";
@@ -52,7 +51,7 @@ pub const FILE: &str = "run.mcap";
 use crate::sim::instant_ns as ns;
 
 fn header(t_s: f64, frame_id: &str) -> Header {
-    Header { stamp: Time::from_nanos(ns(t_s) as i64), frame_id: frame_id.to_owned() }
+    Header::at(ns(t_s), frame_id)
 }
 
 fn point(p: Point) -> RosPoint {
@@ -60,9 +59,7 @@ fn point(p: Point) -> RosPoint {
 }
 
 fn pose_at(x: f64, y: f64, vx: f64, vy: f64) -> Pose {
-    // Facing the direction of motion (a holonomic body has none at rest).
-    let orientation = if vx.hypot(vy) > 1e-9 { Quaternion::from_yaw(vy.atan2(vx)) } else { Quaternion::IDENTITY };
-    Pose { position: RosPoint { x, y, z: 0.0 }, orientation }
+    Pose { position: RosPoint { x, y, z: 0.0 }, orientation: Quaternion::facing(vx, vy) }
 }
 
 /// Robot `robot`'s marker in `namespace` at `t_s`, doing `action`; the rest default.

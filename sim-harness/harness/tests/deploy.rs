@@ -105,7 +105,7 @@ fn the_member_files_are_written_and_certificates_checked_by_name() {
 
 #[test]
 fn a_file_with_a_mistake_is_refused_naming_the_entry() {
-    let cases: [(&str, &str, &str); 9] = [
+    let cases: [(&str, &str, &str); 12] = [
         (
             "id = 3\nstart = [0.75, 0.75]",
             "id = 2\nstart = [0.75, 0.75]",
@@ -127,6 +127,17 @@ fn a_file_with_a_mistake_is_refused_naming_the_entry() {
         ("pacing = \"real-time\"", "pacing = \"as-fast-as-possible\"", "robots[0] (robot-0): pacing"),
         ("[agent]\n", "[agent]\nid = 7\n", "robots[0] (robot-0): [agent] sets id"),
         ("[router]\nhost = \"a\"", "[router]\nhost = \"z\"", "router.host: host \"z\" is not in hosts"),
+        (
+            "listen = [\"quic/0.0.0.0:7448\"]",
+            "listen = [\"tcp/0.0.0.0:7447\"]",
+            "router.listen: \"tcp/0.0.0.0:7447\": security = \"tls\" needs",
+        ),
+        ("[agent]\n", "[agent]\nros2 = { namespace = \"/one\" }\n", "robots[0] (robot-0): [agent.ros2] sets namespace"),
+        (
+            "[agent]\n",
+            "[agent]\nbody = { kind = \"ros2\", pose-topic = \"/odom\" }\n",
+            "robots[0] (robot-0): [agent.body] pose-topic is absolute",
+        ),
     ];
     for (from, to, want) in cases {
         let got = refused(|t| {

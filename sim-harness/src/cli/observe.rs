@@ -35,18 +35,10 @@ pub struct ObserveArgs {
     #[arg(long, default_value = "/swarm")]
     ros2_namespace: String,
     /// With --ros2-connect: the peers' distribution (type hashes since Jazzy).
-    #[arg(long, default_value = "jazzy", value_parser = parse_distro, value_name = "jazzy|humble")]
+    #[arg(long, default_value = "jazzy", value_parser = parse_from_str::<ros2_wire::rmw_zenoh::RosDistro>, value_name = "jazzy|humble")]
     ros2_distro: ros2_wire::rmw_zenoh::RosDistro,
     #[command(flatten)]
     transport: TransportArgs,
-}
-
-fn parse_distro(text: &str) -> Result<ros2_wire::rmw_zenoh::RosDistro, String> {
-    match text {
-        "jazzy" => Ok(ros2_wire::rmw_zenoh::RosDistro::Jazzy),
-        "humble" => Ok(ros2_wire::rmw_zenoh::RosDistro::Humble),
-        other => Err(format!("{other:?} is not jazzy or humble")),
-    }
 }
 
 impl ObserveArgs {

@@ -68,15 +68,27 @@ pub enum PoseType {
     PoseStamped,
 }
 
+/// `[body] kind = "simulated"`: no other key (a struct, so that serde refuses one; a unit
+/// variant of an internally tagged enum would ignore it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulatedBody {}
+
 /// The `[body]` table as written.
-#[derive(Debug, Clone, PartialEq, Default, serde::Deserialize, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum RawBody {
     /// The paper's double integrator, integrated by the agent.
-    #[default]
-    Simulated,
+    Simulated(SimulatedBody),
     /// A ROS 2 robot.
     Ros2(RawRos2Body),
+}
+
+impl Default for RawBody {
+    /// The simulated double integrator.
+    fn default() -> Self {
+        Self::Simulated(SimulatedBody {})
+    }
 }
 
 /// `[body] kind = "ros2"` as written.
@@ -220,11 +232,20 @@ impl RawRos2Body {
         check_name(&self.pose_topic, false).map_err(|e| invalid("body.pose-topic", e.to_string()))?;
         check_name(&self.cmd_vel_topic, false).map_err(|e| invalid("body.cmd-vel-topic", e.to_string()))?;
         let tracker = UnicycleTracker {
-            max_speed_m_per_s: positive("body.max-speed-m-per-s", self.max_speed_m_per_s)?,
-            max_turn_rad_per_s: positive("body.max-turn-rad-per-s", self.max_turn_rad_per_s)?,
-            tracking_gain_per_s: positive("body.tracking-gain-per-s", self.tracking_gain_per_s)?,
-            turn_gain_per_s: positive("body.turn-gain-per-s", self.turn_gain_per_s)?,
+            max_speed_m_per_s: self.max_speed_m_per_s,
+            max_turn_rad_per_s: self.max_turn_rad_per_s,
+            tracking_gain_per_s: self.tracking_gain_per_s,
+            turn_gain_per_s: self.turn_gain_per_s,
         };
+        tracker.validate().map_err(|e| {
+            let field = match e.key {
+                "max-speed-m-per-s" => "body.max-speed-m-per-s",
+                "max-turn-rad-per-s" => "body.max-turn-rad-per-s",
+                "tracking-gain-per-s" => "body.tracking-gain-per-s",
+                _ => "body.turn-gain-per-s",
+            };
+            invalid(field, e.problem)
+        })?;
         Ok(Ros2BodyParams {
             pose_topic: self.pose_topic.clone(),
             pose_type: self.pose_type,
@@ -255,7 +276,7 @@ mod tests {
             .collect::<Vec<_>>()
             .join("\n");
         let raw = RawConfig::from_str(&format!("{BASE}{block}")).unwrap_or_else(|e| panic!("{e}\n{block}"));
-        assert_eq!(raw.body, RawBody::Simulated);
+        assert_eq!(raw.body, RawBody::default());
         let params = raw.validate().unwrap();
         let ros2 = params.ros2.unwrap();
         assert_eq!(
@@ -298,6 +319,7 @@ mod tests {
         // Unknown keys and kinds are refused by the parser.
         assert!(RawConfig::from_str(&format!("{BASE}[body]\nkind = \"ros2\"\nspeed = 1")).is_err());
         assert!(RawConfig::from_str(&format!("{BASE}[body]\nkind = \"hover\"")).is_err());
+        assert!(RawConfig::from_str(&format!("{BASE}[body]\nkind = \"simulated\"\npose-topic = \"odom\"")).is_err());
         assert!(RawConfig::from_str(&format!("{BASE}[ros2]\ndistro = \"iron\"")).is_err());
     }
 

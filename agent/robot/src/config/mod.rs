@@ -54,7 +54,7 @@ use serde::Deserialize;
 pub mod body;
 pub mod parameters;
 
-pub use body::{BodyParams, PoseType, RawBody, RawRos2, RawRos2Body, Ros2BodyParams, Ros2Params};
+pub use body::{BodyParams, PoseType, RawBody, RawRos2, RawRos2Body, Ros2BodyParams, Ros2Params, SimulatedBody};
 pub use parameters::{Parameters, ValidParameters};
 
 use crate::core::AgentConfig;
@@ -466,7 +466,7 @@ impl RawConfig {
         };
         let ros2 = self.ros2.as_ref().map(|r| r.validate(id)).transpose()?;
         let body = match &self.body {
-            RawBody::Simulated => BodyParams::Simulated,
+            RawBody::Simulated(_) => BodyParams::Simulated,
             RawBody::Ros2(b) => {
                 if ros2.is_none() {
                     return Err(invalid("body.kind", "\"ros2\" needs a [ros2] table (the router to reach the robot)"));

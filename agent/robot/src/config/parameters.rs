@@ -139,7 +139,7 @@ impl Parameters {
             return Err(invalid("buffered-cells", "needs robot-radius-m (the robots' radius)"));
         }
         if let Some(r) = self.robot_radius_m {
-            CellBuffer { robot_radius_m: r }.validate().map_err(|e| invalid("robot-radius-m", e))?;
+            CellBuffer { robot_radius_m: r }.validate().map_err(|e| invalid("robot-radius-m", e.problem))?;
             let (lo, hi) = region.bounding_box();
             let side = (hi.x - lo.x).min(hi.y - lo.y);
             if 2.0 * r >= side {

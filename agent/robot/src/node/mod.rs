@@ -90,8 +90,10 @@ pub enum Input<'a> {
     },
     /// The body's measured state (a real robot's odometry or motion capture, in the
     /// region's frame): the next retarget starts from it instead of the state the node
-    /// integrated. Between retargets the published pose stays the one of the stamp. A
-    /// state that is not finite or lies outside the region is refused and counted
+    /// integrated. A retarget with no new measurement since the last one starts from the
+    /// last measurement at rest (the robot's watchdog holds a robot whose pose went
+    /// stale). Between retargets the published pose stays the one of the stamp. A state
+    /// that is not finite or lies outside the region is refused and counted
     /// ([`NodeReport::body_refused`]).
     Body(BodyState),
     /// Time passed: act on whatever came due.
@@ -184,8 +186,8 @@ struct Shared {
     started_at: Now,
     report: NodeReport,
     stopped: bool,
-    /// The latest measured body state, taken by the next retarget.
-    measured: Option<BodyState>,
+    /// The latest measured body state, and whether it is new since the last retarget.
+    measured: Option<(BodyState, bool)>,
 }
 
 impl Shared {
@@ -248,8 +250,13 @@ impl Shared {
     /// Retargets at `now` against the neighbours the core holds, moves the body for
     /// `body_time_s` of body time and records the event; returns the pose before the move.
     fn retarget_and_move(&mut self, now: Now, body_time_s: f64, stamp: u64) -> PreviousPose {
-        if let Some(measured) = self.measured.take() {
-            self.core.set_body(measured);
+        // The pose broadcast for the stamp being left, which `previous` repeats.
+        let published = self.core.body();
+        if let Some((measured, fresh)) = self.measured.as_mut() {
+            let start =
+                if *fresh { *measured } else { BodyState { velocity: crate::geometry::Vector::zeros(), ..*measured } };
+            *fresh = false;
+            self.core.set_body(start);
         }
         let from = self.core.body();
         let used: Vec<crate::core::NeighbourPose> =
@@ -266,8 +273,8 @@ impl Shared {
         }
         self.event(|| NodeEvent::Retargeted { stamp, at: now, used, retarget: Box::new(retarget), from, path });
         PreviousPose {
-            position: [from.position.x, from.position.y],
-            velocity: [from.velocity.x, from.velocity.y],
+            position: [published.position.x, published.position.y],
+            velocity: [published.velocity.x, published.velocity.y],
             timestamp_ns: self.report.last_published_ns,
         }
     }
@@ -502,7 +509,7 @@ impl Node {
     fn on_body(&mut self, body: BodyState) {
         let finite = [body.position.x, body.position.y, body.velocity.x, body.velocity.y].iter().all(|v| v.is_finite());
         if finite && self.shared.params.core.region.contains(body.position) {
-            self.shared.measured = Some(body);
+            self.shared.measured = Some((body, true));
             self.shared.report.body_measurements += 1;
         } else {
             self.shared.report.body_refused += 1;

@@ -71,19 +71,39 @@ impl Quaternion {
     }
 
     /// The rotation about +z, radians in `(-pi, pi]`: the heading of a body on the
-    /// ground plane (any roll and pitch are ignored). Not finite for a non-finite
-    /// quaternion.
+    /// ground plane (any roll and pitch are ignored). The quaternion need not be of unit
+    /// length (drivers send unnormalised ones); NaN for the zero or a non-finite one.
     ///
     /// ```
     /// use ros2_wire::msgs::geometry_msgs::Quaternion;
     /// assert!((Quaternion::from_yaw(2.0).yaw() - 2.0).abs() < 1e-12);
     /// assert!((Quaternion::from_yaw(-3.0).yaw() + 3.0).abs() < 1e-12);
     /// assert_eq!(Quaternion::IDENTITY.yaw(), 0.0);
+    /// // A quarter turn, not normalised.
+    /// let q = Quaternion { x: 0.0, y: 0.0, z: 1.0, w: 1.0 };
+    /// assert!((q.yaw() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    /// assert!(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 }.yaw().is_nan());
     /// ```
     pub fn yaw(&self) -> f64 {
+        let norm2 = self.w * self.w + self.x * self.x + self.y * self.y + self.z * self.z;
+        if !(norm2.is_finite() && norm2 > 1e-12) {
+            return f64::NAN;
+        }
         let siny_cosp = 2.0 * (self.w * self.z + self.x * self.y);
-        let cosy_cosp = 1.0 - 2.0 * (self.y * self.y + self.z * self.z);
+        let cosy_cosp = self.w * self.w + self.x * self.x - self.y * self.y - self.z * self.z;
         siny_cosp.atan2(cosy_cosp)
+    }
+
+    /// Facing the direction of a planar velocity `(vx, vy)`; no rotation at rest (a
+    /// holonomic body has no heading then).
+    ///
+    /// ```
+    /// use ros2_wire::msgs::geometry_msgs::Quaternion;
+    /// assert!((Quaternion::facing(0.0, 2.0).yaw() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    /// assert_eq!(Quaternion::facing(0.0, 0.0), Quaternion::IDENTITY);
+    /// ```
+    pub fn facing(vx: f64, vy: f64) -> Self {
+        if vx.hypot(vy) > 1e-9 { Self::from_yaw(vy.atan2(vx)) } else { Self::IDENTITY }
     }
 }
 

@@ -13,6 +13,20 @@ ros_message! {
     }
 }
 
+impl Header {
+    /// A header stamped `unix_ns` nanoseconds after the epoch (saturating past 2262) in
+    /// `frame_id`.
+    ///
+    /// ```
+    /// use ros2_wire::msgs::std_msgs::Header;
+    /// let h = Header::at(1_500_000_000, "world");
+    /// assert_eq!((h.stamp.sec, h.stamp.nanosec, h.frame_id.as_str()), (1, 500_000_000, "world"));
+    /// ```
+    pub fn at(unix_ns: u64, frame_id: &str) -> Self {
+        Self { stamp: Time::from_nanos(i64::try_from(unix_ns).unwrap_or(i64::MAX)), frame_id: frame_id.to_owned() }
+    }
+}
+
 ros_message! {
     /// A colour with opacity, each component in `0.0..=1.0`.
     #[derive(Default, Copy)]

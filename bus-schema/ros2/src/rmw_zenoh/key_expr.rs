@@ -26,6 +26,25 @@ pub struct TopicType {
     pub type_hash: String,
 }
 
+impl std::str::FromStr for RosDistro {
+    type Err = String;
+
+    /// `jazzy` or `humble`, the spelling of configuration files.
+    ///
+    /// ```
+    /// use ros2_wire::rmw_zenoh::RosDistro;
+    /// assert_eq!("humble".parse(), Ok(RosDistro::Humble));
+    /// assert!("iron".parse::<RosDistro>().is_err());
+    /// ```
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "jazzy" => Ok(Self::Jazzy),
+            "humble" => Ok(Self::Humble),
+            other => Err(format!("{other:?} is not jazzy (Jazzy, Kilted, Rolling) or humble")),
+        }
+    }
+}
+
 impl TopicType {
     /// The type part for messages of type `T` as peers of `distro` write it.
     ///

@@ -90,6 +90,10 @@ pub struct QosProfile {
 }
 
 impl QosProfile {
+    /// The QoS of every topic this workspace publishes: `rclcpp::QoS(10)` (keep last 10,
+    /// reliable, volatile).
+    pub const SWARM_TOPICS: Self = Self::keep_last(10);
+
     /// rmw_zenoh's defaults, after its adaptation.
     pub const RMW_ZENOH_DEFAULT: Self = Self {
         reliability: Reliability::Reliable,

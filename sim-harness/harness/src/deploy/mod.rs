@@ -38,7 +38,7 @@
 //! publish-light = true
 //!
 //! [restart]                         # how the launcher restarts a member that fails
-//! max-restarts = 5                  # give up after this many failures ...
+//! max-restarts = 5                  # restarts before giving up ...
 //! window-s = 60.0                   # ... within this many seconds
 //! backoff-initial-s = 0.5           # the first restart's delay, doubled per failure
 //! backoff-max-s = 10.0
@@ -162,7 +162,8 @@ fn yes() -> bool {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct RestartPolicy {
-    /// Give up on a member after this many failures within `window-s`. Default 5.
+    /// Restart a failing member at most this many times within `window-s`; the next
+    /// failure gives it up. Default 5.
     pub max_restarts: u32,
     /// Seconds. Default 60.
     pub window_s: f64,
@@ -266,8 +267,10 @@ pub struct Deployment {
     pub certificates: PathBuf,
     /// Every robot's agent configuration, by robot (in file order).
     pub agents: Vec<(RobotEntry, RawConfig)>,
-    /// Every sensor's configuration, by sensor (in file order).
-    pub sensor_configs: Vec<(String, SensorConfig)>,
+    /// Every sensor's configuration file, by sensor (in file order): its name and table.
+    pub sensor_configs: Vec<(String, toml::Table)>,
+    /// Processes on the bus: robots, sensors, the observer and the router.
+    pub swarm_size: usize,
     /// Every member.
     pub members: Vec<Member>,
 }
@@ -307,6 +310,22 @@ impl SwarmFile {
         on_host("router.host", &self.router.host)?;
         if self.router.listen.is_empty() || self.router.connect.is_empty() {
             return Err(entry("router", "needs listen and connect endpoints"));
+        }
+        // TLS settings apply to tls/ and quic/ links only: a tcp/ endpoint under TLS would
+        // match no certificate, and the ACL would silently drop everything.
+        for (what, endpoints) in [("router.listen", &self.router.listen), ("router.connect", &self.router.connect)] {
+            for e in endpoints {
+                let secured = e.starts_with("tls/") || e.starts_with("quic/");
+                match self.security {
+                    Security::Tls if !secured => {
+                        return Err(entry(what, format!("{e:?}: security = \"tls\" needs tls/ or quic/ endpoints")));
+                    }
+                    Security::None if secured => {
+                        return Err(entry(what, format!("{e:?}: security = \"none\" needs tcp/ endpoints")));
+                    }
+                    _ => {}
+                }
+            }
         }
         if let Some(o) = &self.observer {
             on_host("observer.host", &o.host)?;
@@ -367,7 +386,7 @@ impl SwarmFile {
             config.validate().map_err(|e| entry(&here, e.to_string()))?;
             let name = format!("sensor-{id}");
             members.push(Member { kind: MemberKind::Sensor(id), name: name.clone(), host: s.host.clone() });
-            sensor_configs.push((name, config));
+            sensor_configs.push((name, table));
         }
         let p = self.restart;
         let restart_ok = p.window_s.is_finite()
@@ -385,6 +404,7 @@ impl SwarmFile {
             certificates: dir.join(&self.certificates),
             agents,
             sensor_configs,
+            swarm_size,
             members,
         })
     }
@@ -397,6 +417,17 @@ impl SwarmFile {
         for key in ["id", "start", "swarm", "mode", "swarm-size"] {
             if table.contains_key(key) {
                 return Err(format!("[agent] sets {key}, which the swarm file decides"));
+            }
+        }
+        // Shared by every robot: a namespace or an absolute robot topic would put every
+        // robot on one robot's topics (each gets `/robot_<id>` and relative topics).
+        if table.get("ros2").and_then(|t| t.get("namespace")).is_some() {
+            return Err("[agent.ros2] sets namespace, which would be every robot's (each gets /robot_<id>)".into());
+        }
+        for key in ["pose-topic", "cmd-vel-topic"] {
+            let topic = table.get("body").and_then(|t| t.get(key)).and_then(toml::Value::as_str);
+            if topic.is_some_and(|t| t.starts_with('/')) {
+                return Err(format!("[agent.body] {key} is absolute: every robot would use it (make it relative)"));
             }
         }
         table.insert("id".into(), toml::Value::Integer(i64::from(r.id)));
@@ -568,15 +599,9 @@ impl Deployment {
                     write(&format!("{}.toml", member.name), &toml::to_string(raw)?)?;
                 }
                 MemberKind::Sensor(_) => {
-                    let at = self.file.sensors.iter().zip(&self.sensor_configs).find(|(_, (n, _))| *n == member.name);
-                    let (entry, _) = at.context("a sensor of the file")?;
-                    let mut table = entry.config.clone();
-                    table.insert("swarm".into(), toml::Value::String(self.file.swarm.clone()));
-                    table.insert(
-                        "swarm-size".into(),
-                        toml::Value::Integer((self.file.robots.len() + self.file.sensors.len() + 2) as i64),
-                    );
-                    write(&format!("{}.toml", member.name), &toml::to_string(&table)?)?;
+                    let (_, table) =
+                        self.sensor_configs.iter().find(|(n, _)| *n == member.name).context("a sensor of the file")?;
+                    write(&format!("{}.toml", member.name), &toml::to_string(table)?)?;
                 }
                 MemberKind::Router | MemberKind::Observer => {}
             }

@@ -5,7 +5,8 @@
 //!   (`PR_SET_PDEATHSIG` = SIGTERM, so it still leaves cleanly).
 //! - A member that exits with a failure (a non-zero status or a signal) is restarted
 //!   with the same command after a backoff that doubles per failure within the policy's
-//!   window; past `max-restarts` failures in the window it is given up on and reported.
+//!   window; when it fails again after `max-restarts` restarts within the window it is
+//!   given up on and reported. A restart that cannot start counts as a failure.
 //!   A member that exits with status 0 has finished (an agent at its round limit) and
 //!   is not restarted.
 //! - On SIGINT/SIGTERM (the `stop` flag) every running member gets SIGTERM, robots
@@ -49,7 +50,8 @@ pub enum MemberState {
     GivenUp,
     /// Exited with status 0 after the launcher's SIGTERM.
     Left,
-    /// Did not exit cleanly when stopped (failed, or killed after the grace time).
+    /// Did not exit cleanly when stopped (failed, killed after the grace time, or waiting
+    /// for a restart after a failure).
     StoppedUnclean,
 }
 
@@ -109,6 +111,18 @@ impl Supervised {
         }
     }
 
+    /// Counts a failure at `now`: a restart after the backoff, or, past `max-restarts`
+    /// failures within the window, given up.
+    fn fail(&mut self, now: f64, policy: &RestartPolicy) {
+        self.failures.push(now);
+        self.failures.retain(|t| now - t <= policy.window_s);
+        self.slot = if self.failures.len() > policy.max_restarts as usize {
+            Slot::Done(MemberState::GivenUp)
+        } else {
+            Slot::Waiting(now + backoff_s(policy, self.failures.len()))
+        };
+    }
+
     fn start(&mut self) -> anyhow::Result<()> {
         use std::io::Write;
         use std::os::unix::process::CommandExt;
@@ -120,7 +134,11 @@ impl Supervised {
             .with_context(|| format!("opening {}", self.log.display()))?;
         writeln!(log, "--- start {}: {}", self.starts, self.command.shell_line())?;
         let mut cmd = Command::new(&self.command.program);
-        cmd.args(&self.command.args)
+        // Its own process group: a Ctrl-C at the launcher's terminal reaches the launcher
+        // only, which then stops the members in order (a second signal would make an
+        // agent exit at once, before it could stop its robot).
+        cmd.process_group(0)
+            .args(&self.command.args)
             .stdin(Stdio::null())
             .stdout(log.try_clone().context("the log for stdout")?)
             .stderr(log);
@@ -207,35 +225,41 @@ pub fn supervise(
         let exit = s.last_exit.as_deref().map(|e| format!(", last {e}")).unwrap_or_default();
         say(&format!("[{host}] {}: {state}, restarts {}{exit}", s.name, s.restarts));
     };
-    let write_status = |members: &[Supervised], now_s: f64| -> anyhow::Result<()> {
-        let text = serde_json::to_vec_pretty(&report(members, now_s, true))?;
-        crate::report::write_atomically(&status_path, &text)
+    let clean = |members: &[Supervised]| {
+        members.iter().all(|m| !matches!(m.slot, Slot::Done(MemberState::GivenUp | MemberState::StoppedUnclean)))
+    };
+    // A status file that cannot be written is logged, never a reason to drop the members.
+    let write_status = |members: &[Supervised], now_s: f64| {
+        let written = serde_json::to_vec_pretty(&report(members, now_s, clean(members)))
+            .map_err(anyhow::Error::from)
+            .and_then(|text| crate::report::write_atomically(&status_path, &text));
+        if let Err(e) = written {
+            tracing::warn!(error = %e, path = %status_path.display(), "status.json not written");
+        }
     };
     for m in &members {
         line(m, clock.now_s());
     }
-    write_status(&members, clock.now_s())?;
+    write_status(&members, clock.now_s());
     while !stop.load(Ordering::SeqCst) {
         let now = clock.now_s();
         let mut changed = false;
         for m in &mut members {
             let exited = match &mut m.slot {
-                Slot::Running(child) => child.try_wait().context("waiting for a member")?,
+                // A child that cannot be waited for is taken as gone (failed).
+                Slot::Running(child) => match child.try_wait() {
+                    Ok(status) => status.map(|s| (s.success(), describe(s))),
+                    Err(e) => Some((false, format!("not waitable: {e}"))),
+                },
                 _ => None,
             };
-            if let Some(status) = exited {
-                m.last_exit = Some(describe(status));
+            if let Some((success, how)) = exited {
+                m.last_exit = Some(how);
                 changed = true;
-                if status.success() {
+                if success {
                     m.slot = Slot::Done(MemberState::Finished);
                 } else {
-                    m.failures.push(now);
-                    m.failures.retain(|t| now - t <= policy.window_s);
-                    m.slot = if m.failures.len() > policy.max_restarts as usize {
-                        Slot::Done(MemberState::GivenUp)
-                    } else {
-                        Slot::Waiting(now + backoff_s(&policy, m.failures.len()))
-                    };
+                    m.fail(now, &policy);
                 }
                 line(m, now);
             }
@@ -243,13 +267,18 @@ pub fn supervise(
                 && now >= at
             {
                 m.restarts += 1;
-                m.start()?;
+                // A restart that cannot even start (its program gone mid-upgrade, its log
+                // unwritable) is one more failure, not the end of the launcher.
+                if let Err(e) = m.start() {
+                    m.last_exit = Some(format!("not started: {e:#}"));
+                    m.fail(now, &policy);
+                }
                 changed = true;
                 line(m, now);
             }
         }
         if changed {
-            write_status(&members, now)?;
+            write_status(&members, now);
         }
         if members.iter().all(|m| matches!(m.slot, Slot::Done(_))) {
             break;
@@ -261,8 +290,10 @@ pub fn supervise(
     // Stop: robots first, the router last.
     for m in members.iter_mut().rev() {
         let Slot::Running(child) = &mut m.slot else {
+            // Failed and waiting for its restart: it did not leave cleanly.
             if let Slot::Waiting(_) = m.slot {
-                m.slot = Slot::Done(MemberState::Left);
+                m.slot = Slot::Done(MemberState::StoppedUnclean);
+                line(m, clock.now_s());
             }
             continue;
         };
