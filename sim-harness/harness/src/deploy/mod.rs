@@ -1,6 +1,9 @@
 //! Deploying a swarm from one file: the swarm file, its validation as a whole, and the
 //! command line of every member on a host (`sim-harness launch`, `sim-harness certs`).
 //!
+//! Why one file of 600 lines: the format, its checks and the members' command lines are
+//! one description of a deployment; a fifth of it is the format's documentation.
+//!
 //! ```toml
 //! swarm = "lab"                     # topics live under cvt/lab/
 //! mode = "sync"                     # or "async"
