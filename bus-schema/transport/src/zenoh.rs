@@ -185,6 +185,10 @@ struct Taken {
 /// [`Taken`] per publisher, for one subscribed topic.
 type SeenSequences = Arc<Mutex<HashMap<u64, Taken>>>;
 
+/// Live frames at most this many sequences older than a reply taken after them are
+/// the reply's crossing (published while the reply was on its way), and dropped.
+const CROSSING_WINDOW: u64 = 64;
+
 /// Where a frame came from: the subscriber (live) or the latest-value query (reply).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Origin {
@@ -195,12 +199,14 @@ enum Origin {
 /// Pushes a frame unless it repeats one already taken. zenoh hands a subscriber one
 /// publisher's live frames once and in order, so the only repeats are where the
 /// latest-value reply and the live frames cross: a reply older than, or equal to, a
-/// frame already taken is dropped, and so is a live frame not newer than the reply
-/// taken before any live frame. Live frames are otherwise always delivered: a frame
-/// under a copied publisher id (any sequence, `u64::MAX` included) cannot make that
-/// publisher's real frames look like repeats, so it cannot silence them; the robot's
-/// trust screen judges every frame itself. A frame naming no publisher is dropped and
-/// counted: every endpoint of this bus attaches one.
+/// frame already taken is dropped, and so is a live frame not newer than a reply taken
+/// after the last live frame (the reply delivered it, or a newer one), whether the reply
+/// came before any live frame or in the middle of them. Only live frames within
+/// [`CROSSING_WINDOW`] of the reply are dropped so: a reply under a copied publisher id
+/// claiming a far-off sequence (`u64::MAX`) cannot silence the publisher, and a frame
+/// under a copied id in the live stream never makes real frames look like repeats; the
+/// robot's trust screen judges every frame itself. A frame naming no publisher is
+/// dropped and counted: every endpoint of this bus attaches one.
 fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], att: Option<Vec<u8>>, origin: Origin) {
     let Some((id, seq)) = att.as_deref().and_then(parse_attachment) else {
         inbox.count_unattributed();
@@ -213,10 +219,13 @@ fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], at
         let newer = |held: Option<u64>| held.is_none_or(|h| seq > h);
         match origin {
             Origin::Live => {
-                if taken.live.is_none() && !newer(taken.reply) {
+                let crossed = taken
+                    .reply
+                    .is_some_and(|r| taken.live.is_none_or(|l| l < r) && seq <= r && r - seq <= CROSSING_WINDOW);
+                taken.live = Some(seq);
+                if crossed {
                     return;
                 }
-                taken.live = Some(seq);
             }
             Origin::Reply => {
                 if !(newer(taken.live) && newer(taken.reply)) {
@@ -459,6 +468,41 @@ mod tests {
         accept(&inbox, &seen, &t, &[9], None, Origin::Live); // no attachment: dropped, counted
         assert_eq!(taken(&inbox), vec![3, 4, 7]);
         assert_eq!(inbox.stats(TransportStats::default()).frames_unattributed, 1);
+    }
+
+    /// The conformance test `frames_of_one_publisher_arrive_in_order_without_duplicates`
+    /// once saw frame 38 twice over zenoh: the latest-value reply (38) came in the middle
+    /// of the live frames, after live 37 and before live 38, and both were delivered.
+    #[test]
+    fn a_reply_in_the_middle_of_the_live_frames_is_not_delivered_twice() {
+        let inbox = Inbox::new(16);
+        let seen: SeenSequences = Arc::default();
+        let t = Topic::robot(&bus_schema::topic::SwarmName::new("s").unwrap(), 2);
+        for seq in 1..=3 {
+            accept(&inbox, &seen, &t, &[seq as u8], Some(attachment(1, seq)), Origin::Live);
+        }
+        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Reply);
+        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Live);
+        accept(&inbox, &seen, &t, &[5], Some(attachment(1, 5)), Origin::Live);
+        assert_eq!(taken(&inbox), vec![1, 2, 3, 4, 5]);
+    }
+
+    /// A reply under a copied publisher id claiming a far-off sequence silences nothing;
+    /// one just ahead drops at most the frames up to it, once.
+    #[test]
+    fn a_forged_reply_cannot_silence_the_publisher() {
+        let inbox = Inbox::new(16);
+        let seen: SeenSequences = Arc::default();
+        let t = Topic::robot(&bus_schema::topic::SwarmName::new("s").unwrap(), 2);
+        accept(&inbox, &seen, &t, &[0xFF], Some(attachment(1, u64::MAX)), Origin::Reply);
+        accept(&inbox, &seen, &t, &[1], Some(attachment(1, 1)), Origin::Live);
+        accept(&inbox, &seen, &t, &[2], Some(attachment(1, 2)), Origin::Live);
+        let seen2: SeenSequences = Arc::default();
+        accept(&inbox, &seen2, &t, &[0xFE], Some(attachment(1, 3)), Origin::Reply);
+        for seq in 1..=5 {
+            accept(&inbox, &seen2, &t, &[seq as u8 + 10], Some(attachment(1, seq)), Origin::Live);
+        }
+        assert_eq!(taken(&inbox), vec![0xFF, 1, 2, 0xFE, 14, 15]);
     }
 
     /// Issue 12, item 5, and the Python stranger's copied-id frames (`tests/stranger.rs`):
