@@ -1,6 +1,8 @@
 //! A node driving a real robot is told the body's measured state ([`Input::Body`]): each
 //! retarget starts from the latest measurement, the pose of a stamp stays one value, and
 //! measurements that are not finite or lie outside the region are refused and counted.
+//! And a node's last pose, the one no later pose carries (as `previous`), goes out twice,
+//! right before the Leave, so one lost frame does not cost a listener the last round.
 
 use bus_schema::message::{Message, PoseMsg, Stamp};
 use robot::config::{Mode, Pacing, RawConfig};
@@ -111,4 +113,27 @@ fn without_a_new_measurement_the_next_round_starts_from_the_last_one_at_rest() {
     let next = published.iter().find(|p| p.stamp == Stamp::Round(k + 1)).expect("round k + 1's pose");
     assert_eq!(next.previous.map(|p| p.position), Some(sent.position));
     assert_ne!(sent.position, [0.4, 0.4]);
+}
+
+#[test]
+fn a_node_at_its_round_limit_repeats_its_last_pose_before_the_leave() {
+    let mut node = lone_robot();
+    let mut published = Vec::new();
+    for k in 1..100 {
+        node.handle(Now::at(f64::from(k) * 0.01), Input::Tick);
+        while let Some(out) = node.poll_output() {
+            if let Output::Publish(m) = out {
+                published.push(m);
+            }
+        }
+        if node.is_stopped() {
+            break;
+        }
+    }
+    assert!(node.is_stopped(), "the node stops at its round limit");
+    let n = published.len();
+    assert!(matches!(published[n - 1], Message::Leave(_)), "{:?}", published[n - 1]);
+    let last_round = |m: &Message| matches!(m, Message::Pose(p) if p.stamp == Stamp::Round(3));
+    assert!(last_round(&published[n - 2]), "the last pose right before the Leave: {:?}", published[n - 2]);
+    assert_eq!(published.iter().filter(|m| last_round(m)).count(), 2, "{published:?}");
 }

@@ -267,14 +267,7 @@ mod tests {
 
     #[test]
     fn the_documented_tables_parse_to_the_defaults() {
-        let block: String = include_str!("body.rs")
-            .lines()
-            .skip_while(|l| !l.starts_with("//! ```toml"))
-            .skip(1)
-            .take_while(|l| !l.starts_with("//! ```"))
-            .map(|l| l.trim_start_matches("//!").trim_start())
-            .collect::<Vec<_>>()
-            .join("\n");
+        let block = crate::config::documented_toml(include_str!("body.rs"));
         let raw = RawConfig::from_str(&format!("{BASE}{block}")).unwrap_or_else(|e| panic!("{e}\n{block}"));
         assert_eq!(raw.body, RawBody::default());
         let params = raw.validate().unwrap();

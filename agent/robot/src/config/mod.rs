@@ -562,6 +562,20 @@ pub fn parse_numbers<const N: usize>(text: &str) -> Result<[f64; N], String> {
     Ok(out)
 }
 
+/// The first ```` ```toml ```` block of a module's docs (`source`), as TOML text: the
+/// documented examples the config tests parse.
+#[cfg(test)]
+pub(crate) fn documented_toml(source: &str) -> String {
+    source
+        .lines()
+        .skip_while(|l| !l.starts_with("//! ```toml"))
+        .skip(1)
+        .take_while(|l| !l.starts_with("//! ```"))
+        .map(|l| l.trim_start_matches("//!").trim_start())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -677,15 +691,7 @@ mod tests {
     fn the_documented_example_parses_to_the_defaults() {
         // The module docs' TOML block, with `id` and `start` set and every other key at its
         // documented default: it must mean exactly what an empty file means.
-        let source = include_str!("mod.rs");
-        let block: String = source
-            .lines()
-            .skip_while(|l| !l.starts_with("//! ```toml"))
-            .skip(1)
-            .take_while(|l| !l.starts_with("//! ```"))
-            .map(|l| l.trim_start_matches("//!").trim_start())
-            .collect::<Vec<_>>()
-            .join("\n");
+        let block = documented_toml(include_str!("mod.rs"));
         let documented = RawConfig::from_str(&block).unwrap_or_else(|e| panic!("{e}\n{block}"));
         let defaults =
             RawConfig { id: Some(0), start: Some([0.25, 0.25]), max_robots: Some(64), ..RawConfig::default() };

@@ -195,14 +195,7 @@ mod tests {
 
     #[test]
     fn the_documented_section_is_the_defaults() {
-        let block: String = include_str!("parameters.rs")
-            .lines()
-            .skip_while(|l| !l.starts_with("//! ```toml"))
-            .skip(1)
-            .take_while(|l| !l.starts_with("//! ```"))
-            .map(|l| l.trim_start_matches("//!").trim_start())
-            .collect::<Vec<_>>()
-            .join("\n");
+        let block = crate::config::documented_toml(include_str!("parameters.rs"));
         let documented: Parameters = toml::from_str(&block).unwrap_or_else(|e| panic!("{e}\n{block}"));
         assert_eq!(documented, Parameters::default());
     }
