@@ -2,7 +2,8 @@
 # Makes a certificate authority, a certificate per swarm member, and the zenoh configs
 # that use them: TLS with mutual authentication, and an access-control list on the
 # router that lets these members hear the swarm and each speak only on its own topics:
-#   robot-<id>   on cvt/SWARM/robot/<id>      sensor-<id>  on cvt/SWARM/sensor/<id>
+#   robot-<id>   on cvt/SWARM/robot/<id> and cvt/SWARM/tile/** (beacons)
+#   sensor-<id>  on cvt/SWARM/sensor/<id>
 #   sensors      on cvt/SWARM/sensor/*        observer     on cvt/SWARM/light
 # and each on cvt/SWARM/alive/<name>. (The same table as bus_transport::acl, which
 # tests/security.rs checks against a live router.)
@@ -45,7 +46,7 @@ speak_rules="" speak_subjects="" speak_policies=""
 k=0
 for m in "$@"; do
   case "$m" in
-    robot-[0-9]*) own="cvt/$swarm/robot/${m#robot-}" ;;
+    robot-[0-9]*) own="cvt/$swarm/robot/${m#robot-}\", \"cvt/$swarm/tile/**" ;;
     sensor-[0-9]*) own="cvt/$swarm/sensor/${m#sensor-}" ;;
     sensors) own="cvt/$swarm/sensor/*" ;;
     observer) own="cvt/$swarm/light" ;;

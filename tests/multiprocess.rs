@@ -16,7 +16,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use harness::scenario::Scenario;
-use harness::sim::{Mode, simulate};
+use harness::sim::{Engine, Mode, simulate, simulate_with_progress};
 
 /// Longest one harness run may take.
 const WATCHDOG: Duration = Duration::from_secs(120);
@@ -192,6 +192,46 @@ fn paper_over_iceoryx2_in_sync_matches_the_in_process_run() {
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let report: serde_json::Value = serde_json::from_str(&text).expect("a JSON report");
         assert_eq!(report["node"]["rounds"], 50, "agent {id}: {report}");
+    }
+}
+
+/// Neighbour-only traffic and the local barrier over iceoryx2 (issue 15): 16 robots on a
+/// 2 m strip, 0.25 m apart, with a 0.4 m communication range. Each agent hears the robots
+/// within its listen radius (0.6 m) and waits only for them; the two ends (1.75 m apart)
+/// never hear each other. The run ends where a global barrier (the lockstep engine, which
+/// computes every round from every robot's pose) ends.
+#[test]
+fn a_spread_swarm_over_iceoryx2_with_a_local_barrier_ends_where_the_global_barrier_ends() {
+    let overrides = ["robots.grid=[8, 2]", "region=[0.0, 0.0, 2.0, 0.5]"];
+    let mut args = vec!["--transport", "ipc", "--mode", "sync"];
+    for o in &overrides {
+        args.extend(["--set", o]);
+    }
+    let (summary, out) = finish(start("spread-out", &args));
+    let overrides: Vec<String> = overrides.iter().map(|o| (*o).to_owned()).collect();
+    let scenario =
+        Scenario::from_file(Scenario::load_file_with("spread-out", &overrides).expect("preset")).expect("scenario");
+    let global = simulate_with_progress(&scenario, Mode::Sync, Engine::Lockstep, |_, _| {}).expect("lockstep run");
+    assert_eq!(summary["partial"], false, "{summary}");
+    let got = positions(&summary);
+    assert_eq!(got.len(), 16);
+    for (i, (g, want)) in got.iter().zip(&global.final_positions).enumerate() {
+        let d = distance(*g, [want.x, want.y]);
+        assert!(d <= PROCESSES_MATCH_IN_PROCESS_M, "robot {i}: {g:?}, global barrier ({}, {}): {d} m", want.x, want.y);
+    }
+    for id in 0..16 {
+        let path = out.path().join(format!("children/agent-{id}.report.json"));
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let report: serde_json::Value = serde_json::from_str(&text).expect("a JSON report");
+        let node = &report["node"];
+        assert_eq!(node["rounds"], 30, "agent {id}: {node}");
+        assert_eq!(node["late_neighbours"], 0, "agent {id}: {node}");
+        assert_eq!(node["dropped"].as_array().map(Vec::len), Some(0), "agent {id}: {node}");
+        // Within 0.6 m of a robot at the end of the strip: five others, not fifteen.
+        let heard = node["neighbours_heard"].as_u64().expect("a range: neighbourhood");
+        if id == 0 || id == 7 {
+            assert!(heard <= 6, "agent {id} heard {heard}: {node}");
+        }
     }
 }
 

@@ -77,6 +77,10 @@ fn run(cli: &Cli, params: robot::config::AgentParams) -> Result<()> {
         let swarm = SwarmName::new(&params.swarm)?;
         z.liveliness_token = Some(Topic::alive(&swarm, &node)?);
     }
+    // With a communication range the robot hears only its neighbours: woken by them only.
+    if let BackendConfig::Ipc(c) = &mut backend {
+        c.wake_per_topic = params.core.range_m.is_some();
+    }
     let transport = open_transport(&backend).context("opening the transport")?;
     let ros = match &params.ros2 {
         Some(ros2) => {

@@ -160,6 +160,8 @@ impl TopicKind {
 pub struct Topic {
     name: std::sync::Arc<str>,
     speakers: Speakers,
+    /// What it carries (`None`: a presence key).
+    kind: Option<TopicKind>,
 }
 
 impl Topic {
@@ -180,13 +182,25 @@ impl Topic {
             TopicKind::Light => format!("{TOPIC_ROOT}/{s}/light"),
             TopicKind::Tile { column, row } => format!("{TOPIC_ROOT}/{s}/tile/{column}/{row}"),
         };
-        Topic { name: name.into(), speakers: kind.speakers() }
+        Topic { name: name.into(), speakers: kind.speakers(), kind: Some(kind) }
     }
 
     /// Who speaks on this topic.
     #[must_use]
     pub fn speakers(&self) -> Speakers {
         self.speakers
+    }
+
+    /// What the topic carries; `None` for a presence key ([`Topic::alive`]).
+    #[must_use]
+    pub fn kind(&self) -> Option<TopicKind> {
+        self.kind
+    }
+
+    /// Whether `message` belongs on this topic (its speaker's), without building a name.
+    #[must_use]
+    pub fn carries(&self, message: &Message) -> bool {
+        self.kind == Some(TopicKind::of(message))
     }
 
     /// `cvt/<swarm>/robot/<robot_id>`.
@@ -226,7 +240,7 @@ impl Topic {
     /// [`SwarmNameParseError`] if `node` is not a valid name (same rules as a swarm name).
     pub fn alive(swarm: &SwarmName, node: &str) -> Result<Self, SwarmNameParseError> {
         let node = SwarmName::new(node)?;
-        Ok(Topic { name: format!("{TOPIC_ROOT}/{swarm}/alive/{node}").into(), speakers: Speakers::One })
+        Ok(Topic { name: format!("{TOPIC_ROOT}/{swarm}/alive/{node}").into(), speakers: Speakers::One, kind: None })
     }
 
     /// The full name, e.g. `cvt/lab/pose/3`.

@@ -8,15 +8,18 @@
 //!
 //! | common name | speaks on |
 //! |---|---|
-//! | `robot-<id>` | `cvt/<swarm>/robot/<id>` (poses, Join, Leave) |
+//! | `robot-<id>` | `cvt/<swarm>/robot/<id>` (poses, Join, Leave), `cvt/<swarm>/tile/**` (beacons) |
 //! | `sensor-<id>` | `cvt/<swarm>/sensor/<id>` |
 //! | `sensors` (one process or host for every sensor) | `cvt/<swarm>/sensor/*` |
 //! | `observer` | `cvt/<swarm>/light` |
 //!
 //! and each on `cvt/<swarm>/alive/<name>`, its presence. Everything else is denied. So a
 //! member with a valid certificate still cannot forge another member's poses, readings,
-//! joins or leaves: the router drops them at ingress. `deploy/make-certs.sh` writes the
-//! same list (its names follow the table above).
+//! joins or leaves: the router drops them at ingress. A tile's topic has many speakers
+//! (every robot in the tile), so a member can forge another robot's beacon there; a
+//! beacon only makes its hearers subscribe to the robot's own topic, where poses come
+//! from that robot alone, so a forged beacon costs a subscription, never a cell.
+//! `deploy/make-certs.sh` writes the same list (its names follow the table above).
 
 use bus_schema::topic::{SwarmName, Topic};
 
@@ -25,19 +28,21 @@ use bus_schema::topic::{SwarmName, Topic};
 #[must_use]
 pub fn speaks_on(swarm: &SwarmName, common_name: &str) -> Option<Vec<String>> {
     let id = |prefix: &str| common_name.strip_prefix(prefix).and_then(|n| n.parse::<u32>().ok());
-    let own = if let Some(r) = id("robot-") {
-        Topic::robot(swarm, r).as_str().to_owned()
+    let mut keys = Vec::new();
+    if let Some(r) = id("robot-") {
+        keys.push(Topic::robot(swarm, r).as_str().to_owned());
+        keys.push(format!("cvt/{swarm}/tile/**"));
     } else if let Some(s) = id("sensor-") {
-        Topic::sensor(swarm, s).as_str().to_owned()
+        keys.push(Topic::sensor(swarm, s).as_str().to_owned());
     } else if common_name == "sensors" {
-        format!("cvt/{swarm}/sensor/*")
+        keys.push(format!("cvt/{swarm}/sensor/*"));
     } else if common_name == "observer" {
-        Topic::light(swarm).as_str().to_owned()
+        keys.push(Topic::light(swarm).as_str().to_owned());
     } else {
         return None;
-    };
-    let alive = Topic::alive(swarm, common_name).ok()?.as_str().to_owned();
-    Some(vec![own, alive])
+    }
+    keys.push(Topic::alive(swarm, common_name).ok()?.as_str().to_owned());
+    Some(keys)
 }
 
 /// Why a list cannot be made.
@@ -90,13 +95,13 @@ mod tests {
     #[test]
     fn each_member_speaks_only_on_its_own_topics() {
         let s = SwarmName::new("lab").unwrap();
-        assert_eq!(speaks_on(&s, "robot-3").unwrap(), ["cvt/lab/robot/3", "cvt/lab/alive/robot-3"]);
+        assert_eq!(speaks_on(&s, "robot-3").unwrap(), ["cvt/lab/robot/3", "cvt/lab/tile/**", "cvt/lab/alive/robot-3"]);
         assert_eq!(speaks_on(&s, "sensor-0").unwrap(), ["cvt/lab/sensor/0", "cvt/lab/alive/sensor-0"]);
         assert_eq!(speaks_on(&s, "sensors").unwrap(), ["cvt/lab/sensor/*", "cvt/lab/alive/sensors"]);
         assert_eq!(speaks_on(&s, "observer").unwrap(), ["cvt/lab/light", "cvt/lab/alive/observer"]);
         assert_eq!(speaks_on(&s, "robot-x"), None);
         assert_eq!(access_control_json5(&s, &["robot-0", "intruder"]), Err(AclError::UnknownMember("intruder".into())));
         let acl = access_control_json5(&s, &["robot-0", "observer"]).unwrap();
-        assert!(acl.contains(r#"key_exprs: ["cvt/lab/robot/0", "cvt/lab/alive/robot-0"]"#), "{acl}");
+        assert!(acl.contains(r#"key_exprs: ["cvt/lab/robot/0", "cvt/lab/tile/**", "cvt/lab/alive/robot-0"]"#), "{acl}");
     }
 }

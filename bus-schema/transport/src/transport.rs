@@ -14,7 +14,7 @@
 //! - a slow reader loses the oldest frames first (bounded buffers; counted in
 //!   [`TransportStats::frames_overflowed`] where the backend can see it).
 
-use std::collections::HashSet;
+use std::collections::HashMap;
 use std::time::Duration;
 
 use bus_schema::codec::{self, FrameDecodeErrorKind};
@@ -141,8 +141,9 @@ pub trait Transport {
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError>;
 
     /// Like [`Transport::subscribe`], but frames of `topic` do not end a blocking
-    /// [`Transport::receive`]: every `receive` call returns those that arrived, while it
-    /// waits for the other topics or its timeout. For a high-rate topic a process consumes
+    /// [`Transport::receive`]: a `receive` returns those that arrived, while it waits for
+    /// the other topics or its timeout (the iceoryx2 backend looks at them at most every
+    /// few milliseconds, and always when a receive times out). For a high-rate topic a process consumes
     /// at its own pace, e.g. 50 Hz readings heard by a 5 Hz control round, which would
     /// otherwise wake every robot 50 times a second per sensor. A backend without the
     /// distinction treats it as `subscribe` (the default).
@@ -289,7 +290,8 @@ pub struct Received {
 pub struct Bus<T> {
     swarm: SwarmName,
     transport: T,
-    advertised: HashSet<Topic>,
+    /// The topics advertised, by kind (a publish looks its topic up, not builds its name).
+    advertised: HashMap<TopicKind, Topic>,
     frames: Vec<ReceivedFrame>,
     malformed: MalformedCounts,
     misrouted: u64,
@@ -301,7 +303,7 @@ impl<T: Transport> Bus<T> {
         Bus {
             swarm,
             transport,
-            advertised: HashSet::new(),
+            advertised: HashMap::new(),
             frames: Vec::new(),
             malformed: MalformedCounts::default(),
             misrouted: 0,
@@ -325,7 +327,7 @@ impl<T: Transport> Bus<T> {
     pub fn advertise(&mut self, kind: TopicKind) -> Result<Topic, TransportError> {
         let topic = self.topic(kind);
         self.transport.advertise(&topic)?;
-        self.advertised.insert(topic.clone());
+        self.advertised.insert(kind, topic.clone());
         Ok(topic)
     }
 
@@ -364,12 +366,16 @@ impl<T: Transport> Bus<T> {
     /// # Errors
     /// See [`Transport::advertise`] and [`Transport::publish`].
     pub fn publish(&mut self, message: &Message) -> Result<(), TransportError> {
-        let topic = Topic::for_message(&self.swarm, message);
-        if !self.advertised.contains(&topic) {
-            self.transport.advertise(&topic)?;
-            self.advertised.insert(topic.clone());
-        }
-        self.transport.publish(&topic, &codec::encode(message))
+        let kind = TopicKind::of(message);
+        let topic = match self.advertised.get(&kind) {
+            Some(topic) => topic,
+            None => {
+                let topic = Topic::new(&self.swarm, kind);
+                self.transport.advertise(&topic)?;
+                self.advertised.entry(kind).or_insert(topic)
+            }
+        };
+        self.transport.publish(topic, &codec::encode(message))
     }
 
     /// Waits up to `timeout` for frames, decodes them into `out` and returns how many
@@ -384,7 +390,7 @@ impl<T: Transport> Bus<T> {
         let before = out.len();
         for frame in self.frames.drain(..) {
             match codec::decode(&frame.payload) {
-                Ok(message) if frame.topic != Topic::for_message(&self.swarm, &message) => {
+                Ok(message) if !frame.topic.carries(&message) => {
                     tracing::debug!(topic = %frame.topic, ?message, "dropping a message on another's topic");
                     self.misrouted += 1;
                 }

@@ -33,7 +33,13 @@
 //!   [`BarrierParams::peer_timeout_s`] is dropped as silent; a required member heard (it
 //!   heartbeats) but not ready that long after this robot entered its round is dropped as
 //!   stalled. Either way a dead or stuck robot holds the swarm up for at most that long.
-//!   A waiting robot re-publishes its pose (a heartbeat) every quarter timeout.
+//!   A member that has not computed a round yet (its poses are of round 0) is starting:
+//!   it waits for its own start quorum and readings, so it is dropped as stalled only
+//!   after [`BarrierParams::start_timeout_s`] (with a local barrier, neighbours' quorums
+//!   differ, so neighbours start at different times); so is any member until this
+//!   robot's own start timeout has passed (the start spreads a hop per round, and a
+//!   member may wait for a neighbour of its own that is still starting). A waiting robot re-publishes its pose (a heartbeat) every quarter
+//!   timeout.
 //! - **Leave.** A Leave of round `L` drops the member as soon as this robot's own round
 //!   passes `L` (at once if it already has: its last pose, of round `L`, is still used for
 //!   round `L+1`). Poses of rounds `<= L` arriving after it do not bring it back; a pose
@@ -225,6 +231,20 @@ impl SyncBarrier {
         m.poses.range(own..=own.saturating_add(1)).next().map(|(_, p)| p)
     }
 
+    /// How long a required member may be heard but not ready before it is dropped as
+    /// stalled: the peer timeout, or the start timeout for a member that has not
+    /// computed a round yet (its latest pose is of round 0), which waits for its own
+    /// start quorum and readings, and for any member until this robot's own start
+    /// timeout has passed: while the swarm starts, a member may be held by a neighbour of
+    /// its own that is still starting (the start spreads a hop per round).
+    fn stall_timeout_s(&self, m: &Member, now_s: f64) -> f64 {
+        if m.latest_round == Some(0) || now_s < self.start_deadline_s {
+            self.params.peer_timeout_s.max(self.params.start_timeout_s)
+        } else {
+            self.params.peer_timeout_s
+        }
+    }
+
     fn member(&mut self, id: u32, now_s: f64) -> &mut Member {
         let m = self.members.entry(id).or_insert_with(|| Member {
             last_heard_s: now_s,
@@ -263,6 +283,12 @@ impl SyncBarrier {
             self.departed.remove(&id);
         }
         self.member(id, now_s);
+    }
+
+    /// Robot `id` is no longer heard (it left this robot's neighbourhood): it stops
+    /// being a member at once. Not a drop: it may come back as a member never dropped.
+    pub fn release(&mut self, id: u32) {
+        self.members.remove(&id);
     }
 
     /// A Leave of robot `id` after its round `last_round`.
@@ -368,7 +394,7 @@ impl SyncBarrier {
             } else if self.started
                 && self.is_required(m)
                 && Self::usable(m, own).is_none()
-                && now_s >= stalled_since + timeout
+                && now_s >= stalled_since + self.stall_timeout_s(m, now_s)
             {
                 gone.push((*id, DropReason::Stalled));
             }
@@ -397,7 +423,8 @@ impl SyncBarrier {
         }
         for m in self.members.values() {
             if self.is_required(m) && Self::usable(m, own).is_none() {
-                until_s = until_s.min((m.last_heard_s + timeout).min(self.round_started_s + timeout));
+                let stall_s = self.round_started_s + self.stall_timeout_s(m, now_s);
+                until_s = until_s.min((m.last_heard_s + timeout).min(stall_s));
             }
         }
         if until_s.is_finite() {
@@ -534,26 +561,81 @@ mod tests {
 
     #[test]
     fn a_member_that_heartbeats_but_never_advances_is_dropped_as_stalled() {
+        // Past the start: the start timeout (0.05 s) is over when the stall begins.
+        let mut b = SyncBarrier::new(0, BarrierParams { start_timeout_s: 0.05, ..params() }, 0.0);
+        b.on_pose(pose(1, 0), None, 0.0);
+        b.on_pose(pose(2, 0), None, 0.0);
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+        b.advance(0.0);
+        b.on_pose(pose(1, 1), None, 0.1);
+        b.on_pose(pose(2, 1), None, 0.1);
+        assert_eq!(b.poll(0.1), BarrierDecision::Proceed { round: 2 });
+        b.advance(0.1);
+        // Robot 1 goes on; robot 2 keeps re-sending its round-1 pose (alive, stuck).
+        b.on_pose(pose(1, 2), None, 0.2);
+        for t in [0.25, 0.5, 0.75, 1.09] {
+            b.on_pose(pose(2, 1), None, t);
+            assert!(matches!(b.poll(t), BarrierDecision::Wait { .. }));
+        }
+        b.on_pose(pose(2, 1), None, 1.1);
+        assert_eq!(b.poll(1.1), BarrierDecision::Proceed { round: 3 });
+        assert_eq!(b.take_dropped(), vec![Dropped { id: 2, reason: DropReason::Stalled }]);
+        // Its old rounds do not bring it back; a pose of the current round does.
+        b.on_pose(pose(2, 1), None, 1.2);
+        assert_eq!(b.required_members(), vec![1]);
+        b.advance(1.2);
+        b.on_pose(pose(2, 2), None, 1.3);
+        assert_eq!(b.required_members(), vec![1], "one behind is not enough after a drop");
+        b.on_pose(pose(2, 3), None, 1.4);
+        assert_eq!(b.required_members(), vec![1, 2]);
+    }
+
+    /// spread-out over iceoryx2: robot 0 reached its start quorum (its seven neighbours)
+    /// and computed round 1, while neighbour 14, waiting for its own quorum of 17, sat at
+    /// round 0; robot 0 dropped it as stalled after the peer timeout.
+    #[test]
+    fn a_member_still_starting_is_waited_for_up_to_the_start_timeout() {
         let mut b = three();
         assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
         b.advance(0.0);
-        // Robot 1 goes on; robot 2 keeps re-sending its round-0 pose (alive, stuck).
-        b.on_pose(pose(1, 1), None, 0.2);
-        for t in [0.25, 0.5, 0.75, 0.99] {
+        b.on_pose(pose(1, 1), None, 0.1);
+        // Robot 2 heartbeats its start pose, waiting for its own quorum.
+        for k in 1..40 {
+            let t = f64::from(k) * 0.25;
+            b.on_pose(pose(1, 1), None, t);
             b.on_pose(pose(2, 0), None, t);
-            assert!(matches!(b.poll(t), BarrierDecision::Wait { .. }));
+            assert_eq!(b.poll(t), BarrierDecision::Wait { until_s: (t + 1.0).min(10.0) }, "at {t} s");
         }
-        b.on_pose(pose(2, 0), None, 1.0);
-        assert_eq!(b.poll(1.0), BarrierDecision::Proceed { round: 2 });
+        assert!(b.take_dropped().is_empty());
+        b.on_pose(pose(1, 1), None, 10.0);
+        b.on_pose(pose(2, 0), None, 10.0);
+        assert_eq!(b.poll(10.0), BarrierDecision::Proceed { round: 2 });
         assert_eq!(b.take_dropped(), vec![Dropped { id: 2, reason: DropReason::Stalled }]);
-        // Its old rounds do not bring it back; a pose of the current round does.
-        b.on_pose(pose(2, 0), None, 1.1);
-        assert_eq!(b.required_members(), vec![1]);
-        b.advance(1.1);
-        b.on_pose(pose(2, 1), None, 1.2);
-        assert_eq!(b.required_members(), vec![1], "one behind is not enough after a drop");
-        b.on_pose(pose(2, 2), None, 1.3);
-        assert_eq!(b.required_members(), vec![1, 2]);
+    }
+
+    /// swarm-local, 200 agents over iceoryx2: robots at round 2 dropped neighbours that
+    /// had computed round 1 and waited, for round 2, on neighbours of their own still
+    /// starting (35 drops, each a cell computed without a neighbour).
+    #[test]
+    fn while_the_swarm_starts_a_member_held_by_its_own_neighbours_is_not_stalled() {
+        let mut b = three();
+        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
+        b.advance(0.0);
+        b.on_pose(pose(1, 1), None, 0.1);
+        b.on_pose(pose(2, 1), None, 0.1);
+        assert_eq!(b.poll(0.1), BarrierDecision::Proceed { round: 2 });
+        b.advance(0.1);
+        b.on_pose(pose(1, 2), None, 0.2);
+        // Robot 2 heartbeats round 1 for 5 s: inside the 10 s start timeout, it waits.
+        for k in 1..20 {
+            let t = f64::from(k) * 0.25;
+            b.on_pose(pose(1, 2), None, t);
+            b.on_pose(pose(2, 1), None, t);
+            assert!(matches!(b.poll(t), BarrierDecision::Wait { .. }), "at {t} s");
+        }
+        assert!(b.take_dropped().is_empty());
+        b.on_pose(pose(2, 2), None, 5.0);
+        assert_eq!(b.poll(5.0), BarrierDecision::Proceed { round: 3 });
     }
 
     #[test]

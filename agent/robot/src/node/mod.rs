@@ -23,12 +23,15 @@
 //!
 //! # Layout
 //! - [`screen`]: who may say what (identity, roster, plausible values, bounded steps).
+//! - [`neighbourhood`]: whom the robot hears (everyone, or the robots within its
+//!   communication range, found through tile beacons).
 //! - [`barrier`]: the sync barrier and membership.
 //! - [`schedule`]: the async update clock.
 //! - `sync`, `asynchronous` (private): the two protocol drivers over the shared state.
 //! - [`report`]: what a run did, as the node reports it.
 
 pub mod barrier;
+pub mod neighbourhood;
 pub mod report;
 pub mod schedule;
 pub mod screen;
@@ -188,6 +191,10 @@ struct Shared {
     stopped: bool,
     /// The latest measured body state, and whether it is new since the last retarget.
     measured: Option<(BodyState, bool)>,
+    /// Whom the robot hears when it has a communication range (`None`: everyone).
+    neighbourhood: Option<neighbourhood::Neighbourhood>,
+    /// The stamp the neighbourhood last followed the robot's position at.
+    neighbourhood_stamp: Option<u64>,
 }
 
 impl Shared {
@@ -217,16 +224,31 @@ impl Shared {
 
     /// Re-publishes the pose of the current stamp unchanged, with the time it was first
     /// published (a heartbeat: the round's pose is one value).
+    /// With a communication range, a beacon follows on the robot's tile when one is due.
     fn publish_pose_again(&mut self) {
         let body = self.core.body();
+        let stamp = self.stamp_of(self.stamp);
         self.outputs.push_back(Output::Publish(Message::Pose(PoseMsg {
             robot_id: self.id(),
-            stamp: self.stamp_of(self.stamp),
+            stamp,
             position: [body.position.x, body.position.y],
             velocity: [body.velocity.x, body.velocity.y],
             timestamp_ns: self.report.last_published_ns,
             previous: self.previous,
         })));
+        let id = self.id();
+        if let Some(beacon) = self
+            .neighbourhood
+            .as_mut()
+            .and_then(|n| n.beacon_due(id, stamp, body.position, self.report.last_published_ns))
+        {
+            self.outputs.push_back(Output::Publish(beacon));
+        }
+    }
+
+    /// Whether robot `id`'s poses and membership messages are taken.
+    fn hears(&self, id: u32) -> bool {
+        self.neighbourhood.as_ref().is_none_or(|n| n.hears(id))
     }
 
     fn publish_join(&mut self, now: Now) {
@@ -353,11 +375,23 @@ impl Node {
             report,
             stopped: false,
             measured: None,
+            neighbourhood: None,
+            neighbourhood_stamp: None,
             params,
         };
         let id = shared.id();
-        for robot_id in (0..shared.params.max_robots).filter(|&r| r != id) {
-            shared.outputs.push_back(Output::Subscribe { topic: TopicKind::Robot { robot_id }, wake: Wake::OnArrival });
+        if let Some(range_m) = shared.params.core.range_m {
+            let (n, outputs) =
+                neighbourhood::Neighbourhood::new(range_m, &shared.params.core.region, shared.core.body().position);
+            shared.outputs.extend(outputs);
+            shared.neighbourhood = Some(n);
+            shared.neighbourhood_stamp = Some(0);
+        } else {
+            for robot_id in (0..shared.params.max_robots).filter(|&r| r != id) {
+                shared
+                    .outputs
+                    .push_back(Output::Subscribe { topic: TopicKind::Robot { robot_id }, wake: Wake::OnArrival });
+            }
         }
         for sensor_id in 0..shared.params.max_sensors {
             shared.outputs.push_back(Output::Subscribe { topic: TopicKind::Sensor { sensor_id }, wake: Wake::Polled });
@@ -436,7 +470,11 @@ impl Node {
 
     /// The next thing to do, if any.
     pub fn poll_output(&mut self) -> Option<Output> {
-        self.shared.outputs.pop_front()
+        let out = self.shared.outputs.pop_front();
+        if let Some(Output::Subscribe { topic: TopicKind::Robot { .. } | TopicKind::Tile { .. }, .. }) = out {
+            self.shared.report.subscriptions += 1;
+        }
+        out
     }
 
     /// The next event, if any (see [`Node::record_events`]).
@@ -472,7 +510,14 @@ impl Node {
         r.accepted = self.shared.screen.accepted();
         r.refused = self.shared.screen.refusals();
         r.ignored = self.shared.screen.ignored();
+        r.neighbours_heard = self.shared.neighbourhood.as_ref().map(|n| n.heard().count() as u64);
         r
+    }
+
+    /// Whom the robot hears, when it has a communication range.
+    #[must_use]
+    pub fn neighbourhood(&self) -> Option<&neighbourhood::Neighbourhood> {
+        self.shared.neighbourhood.as_ref()
     }
 
     fn ceiling(&self, now: Now) -> RoundCeiling {
@@ -500,6 +545,9 @@ impl Node {
             }
             return;
         }
+        if !self.neighbourhood_takes(screened) {
+            return;
+        }
         match &mut self.driver {
             Driver::Sync(s) => s.on_screened(now, screened),
             Driver::Async(a) => a.on_screened(&mut self.shared, screened),
@@ -516,6 +564,34 @@ impl Node {
         }
     }
 
+    /// With a communication range: subscribes to robots a beacon or pose shows near,
+    /// and tells whether a membership message or pose is from a robot heard (frames of a
+    /// robot just unsubscribed may still be in flight).
+    fn neighbourhood_takes(&mut self, screened: Screened) -> bool {
+        let me = self.shared.core.body().position;
+        let computed = !self.shared.report.timings.is_empty();
+        let Some(n) = self.shared.neighbourhood.as_mut() else { return true };
+        match screened {
+            Screened::Beacon { id, position, .. } => {
+                if let Some(out) = n.saw(id, position, me) {
+                    self.shared.outputs.push_back(out);
+                }
+                false
+            }
+            Screened::Pose { pose, .. } => match n.posed(pose.id, pose.position) {
+                None => false,
+                Some(first) => {
+                    if first && computed && (pose.position - me).norm() <= n.range_m() {
+                        self.shared.report.late_neighbours += 1;
+                    }
+                    true
+                }
+            },
+            Screened::Join { id, .. } | Screened::Leave { id, .. } => self.shared.hears(id),
+            Screened::Reading(_) | Screened::LightTruth(_) => true,
+        }
+    }
+
     fn drive(&mut self, now: Now) {
         if self.shared.stopped {
             return;
@@ -525,10 +601,39 @@ impl Node {
             self.shared.stop(now, StopReason::Duration);
             return;
         }
+        self.drive_mode(now);
+        if self.follow_neighbourhood() {
+            // Robots left the neighbourhood: the barrier may open without them.
+            self.drive_mode(now);
+        }
+    }
+
+    fn drive_mode(&mut self, now: Now) {
         match &mut self.driver {
             Driver::Sync(s) => s.drive(&mut self.shared, now),
             Driver::Async(a) => a.drive(&mut self.shared, now),
         }
+    }
+
+    /// After a new stamp, the neighbourhood follows the robot: its tiles, and the robots
+    /// now too far to matter, which are forgotten. Returns whether any was.
+    fn follow_neighbourhood(&mut self) -> bool {
+        let shared = &mut self.shared;
+        if shared.stopped || shared.neighbourhood_stamp == Some(shared.stamp) {
+            return false;
+        }
+        let me = shared.core.body().position;
+        let Some(n) = shared.neighbourhood.as_mut() else { return false };
+        shared.neighbourhood_stamp = Some(shared.stamp);
+        let (outputs, gone) = n.moved(me);
+        shared.outputs.extend(outputs);
+        for &id in &gone {
+            if let Driver::Sync(s) = &mut self.driver {
+                s.release(id);
+            }
+            forget(shared, id);
+        }
+        !gone.is_empty()
     }
 
     fn finish(&mut self, now: Now) {

@@ -88,6 +88,19 @@ pub struct NodeReport {
     /// Measured body states refused: not finite, or outside the region.
     #[serde(default)]
     pub body_refused: u64,
+    /// With a communication range: the robots heard, at the end (see
+    /// [`crate::node::neighbourhood`]); `None` when every robot is heard.
+    #[serde(default)]
+    pub neighbours_heard: Option<u64>,
+    /// With a communication range: robots first heard after this robot's first round
+    /// already within the range (they came into range unheard, so a round may have been
+    /// computed without them). Zero in a run whose cells are a global barrier's.
+    #[serde(default)]
+    pub late_neighbours: u64,
+    /// Robot and tile topics subscribed over the run (the start's included): with a
+    /// communication range, how often the neighbourhood changed.
+    #[serde(default)]
+    pub subscriptions: u64,
     /// Run time on the node's monotonic clock, seconds.
     pub wall_time_s: f64,
     /// When the pose of the current stamp was first published, Unix ns (heartbeats
@@ -119,6 +132,9 @@ impl NodeReport {
             substitutions: 0,
             body_measurements: 0,
             body_refused: 0,
+            neighbours_heard: None,
+            late_neighbours: 0,
+            subscriptions: 0,
             wall_time_s: 0.0,
             last_published_ns: 0,
         }

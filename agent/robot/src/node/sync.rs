@@ -107,6 +107,11 @@ impl SyncDriver {
         RoundCeiling(round.max(self.barrier.round()).saturating_add(2).saturating_add(more))
     }
 
+    /// Robot `id` left the neighbourhood: no longer a member (not a drop).
+    pub(super) fn release(&mut self, id: u32) {
+        self.barrier.release(id);
+    }
+
     pub(super) fn on_screened(&mut self, now: Now, screened: Screened) {
         match screened {
             Screened::Pose { pose, previous } => {

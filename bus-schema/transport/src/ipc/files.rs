@@ -23,7 +23,8 @@ pub fn validate_prefix(prefix: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// The iceoryx2 config for `prefix` (the global config, prefix replaced).
+/// The iceoryx2 config for `prefix`: the global config, prefix replaced, without
+/// iceoryx2's implicit dead-node cleanups (see the body).
 ///
 /// # Errors
 /// [`TransportError::Start`] if the prefix is not a valid file name.
@@ -32,6 +33,15 @@ pub fn iceoryx2_config(prefix: Option<&str>) -> Result<iceoryx2::config::Config,
     if let Some(p) = prefix {
         cfg.global.prefix = FileName::new(p.as_bytes()).map_err(start_err)?;
     }
+    // iceoryx2 lists every node of the host (reading each one's TOML details) when a
+    // service is opened and when a node or port goes away, to clean up after dead ones:
+    // O(N) per subscription, O(N^2) to start a swarm (an agent opens a service per robot
+    // it hears), and a 200-agent harness spent 12 minutes tearing down its transport.
+    // This backend cleans up once, when its node is created (`remove_dead_nodes`), and
+    // the harness removes a run's leftovers by its prefix.
+    cfg.global.service.cleanup_dead_nodes_on_open = false;
+    cfg.global.node.cleanup_dead_nodes_on_creation = false;
+    cfg.global.node.cleanup_dead_nodes_on_destruction = false;
     Ok(cfg)
 }
 

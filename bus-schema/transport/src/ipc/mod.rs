@@ -1,13 +1,16 @@
 //! iceoryx2 backend (feature `ipc`): shared memory between processes on one host.
 //!
-//! Each topic is one `[u8]` publish-subscribe service. Wake-ups go through one event
-//! service per **topic family** (the topic's parent path: `cvt/<swarm>/robot` for every
-//! robot, `cvt/<swarm>/sensor` for every sensor, `cvt/<swarm>` for the light), see
-//! [`wake_family`]. A publisher notifies its family with the topic's own
-//! event id ([`wake_event_id`]) after every send, and [`IpcTransport::receive`] blocks in
-//! `ppoll(2)` on one listener socket per family, then takes samples only from the topics
-//! whose ids fired. An agent that hears 32 robots and 9 sensors so polls 3 sockets instead
-//! of 42 and reads only the subscriptions with traffic. A zero timeout polls shared memory
+//! Each topic is one `[u8]` publish-subscribe service. Wake-ups go through event
+//! services. Every topic has a **family** ([`wake_family`], the topic's parent path:
+//! `cvt/<swarm>/robot` for every robot, `cvt/<swarm>/sensor` for every sensor,
+//! `cvt/<swarm>` for the light), and a robot's or a tile's topic also has its own
+//! ([`own_wake`]). A publisher notifies both with the topic's own event id
+//! ([`wake_event_id`]) after every send. A subscriber listens to the family, or, with
+//! [`IpcConfig::wake_per_topic`], to the topics' own services: an agent that hears 32
+//! robots and 9 sensors so polls 3 sockets instead of 42, and one that hears a dozen
+//! robots of 200 is woken by those only. [`IpcTransport::receive`] blocks in `ppoll(2)`
+//! on the listener sockets, then takes samples only from the topics whose ids fired.
+//! A zero timeout polls shared memory
 //! only (no system call unless samples arrived since the last poll), which is what a
 //! busy-waiting latency benchmark needs.
 //!
@@ -50,7 +53,7 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 
 use crate::transport::{ReceivedFrame, Transport, TransportError, TransportStats};
 use bus_schema::codec::MAX_FRAME_LEN;
-use bus_schema::topic::{Speakers, Topic};
+use bus_schema::topic::{Speakers, Topic, TopicKind};
 
 mod files;
 
@@ -67,6 +70,19 @@ pub const IPC_SPARE_PORTS: usize = 8;
 /// service; in a `perf` profile of 32 agents with 41 subscriptions each, looking at all of
 /// them after every round was the agents' largest single cost.
 pub const SCAN_SUBSCRIPTIONS: usize = 4;
+
+/// Polled topics (readings) are looked at by a woken `receive` at most this often: a
+/// robot woken by each of a dozen neighbours' poses in a round would otherwise walk every
+/// sensor's subscription a dozen times per round, the largest share of an agent's
+/// CPU in a 100-agent `perf` profile. One look per 50 Hz reading period: a reading is
+/// taken at most 20 ms late (the buffers hold 32); a receive that times out, and one
+/// with only polled topics, always looks.
+pub const POLLED_EVERY: Duration = Duration::from_millis(20);
+
+/// Frames buffered per connection on a topic of many speakers (a tile's beacons): each
+/// beacon is superseded by the robot's next, so only the newest few matter, and the
+/// service has a publisher slot per process of the swarm.
+pub const MANY_SPEAKERS_BUFFER: usize = 4;
 
 /// Settings of the iceoryx2 backend. Must be identical in every process of a swarm.
 ///
@@ -91,6 +107,11 @@ pub struct IpcConfig {
     pub prefix: Option<String>,
     /// Node name shown by iceoryx2 tools, e.g. `robot-7`.
     pub node_name: String,
+    /// Listen for robot and tile topics on their own event services ([`own_wake`])
+    /// instead of their family's: for an endpoint that hears only some robots (an agent
+    /// with a communication range), which a family would wake on every robot's pose.
+    /// Default false. Publishers notify both, so endpoints of a swarm may differ.
+    pub wake_per_topic: bool,
 }
 
 impl IpcConfig {
@@ -103,6 +124,7 @@ impl IpcConfig {
             max_frame_len: MAX_FRAME_LEN,
             prefix: None,
             node_name: "cvt".to_owned(),
+            wake_per_topic: false,
         }
     }
 
@@ -134,6 +156,8 @@ struct IpcPublisher {
     sequence: FrameHeader,
     /// Index into `IpcTransport::families`.
     family: usize,
+    /// The topic's own event service ([`own_wake`]), notified too.
+    own: Option<usize>,
     event_id: EventId,
     subscribers_seen: usize,
 }
@@ -189,13 +213,23 @@ struct WakeFamily {
     listener: Option<Listener<ipc::Service>>,
 }
 
-/// The event service that wakes subscribers of `topic`: its parent path
-/// (`cvt/lab/robot/7` -> `cvt/lab/robot`). Topics of one family share one listener socket
-/// per process.
+/// The family event service of `topic`: its parent path (`cvt/lab/robot/7` ->
+/// `cvt/lab/robot`). Every publisher notifies it; an endpoint that hears most of a
+/// family (an observer, an agent without a communication range) listens to it: one
+/// socket for every robot.
 #[must_use]
 pub fn wake_family(topic: &Topic) -> &str {
     let name = topic.as_str();
     name.rsplit_once('/').map_or(name, |(parent, _)| parent)
+}
+
+/// The topic's own event service, for the topics an endpoint may hear only a few of: a
+/// robot's (`cvt/lab/robot/7`) and a tile's (`cvt/lab/tile/1/2`). Their publishers
+/// notify it too; an endpoint with [`IpcConfig::wake_per_topic`] listens to it, so it
+/// is woken only by the robots and tiles it hears.
+#[must_use]
+pub fn own_wake(topic: &Topic) -> Option<&str> {
+    matches!(topic.kind(), Some(TopicKind::Robot { .. } | TopicKind::Tile { .. })).then_some(topic.as_str())
 }
 
 /// Whether `topic` has one speaker (a robot's, a sensor's, the light's, see
@@ -259,6 +293,8 @@ pub struct IpcTransport {
     notifications_pending: bool,
     /// See [`IpcTransport::wakeups_missed`].
     wakeups_missed: u64,
+    /// When the polled topics were last looked at.
+    polled_at: Option<Instant>,
     stats: TransportStats,
 }
 
@@ -303,6 +339,7 @@ impl IpcTransport {
             by_event: HashMap::new(),
             notifications_pending: false,
             wakeups_missed: 0,
+            polled_at: None,
             stats: TransportStats::default(),
         })
     }
@@ -321,6 +358,12 @@ impl IpcTransport {
         ServiceName::new(topic.as_str()).map_err(|e| open_err(topic, e))
     }
 
+    /// Frames buffered per connection on `topic`: the configured depth, at most
+    /// [`MANY_SPEAKERS_BUFFER`] on a topic of many speakers.
+    fn buffer_depth(&self, topic: &Topic) -> usize {
+        if owned_by_one(topic) { self.config.buffer_depth } else { self.config.buffer_depth.min(MANY_SPEAKERS_BUFFER) }
+    }
+
     fn open_pubsub(&self, topic: &Topic) -> Result<PubSubFactory<ipc::Service, [u8], FrameHeader>, TransportError> {
         let n = self.config.ports();
         let publishers = if owned_by_one(topic) { 1 } else { n };
@@ -332,7 +375,7 @@ impl IpcTransport {
             .max_publishers(publishers)
             .max_subscribers(n)
             .max_nodes(n)
-            .subscriber_max_buffer_size(self.config.buffer_depth)
+            .subscriber_max_buffer_size(self.buffer_depth(topic))
             .subscriber_max_borrowed_samples(1)
             .history_size(1)
             .enable_safe_overflow(true)
@@ -394,12 +437,15 @@ impl IpcTransport {
             p.publisher.update_connections().map_err(|e| io_err("update_connections", e))?;
             let now = p.pubsub.dynamic_config().number_of_subscribers();
             if now > p.subscribers_seen {
-                wake.push((p.family, p.event_id));
+                wake.push((p.family, p.own, p.event_id));
             }
             p.subscribers_seen = now;
         }
-        for (family, id) in wake {
+        for (family, own, id) in wake {
             self.notify(family, id)?;
+            if let Some(own) = own {
+                self.notify(own, id)?;
+            }
         }
         Ok(())
     }
@@ -407,11 +453,11 @@ impl IpcTransport {
     /// Subscribes to `topic`; a woken (not `polled`) subscription also gets its family's
     /// listener. A topic subscribed both ways is woken.
     fn subscribe_as(&mut self, topic: &Topic, polled: bool) -> Result<(), TransportError> {
-        let family = self.family_index(wake_family(topic));
+        let wake = own_wake(topic).filter(|_| self.config.wake_per_topic).unwrap_or_else(|| wake_family(topic));
+        let family = self.family_index(wake);
         let event_id = wake_event_id(topic, self.config.max_event_id());
         if !polled && self.families[family].listener.is_none() {
-            let listener =
-                self.open_event(wake_family(topic))?.listener_builder().create().map_err(|e| open_err(topic, e))?;
+            let listener = self.open_event(wake)?.listener_builder().create().map_err(|e| open_err(topic, e))?;
             self.families[family].listener = Some(listener);
         }
         if let Some(s) = self.subscribers.get_mut(topic) {
@@ -424,7 +470,7 @@ impl IpcTransport {
         let subscriber = self
             .open_pubsub(topic)?
             .subscriber_builder()
-            .buffer_size(self.config.buffer_depth)
+            .buffer_size(self.buffer_depth(topic))
             .history_request(1)
             .create()
             .map_err(|e| open_err(topic, e))?;
@@ -448,7 +494,14 @@ impl IpcTransport {
     /// a later `ppoll` for nothing), so a following `ppoll` never sleeps on a sample
     /// already queued. Topics whose id did not fire are not touched; polled topics are
     /// always looked at.
-    fn drain_ready(&mut self, ready: &[bool], out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
+    ///
+    /// Polled topics are looked at when `polled` is true (see [`POLLED_EVERY`]).
+    fn drain_ready(
+        &mut self,
+        ready: &[bool],
+        polled: bool,
+        out: &mut Vec<ReceivedFrame>,
+    ) -> Result<usize, TransportError> {
         let mut fired: Vec<(usize, usize)> = Vec::new();
         for ((family, listener), _) in self.listeners().zip(ready).filter(|(_, r)| **r) {
             take_notifications(listener, |id| fired.push((family, id)))?;
@@ -461,8 +514,10 @@ impl IpcTransport {
             let Some(s) = self.subscribers.get_mut(topic) else { continue };
             s.take_all(topic, out, &mut overwritten)?;
         }
-        for (topic, s) in self.subscribers.iter_mut().filter(|(_, s)| s.polled) {
-            s.take_all(topic, out, &mut overwritten)?;
+        if polled {
+            for (topic, s) in self.subscribers.iter_mut().filter(|(_, s)| s.polled) {
+                s.take_all(topic, out, &mut overwritten)?;
+            }
         }
         self.stats.frames_overflowed += overwritten;
         self.stats.count_received(&out[before..]);
@@ -486,6 +541,19 @@ impl IpcTransport {
             tracing::debug!(frames = n, "frames found by the timeout sweep, without a wake-up");
         }
         Ok(n)
+    }
+
+    /// Whether the polled topics are due a look ([`POLLED_EVERY`] since the last), and
+    /// if so notes the look.
+    // The monotonic clock paces the looks; it synchronises nothing.
+    #[allow(clippy::disallowed_methods)]
+    fn polled_due(&mut self) -> bool {
+        let now = Instant::now();
+        let due = self.polled_at.is_none_or(|at| now.duration_since(at) >= POLLED_EVERY);
+        if due {
+            self.polled_at = Some(now);
+        }
+        due
     }
 
     /// Receives that timed out and still found frames (a wake-up did not arrive).
@@ -520,7 +588,8 @@ impl IpcTransport {
         if self.subscribers.len() > SCAN_SUBSCRIPTIONS {
             let mut ready = Vec::with_capacity(self.families.len());
             self.wait_for_events(Duration::ZERO, &mut ready)?;
-            return self.drain_ready(&ready, out);
+            let polled = self.polled_due();
+            return self.drain_ready(&ready, polled, out);
         }
         if self.notifications_pending {
             for (_, listener) in self.listeners() {
@@ -589,10 +658,22 @@ impl Transport for IpcTransport {
                 self.open_event(wake_family(topic))?.notifier_builder().create().map_err(|e| open_err(topic, e))?;
             self.families[family].notifier = Some(notifier);
         }
+        let own = match own_wake(topic) {
+            Some(name) => {
+                let own = self.family_index(name);
+                if self.families[own].notifier.is_none() {
+                    let notifier =
+                        self.open_event(name)?.notifier_builder().create().map_err(|e| open_err(topic, e))?;
+                    self.families[own].notifier = Some(notifier);
+                }
+                Some(own)
+            }
+            None => None,
+        };
         let event_id = EventId::new(wake_event_id(topic, self.config.max_event_id()));
         self.publishers.insert(
             topic.clone(),
-            IpcPublisher { pubsub, publisher, sequence: 0, family, event_id, subscribers_seen: 0 },
+            IpcPublisher { pubsub, publisher, sequence: 0, family, own, event_id, subscribers_seen: 0 },
         );
         Ok(())
     }
@@ -608,8 +689,11 @@ impl Transport for IpcTransport {
         *sample.user_header_mut() = p.sequence;
         sample.write_from_slice(frame).send().map_err(|e| io_err("publish", e))?;
         p.subscribers_seen = p.pubsub.dynamic_config().number_of_subscribers();
-        let (family, id) = (p.family, p.event_id);
+        let (family, own, id) = (p.family, p.own, p.event_id);
         self.notify(family, id)?;
+        if let Some(own) = own {
+            self.notify(own, id)?;
+        }
         self.stats.count_sent(frame.len());
         Ok(())
     }
@@ -649,12 +733,12 @@ impl Transport for IpcTransport {
         self.update_publishers()?;
         if self.listeners().next().is_none() {
             // Nothing can wake this endpoint: only polled topics (or none) are subscribed.
-            let n = self.drain_ready(&[], out)?;
+            let n = self.drain_ready(&[], true, out)?;
             if n > 0 {
                 return Ok(n);
             }
             std::thread::sleep(timeout);
-            return self.drain_ready(&[], out);
+            return self.drain_ready(&[], true, out);
         }
         // First look without blocking (what is already there), then block until a
         // listener fires or the deadline passes.
@@ -662,7 +746,8 @@ impl Transport for IpcTransport {
         let mut ready = Vec::with_capacity(self.families.len());
         loop {
             self.wait_for_events(left, &mut ready)?;
-            let n = self.drain_ready(&ready, out)?;
+            let polled = self.polled_due();
+            let n = self.drain_ready(&ready, polled, out)?;
             if n > 0 {
                 return Ok(n);
             }
@@ -699,6 +784,10 @@ mod tests {
         let swarm = bus_schema::topic::SwarmName::new("lab").unwrap();
         let max = IpcConfig::new(32).max_event_id();
         assert_eq!(wake_family(&Topic::robot(&swarm, 7)), "cvt/lab/robot");
+        assert_eq!(own_wake(&Topic::robot(&swarm, 7)), Some("cvt/lab/robot/7"));
+        assert_eq!(wake_family(&Topic::tile(&swarm, 1, 2)), "cvt/lab/tile/1");
+        assert_eq!(own_wake(&Topic::tile(&swarm, 1, 2)), Some("cvt/lab/tile/1/2"));
+        assert_eq!(own_wake(&Topic::sensor(&swarm, 7)), None);
         assert_eq!(wake_family(&Topic::sensor(&swarm, 7)), "cvt/lab/sensor");
         assert_eq!(wake_family(&Topic::light(&swarm)), "cvt/lab");
         let ids: std::collections::BTreeSet<usize> =

@@ -77,6 +77,8 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("range-limited", include_str!("../../scenarios/range-limited.toml")),
     ("swarm-1000", include_str!("../../scenarios/swarm-1000.toml")),
     ("swarm32", include_str!("../../scenarios/swarm32.toml")),
+    ("spread-out", include_str!("../../scenarios/spread-out.toml")),
+    ("swarm-local", include_str!("../../scenarios/swarm-local.toml")),
 ];
 
 /// Why a scenario is unusable. Every variant names the field.
@@ -484,7 +486,7 @@ impl Scenario {
             sensor_positions: Some(self.sensors.iter().map(|q| [q.x, q.y]).collect()),
             // 32 debug agents on 2 cores take ~25 s to all come up.
             start_timeout_s: 120.0,
-            sync: RawSync { peer_timeout_s: PEER_TIMEOUT_S, start_quorum },
+            sync: RawSync { peer_timeout_s: PEER_TIMEOUT_S, start_quorum: self.local_quorum(i, start_quorum) },
             async_: RawAsync {
                 period_s: Some(period * slowdown),
                 jitter_s: clock.jitter_s,
@@ -493,6 +495,29 @@ impl Scenario {
             },
             ..RawConfig::default()
         }
+    }
+
+    /// The start quorum of robot `i` given the swarm's, `quorum`: with a communication
+    /// range a robot hears only the robots near it (`robot::node::neighbourhood`), so it
+    /// waits for those within its listen radius at the start; a robot that joins mid-run
+    /// cannot know who is near then, and waits for nobody (it jumps to its neighbours'
+    /// round once it hears them).
+    fn local_quorum(&self, i: usize, quorum: usize) -> usize {
+        let Some(range_m) = self.file.parameters.communication_range_m else { return quorum };
+        if self.lifetimes.get(i).is_some_and(|l| l.joins_mid_run()) {
+            return 1;
+        }
+        let Some(&me) = self.robots.get(i) else { return quorum };
+        let radius = robot::node::neighbourhood::listen_radius_m(range_m);
+        let near = self
+            .robots
+            .iter()
+            .enumerate()
+            .filter(|&(j, p)| {
+                j != i && !self.lifetimes.get(j).is_some_and(|l| l.joins_mid_run()) && (*p - me).norm() <= radius
+            })
+            .count();
+        quorum.min(near + 1)
     }
 
     /// The time of the last `[[events]]` entry (0 without events): convergence counts from
