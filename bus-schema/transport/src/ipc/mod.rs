@@ -75,8 +75,8 @@ pub const SCAN_SUBSCRIPTIONS: usize = 4;
 /// robot woken by each of a dozen neighbours' poses in a round would otherwise walk every
 /// sensor's subscription a dozen times per round, the largest share of an agent's
 /// CPU in a 100-agent `perf` profile. One look per 50 Hz reading period: a reading is
-/// taken at most 20 ms late (the buffers hold 32); a receive that times out, and one
-/// with only polled topics, always looks.
+/// taken at most 20 ms late (a blocking receive wakes when they fall due; the buffers
+/// hold 32); a receive that times out, and one with only polled topics, always looks.
 pub const POLLED_EVERY: Duration = Duration::from_millis(20);
 
 /// Frames buffered per connection on a topic of many speakers (a tile's beacons): each
@@ -757,6 +757,12 @@ impl Transport for IpcTransport {
                 Some(_) => return self.sweep(out),
                 None => Duration::from_secs(3600),
             };
+            // Polled topics skipped by this look are looked at when they fall due.
+            if let Some(at) = self.polled_at
+                && self.subscribers.values().any(|s| s.polled)
+            {
+                left = left.min((at + POLLED_EVERY).saturating_duration_since(now));
+            }
         }
     }
 
