@@ -36,9 +36,7 @@
 //!   A member that has not computed a round yet (its poses are of round 0) is starting:
 //!   it waits for its own start quorum and readings, so it is dropped as stalled only
 //!   after [`BarrierParams::start_timeout_s`] (with a local barrier, neighbours' quorums
-//!   differ, so neighbours start at different times); so is any member until this
-//!   robot's own start timeout has passed (the start spreads a hop per round, and a
-//!   member may wait for a neighbour of its own that is still starting). A waiting robot re-publishes its pose (a heartbeat) every quarter
+//!   differ, so neighbours start at different times). A waiting robot re-publishes its pose (a heartbeat) every quarter
 //!   timeout.
 //! - **Leave.** A Leave of round `L` drops the member as soon as this robot's own round
 //!   passes `L` (at once if it already has: its last pose, of round `L`, is still used for
@@ -234,11 +232,9 @@ impl SyncBarrier {
     /// How long a required member may be heard but not ready before it is dropped as
     /// stalled: the peer timeout, or the start timeout for a member that has not
     /// computed a round yet (its latest pose is of round 0), which waits for its own
-    /// start quorum and readings, and for any member until this robot's own start
-    /// timeout has passed: while the swarm starts, a member may be held by a neighbour of
-    /// its own that is still starting (the start spreads a hop per round).
-    fn stall_timeout_s(&self, m: &Member, now_s: f64) -> f64 {
-        if m.latest_round == Some(0) || now_s < self.start_deadline_s {
+    /// start quorum and readings.
+    fn stall_timeout_s(&self, m: &Member) -> f64 {
+        if m.latest_round == Some(0) {
             self.params.peer_timeout_s.max(self.params.start_timeout_s)
         } else {
             self.params.peer_timeout_s
@@ -394,7 +390,7 @@ impl SyncBarrier {
             } else if self.started
                 && self.is_required(m)
                 && Self::usable(m, own).is_none()
-                && now_s >= stalled_since + self.stall_timeout_s(m, now_s)
+                && now_s >= stalled_since + self.stall_timeout_s(m)
             {
                 gone.push((*id, DropReason::Stalled));
             }
@@ -423,7 +419,7 @@ impl SyncBarrier {
         }
         for m in self.members.values() {
             if self.is_required(m) && Self::usable(m, own).is_none() {
-                let stall_s = self.round_started_s + self.stall_timeout_s(m, now_s);
+                let stall_s = self.round_started_s + self.stall_timeout_s(m);
                 until_s = until_s.min((m.last_heard_s + timeout).min(stall_s));
             }
         }
@@ -611,31 +607,6 @@ mod tests {
         b.on_pose(pose(2, 0), None, 10.0);
         assert_eq!(b.poll(10.0), BarrierDecision::Proceed { round: 2 });
         assert_eq!(b.take_dropped(), vec![Dropped { id: 2, reason: DropReason::Stalled }]);
-    }
-
-    /// swarm-local, 200 agents over iceoryx2: robots at round 2 dropped neighbours that
-    /// had computed round 1 and waited, for round 2, on neighbours of their own still
-    /// starting (35 drops, each a cell computed without a neighbour).
-    #[test]
-    fn while_the_swarm_starts_a_member_held_by_its_own_neighbours_is_not_stalled() {
-        let mut b = three();
-        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
-        b.advance(0.0);
-        b.on_pose(pose(1, 1), None, 0.1);
-        b.on_pose(pose(2, 1), None, 0.1);
-        assert_eq!(b.poll(0.1), BarrierDecision::Proceed { round: 2 });
-        b.advance(0.1);
-        b.on_pose(pose(1, 2), None, 0.2);
-        // Robot 2 heartbeats round 1 for 5 s: inside the 10 s start timeout, it waits.
-        for k in 1..20 {
-            let t = f64::from(k) * 0.25;
-            b.on_pose(pose(1, 2), None, t);
-            b.on_pose(pose(2, 1), None, t);
-            assert!(matches!(b.poll(t), BarrierDecision::Wait { .. }), "at {t} s");
-        }
-        assert!(b.take_dropped().is_empty());
-        b.on_pose(pose(2, 2), None, 5.0);
-        assert_eq!(b.poll(5.0), BarrierDecision::Proceed { round: 3 });
     }
 
     #[test]

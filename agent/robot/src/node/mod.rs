@@ -218,14 +218,14 @@ impl Shared {
     /// Publishes the pose of a new stamp at `now`; returns when (wall seconds).
     fn publish_pose(&mut self, now: Now) -> f64 {
         self.report.last_published_ns = now.wall_ns();
-        self.publish_pose_again();
+        self.publish_pose_again(now);
         now.wall_s
     }
 
     /// Re-publishes the pose of the current stamp unchanged, with the time it was first
     /// published (a heartbeat: the round's pose is one value).
     /// With a communication range, a beacon follows on the robot's tile when one is due.
-    fn publish_pose_again(&mut self) {
+    fn publish_pose_again(&mut self, now: Now) {
         let body = self.core.body();
         let stamp = self.stamp_of(self.stamp);
         self.outputs.push_back(Output::Publish(Message::Pose(PoseMsg {
@@ -237,11 +237,7 @@ impl Shared {
             previous: self.previous,
         })));
         let id = self.id();
-        if let Some(beacon) = self
-            .neighbourhood
-            .as_mut()
-            .and_then(|n| n.beacon_due(id, stamp, body.position, self.report.last_published_ns))
-        {
+        if let Some(beacon) = self.neighbourhood.as_mut().and_then(|n| n.beacon_due(id, stamp, body.position, now)) {
             self.outputs.push_back(Output::Publish(beacon));
         }
     }
@@ -309,7 +305,7 @@ impl Shared {
         self.stopped = true;
         // The last pose goes out once more: no later pose carries it (as `previous`), so
         // one lost frame would otherwise cost every listener the last round.
-        self.publish_pose_again();
+        self.publish_pose_again(now);
         let m = Message::Leave(LeaveMsg { robot_id: self.id(), round: self.stamp, timestamp_ns: now.wall_ns() });
         self.outputs.push_back(Output::Publish(m));
         self.report.stop = Some(reason);

@@ -6,9 +6,10 @@
 //!
 //! - **Tiles.** The region's bounding box is cut into square tiles of side
 //!   [`Neighbourhood::tile_m`] = `R + 2 m`, where the margin `m` = [`MARGIN_OF_RANGE`] `* R`.
-//!   A robot publishes a [`BeaconMsg`] on its tile's topic when it starts and whenever it
-//!   has moved [`BEACON_STEP_OF_RANGE`] `* R` since its last (a tile's late subscriber
-//!   gets every robot's last beacon as the topic's history), and it hears the beacons of
+//!   A robot publishes a [`BeaconMsg`] on its tile's topic when it starts, whenever it
+//!   has moved [`BEACON_STEP_OF_RANGE`] `* R` since its last, and at least every
+//!   [`BEACON_REFRESH_S`] with a pose (a tile's late subscriber also gets every robot's
+//!   last beacon as the topic's history), and it hears the beacons of
 //!   the 3 x 3 tiles around its own: every robot within `1.75 R` of it (a robot keeps
 //!   its tile until it is [`TILE_SLACK_OF_RANGE`] `* R` beyond it, so one at rest on an
 //!   edge does not swap tiles every round). A beacon wakes only the robots hearing its
@@ -37,7 +38,7 @@ use bus_schema::message::{BeaconMsg, Message, Stamp};
 use bus_schema::topic::TopicKind;
 
 use crate::geometry::{ConvexPolygon, Point};
-use crate::node::{Output, Wake};
+use crate::node::{Now, Output, Wake};
 
 /// The margin of the listen radius over the communication range, as a fraction of the
 /// range: a robot is heard from `range * (1 + MARGIN_OF_RANGE)` on, and forgotten beyond
@@ -55,6 +56,10 @@ pub const BEACON_STEP_OF_RANGE: f64 = 0.125;
 /// robot within `2R - R/4 = 1.75 R` has its beacon heard, more than the listen radius
 /// plus a beacon's staleness (`1.5 R + R/8`).
 pub const TILE_SLACK_OF_RANGE: f64 = 0.125;
+
+/// Longest time between two beacons of a robot, seconds: a beacon lost, or a late
+/// subscriber that missed a tile's history, costs discovery at most this long.
+pub const BEACON_REFRESH_S: f64 = 0.5;
 
 /// The radius within which a robot with communication range `range_m` hears the others,
 /// metres: the robots a robot waits for at the start are the ones within it.
@@ -130,8 +135,8 @@ pub struct Neighbourhood {
     /// The robots known from beacons of the tiles heard but not subscribed: where their
     /// latest beacon put them, and its tile.
     seen: BTreeMap<u32, (Point, [u32; 2])>,
-    /// Where this robot's last beacon put it.
-    beaconed_at: Option<Point>,
+    /// Where this robot's last beacon put it, and when (monotonic seconds).
+    beaconed_at: Option<(Point, f64)>,
 }
 
 impl Neighbourhood {
@@ -198,17 +203,20 @@ impl Neighbourhood {
         Some(Output::Subscribe { topic: TopicKind::Robot { robot_id: id }, wake: Wake::OnArrival })
     }
 
-    /// The beacon of robot `id` at `position` with `stamp`, if one is due: the first, and
-    /// then whenever the robot has moved [`BEACON_STEP_OF_RANGE`] of the range since its
-    /// last (a robot at rest says nothing; a robot that subscribes to its tile later gets
-    /// its last beacon as the topic's history).
-    pub fn beacon_due(&mut self, id: u32, stamp: Stamp, position: Point, timestamp_ns: u64) -> Option<Message> {
+    /// The beacon of robot `id` at `position` with `stamp`, if one is due: the first, then
+    /// whenever the robot has moved [`BEACON_STEP_OF_RANGE`] of the range since its last,
+    /// and at least every [`BEACON_REFRESH_S`] (a robot that subscribes to its tile later
+    /// also gets its last beacon as the topic's history, where the transport keeps one).
+    pub fn beacon_due(&mut self, id: u32, stamp: Stamp, position: Point, now: Now) -> Option<Message> {
         let step = BEACON_STEP_OF_RANGE * self.range_m;
-        if self.beaconed_at.is_some_and(|b| (position - b).norm() < step) {
+        if self
+            .beaconed_at
+            .is_some_and(|(b, at_s)| (position - b).norm() < step && now.mono_s < at_s + BEACON_REFRESH_S)
+        {
             return None;
         }
-        self.beaconed_at = Some(position);
-        Some(self.beacon(id, stamp, position, timestamp_ns))
+        self.beaconed_at = Some((position, now.mono_s));
+        Some(self.beacon(id, stamp, position, now.wall_ns()))
     }
 
     /// A pose of robot `id` at `position` came: whether it is the first since it was
@@ -368,10 +376,13 @@ mod tests {
     fn a_beacon_is_due_at_the_start_and_after_an_eighth_of_the_range() {
         let (mut n, _) = Neighbourhood::new(0.2, &unit(), Point::new(0.5, 0.5));
         let at = |x: f64| Point::new(x, 0.5);
-        assert!(n.beacon_due(0, Stamp::Round(0), at(0.5), 0).is_some());
-        assert!(n.beacon_due(0, Stamp::Round(1), at(0.5), 0).is_none(), "at rest: none");
-        assert!(n.beacon_due(0, Stamp::Round(2), at(0.524), 0).is_none());
-        assert!(n.beacon_due(0, Stamp::Round(3), at(0.526), 0).is_some(), "0.026 m from the last one");
+        let t = Now::at;
+        assert!(n.beacon_due(0, Stamp::Round(0), at(0.5), t(0.0)).is_some());
+        assert!(n.beacon_due(0, Stamp::Round(1), at(0.5), t(0.1)).is_none(), "at rest: none");
+        assert!(n.beacon_due(0, Stamp::Round(2), at(0.524), t(0.2)).is_none());
+        assert!(n.beacon_due(0, Stamp::Round(3), at(0.526), t(0.3)).is_some(), "0.026 m from the last one");
+        assert!(n.beacon_due(0, Stamp::Round(4), at(0.526), t(0.7)).is_none());
+        assert!(n.beacon_due(0, Stamp::Round(5), at(0.526), t(0.8)).is_some(), "0.5 s since the last one");
     }
 
     #[test]

@@ -177,7 +177,7 @@ impl SyncDriver {
             BarrierDecision::Jump { .. } => wake = now.mono_s,
         }
         if now.mono_s >= self.next_heartbeat_s {
-            shared.publish_pose_again();
+            shared.publish_pose_again(now);
             self.next_heartbeat_s = now.mono_s + self.heartbeat_s;
             wake = wake.min(self.next_heartbeat_s);
         }
