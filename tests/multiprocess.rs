@@ -2,6 +2,9 @@
 //! and one `sensor-node` per sensor over iceoryx2 and zenoh, checked against the
 //! in-process simulator (`harness::simulate`).
 //!
+//! Why one long file: one test binary shares the harness-running helpers; about 600
+//! lines, a test per behaviour of a multi-process run.
+//!
 //! Needs the workspace binaries next to this test's executable (`target/debug`): run
 //! `cargo build --workspace` first (or `cargo test --workspace`, which builds them).
 //! Every harness run has a watchdog (the test kills it and fails when it passes); the

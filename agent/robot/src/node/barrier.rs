@@ -1,7 +1,7 @@
 //! The sync-mode barrier and the membership it is built on, as a pure state machine.
 //!
-//! Why one long file: the barrier's rules are one state machine; about 440 lines before
-//! its 16 tests.
+//! Why one long file: the barrier's rules are one state machine; about 460 lines before
+//! its 17 tests.
 //!
 //! Round `k` is the round of the pose a robot last published: its round-0 pose is its
 //! start position, its round-`k+1` pose is where it stands after the move computed from

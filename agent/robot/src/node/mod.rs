@@ -1,5 +1,8 @@
 //! The robot node: one robot's whole behaviour as a deterministic, sans-IO state machine.
 //!
+//! Why one long file: the node's inputs, outputs and the state both protocol drivers
+//! share are one API; about 650 lines, a third of them docs.
+//!
 //! A driver (the `agent` process, or the simulator) hands the node its inputs, each with
 //! the current time, and carries out what it asks for:
 //!

@@ -278,7 +278,6 @@ struct Owner {
 pub struct Screen {
     params: ScreenParams,
     robots: BTreeMap<u32, Owner>,
-    beacons: BTreeMap<u32, Owner>,
     sensors: BTreeMap<u32, Owner>,
     sensor_at: BTreeMap<u32, Point>,
     light: Option<(Source, f64, f64, f64)>,
@@ -301,7 +300,6 @@ impl Screen {
         Self {
             params,
             robots: BTreeMap::new(),
-            beacons: BTreeMap::new(),
             sensors: BTreeMap::new(),
             sensor_at,
             light: None,
@@ -360,7 +358,7 @@ impl Screen {
                 .membership(*robot_id, *round, source, now_s, ceiling)
                 .map(|()| Screened::Leave { id: *robot_id, round: *round }),
             Message::LightTruth(t) => self.light_truth(t, source, now_s),
-            Message::Beacon(b) => self.beacon(b, source, now_s, ceiling),
+            Message::Beacon(b) => self.beacon(b, ceiling),
         };
         match verdict {
             Ok(s) => {
@@ -492,13 +490,11 @@ impl Screen {
         claim(&mut self.robots, id, source, None, now_s, hold, self.params.limits.max_sequence_step)
     }
 
-    fn beacon(
-        &mut self,
-        b: &BeaconMsg,
-        source: Source,
-        now_s: f64,
-        ceiling: RoundCeiling,
-    ) -> Result<Screened, Option<Refusal>> {
+    /// A beacon is a hint (it only makes the robot subscribe to the speaker's own topic,
+    /// where poses come from that robot alone), so it binds no id to its publisher: a
+    /// robot's beacons come from one publisher per tile it passes through, and a stranger
+    /// that spoke first for an id must not keep the robot's own beacons out.
+    fn beacon(&mut self, b: &BeaconMsg, ceiling: RoundCeiling) -> Result<Screened, Option<Refusal>> {
         let id = b.robot_id;
         self.own(id)?;
         self.robot_in_roster(id)?;
@@ -510,19 +506,13 @@ impl Screen {
         if !self.params.region.contains(position) {
             return Err(Some(Refusal::OutsideRegion { id, x, y }));
         }
-        let sequence = match (self.params.mode, b.stamp) {
-            (Mode::Sync, Stamp::Round(r)) => {
-                if r > ceiling.0 {
-                    return Err(Some(Refusal::RoundBeyondReach { id, round: r, ceiling: ceiling.0 }));
-                }
-                None
+        match (self.params.mode, b.stamp) {
+            (Mode::Sync, Stamp::Round(r)) if r > ceiling.0 => {
+                return Err(Some(Refusal::RoundBeyondReach { id, round: r, ceiling: ceiling.0 }));
             }
-            (Mode::Async, Stamp::Sequence(s)) => Some(s),
+            (Mode::Sync, Stamp::Round(_)) | (Mode::Async, Stamp::Sequence(_)) => {}
             _ => return Err(Some(Refusal::WrongMode { id })),
-        };
-        let limits = self.params.limits;
-        // A robot's beacons come from a publisher of their own (one per tile topic).
-        claim(&mut self.beacons, id, source, sequence, now_s, limits.source_hold_s, limits.max_sequence_step)?;
+        }
         Ok(Screened::Beacon { id, stamp: b.stamp.value(), position, reach_m: b.reach_m })
     }
 
@@ -636,6 +626,32 @@ mod tests {
     }
 
     const FAR: RoundCeiling = RoundCeiling(1_000);
+
+    /// A robot's beacons come from one publisher per tile it passes through; bound to the
+    /// first, the beacons of its next tile were refused for the hold (2 s), and a
+    /// stranger beaconing first for an id kept the robot's own beacons out.
+    #[test]
+    fn beacons_bind_no_id_to_a_publisher() {
+        let mut s = Screen::new(params(Mode::Sync));
+        let beacon = |tile: [u32; 2], x: f64| {
+            Message::Beacon(BeaconMsg {
+                robot_id: 1,
+                tile,
+                stamp: Stamp::Round(0),
+                position: [x, 0.5],
+                reach_m: 0.3,
+                timestamp_ns: 0,
+            })
+        };
+        // A stranger first, then the robot from two tiles' publishers: all hints, all taken.
+        for (tile, x, source) in [([0, 0], 0.1, 9), ([1, 0], 0.5, 7), ([2, 0], 0.9, 8)] {
+            assert!(matches!(s.screen(&beacon(tile, x), Source(source), 1.0, FAR), Verdict::Accepted(_)));
+        }
+        assert_eq!(s.refusals().foreign_source, 0);
+        // Poses are still bound to one source.
+        assert!(matches!(s.screen(&pose(1, Stamp::Round(0), 0.5), Source(7), 1.0, FAR), Verdict::Accepted(_)));
+        assert!(matches!(s.screen(&pose(1, Stamp::Round(0), 0.5), Source(9), 1.0, FAR), Verdict::Refused(_)));
+    }
 
     #[test]
     fn strangers_outside_the_roster_are_refused() {

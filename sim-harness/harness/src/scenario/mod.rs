@@ -1,5 +1,8 @@
 //! Scenarios: what a run simulates, as TOML with documented defaults.
 //!
+//! Why one long file: the scenario file, its validation and the configuration it
+//! hands each robot are one type's; about 540 lines before the tests, half of them docs.
+//!
 //! A scenario names a region, a light (possibly moving), robots and static sensors, the
 //! controller's parameters and how long to run. [`Scenario::from_str`] parses and
 //! validates a TOML literal (every error names the field); [`Scenario::load`] reads a
