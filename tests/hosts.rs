@@ -21,6 +21,7 @@ use std::time::{Duration, Instant};
 
 use bus_schema::topic::SwarmName;
 use common::netns::{Hosts, Watch, can_make_namespaces};
+use test_support::unique;
 
 #[test]
 fn an_async_swarm_on_three_hosts_survives_a_cut_link_and_the_robot_rejoins() {
@@ -42,7 +43,7 @@ fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
     let hosts = Hosts::new(net);
     let logs = tempfile::tempdir().expect("tempdir");
     let out = logs.path().join("observe");
-    let swarm_text = format!("hosts{}", std::process::id());
+    let swarm_text = unique("hosts");
     let swarm = SwarmName::new(&swarm_text).expect("swarm");
     let router = hosts.router();
     let duration_s = 40.0;

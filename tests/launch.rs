@@ -22,6 +22,7 @@ use bus_schema::topic::SwarmName;
 use common::netns::{Hosts, Watch, can_make_namespaces};
 use harness::scenario::Scenario;
 use harness::sim::{Mode, simulate};
+use test_support::unique;
 
 /// How close to the paper's square the swarm must come again after the restart, metres.
 const CONVERGED_M: f64 = 0.02;
@@ -74,7 +75,7 @@ fn the_paper_swarm_launched_on_three_hosts_restarts_a_killed_agent_and_leaves_cl
     let hosts = Hosts::new(79);
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path();
-    let swarm = format!("launch{}", std::process::id());
+    let swarm = unique("launch");
     let router = format!("quic/{}.2:7448", hosts.subnet);
     let file = swarm_file(dir, &swarm, &router);
     let harness = common::bin("sim-harness");

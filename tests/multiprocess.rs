@@ -13,6 +13,7 @@
 // Watchdog deadlines read the clock (never to synchronise: waits are on a child's exit).
 #![allow(clippy::disallowed_methods)]
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::sync::mpsc;
@@ -20,6 +21,7 @@ use std::time::{Duration, Instant};
 
 use harness::scenario::Scenario;
 use harness::sim::{Engine, Mode, simulate, simulate_with_progress};
+use test_support::Proc;
 
 /// Longest one harness run may take.
 const WATCHDOG: Duration = Duration::from_secs(120);
@@ -38,11 +40,40 @@ fn harness() -> PathBuf {
     p
 }
 
-/// A running harness; waits for it with a deadline on a reader thread.
+/// A running harness, killed (SIGKILL, and its children with it: `PR_SET_PDEATHSIG`) and
+/// reaped if the test ends before it exits. Reader threads drain its stdout and stderr
+/// (a full pipe would stall it) and hand both over at EOF, so the wait has a deadline.
 struct Run {
-    pid: u32,
-    done: mpsc::Receiver<std::io::Result<Output>>,
+    proc: Proc,
+    output: mpsc::Receiver<(Vec<u8>, Vec<u8>)>,
     out: tempfile::TempDir,
+}
+
+impl Run {
+    fn pid(&self) -> u32 {
+        self.proc.id()
+    }
+
+    /// Waits for the harness's exit and its whole output, failing when the watchdog
+    /// fires (the guard then kills it).
+    fn wait(&mut self) -> Output {
+        let end = Instant::now() + WATCHDOG;
+        let Ok((stdout, stderr)) = self.output.recv_timeout(WATCHDOG) else {
+            panic!("sim-harness still running after {WATCHDOG:?}");
+        };
+        // Its pipes are closed: it has exited or is about to.
+        let status = self.proc.wait_exit(end);
+        Output { status, stdout, stderr }
+    }
+}
+
+/// Reads `pipe` to its end on a thread.
+fn drain(mut pipe: impl Read + Send + 'static) -> std::thread::JoinHandle<Vec<u8>> {
+    std::thread::spawn(move || {
+        let mut bytes = Vec::new();
+        let _ = pipe.read_to_end(&mut bytes);
+        bytes
+    })
 }
 
 fn start(scenario: &str, args: &[&str]) -> Run {
@@ -57,24 +88,26 @@ fn start_with_log(scenario: &str, args: &[&str], log: &str) -> Run {
 /// `sim-harness COMMAND SCENARIO --out TMP ARGS...`.
 fn start_command(command: &str, scenario: &str, args: &[&str], log: &str) -> Run {
     let out = tempfile::tempdir().expect("tempdir");
-    let child = Command::new(harness())
-        .args([command, scenario, "--out"])
-        .arg(out.path())
-        .args(args)
-        .env("CVT_BIN_DIR", bin_dir())
-        .env("RUST_LOG", log)
-        .env_remove("RUST_BACKTRACE")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn sim-harness");
-    let pid = child.id();
-    let (tx, done) = mpsc::channel();
+    let mut proc = Proc::spawn(
+        Command::new(harness())
+            .args([command, scenario, "--out"])
+            .arg(out.path())
+            .args(args)
+            .env("CVT_BIN_DIR", bin_dir())
+            .env("RUST_LOG", log)
+            .env_remove("RUST_BACKTRACE")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let stdout = drain(proc.0.stdout.take().expect("stdout"));
+    let stderr = drain(proc.0.stderr.take().expect("stderr"));
+    let (tx, output) = mpsc::channel();
     std::thread::spawn(move || {
-        let _ = tx.send(child.wait_with_output());
+        let both = (stdout.join().unwrap_or_default(), stderr.join().unwrap_or_default());
+        let _ = tx.send(both);
     });
-    Run { pid, done, out }
+    Run { proc, output, out }
 }
 
 /// Waits for the run (killing it when the watchdog fires) and returns `summary.json`.
@@ -92,16 +125,8 @@ fn finish(run: Run) -> (serde_json::Value, tempfile::TempDir) {
 }
 
 /// Waits for the harness (killing it when the watchdog fires): its output and folder.
-fn wait_for(run: Run) -> (Output, tempfile::TempDir) {
-    let output = match run.done.recv_timeout(WATCHDOG) {
-        Ok(o) => o.expect("wait for sim-harness"),
-        Err(_) => {
-            // SIGKILL: its children die with it (PR_SET_PDEATHSIG).
-            let _ = Command::new("kill").args(["-KILL", &run.pid.to_string()]).status();
-            panic!("sim-harness still running after {WATCHDOG:?}");
-        }
-    };
-    (output, run.out)
+fn wait_for(mut run: Run) -> (Output, tempfile::TempDir) {
+    (run.wait(), run.out)
 }
 
 /// Sends `signal` (by name, as `kill -NAME`) to process `pid`.
@@ -342,14 +367,14 @@ fn wait_until_running(run: &Run, robots: usize) -> String {
     let end = Instant::now() + WATCHDOG;
     let logs = run.out.path().join("children");
     loop {
-        assert!(Instant::now() < end, "run of harness {} not up within {WATCHDOG:?}", run.pid);
+        assert!(Instant::now() < end, "run of harness {} not up within {WATCHDOG:?}", run.pid());
         let up = (0..robots)
             .filter(|i| {
                 std::fs::read_to_string(logs.join(format!("agent-{i}.log"))).is_ok_and(|l| l.contains("agent started"))
             })
             .count();
         if up == robots
-            && let Some(swarm) = shm_files(&format!("sh{}t", run.pid)).first().and_then(|f| f.split('_').next())
+            && let Some(swarm) = shm_files(&format!("sh{}t", run.pid())).first().and_then(|f| f.split('_').next())
         {
             return swarm.to_owned();
         }
@@ -369,10 +394,10 @@ fn wait_until_no_process_left(swarm: &str) {
 
 #[test]
 fn a_killed_harness_takes_its_children_along_and_the_next_run_removes_its_shared_memory() {
-    let doomed = start("paper", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"]);
+    let mut doomed = start("paper", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"]);
     let swarm = wait_until_running(&doomed, 4);
-    signal(doomed.pid, "KILL");
-    let status = doomed.done.recv_timeout(WATCHDOG).expect("harness reaped").expect("wait");
+    signal(doomed.pid(), "KILL");
+    let status = doomed.wait();
     assert_eq!(status.status.code(), None, "killed by a signal: {status:?}");
     wait_until_no_process_left(&swarm);
     let stale = shm_files(&format!("{swarm}_")).len();
@@ -397,7 +422,7 @@ fn a_killed_harness_takes_its_children_along_and_the_next_run_removes_its_shared
 #[test]
 fn sigint_leaves_a_valid_partial_summary_and_trace() {
     // Agents log every round at debug: the interruption comes after round 5 of robot 0.
-    let run = start_with_log(
+    let mut run = start_with_log(
         "paper",
         &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"],
         "info,agent::runtime=debug",
@@ -409,8 +434,8 @@ fn sigint_leaves_a_valid_partial_summary_and_trace() {
         assert!(Instant::now() < end, "robot 0 never reached round 5");
         std::thread::sleep(Duration::from_millis(20));
     }
-    signal(run.pid, "INT");
-    let output = run.done.recv_timeout(WATCHDOG).expect("harness exits").expect("wait");
+    signal(run.pid(), "INT");
+    let output = run.wait();
     assert_eq!(output.status.code(), Some(1), "a partial run exits non-zero: {output:?}");
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(stdout.contains("(partial)"), "{stdout}");
@@ -447,7 +472,7 @@ fn a_killed_sensor_node_stops_reporting_and_the_swarm_still_finds_the_light() {
     let run = start("paper", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"]);
     wait_until_running(&run, 4);
     // Sensor 4 (the middle of the 3 x 3 grid) dies early in the run.
-    let victim = children_of(run.pid, "sensor-node").into_iter().find(|&pid| {
+    let victim = children_of(run.pid(), "sensor-node").into_iter().find(|&pid| {
         let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
         let args: Vec<&[u8]> = cmdline.split(|&b| b == 0).collect();
         args.windows(2).any(|w| w[0] == b"--id" && w[1] == b"4")

@@ -26,6 +26,7 @@ use bus_schema::topic::{SwarmName, TopicKind};
 use bus_transport::tls::{Authority, write_client_config, write_router_config};
 use bus_transport::transport::{Bus, Received};
 use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
+use test_support::unique;
 
 fn authority(name: &str) -> Authority {
     Authority::new(name).expect("CA")
@@ -68,7 +69,7 @@ fn is_pose(r: &Received, id: u32, at: [f64; 2]) -> bool {
 fn only_members_with_certificates_in_the_acl_can_publish_and_each_only_on_its_own_topics() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
-    let swarm_text = format!("sec{}", std::process::id());
+    let swarm_text = unique("sec");
     let swarm = SwarmName::new(&swarm_text).expect("swarm");
     let ca = authority("cvt swarm CA");
     let rogue = authority("rogue CA");
@@ -243,7 +244,7 @@ fn make_certs(dir: &Path, swarm: &str, members: &[&str]) {
 fn the_bus_bench_runs_over_tls_with_the_deployed_configs() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
-    let swarm = format!("tlsbench{}", std::process::id());
+    let swarm = unique("tlsbench");
     // The bench publishes robot 0's poses: it holds robot 0's certificate.
     make_certs(d, &swarm, &["robot-0"]);
     let out = Command::new(common::bin("bus-probe"))
@@ -264,7 +265,7 @@ fn the_bus_bench_runs_over_tls_with_the_deployed_configs() {
 fn the_deploy_script_makes_certificates_and_configs_that_work() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
-    let swarm_text = format!("dep{}", std::process::id());
+    let swarm_text = unique("dep");
     make_certs(d, &swarm_text, &["robot-0", "observer"]);
     let port = bus_transport::backend::free_loopback_port().expect("port");
     let _router = common::Proc(

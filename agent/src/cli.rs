@@ -2,7 +2,7 @@
 //! flags laid over the file. Raw flags become validated parameters once, in
 //! [`CommandLine::raw_config`] and `RawConfig::validate`.
 
-use robot::config::{ConfigLoadError, Mode, Pacing, RawConfig, load, parse_numbers};
+use robot::config::{ConfigLoadError, Mode, Pacing, RawConfig, load};
 
 #[path = "../../bus-schema/transport/cli/transport_args.rs"]
 pub mod transport_args;
@@ -195,10 +195,31 @@ impl Cli {
     }
 }
 
+/// Parses `N` comma-separated numbers, e.g. `0.25,0.75` (a flag's value; clap shows
+/// the message).
+fn parse_numbers<const N: usize>(text: &str) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!("expected {N} comma-separated numbers, got {text:?}"));
+    }
+    let mut out = [0.0; N];
+    for (slot, part) in out.iter_mut().zip(parts) {
+        *slot = part.parse().map_err(|e| format!("{part:?}: {e}"))?;
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use robot::geometry::Point;
+
+    #[test]
+    fn comma_separated_numbers_parse_with_their_count() {
+        assert_eq!(parse_numbers::<2>("0.25, -0.75"), Ok([0.25, -0.75]));
+        assert!(parse_numbers::<2>("0.25").is_err());
+        assert!(parse_numbers::<4>("0,0,1,x").is_err());
+    }
 
     #[test]
     fn flags_override_the_file_and_transport_defaults_do_not() {

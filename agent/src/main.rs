@@ -40,7 +40,7 @@ fn main() -> ExitCode {
         .init();
     // iceoryx2 logs through its own logger; keep it to errors unless IOX2_LOG_LEVEL says
     // otherwise (silences "No config file was loaded" on every start).
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    bus_transport::ipc::quiet_logs();
 
     let line = CommandLine::parse_from(std::env::args_os()).unwrap_or_else(|e| e.exit());
     let params = match line.raw_config().and_then(|raw| Ok(raw.validate()?)) {

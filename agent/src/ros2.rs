@@ -28,6 +28,7 @@ use ros2_wire::msgs::nav_msgs::Odometry;
 use ros2_wire::msgs::std_msgs::Header;
 use ros2_wire::rmw_zenoh::QosProfile;
 
+pub use agent_report::{BodyReport, RosReport};
 use bus_transport::ros2::{RosError, RosNode, RosNodeConfig, RosPublisher, RosSubscription, SubscriptionStats};
 use robot::config::{PoseType, Ros2BodyParams, Ros2Params};
 use robot::control::BodyState;
@@ -55,32 +56,6 @@ struct SwarmTopics {
     cell: RosPublisher<PolygonStamped>,
     target: RosPublisher<PointStamped>,
     estimate: RosPublisher<PointStamped>,
-}
-
-/// What the ROS 2 side did, for the agent's report.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RosReport {
-    /// The node's namespace.
-    pub namespace: String,
-    /// Swarm-topic samples published (pose, cell, target, estimate).
-    pub published: u64,
-    /// The body, if it is a ROS 2 robot.
-    pub body: Option<BodyReport>,
-}
-
-/// What a ROS 2 body did.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct BodyReport {
-    /// The pose topic's counters.
-    pub poses: SubscriptionStats,
-    /// Poses refused: not finite.
-    pub poses_refused: u64,
-    /// Velocity commands sent (zero commands included).
-    pub commands: u64,
-    /// Times the watchdog stopped the robot because its pose went stale.
-    pub watchdog_stops: u64,
-    /// The last measured pose `[x, y, heading]`.
-    pub last_pose: Option<[f64; 3]>,
 }
 
 /// What waiting for the body's first pose gave.

@@ -21,12 +21,13 @@ use std::time::Duration;
 
 use bus_schema::topic::{SwarmName, SwarmNameParseError};
 use bus_transport::clock;
-use bus_transport::transport::{Bus, BusStats, Transport, TransportError};
+use bus_transport::transport::{Bus, Transport, TransportError};
 use robot::config::AgentParams;
 use robot::node::screen::Source;
 use robot::node::{Input, Node, NodeBuildError, NodeEvent, NodeReport, Now, Output, Wake};
 
-use crate::ros2::{FirstPose, RosReport, RosSide, RosSideError};
+use crate::ros2::{FirstPose, RosSide, RosSideError};
+pub use agent_report::ProcessReport;
 
 /// Longest single block in `receive`, seconds: bounds the reaction time to a shutdown.
 pub const MAX_BLOCK_S: f64 = 0.05;
@@ -49,18 +50,6 @@ pub enum RunError {
     /// The transport failed.
     #[error(transparent)]
     Transport(#[from] TransportError),
-}
-
-/// What the process prints when it ends: the node's report and the bus counters.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct ProcessReport {
-    /// The node's report.
-    pub node: NodeReport,
-    /// The bus's counters.
-    pub bus: BusStats,
-    /// The ROS 2 side, when the agent is a ROS 2 node.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub ros2: Option<RosReport>,
 }
 
 /// Both clocks, read together.

@@ -191,7 +191,7 @@ fn report_round_latency(reports: &[serde_json::Value], rounds: u64) {
 
 fn ipc_bus(name: &str) -> Bus<bus_transport::ipc::IpcTransport> {
     // Keep iceoryx2's own logger to errors ("No config file was loaded" otherwise).
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    bus_transport::ipc::quiet_logs();
     let mut cfg = bus_transport::ipc::IpcConfig::new(16);
     cfg.prefix = Some(format!("{name}_"));
     cfg.node_name = "light".to_owned();

@@ -23,6 +23,12 @@ use crate::message::{JoinMsg, LeaveMsg, Message, PoseMsg};
 /// Longest swarm name, bytes (keeps iceoryx2 service names well under 255 bytes).
 pub const MAX_SWARM_NAME_LEN: usize = 64;
 
+/// The swarm name when none is given.
+pub const DEFAULT_SWARM: &str = "cvt";
+
+/// Processes on one swarm's bus when not given (iceoryx2 sizes its services for them).
+pub const DEFAULT_SWARM_SIZE: usize = 64;
+
 /// Root of every topic name.
 pub const TOPIC_ROOT: &str = "cvt";
 

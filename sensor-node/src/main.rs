@@ -247,7 +247,7 @@ fn main() -> Result<()> {
         .init();
     // iceoryx2 logs through its own logger; keep it to errors unless IOX2_LOG_LEVEL says
     // otherwise (silences "No config file was loaded" on every start).
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    bus_transport::ipc::quiet_logs();
 
     let matches: ArgMatches = Cli::command().get_matches();
     let mut cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());

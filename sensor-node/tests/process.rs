@@ -10,7 +10,7 @@
 #![allow(clippy::disallowed_methods)]
 
 use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Command, ExitStatus, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -18,6 +18,7 @@ use bus_schema::message::{LightTruthMsg, Message, ReadingMsg};
 use bus_schema::topic::{SwarmName, TopicKind};
 use bus_transport::ipc::{IpcConfig, IpcTransport, remove_prefix_leftovers};
 use bus_transport::transport::Bus;
+use test_support::{Proc, unique};
 
 const SENSOR: &str = env!("CARGO_BIN_EXE_sensor-node");
 const SWARM_SIZE: usize = 8;
@@ -25,23 +26,16 @@ const DEADLINE: Duration = Duration::from_secs(20);
 /// Longest single receive while waiting for a condition.
 const SLICE: Duration = Duration::from_millis(20);
 
-/// A running sensor: killed and reaped when dropped. Its stderr lines arrive on `log`
-/// from a reader thread (which ends at EOF, i.e. when the process exits).
-struct Guard {
-    child: Child,
+/// A running sensor: killed and reaped when dropped ([`Proc`]). Its stderr lines arrive
+/// on `log` from a reader thread (which ends at EOF, i.e. when the process exits).
+struct Sensor {
+    proc: Proc,
     log: mpsc::Receiver<String>,
     /// Lines read so far.
     text: String,
 }
 
-impl Drop for Guard {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-impl Guard {
+impl Sensor {
     /// Reads log lines until `stop(line)` holds (`Some(true)`), the log ends because the
     /// process exited (`Some(false)`), or the deadline passes (`None`).
     fn read_log(&mut self, mut stop: impl FnMut(&str) -> bool) -> Option<bool> {
@@ -69,7 +63,8 @@ impl Guard {
     }
 }
 
-/// A test's swarm name and iceoryx2 prefix; removes the prefix's files when dropped.
+/// A test's swarm name and iceoryx2 prefix (no other test's: [`unique`]); removes the
+/// prefix's files when dropped.
 struct Namespace {
     swarm: String,
     prefix: String,
@@ -77,14 +72,16 @@ struct Namespace {
 
 impl Namespace {
     fn new(tag: &str) -> Self {
-        let swarm = format!("sn{tag}{}", std::process::id());
+        // `sn<tag><pid>x<n>`: a valid swarm name, and with `_` an iceoryx2 prefix of at
+        // most 40 bytes (for tags of up to 20).
+        let swarm = unique(&format!("sn{tag}"));
         let prefix = format!("{swarm}_");
         Namespace { swarm, prefix }
     }
 
     fn bus(&self) -> Bus<IpcTransport> {
         // Keep iceoryx2's own logger to errors ("No config file was loaded" otherwise).
-        iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+        bus_transport::ipc::quiet_logs();
         let mut c = IpcConfig::new(SWARM_SIZE);
         c.prefix = Some(self.prefix.clone());
         "sensor-test".clone_into(&mut c.node_name);
@@ -134,7 +131,7 @@ fn remove_matching(dir: &std::path::Path, prefix: &str) {
     }
 }
 
-fn spawn_sensor(ns: &Namespace, args: &[&str]) -> Guard {
+fn spawn_sensor(ns: &Namespace, args: &[&str]) -> Sensor {
     spawn_sensor_with(&[ns.transport_args(), strings(args)].concat())
 }
 
@@ -142,17 +139,17 @@ fn strings(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| (*s).to_owned()).collect()
 }
 
-fn spawn_sensor_with(args: &[String]) -> Guard {
-    let mut child = Command::new(SENSOR)
-        .args(args)
-        .env("RUST_LOG", "info")
-        .env_remove("RUST_BACKTRACE")
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn sensor-node");
-    let stderr = child.stderr.take().expect("stderr");
+fn spawn_sensor_with(args: &[String]) -> Sensor {
+    let mut proc = Proc::spawn(
+        Command::new(SENSOR)
+            .args(args)
+            .env("RUST_LOG", "info")
+            .env_remove("RUST_BACKTRACE")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped()),
+    );
+    let stderr = proc.0.stderr.take().expect("stderr");
     let (tx, log) = mpsc::channel();
     std::thread::spawn(move || {
         for line in BufReader::new(stderr).lines() {
@@ -162,7 +159,7 @@ fn spawn_sensor_with(args: &[String]) -> Guard {
             }
         }
     });
-    Guard { child, log, text: String::new() }
+    Sensor { proc, log, text: String::new() }
 }
 
 fn truth(position: [f64; 2], c: f64, sigma: f64) -> Message {
@@ -177,7 +174,7 @@ fn truth(position: [f64; 2], c: f64, sigma: f64) -> Message {
 /// connections, which `receive` does on entry.
 fn wait_for_reading(
     bus: &mut Bus<IpcTransport>,
-    sensor: &mut Guard,
+    sensor: &mut Sensor,
     what: &str,
     mut done: impl FnMut(&ReadingMsg) -> bool,
 ) -> ReadingMsg {
@@ -185,9 +182,9 @@ fn wait_for_reading(
     let mut got = Vec::new();
     loop {
         let now = Instant::now();
-        if now >= end || matches!(sensor.child.try_wait(), Ok(Some(_))) {
+        if now >= end || sensor.proc.exited().is_some() {
             if now >= end {
-                send_signal(sensor, libc::SIGTERM);
+                send_signal(sensor, "TERM");
             }
             let (status, stderr) = wait_exit(sensor);
             panic!("no reading {what} within {DEADLINE:?}; sensor {status}:\n{stderr}");
@@ -206,18 +203,17 @@ fn wait_for_reading(
 
 /// Waits for the child to exit and returns its status and whole log; kills it if its
 /// log does not end (EOF) within the deadline.
-fn wait_exit(child: &mut Guard) -> (ExitStatus, String) {
+fn wait_exit(child: &mut Sensor) -> (ExitStatus, String) {
     if child.read_log(|_| false).is_none() {
-        let _ = child.child.kill();
+        let _ = child.proc.0.kill();
     }
-    let status = child.child.wait().expect("wait");
+    let status = child.proc.0.wait().expect("wait");
     (status, std::mem::take(&mut child.text))
 }
 
-fn send_signal(child: &Guard, signal: libc::c_int) {
-    // SAFETY: kill(2) on our own, still running (not yet reaped) child.
-    let rc = unsafe { libc::kill(child.child.id() as libc::pid_t, signal) };
-    assert_eq!(rc, 0, "kill failed");
+/// Sends `signal` (by name: `TERM`, `INT`) to the still running (not yet reaped) sensor.
+fn send_signal(child: &Sensor, signal: &str) {
+    test_support::signal(child.proc.id(), signal);
 }
 
 #[test]
@@ -242,14 +238,14 @@ fn readings_follow_eq5_of_the_latest_light_truth() {
     // Sequence numbers of consecutive readings go up by one.
     let next = wait_for_reading(&mut bus, &mut sensor, "after the moved one", |_| true);
     assert_eq!(next.sequence, later.sequence + 1);
-    send_signal(&sensor, libc::SIGTERM);
+    send_signal(&sensor, "TERM");
     let (status, stderr) = wait_exit(&mut sensor);
     assert!(status.success(), "{status}: {stderr}");
 }
 
 /// Starts a simulated sensor, waits for its first reading (so its loop and signal
 /// handler run), sends `signal` and checks a clean exit.
-fn signal_stops_the_sensor_cleanly(tag: &str, signal: libc::c_int) {
+fn signal_stops_the_sensor_cleanly(tag: &str, signal: &str) {
     let ns = Namespace::new(tag);
     let mut bus = ns.bus();
     bus.subscribe(TopicKind::Sensor { sensor_id: 0 }).expect("subscribe");
@@ -265,12 +261,12 @@ fn signal_stops_the_sensor_cleanly(tag: &str, signal: libc::c_int) {
 
 #[test]
 fn sigterm_stops_the_sensor_cleanly_with_exit_code_0() {
-    signal_stops_the_sensor_cleanly("term", libc::SIGTERM);
+    signal_stops_the_sensor_cleanly("term", "TERM");
 }
 
 #[test]
 fn sigint_stops_the_sensor_cleanly_with_exit_code_0() {
-    signal_stops_the_sensor_cleanly("int", libc::SIGINT);
+    signal_stops_the_sensor_cleanly("int", "INT");
 }
 
 #[test]
@@ -316,7 +312,7 @@ fn iio_file_is_read_each_period_and_a_missing_one_is_counted_not_fatal() {
     std::fs::rename(&tmp, &file).expect("rename");
     // (1000 + 50) * 0.01 = 10.5
     wait_for_reading(&mut bus, &mut sensor, "after the file changed", |m| (m.intensity - 10.5).abs() < 1e-12);
-    send_signal(&sensor, libc::SIGTERM);
+    send_signal(&sensor, "TERM");
     let (status, stderr) = wait_exit(&mut sensor);
     let _ = std::fs::remove_file(&file);
     assert_eq!(status.code(), Some(0), "{status}: {stderr}");
@@ -355,7 +351,7 @@ fn config_file_gives_swarm_and_swarm_size_and_flags_override_it() {
     let _ = std::fs::remove_file(&file);
     assert_eq!((r.sensor_id, r.position), (9, [0.0, 0.5]));
     assert!((r.intensity - 2.0).abs() < 1e-12, "{r:?}");
-    send_signal(&sensor, libc::SIGTERM);
+    send_signal(&sensor, "TERM");
     let (status, stderr) = wait_exit(&mut sensor);
     assert_eq!(status.code(), Some(0), "{status}: {stderr}");
 }
@@ -413,7 +409,7 @@ fn bad_configuration_exits_non_zero_naming_the_field() {
     assert!(e.contains("source.simulated.noise-std"), "{e}");
 
     let dir = std::env::temp_dir();
-    let bad = dir.join(format!("sensor-node-bad-{}.toml", std::process::id()));
+    let bad = dir.join(format!("{}.toml", unique("sensor-node-bad-")));
     std::fs::write(&bad, "id = 1\nposition = [0, 0]\nrate = 3\n").expect("write");
     let e = run_to_failure(&["--config", bad.to_str().expect("utf-8 path")]);
     let _ = std::fs::remove_file(&bad);

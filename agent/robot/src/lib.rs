@@ -50,10 +50,3 @@ impl InvalidValue {
         Self { key, problem: problem.into() }
     }
 }
-
-impl From<InvalidValue> for String {
-    /// Its message, for the loaders that report errors as text with the table's path.
-    fn from(e: InvalidValue) -> Self {
-        e.to_string()
-    }
-}

@@ -197,7 +197,7 @@ fn main() -> Result<()> {
         .init();
     // iceoryx2 logs through its own logger; keep it to errors unless IOX2_LOG_LEVEL says otherwise
     // (silences "No config file was loaded" on every start).
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    bus_transport::ipc::quiet_logs();
     let cli = Cli::parse();
     match cli.command {
         Cmd::Publish { robot_id, count, rate_hz, wait_subscriber_s, start_on_stdin, x, y } => {
@@ -354,7 +354,7 @@ impl Drop for Children {
 fn child_args(args: &TransportArgs) -> Vec<String> {
     let mut v = vec![
         "--transport".into(),
-        format!("{:?}", args.transport).to_lowercase(),
+        args.transport.as_str().to_owned(),
         "--swarm".into(),
         args.swarm.clone(),
         "--swarm-size".into(),
@@ -366,7 +366,7 @@ fn child_args(args: &TransportArgs) -> Vec<String> {
     for c in &args.connect {
         v.extend(["--connect".into(), c.clone()]);
     }
-    v.extend(["--zenoh-mode".into(), format!("{:?}", args.zenoh_mode).to_lowercase()]);
+    v.extend(["--zenoh-mode".into(), args.zenoh_mode.as_str().to_owned()]);
     if let Some(c) = &args.zenoh_config {
         v.extend(["--zenoh-config".into(), c.display().to_string()]);
     }

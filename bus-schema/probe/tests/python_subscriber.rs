@@ -8,7 +8,7 @@ use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-use test_support::Proc;
+use test_support::{Proc, unique};
 
 const PROBE: &str = env!("CARGO_BIN_EXE_bus-probe");
 
@@ -50,7 +50,7 @@ fn python_subscriber_prints_poses_from_a_rust_publisher() {
     }
     let port = bus_transport::zenoh::free_loopback_port().expect("port");
     let ep = format!("tcp/127.0.0.1:{port}");
-    let swarm = format!("py{}", std::process::id());
+    let swarm = unique("py");
     let mut router = Proc(
         Command::new(PROBE)
             .args(["--transport", "zenoh", "--listen", &ep, "router"])

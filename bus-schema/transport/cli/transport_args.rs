@@ -9,6 +9,7 @@ use std::path::PathBuf;
 
 use bus_schema::topic::{SwarmName, SwarmNameParseError};
 use bus_transport::backend::{BackendConfig, TransportKind};
+use bus_transport::ipc::IpcPrefixError;
 use bus_transport::memory::MemoryHub;
 use bus_transport::zenoh::ZenohMode;
 
@@ -20,7 +21,7 @@ pub enum TransportArgsParseError {
     Swarm(#[from] SwarmNameParseError),
     /// Bad `--ipc-prefix`.
     #[error("--ipc-prefix: {0}")]
-    IpcPrefix(String),
+    IpcPrefix(#[from] IpcPrefixError),
 }
 
 /// Parses a flag's value with the type's `FromStr`, its error as the message.
@@ -38,10 +39,10 @@ pub struct TransportArgs {
     #[arg(long, default_value = "ipc", value_parser = parse_from_str::<TransportKind>, value_name = "ipc|zenoh")]
     pub transport: TransportKind,
     /// Swarm name; topics live under `cvt/<swarm>/`.
-    #[arg(long, default_value = "cvt")]
+    #[arg(long, default_value = bus_schema::topic::DEFAULT_SWARM)]
     pub swarm: String,
     /// Processes on the bus (iceoryx2 QoS; identical in every process of a swarm).
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = bus_schema::topic::DEFAULT_SWARM_SIZE)]
     pub swarm_size: usize,
     /// iceoryx2 file prefix isolating this run (default iceoryx2's `iox2_`).
     #[arg(long)]
@@ -82,7 +83,7 @@ impl TransportArgs {
             TransportKind::Ipc => {
                 let mut c = bus_transport::ipc::IpcConfig::new(self.swarm_size);
                 if let Some(p) = &self.ipc_prefix {
-                    bus_transport::ipc::validate_prefix(p).map_err(TransportArgsParseError::IpcPrefix)?;
+                    bus_transport::ipc::validate_prefix(p)?;
                 }
                 c.prefix = self.ipc_prefix.clone();
                 node_name.clone_into(&mut c.node_name);

@@ -65,6 +65,20 @@ pub enum BackendConfig {
     Zenoh(crate::zenoh::ZenohConfig),
 }
 
+impl BackendConfig {
+    /// Which backend this is.
+    #[must_use]
+    pub fn kind(&self) -> TransportKind {
+        match self {
+            BackendConfig::Mem(_) => TransportKind::Mem,
+            #[cfg(feature = "ipc")]
+            BackendConfig::Ipc(_) => TransportKind::Ipc,
+            #[cfg(feature = "zenoh")]
+            BackendConfig::Zenoh(_) => TransportKind::Zenoh,
+        }
+    }
+}
+
 /// Opens an endpoint of `config`.
 ///
 /// # Errors

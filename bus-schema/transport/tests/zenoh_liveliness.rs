@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use bus_schema::topic::{SwarmName, Topic};
 use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport, free_loopback_port};
+use test_support::unique;
 use zenoh::Wait;
 
 fn alive_tokens(watcher: &ZenohTransport, key: &str) -> usize {
@@ -30,7 +31,7 @@ fn liveliness_token_lives_as_long_as_the_endpoint() {
         ..ZenohConfig::default()
     })
     .unwrap();
-    let swarm = SwarmName::new(&format!("lv{}", std::process::id())).unwrap();
+    let swarm = SwarmName::new(&unique("lv")).unwrap();
     let token = Topic::alive(&swarm, "robot-3").unwrap();
     assert_eq!(token.as_str(), format!("cvt/{swarm}/alive/robot-3"));
     let robot = ZenohTransport::new(&ZenohConfig {

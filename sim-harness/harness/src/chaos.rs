@@ -35,7 +35,7 @@ use robot::geometry::Point;
 use robot::node::{Node, NodeEvent};
 use serde::Serialize;
 
-use crate::scenario::{PEER_TIMEOUT_S, Scenario};
+use crate::scenario::Scenario;
 use crate::sim::faults::{ClockModel, Fault, FaultPlan};
 use crate::sim::network::LinkModel;
 use crate::sim::world::{Checks, World};
@@ -312,7 +312,7 @@ impl Checks for Invariants<'_> {
         }
         let estimate = nodes.iter().flatten().find_map(|n| n.core().light_estimate()).map(|e| e.position);
         let (_, residual, _) = swarm_metrics(self.scenario, &positions, estimate);
-        self.samples.push((t_s, residual));
+        self.samples.push((t_s, residual.metres));
     }
 
     fn at_end(&mut self, t_s: f64, nodes: &[Option<&Node>]) {
@@ -392,7 +392,7 @@ pub fn run_plan(
     World::new(&scenario, mode, plan.clone())?.record_cells(false).with_checks(&mut checks).run();
     // Liveness: after the last fault, every robot still running computes again soon.
     let period = scenario.file.parameters.retarget_period_s;
-    let bound = quiet_from_s + PEER_TIMEOUT_S + 2.0 * period;
+    let bound = quiet_from_s + scenario.file.sync.peer_timeout_s + 2.0 * period;
     if bound < end_s - period {
         let running: Vec<usize> = (0..scenario.robots.len())
             .filter(|&i| robot_runs_at_end(&plan, i) && scenario.lifetimes[i].alive_at(end_s))

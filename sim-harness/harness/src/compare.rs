@@ -7,7 +7,7 @@ use crate::scenario::{Scenario, ScenarioFile};
 use crate::sim::{Mode, Simulation, simulate};
 
 /// One mode's figures, averaged over the seeds.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct ModeFigures {
     /// `sync` or `async`.
     pub mode: Mode,
@@ -32,7 +32,7 @@ pub struct ModeFigures {
 }
 
 /// `compare.json`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Comparison {
     /// Scenario name.
     pub scenario: String,

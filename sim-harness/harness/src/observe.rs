@@ -98,7 +98,7 @@ impl RosMirror {
 const ROS2_QOS: QosProfile = QosProfile::SWARM_TOPICS;
 
 /// Why an observation ended, and what it saw.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ObserveFacts {
     /// `duration`, `signal` or `every robot left`.
     pub stop: String,
@@ -205,7 +205,7 @@ pub fn observe(
     drop(bus);
     let sim = reconstruct(scenario, opts.mode, &obs)?;
     let mut summary = Summary::of(scenario, opts.mode, &sim, observed_s);
-    summary.transport = format!("{} (observed)", backend_name(&opts.backend));
+    summary.transport = format!("{} (observed)", opts.backend.kind());
     summary.messages_sent = (obs.poses.len() + obs.readings.len()) as u64;
     summary.partial = stop_reason == "signal";
     summary.refusals = obs.refusals();
@@ -223,12 +223,4 @@ pub fn observe(
     crate::report::write_atomically(&out.join("observe.json"), &serde_json::to_vec_pretty(&facts)?)?;
     crate::report::write_report(out, scenario, &summary, &sim)?;
     Ok((summary, facts, sim))
-}
-
-fn backend_name(b: &BackendConfig) -> &'static str {
-    match b {
-        BackendConfig::Mem(_) => "mem",
-        BackendConfig::Ipc(_) => "ipc",
-        BackendConfig::Zenoh(_) => "zenoh",
-    }
 }

@@ -95,7 +95,7 @@ pub fn write_run_mcap(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &
     let entries: BTreeMap<String, String> = [
         ("scenario", summary.scenario.clone()),
         ("seed", summary.seed.to_string()),
-        ("mode", format!("{:?}", summary.mode).to_lowercase()),
+        ("mode", summary.mode.as_str().to_owned()),
         ("transport", summary.transport.clone()),
         ("robots", summary.robots.to_string()),
         ("frame", FRAME.to_owned()),

@@ -11,7 +11,7 @@ use crate::scenario::Scenario;
 use crate::sim::{Mode, Simulation};
 
 /// `summary.json`: the fields other tools rely on, plus a few more.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,
@@ -30,7 +30,9 @@ pub struct Summary {
     /// The time from which every robot stayed within tolerance of its centroid to the end
     /// of the run (its last entry into tolerance); null if it ended out of tolerance.
     pub converged_at_s: Option<f64>,
-    /// The tolerance used for `converged_at_s`, metres.
+    /// The tolerance used for `converged_at_s`, metres: a robot is within it when this
+    /// close to its centroid and within a fifth of its cell's size
+    /// ([`crate::scenario::Scenario::tolerance_in`]).
     pub convergence_tolerance: f64,
     /// Final positions by robot id.
     pub final_positions: Vec<[f64; 2]>,
@@ -45,6 +47,9 @@ pub struct Summary {
     pub final_cost_h: f64,
     /// Largest robot-to-centroid distance at the last retarget, metres.
     pub final_max_centroid_residual: f64,
+    /// Largest robot-to-centroid distance over the robot's own tolerance at the last
+    /// retarget (below 1: every robot within tolerance).
+    pub final_max_residual_over_tolerance: f64,
     /// Smallest and largest max-centroid-residual over the last quarter of the run,
     /// metres: async coverage settles in a band around a CVT, not exactly on one.
     pub residual_band_m: [f64; 2],
@@ -74,6 +79,8 @@ pub struct Summary {
     /// Frames the agents' buses dropped for carrying another topic's message, such as a
     /// pose claiming another robot's id (multi-process runs).
     pub misrouted_frames: u64,
+    /// Which rows `trace.csv` and `run.mcap` hold ([`crate::sim::TracePlan`]).
+    pub trace: crate::sim::TracePlan,
     /// Wall-clock time of the run, seconds.
     pub wall_time_s: f64,
     /// True when the run was interrupted and the records stop early.
@@ -107,6 +114,7 @@ impl Summary {
             light_estimate_final: sim.light_estimate_final.map(|p| [p.x, p.y]),
             final_cost_h: last.map_or(f64::NAN, |r| r.cost_h),
             final_max_centroid_residual: last.map_or(f64::NAN, |r| r.max_centroid_residual),
+            final_max_residual_over_tolerance: last.map_or(f64::NAN, |r| r.max_residual_over_tolerance),
             residual_band_m,
             cost_h_increases,
             min_pair_distance: sim.min_pair_distance,
@@ -120,6 +128,7 @@ impl Summary {
             refusals: sim.refusals,
             malformed_frames: 0,
             misrouted_frames: 0,
+            trace: sim.trace,
             wall_time_s,
             partial: false,
         }
@@ -139,10 +148,16 @@ impl Summary {
         );
         s += &match self.converged_at_s {
             Some(t) => {
-                format!("converged (every robot within {} m of its centroid) at {t:.2} s\n", self.convergence_tolerance)
+                format!(
+                    "converged (every robot within {} m and a fifth of its cell's size of its centroid) at {t:.2} s\n",
+                    self.convergence_tolerance
+                )
             }
             None => {
-                format!("not converged within {} s (tolerance {} m)\n", self.duration_s, self.convergence_tolerance)
+                format!(
+                    "not converged within {} s (tolerance {} m and a fifth of a cell; the last round's worst robot at {:.2} times its tolerance)\n",
+                    self.duration_s, self.convergence_tolerance, self.final_max_residual_over_tolerance
+                )
             }
         };
         s += &format!(
@@ -208,26 +223,15 @@ pub fn csv_bytes<T: Serialize>(rows: &[T]) -> anyhow::Result<Vec<u8>> {
     w.into_inner().context("finishing CSV")
 }
 
-/// Above this many trace rows (robots x steps), `trace.csv` holds only the rows at the
-/// retargets (about 70 MB of CSV; a 10,000-robot run passes it within 5 s of body time).
-/// `run.mcap` always holds every step.
-pub const TRACE_CSV_FULL_ROWS: usize = 1_000_000;
-
-/// Writes `summary.json`, `trace.csv` and `rounds.csv` into `dir` (created if needed);
-/// `trace.csv` is decimated to the retargets above [`TRACE_CSV_FULL_ROWS`].
+/// Writes `summary.json`, `trace.csv` (the rows the run's [`crate::sim::TracePlan`]
+/// kept) and `rounds.csv` into `dir` (created if needed).
 ///
 /// # Errors
 /// I/O and serialisation errors, with the path.
 pub fn write_run(dir: &Path, summary: &Summary, sim: &Simulation) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_atomically(&dir.join("summary.json"), &serde_json::to_vec_pretty(summary)?)?;
-    if sim.steps.len() > TRACE_CSV_FULL_ROWS {
-        // Large runs: `run.mcap` is the complete record; the CSV keeps the retargets.
-        let kept: Vec<&crate::sim::StepRecord> = sim.steps_at_retargets().into_values().flatten().collect();
-        write_atomically(&dir.join("trace.csv"), &csv_bytes(&kept)?)?;
-    } else {
-        write_atomically(&dir.join("trace.csv"), &csv_bytes(&sim.steps)?)?;
-    }
+    write_atomically(&dir.join("trace.csv"), &csv_bytes(&sim.steps)?)?;
     write_atomically(&dir.join("rounds.csv"), &csv_bytes(&sim.rounds)?)?;
     Ok(())
 }
@@ -241,9 +245,9 @@ pub fn write_report(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &Si
     write_run(dir, summary, sim)?;
     crate::recording::write_run_mcap(dir, scenario, summary, sim)?;
     let figures = crate::plot::write_plots(dir, scenario, sim)?;
-    let mode = format!("{:?}", summary.mode).to_lowercase();
+    let mode = summary.mode.as_str();
     let title = format!("{} ({mode}, {})", summary.scenario, summary.transport);
-    let run = crate::page::player_run(&mode, scenario, sim);
+    let run = crate::page::player_run(mode, scenario, sim);
     let files = ["summary.json", "trace.csv", "rounds.csv", crate::recording::FILE];
     crate::page::write_player_index(dir, &title, &[run], &summary.human(), &files, &figures)
 }

@@ -1,6 +1,12 @@
 // The run player: decodes the runs injected by `render_html`, draws one canvas per run and
 // one chart per metric, and keeps every run on one clock. Plain JavaScript, no framework,
 // no network. The data format is documented in src/wire.rs.
+//
+// Why one long file: the page is one self-contained HTML file with no network, so the
+// script is inlined as one asset without a bundler or module loader. It reads top to
+// bottom in sections (constants, data, the clock, page elements, canvas drawing, charts,
+// layout and rendering, input, start, the self-test), each behind a `// ----- name -----`
+// rule.
 'use strict';
 (() => {
   // ----- constants ---------------------------------------------------------------------

@@ -1,5 +1,5 @@
-//! `sim-harness launch SWARM_FILE --host NAME [--dry-run]` and
-//! `sim-harness certs SWARM_FILE`: a swarm deployed from one file.
+//! `sim-harness launch SWARM_FILE --host NAME [--dry-run]`: a swarm deployed from one
+//! file.
 
 use std::path::{Path, PathBuf};
 
@@ -9,7 +9,7 @@ use harness::deploy::{Deployment, LaunchPaths, SwarmFile, certs, supervise};
 use super::stop_on_signals;
 
 /// Loads and validates the swarm file (every error names its entry).
-fn load(file: &Path) -> anyhow::Result<Deployment> {
+pub(super) fn load(file: &Path) -> anyhow::Result<Deployment> {
     let swarm = SwarmFile::load(file)?;
     let dir = file.parent().unwrap_or(Path::new("."));
     Ok(swarm.validate(dir)?)
@@ -72,35 +72,6 @@ impl LaunchArgs {
                 self.log_dir.display()
             );
         }
-        Ok(())
-    }
-}
-
-#[derive(Debug, clap::Args)]
-pub struct CertsArgs {
-    /// The swarm file.
-    swarm_file: PathBuf,
-    /// Replace an existing set.
-    #[arg(long)]
-    force: bool,
-}
-
-impl CertsArgs {
-    pub fn run(self) -> anyhow::Result<()> {
-        let deployment = load(&self.swarm_file)?;
-        if certs::exists(&deployment.certificates) && !self.force {
-            bail!(
-                "{} already holds a set (ca.pem); --force makes a new one, and every member then needs its new files",
-                deployment.certificates.display()
-            );
-        }
-        let names = certs::make(&deployment)?;
-        println!(
-            "wrote ca.pem and the identities of {} into {} (the router's valid for {:?})",
-            names.join(", "),
-            deployment.certificates.display(),
-            deployment.router_names()
-        );
         Ok(())
     }
 }

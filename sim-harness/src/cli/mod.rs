@@ -1,14 +1,18 @@
 //! The command line: one file per subcommand, the arguments they share here.
 
+mod cells;
+mod certs;
 mod chaos;
 mod compare;
+mod estimate;
+mod estimator_study;
 mod launch;
 mod observe;
 mod range_sweep;
 mod router;
 mod run;
+mod scenarios;
 mod sweep;
-mod tools;
 #[path = "../../../bus-schema/transport/cli/transport_args.rs"]
 pub mod transport_args;
 
@@ -63,7 +67,7 @@ pub enum Command {
     Launch(launch::LaunchArgs),
     /// Make a swarm file's certificates: a CA, the router's identity and one per member
     /// (the common name is the member's name, which the router's ACL matches).
-    Certs(launch::CertsArgs),
+    Certs(certs::CertsArgs),
     /// List the shipped scenario presets.
     Scenarios,
     /// Voronoi cells, masses and centroids: JSON on stdin, JSON on stdout.
@@ -71,7 +75,7 @@ pub enum Command {
     /// Light estimate from readings: JSON on stdin, JSON on stdout.
     Estimate,
     /// How often the zooming grid lands in a local minimum, against the global search.
-    EstimatorStudy(tools::StudyArgs),
+    EstimatorStudy(estimator_study::StudyArgs),
 }
 
 impl Command {
@@ -87,9 +91,9 @@ impl Command {
             Command::Router(a) => a.run(),
             Command::Launch(a) => a.run(),
             Command::Certs(a) => a.run(),
-            Command::Scenarios => tools::scenarios(),
-            Command::Cells => tools::cells(),
-            Command::Estimate => tools::estimate(),
+            Command::Scenarios => scenarios::run(),
+            Command::Cells => cells::run(),
+            Command::Estimate => estimate::run(),
             Command::EstimatorStudy(a) => a.run(),
         }
     }
@@ -141,8 +145,9 @@ pub struct MultiArgs {
     /// this executable, or $CVT_BIN_DIR).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
-    /// Multi-process runs: readings per second of each sensor-node.
-    #[arg(long, default_value_t = 50.0)]
+    /// Multi-process runs: readings per second of each sensor-node (more than a deployed
+    /// sensor's default, so rounds run as fast as possible still get fresh readings).
+    #[arg(long, default_value_t = 5.0 * sensor::config::DEFAULT_RATE_HZ)]
     pub sensor_rate_hz: f64,
     /// Zenoh runs: tls (mutual TLS over QUIC with a certificate per member, made for the
     /// run, and the router's per-member access-control list) or none (plain TCP on loopback: any
@@ -190,4 +195,11 @@ pub fn progress_bar(len: u64, unit: &str) -> indicatif::ProgressBar {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar
+}
+
+/// All of stdin, for the commands that read JSON there.
+fn stdin() -> anyhow::Result<String> {
+    let mut s = String::new();
+    std::io::Read::read_to_string(&mut std::io::stdin(), &mut s).context("reading stdin")?;
+    Ok(s)
 }

@@ -47,7 +47,7 @@ impl ObserveArgs {
             bail!("--duration-s must be positive, got {}", self.duration_s);
         }
         let scenario = self.scenario.load()?;
-        iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+        bus_transport::ipc::quiet_logs();
         let opts = harness::observe::ObserveOptions {
             mode: self.mode,
             swarm: self.transport.swarm_name()?,

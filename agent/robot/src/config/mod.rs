@@ -258,16 +258,16 @@ pub struct RawConfig {
 }
 
 fn default_swarm() -> String {
-    "cvt".to_owned()
+    bus_schema::topic::DEFAULT_SWARM.to_owned()
 }
 fn default_swarm_size() -> usize {
-    64
+    bus_schema::topic::DEFAULT_SWARM_SIZE
 }
 fn default_max_sensors() -> u32 {
     16
 }
 fn default_start_timeout() -> f64 {
-    10.0
+    BarrierParams::default().start_timeout_s
 }
 
 impl Default for RawConfig {
@@ -386,11 +386,8 @@ impl RawConfig {
     pub fn validate(&self) -> Result<AgentParams, ConfigValidateError> {
         let id = self.id.ok_or_else(|| invalid("id", "is required"))?;
         let [sx, sy] = self.start.ok_or_else(|| invalid("start", "is required ([x, y], metres)"))?;
-        if !validate_swarm_name(&self.swarm) {
-            return Err(invalid(
-                "swarm",
-                format!("{:?} must be 1 to 64 characters of A-Z, a-z, 0-9, '_' and '-'", self.swarm),
-            ));
+        if let Err(e) = bus_schema::topic::SwarmName::new(&self.swarm) {
+            return Err(invalid("swarm", format!("{:?}: {e}", self.swarm)));
         }
         if self.swarm_size == 0 {
             return Err(invalid("swarm-size", "must be at least 1"));
@@ -514,12 +511,6 @@ impl RawConfig {
     }
 }
 
-/// The rule of `bus_schema::topic::SwarmName` (checked here so config validation stays
-/// pure; the runtime builds the real name from it).
-fn validate_swarm_name(s: &str) -> bool {
-    !s.is_empty() && s.len() <= 64 && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-}
-
 impl AgentParams {
     /// Parses and validates a TOML document.
     ///
@@ -544,22 +535,6 @@ pub fn load(path: &Path) -> Result<RawConfig, ConfigLoadError> {
     let text = std::fs::read_to_string(path)
         .map_err(|source| ConfigLoadError::Read { path: path.display().to_string(), source })?;
     Ok(RawConfig::from_str(&text)?)
-}
-
-/// Parses `N` comma-separated numbers, e.g. `0.25,0.75`.
-///
-/// # Errors
-/// A message saying what was expected.
-pub fn parse_numbers<const N: usize>(text: &str) -> Result<[f64; N], String> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != N {
-        return Err(format!("expected {N} comma-separated numbers, got {text:?}"));
-    }
-    let mut out = [0.0; N];
-    for (slot, part) in out.iter_mut().zip(parts) {
-        *slot = part.parse().map_err(|e| format!("{part:?}: {e}"))?;
-    }
-    Ok(out)
 }
 
 /// The first ```` ```toml ```` block of a module's docs (`source`), as TOML text: the
@@ -678,13 +653,6 @@ mod tests {
         assert_eq!(field_of(&format!("{base}[sync]\npeer-timeout-s = 0.0")), "sync.peer-timeout-s");
         assert_eq!(field_of(&format!("{base}[async]\njitter-s = 0.3")), "async.jitter-s");
         assert_eq!(field_of(&format!("{base}mode = \"async\"\npacing = \"as-fast-as-possible\"")), "pacing");
-    }
-
-    #[test]
-    fn comma_separated_numbers_parse_with_their_count() {
-        assert_eq!(parse_numbers::<2>("0.25, -0.75"), Ok([0.25, -0.75]));
-        assert!(parse_numbers::<2>("0.25").is_err());
-        assert!(parse_numbers::<4>("0,0,1,x").is_err());
     }
 
     #[test]

@@ -131,7 +131,7 @@ impl Parameters {
             };
             invalid(field, e.to_string())
         })?;
-        self.tracking.validate().map_err(|e| invalid("tracking", e))?;
+        self.tracking.validate().map_err(|e| invalid("tracking", e.to_string()))?;
         if let Some(r) = self.communication_range_m {
             positive("communication-range-m", r)?;
         }
@@ -149,9 +149,9 @@ impl Parameters {
                 ));
             }
         }
-        self.estimator.validate().map_err(|e| invalid("estimator", e))?;
-        self.centroid_method.validate().map_err(|e| invalid("centroid-method", e))?;
-        self.pose_limits.validate().map_err(|e| invalid("pose-limits", e))?;
+        self.estimator.validate().map_err(|e| invalid("estimator", e.to_string()))?;
+        self.centroid_method.validate().map_err(|e| invalid("centroid-method", e.to_string()))?;
+        self.pose_limits.validate().map_err(|e| invalid("pose-limits", e.to_string()))?;
         let dt_s = positive("dt-s", self.dt_s)?;
         let retarget_period_s = positive("retarget-period-s", self.retarget_period_s)?;
         let ratio = retarget_period_s / dt_s;
@@ -181,13 +181,18 @@ impl Parameters {
 /// `deny_unknown_fields` would.
 ///
 /// # Errors
-/// ``unknown key `KEY` `` for the first key in `rest`.
-pub fn refuse_unknown(rest: &toml::Table) -> Result<(), String> {
+/// [`UnknownKey`] for the first key in `rest`.
+pub fn refuse_unknown(rest: &toml::Table) -> Result<(), UnknownKey> {
     match rest.keys().next() {
-        Some(key) => Err(format!("unknown key `{key}`")),
+        Some(key) => Err(UnknownKey(key.clone())),
         None => Ok(()),
     }
 }
+
+/// A key no table of the file knows.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown key `{0}`")]
+pub struct UnknownKey(pub String);
 
 #[cfg(test)]
 mod tests {

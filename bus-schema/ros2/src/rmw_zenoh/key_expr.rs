@@ -26,8 +26,13 @@ pub struct TopicType {
     pub type_hash: String,
 }
 
+/// A distribution name other than `jazzy` and `humble`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0:?} is not jazzy (Jazzy, Kilted, Rolling) or humble")]
+pub struct UnknownDistro(pub String);
+
 impl std::str::FromStr for RosDistro {
-    type Err = String;
+    type Err = UnknownDistro;
 
     /// `jazzy` or `humble`, the spelling of configuration files.
     ///
@@ -40,7 +45,7 @@ impl std::str::FromStr for RosDistro {
         match text {
             "jazzy" => Ok(Self::Jazzy),
             "humble" => Ok(Self::Humble),
-            other => Err(format!("{other:?} is not jazzy (Jazzy, Kilted, Rolling) or humble")),
+            other => Err(UnknownDistro(other.to_owned())),
         }
     }
 }

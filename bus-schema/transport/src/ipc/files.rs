@@ -9,16 +9,36 @@ use iceoryx2::prelude::*;
 use super::start_err;
 use crate::transport::TransportError;
 
-/// Checks an iceoryx2 file prefix: 1 to 40 bytes of `[A-Za-z0-9_.-]`.
+/// Longest iceoryx2 file prefix, bytes.
+pub const MAX_PREFIX_LEN: usize = 40;
+
+/// Why an iceoryx2 file prefix was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum IpcPrefixError {
+    /// Empty or longer than [`MAX_PREFIX_LEN`] bytes.
+    #[error("{len} bytes; a prefix is 1 to {MAX_PREFIX_LEN} bytes long")]
+    Length {
+        /// Its length.
+        len: usize,
+    },
+    /// A character outside `[A-Za-z0-9_.-]`.
+    #[error("holds {found:?}; only A-Z, a-z, 0-9, '_', '.' and '-' are allowed")]
+    BadCharacter {
+        /// The first such character.
+        found: char,
+    },
+}
+
+/// Checks an iceoryx2 file prefix: 1 to [`MAX_PREFIX_LEN`] bytes of `[A-Za-z0-9_.-]`.
 ///
 /// # Errors
-/// A message saying what is wrong with it.
-pub fn validate_prefix(prefix: &str) -> Result<(), String> {
-    if prefix.is_empty() || prefix.len() > 40 {
-        return Err(format!("{prefix:?} must be 1 to 40 bytes long"));
+/// [`IpcPrefixError`] saying what is wrong with it.
+pub fn validate_prefix(prefix: &str) -> Result<(), IpcPrefixError> {
+    if prefix.is_empty() || prefix.len() > MAX_PREFIX_LEN {
+        return Err(IpcPrefixError::Length { len: prefix.len() });
     }
-    if let Some(c) = prefix.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-'))) {
-        return Err(format!("{prefix:?} holds {c:?}; only A-Z, a-z, 0-9, '_', '.' and '-' are allowed"));
+    if let Some(found) = prefix.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-'))) {
+        return Err(IpcPrefixError::BadCharacter { found });
     }
     Ok(())
 }

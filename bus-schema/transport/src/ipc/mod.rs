@@ -57,9 +57,18 @@ use bus_schema::topic::{Speakers, Topic, TopicKind};
 
 mod files;
 
-pub use files::{iceoryx2_config, leftover_file_names, remove_dead_nodes, remove_prefix_leftovers, validate_prefix};
+pub use files::{
+    IpcPrefixError, MAX_PREFIX_LEN, iceoryx2_config, leftover_file_names, remove_dead_nodes, remove_prefix_leftovers,
+    validate_prefix,
+};
 
 const BACKEND: &str = "iceoryx2";
+
+/// Quietens iceoryx2's own logger to errors, unless `IOX2_LOG_LEVEL` says otherwise: a
+/// process calls it once at start, before its first iceoryx2 node.
+pub fn quiet_logs() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
 
 /// Ports (publishers, subscribers, nodes) each service allows beyond `swarm_size`, for
 /// observers, probes and a restarting process whose old port is not yet cleaned up.
@@ -141,7 +150,7 @@ impl IpcConfig {
 
 impl Default for IpcConfig {
     fn default() -> Self {
-        IpcConfig::new(64)
+        IpcConfig::new(bus_schema::topic::DEFAULT_SWARM_SIZE)
     }
 }
 

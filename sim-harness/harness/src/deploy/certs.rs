@@ -44,12 +44,25 @@ pub fn make(deployment: &Deployment) -> anyhow::Result<Vec<String>> {
     Ok(names)
 }
 
+/// Why a certificate's common name could not be read.
+#[derive(Debug, thiserror::Error)]
+enum CommonNameError {
+    #[error("not a PEM certificate: {0}")]
+    Pem(String),
+    #[error("not an X.509 certificate: {0}")]
+    X509(String),
+    #[error("the certificate has no common name")]
+    Missing,
+    #[error("unreadable common name: {0}")]
+    Unreadable(String),
+}
+
 /// The common name of the certificate in `pem`.
-fn common_name(pem: &[u8]) -> Result<String, String> {
-    let (_, parsed) = x509_parser::pem::parse_x509_pem(pem).map_err(|e| format!("not a PEM certificate: {e}"))?;
-    let cert = parsed.parse_x509().map_err(|e| format!("not an X.509 certificate: {e}"))?;
-    let cn = cert.subject().iter_common_name().next().ok_or("the certificate has no common name")?;
-    cn.as_str().map(str::to_owned).map_err(|e| format!("unreadable common name: {e}"))
+fn common_name(pem: &[u8]) -> Result<String, CommonNameError> {
+    let (_, parsed) = x509_parser::pem::parse_x509_pem(pem).map_err(|e| CommonNameError::Pem(e.to_string()))?;
+    let cert = parsed.parse_x509().map_err(|e| CommonNameError::X509(e.to_string()))?;
+    let cn = cert.subject().iter_common_name().next().ok_or(CommonNameError::Missing)?;
+    cn.as_str().map(str::to_owned).map_err(|e| CommonNameError::Unreadable(e.to_string()))
 }
 
 /// Checks that `member` has its certificate, key and the CA in the certificates folder,

@@ -354,7 +354,7 @@ impl SwarmFile {
                 return Err(entry(here, format!("robot id {} is used twice", r.id)));
             }
             on_host(&here, &r.host)?;
-            let raw = self.agent_config(r, swarm_size).map_err(|reason| entry(&here, reason))?;
+            let raw = self.agent_config(&here, r, swarm_size)?;
             let params: AgentParams = raw.validate().map_err(|e| entry(&here, e.to_string()))?;
             if params.pacing != robot::config::Pacing::RealTime {
                 return Err(entry(&here, "pacing: a deployed robot runs in real time"));
@@ -415,22 +415,28 @@ impl SwarmFile {
     /// Robot `r`'s agent configuration: the `[agent]` table with the robot's id and start,
     /// the swarm's name, mode and size; `max-robots` and `max-sensors` default to the
     /// file's robots and sensors.
-    fn agent_config(&self, r: &RobotEntry, swarm_size: usize) -> Result<RawConfig, String> {
+    fn agent_config(&self, here: &str, r: &RobotEntry, swarm_size: usize) -> Result<RawConfig, DeployError> {
         let mut table = self.agent.clone();
         for key in ["id", "start", "swarm", "mode", "swarm-size"] {
             if table.contains_key(key) {
-                return Err(format!("[agent] sets {key}, which the swarm file decides"));
+                return Err(entry(here, format!("[agent] sets {key}, which the swarm file decides")));
             }
         }
         // Shared by every robot: a namespace or an absolute robot topic would put every
         // robot on one robot's topics (each gets `/robot_<id>` and relative topics).
         if table.get("ros2").and_then(|t| t.get("namespace")).is_some() {
-            return Err("[agent.ros2] sets namespace, which would be every robot's (each gets /robot_<id>)".into());
+            return Err(entry(
+                here,
+                "[agent.ros2] sets namespace, which would be every robot's (each gets /robot_<id>)",
+            ));
         }
         for key in ["pose-topic", "cmd-vel-topic"] {
             let topic = table.get("body").and_then(|t| t.get(key)).and_then(toml::Value::as_str);
             if topic.is_some_and(|t| t.starts_with('/')) {
-                return Err(format!("[agent.body] {key} is absolute: every robot would use it (make it relative)"));
+                return Err(entry(
+                    here,
+                    format!("[agent.body] {key} is absolute: every robot would use it (make it relative)"),
+                ));
             }
         }
         table.insert("id".into(), toml::Value::Integer(i64::from(r.id)));
@@ -440,8 +446,8 @@ impl SwarmFile {
         table.insert("swarm-size".into(), toml::Value::Integer(swarm_size as i64));
         table.entry("max-robots").or_insert(toml::Value::Integer(self.robots.len() as i64));
         table.entry("max-sensors").or_insert(toml::Value::Integer(self.sensors.len() as i64));
-        let text = toml::to_string(&table).map_err(|e| e.to_string())?;
-        RawConfig::from_str(&text).map_err(|e| format!("[agent]: {e}"))
+        let text = toml::to_string(&table).map_err(|e| entry(here, e.to_string()))?;
+        RawConfig::from_str(&text).map_err(|e| entry(here, format!("[agent]: {e}")))
     }
 }
 

@@ -4,10 +4,10 @@
 use serde::Serialize;
 
 use crate::process::observer::SensorHeard;
-use crate::process::{Backend, Pacing};
+use crate::process::{Pacing, TransportKind};
 
 /// A scenario event as a multi-process run played it.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct PlayedEvent {
     /// The robot.
     pub robot: u32,
@@ -22,14 +22,14 @@ pub struct PlayedEvent {
 }
 
 /// Extra facts of a multi-process run, written to `multiprocess.json`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct RunFacts {
     /// Swarm name used.
     pub swarm: String,
     /// The scenario's `[[events]]` as played: robots killed and started.
     pub events: Vec<PlayedEvent>,
     /// Bus.
-    pub backend: Backend,
+    pub backend: TransportKind,
     /// Sync pacing of the agents (async: real time).
     pub pacing: Pacing,
     /// zenoh router endpoint (zenoh runs).

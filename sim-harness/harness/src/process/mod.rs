@@ -39,12 +39,12 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use agent_report::ProcessReport;
 use anyhow::Context;
 use bus_schema::topic::{SwarmName, TopicKind};
 use bus_transport::backend::{BackendConfig, open_transport};
 use bus_transport::clock;
-use bus_transport::transport::{Bus, BusStats, Received, Transport};
-use robot::node::NodeReport;
+use bus_transport::transport::{Bus, Received, Transport};
 use robot::node::screen::RoundCeiling;
 
 use crate::report::{Summary, write_atomically};
@@ -60,9 +60,9 @@ use reconstruct::{
     sync_round_latencies,
 };
 
-/// The bus a multi-process run uses: [`Backend::Ipc`] (iceoryx2) or [`Backend::Zenoh`]
-/// (loopback TCP through a router the harness hosts).
-pub use bus_transport::backend::TransportKind as Backend;
+/// The bus a multi-process run uses: [`TransportKind::Ipc`] (iceoryx2) or
+/// [`TransportKind::Zenoh`] (loopback through a router the harness hosts).
+pub use bus_transport::backend::TransportKind;
 /// The agents' sync pacing (async is always real time).
 pub use robot::config::Pacing;
 
@@ -70,7 +70,7 @@ pub use robot::config::Pacing;
 #[derive(Debug, Clone)]
 pub struct Options {
     /// The bus.
-    pub backend: Backend,
+    pub backend: TransportKind,
     /// Coordination mode.
     pub mode: Mode,
     /// Sync pacing (ignored in async mode, which is always real time).
@@ -82,15 +82,6 @@ pub struct Options {
     pub sensor_rate_hz: f64,
     /// Zenoh runs: mutual TLS with the ACL (default), or plain TCP.
     pub zenoh_security: ZenohSecurity,
-}
-
-/// What an `agent` process prints when it ends: its node's report and its bus counters.
-#[derive(Debug, Clone, serde::Deserialize)]
-pub struct AgentReport {
-    /// The node's report.
-    pub node: NodeReport,
-    /// The bus's counters.
-    pub bus: BusStats,
 }
 
 /// Longest wait for children to stop after SIGTERM before they are killed.
@@ -159,7 +150,7 @@ fn run_members(robots: usize, sensors: usize) -> Vec<String> {
 }
 
 fn open_run_bus(
-    backend: Backend,
+    backend: TransportKind,
     security: ZenohSecurity,
     swarm: &SwarmName,
     members: &[String],
@@ -168,8 +159,8 @@ fn open_run_bus(
     let swarm_text = swarm.as_str().to_owned();
     let prefix = format!("{swarm_text}_");
     match backend {
-        Backend::Ipc => {
-            iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+        TransportKind::Ipc => {
+            bus_transport::ipc::quiet_logs();
             let mut c = bus_transport::ipc::IpcConfig::new(swarm_size);
             c.prefix = Some(prefix.clone());
             c.node_name = "harness".into();
@@ -187,7 +178,7 @@ fn open_run_bus(
                 credentials: None,
             })
         }
-        Backend::Zenoh => {
+        TransportKind::Zenoh => {
             use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
             let port = bus_transport::backend::free_loopback_port().context("choosing a loopback port")?;
             let mut credentials = None;
@@ -237,7 +228,7 @@ fn open_run_bus(
                 credentials,
             })
         }
-        Backend::Mem => anyhow::bail!("a multi-process run needs --transport ipc or zenoh"),
+        TransportKind::Mem => anyhow::bail!("a multi-process run needs --transport ipc or zenoh"),
     }
 }
 
@@ -255,7 +246,7 @@ pub fn run(
 ) -> anyhow::Result<(Summary, RunFacts, Simulation)> {
     let (agent_bin, sensor_bin) = locate_binaries(opts.bin_dir.as_deref())?;
     let mut stale_files_removed = 0;
-    if opts.backend == Backend::Ipc {
+    if opts.backend == TransportKind::Ipc {
         ensure_ipc_file_limit(scenario.robots.len(), scenario.sensors.len())?;
         stale_files_removed = remove_dead_runs();
         if stale_files_removed > 0 {
@@ -455,7 +446,7 @@ pub fn run(
     obs.record(&heard, started.now_s(), ceiling);
     stop_children(&mut sensors, &mut bus, &mut obs)?;
 
-    let mut reports: Vec<AgentReport> = Vec::new();
+    let mut reports: Vec<ProcessReport> = Vec::new();
     let mut exits = Vec::new();
     for (a, &i) in agents.iter_mut().zip(&agent_ids) {
         let text = a.finish();
@@ -465,7 +456,7 @@ pub fn run(
         }
         exits.push((a.name().to_owned(), exit_text(a.status())));
         match text.lines().rev().find(|l| l.trim_start().starts_with('{')) {
-            Some(line) => match serde_json::from_str::<AgentReport>(line) {
+            Some(line) => match serde_json::from_str::<ProcessReport>(line) {
                 Ok(r) => {
                     // Kept as the agent wrote it: `children/agent-<id>.report.json`.
                     let path = children_dir.join(format!("{}.report.json", a.name()));
@@ -498,7 +489,7 @@ pub fn run(
     let observer_bus = bus.stats();
     drop(bus);
     drop(credentials);
-    if opts.backend == Backend::Ipc {
+    if opts.backend == TransportKind::Ipc {
         let _ = bus_transport::ipc::remove_prefix_leftovers(&prefix);
     }
 
@@ -551,7 +542,7 @@ pub fn run(
         pacing: opts.pacing,
         router: router_endpoint,
         observer_bus,
-        zenoh_security: (opts.backend == Backend::Zenoh).then_some(match opts.zenoh_security {
+        zenoh_security: (opts.backend == TransportKind::Zenoh).then_some(match opts.zenoh_security {
             ZenohSecurity::MutualTls => "mutual-tls+acl",
             ZenohSecurity::None => "none",
         }),

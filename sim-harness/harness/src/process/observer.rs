@@ -9,7 +9,7 @@
 use std::collections::HashSet;
 use std::time::Duration;
 
-use bus_schema::message::{LightTruthMsg, Message};
+use bus_schema::message::Message;
 use bus_transport::transport::{Bus, Received, Transport, TransportError};
 use robot::config::Mode;
 use robot::core::PoseLimits;
@@ -159,7 +159,7 @@ impl Observations {
 }
 
 /// What the observer heard of one sensor.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct SensorHeard {
     /// The sensor.
     pub sensor: u32,
@@ -227,16 +227,8 @@ impl LightPlayer {
 }
 
 /// The simulated light at scenario time `t`, as the sensor-nodes hear it.
-#[must_use]
-pub fn light_truth(scenario: &Scenario, t: f64) -> Message {
-    let (p, v) = scenario.light_path.state_at(t);
-    Message::LightTruth(LightTruthMsg {
-        position: [p.x, p.y],
-        velocity: [v.x, v.y],
-        c: scenario.light.c,
-        sigma: scenario.light.sigma,
-        timestamp_ns: (t * 1e9) as u64,
-    })
+fn light_truth(scenario: &Scenario, t: f64) -> Message {
+    Message::LightTruth(scenario.light_truth(t, (t * 1e9) as u64))
 }
 
 #[cfg(test)]

@@ -28,8 +28,8 @@ use robot::node::NodeReport;
 use crate::process::observer::{Observations, ObservedPose, ObservedReading};
 use crate::scenario::Scenario;
 use crate::sim::{
-    CELLS_RECORDED_UP_TO, CellRecord, Mode, Proximity, ReadingRecord, RoundRecord, SimulateError, Simulation,
-    StepRecord,
+    CELLS_RECORDED_UP_TO, CellRecord, Mode, Proximity, ReadingRecord, ResidualMax, RoundRecord, SimulateError,
+    Simulation, StepRecord,
 };
 
 /// Which robots a multi-process run expects at a scenario time: those the scenario's
@@ -375,7 +375,7 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
             .iter()
             .map(|p| Site { id: p.robot, position: Point::new(p.position[0], p.position[1]) })
             .collect();
-        let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
+        let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, ResidualMax::default(), 0_u32);
         let mut cells = Vec::new();
         for (p, me) in snap.poses.iter().zip(&sites) {
             let core = &mut cores[p.robot as usize];
@@ -387,7 +387,7 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
             others.sort_by(|a, b| (a.position - me.position).norm().total_cmp(&(b.position - me.position).norm()));
             let r = core.retarget_with(others);
             cost_h += r.cost;
-            max_residual = max_residual.max((r.target.point() - me.position).norm());
+            max_residual.add((r.target.point() - me.position).norm(), scenario.tolerance_in(&r.cell));
             if !matches!(r.target, CellTarget::Centroid(_)) {
                 fallbacks += 1;
             }
@@ -432,7 +432,7 @@ pub fn reconstruct(scenario: &Scenario, mode: Mode, obs: &Observations) -> Resul
             intensity: r.intensity,
         }));
     }
-    out.mark_convergence(settled_from_s, scenario.file.convergence_tolerance);
+    out.mark_convergence(settled_from_s);
     out.mean_tracking_error = tracking_sum / snaps.len().max(1) as f64;
     out.min_pair_distance = proximity.min_pair_distance;
     out.contacts = proximity.contacts;

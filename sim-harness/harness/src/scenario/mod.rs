@@ -15,7 +15,7 @@
 //! dt-s = 0.05                        # body integration step, default 0.05
 //! retarget-period-s = 0.2            # new targets every 0.2 s (a multiple of dt-s)
 //! coverage-sigma = 100.0             # drop-off of the coverage Gaussian, 1/m^2
-//! convergence-tolerance = 0.01       # metres between a robot and its centroid
+//! convergence-tolerance = 0.01       # metres between a robot and its centroid (at most a fifth of its cell's size)
 //! seed = 0                           # RNG seed (noise, random placements)
 //! estimator = { kind = "global" }    # or { kind = "zooming-grid" }
 //! centroid-method = { kind = "exact" } # or { kind = "sampled", points-per-side = 100 }
@@ -57,9 +57,31 @@ use overrides::apply_override;
 use placement::place;
 pub use placement::{MAX_PLACED, Placement};
 
-/// The robots' peer timeout in every run of a scenario, seconds: a sync member silent
-/// this long is dropped, an async neighbour's pose this old forgotten.
-pub const PEER_TIMEOUT_S: f64 = 2.0;
+/// Scenario runs give their robots this many times the agent's own peer timeout
+/// ([`robot::node::barrier::BarrierParams`]'s default) unless `[sync] peer-timeout-s` says
+/// otherwise: a scenario's processes share one host, often a loaded CI machine or a
+/// debug build, where a robot's round can take longer than on its own computer.
+pub const PEER_TIMEOUT_FACTOR: f64 = 2.0;
+
+/// A robot is converged once its centroid is within this share of its cell's size (or
+/// `convergence-tolerance`, whichever is smaller): see [`Scenario::tolerance_in`].
+pub const CONVERGENCE_SHARE_OF_CELL: f64 = 0.2;
+
+/// The scenario's `[sync]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct SyncSpec {
+    /// A sync member silent this long is dropped, and by default an async neighbour's
+    /// pose this old is forgotten, seconds (default: [`PEER_TIMEOUT_FACTOR`] times the
+    /// agent's default).
+    pub peer_timeout_s: f64,
+}
+
+impl Default for SyncSpec {
+    fn default() -> Self {
+        Self { peer_timeout_s: PEER_TIMEOUT_FACTOR * robot::node::barrier::BarrierParams::default().peer_timeout_s }
+    }
+}
 
 /// Shipped presets: name and TOML text.
 pub const PRESETS: &[(&str, &str)] = &[
@@ -165,6 +187,9 @@ pub struct ScenarioFile {
     pub robots: Placement,
     /// Sensor placement and noise.
     pub sensors: Placement,
+    /// Sync mode: the robots' peer timeout.
+    #[serde(default)]
+    pub sync: SyncSpec,
     /// Async mode: the robots' own clocks (defaults: the retarget period, no jitter,
     /// phases spread over one period).
     #[serde(default, rename = "async")]
@@ -197,7 +222,7 @@ pub struct AsyncClockSpec {
     /// Phases are drawn uniformly in [0, phase-spread-s) (default: one period).
     pub phase_spread_s: Option<f64>,
     /// Forget a neighbour whose latest pose is older than this, seconds (default: the
-    /// peer timeout, [`PEER_TIMEOUT_S`]).
+    /// peer timeout, `[sync] peer-timeout-s`).
     pub max_pose_age_s: Option<f64>,
     /// One robot whose clock runs `slowdown` times slower than the others (async only:
     /// in sync the barrier waits for it and virtual time does not see the wait).
@@ -339,6 +364,7 @@ impl Scenario {
         // sigma = 0 would put all the light at one point and none at the sensors: every
         // reading underflows and the estimate is hollow.
         positive("light.sigma", file.light.sigma)?;
+        positive("sync.peer-timeout-s", file.sync.peer_timeout_s)?;
         let steps_per_retarget = f64::from(shared.steps_per_retarget);
         let steps = (file.duration_s / shared.dt_s).round();
         if steps > 1e8 {
@@ -348,7 +374,7 @@ impl Scenario {
         if !region.contains(light_position) {
             return Err(invalid("light.position", "must lie in the region"));
         }
-        file.light.motion.validate().map_err(|p| invalid("light.motion", p))?;
+        file.light.motion.validate().map_err(|p| invalid("light.motion", p.to_string()))?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(file.seed);
         let mut robots = place("robots", &file.robots, &region, &mut rng)?;
         let sensors = place("sensors", &file.sensors, &region, &mut rng)?;
@@ -450,10 +476,33 @@ impl Scenario {
         phase
     }
 
+    /// The simulated light at scenario time `t_s` as the sensors hear it, stamped
+    /// `timestamp_ns`.
+    #[must_use]
+    pub fn light_truth(&self, t_s: f64, timestamp_ns: u64) -> bus_schema::message::LightTruthMsg {
+        let (p, v) = self.light_path.state_at(t_s);
+        bus_schema::message::LightTruthMsg {
+            position: [p.x, p.y],
+            velocity: [v.x, v.y],
+            c: self.light.c,
+            sigma: self.light.sigma,
+            timestamp_ns,
+        }
+    }
+
+    /// The convergence tolerance of a robot in `cell`, metres: `convergence-tolerance`,
+    /// or a [`CONVERGENCE_SHARE_OF_CELL`] of the cell's size (the square root of its
+    /// area) when that is smaller, so a dense swarm, whose cells are smaller than the
+    /// absolute tolerance, is not converged before it has moved.
+    #[must_use]
+    pub fn tolerance_in(&self, cell: &ConvexPolygon) -> f64 {
+        self.file.convergence_tolerance.min(CONVERGENCE_SHARE_OF_CELL * cell.area().max(0.0).sqrt())
+    }
+
     /// How old an async neighbour's latest pose may be before it is forgotten, seconds.
     #[must_use]
     pub fn max_pose_age_s(&self) -> f64 {
-        self.file.async_clock.max_pose_age_s.unwrap_or(PEER_TIMEOUT_S)
+        self.file.async_clock.max_pose_age_s.unwrap_or(self.file.sync.peer_timeout_s)
     }
 
     /// The configuration robot `id` runs with: the one place a scenario becomes a robot's
@@ -489,11 +538,12 @@ impl Scenario {
             sensor_positions: Some(self.sensors.iter().map(|q| [q.x, q.y]).collect()),
             // 32 debug agents on 2 cores take ~25 s to all come up.
             start_timeout_s: 120.0,
-            sync: RawSync { peer_timeout_s: PEER_TIMEOUT_S, start_quorum: self.local_quorum(i, start_quorum) },
+            sync: RawSync { peer_timeout_s: f.sync.peer_timeout_s, start_quorum: self.local_quorum(i, start_quorum) },
             async_: RawAsync {
                 period_s: Some(period * slowdown),
                 jitter_s: clock.jitter_s,
-                phase_s: self.async_phase_s(id),
+                // Drawn in id order (O(id) per robot): only async robots have a phase.
+                phase_s: if mode == Mode::Async { self.async_phase_s(id) } else { 0.0 },
                 max_pose_age_s: Some(self.max_pose_age_s()),
             },
             ..RawConfig::default()
@@ -507,6 +557,10 @@ impl Scenario {
     /// round once it hears them).
     fn local_quorum(&self, i: usize, quorum: usize) -> usize {
         let Some(range_m) = self.file.parameters.communication_range_m else { return quorum };
+        if quorum <= 1 {
+            // Nobody to wait for: the O(N) count below would make a swarm's configs O(N^2).
+            return quorum;
+        }
         if self.lifetimes.get(i).is_some_and(|l| l.joins_mid_run()) {
             return 1;
         }

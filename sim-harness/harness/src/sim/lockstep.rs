@@ -7,9 +7,15 @@
 //! first, and each robot reads only as many as its cell needs, so a round of N robots
 //! costs O(N log N). With `onboard-sensors` every robot also reads the light where it
 //! stands (a simulator-only sensor).
+//!
+//! The robots' work within an instant is independent (each reads the instant's positions
+//! and changes only itself), so it runs on every core ([`rayon`]); whatever is summed
+//! over robots is gathered in robot order first, so a run is the same on any number of
+//! cores. The trace keeps what [`TracePlan`] says.
 
 use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
 use rand::SeedableRng;
+use rayon::prelude::*;
 use robot::core::{AgentCore, SensorReading};
 use robot::density::CellTarget;
 use robot::geometry::{Point, Site};
@@ -18,7 +24,9 @@ use rstar::primitives::GeomWithData;
 use sensor::light::{LightSource, ReadingModel};
 
 use crate::scenario::Scenario;
-use crate::sim::{Proximity, RoundRecord, SimulateError, Simulation, StepRecord, mean_position, swarm_metrics};
+use crate::sim::{
+    Proximity, ResidualMax, RoundRecord, SimulateError, Simulation, StepRecord, TracePlan, mean_position, swarm_metrics,
+};
 
 /// Onboard readings a robot keeps: its readings at its last this many retargets.
 pub const ONBOARD_HISTORY: u32 = 8;
@@ -38,6 +46,7 @@ type IndexedPoint = GeomWithData<[f64; 2], u32>;
 /// [`SimulateError::Robot`] if a robot's core cannot be built.
 pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Simulation, SimulateError> {
     let mut robots: Vec<AgentCore> = (0..scenario.robots.len())
+        .into_par_iter()
         .map(|i| {
             let id = i as u32;
             let params = scenario
@@ -50,8 +59,16 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.file.seed);
     let model = ReadingModel { noise_std: scenario.file.sensors.noise_std, ambient: scenario.file.sensors.ambient };
     let dt = scenario.file.parameters.dt_s;
+    let trace = TracePlan::of(scenario);
+    let traced_robots = robots.len().div_ceil(trace.robot_stride as usize);
+    let traced_steps = if trace.every_step {
+        scenario.steps as usize + 1
+    } else {
+        (scenario.steps / scenario.steps_per_retarget) as usize + 2
+    };
     let mut out = Simulation {
-        steps: Vec::with_capacity(robots.len() * (scenario.steps as usize + 1)),
+        steps: Vec::with_capacity(traced_robots * traced_steps),
+        trace,
         light_true_final: scenario.light.position,
         min_pair_distance: f64::INFINITY,
         contacts: scenario.file.parameters.robot_radius_m.map(|_| 0),
@@ -64,33 +81,38 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         let t = f64::from(step) * dt;
         let (light_position, _) = scenario.light_path.state_at(t);
         let light = LightSource { position: light_position, ..scenario.light };
-        let running: Vec<usize> = (0..robots.len()).filter(|&i| scenario.lifetimes[i].alive_at(t)).collect();
+        let alive: Vec<bool> = scenario.lifetimes.iter().map(|l| l.alive_at(t)).collect();
+        let running: Vec<usize> = (0..robots.len()).filter(|&i| alive[i]).collect();
         let positions: Vec<(u32, Point)> =
             running.iter().map(|&i| (robots[i].id(), robots[i].body().position)).collect();
         proximity.observe(&positions);
         if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
+            let mut readings = Vec::with_capacity(scenario.sensors.len());
             for (id, &q) in scenario.sensors.iter().enumerate() {
                 let intensity = model.read(&light, q, &mut rng);
                 let sensor_id = id as u32;
-                let position = [q.x, q.y];
                 out.count_frame(&Message::Reading(ReadingMsg {
                     sensor_id,
-                    position,
+                    position: [q.x, q.y],
                     intensity,
                     sequence: round,
                     timestamp_ns: 0,
                 }));
-                for &i in &running {
-                    // Refusals (a glitching sensor) are counted by the core.
-                    let _ = robots[i].on_reading(SensorReading { sensor_id, position: q, intensity, sequence: round });
-                }
+                readings.push(SensorReading { sensor_id, position: q, intensity, sequence: round });
             }
+            robots.par_iter_mut().zip(&alive).filter(|(_, a)| **a).for_each(|(r, _)| {
+                for &reading in &readings {
+                    // Refusals (a glitching sensor) are counted by the core.
+                    let _ = r.on_reading(reading);
+                }
+            });
             if scenario.file.onboard_sensors {
                 for &i in &running {
                     read_onboard(&model, &light, &mut robots[i], round, &mut rng);
                 }
             }
-            let mut record = retarget_all(&mut robots, &running, t, light_position, round, &mut out);
+            let mut record =
+                retarget_all(scenario, &mut robots, &alive, &positions, t, light_position, round, &mut out);
             if scenario.file.parameters.communication_range_m.is_some() || scenario.file.parameters.buffered_cells {
                 // The robots' own cells are range-limited or buffered: H is the coverage
                 // of the whole region, over full cells.
@@ -104,20 +126,23 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
             tracking_sum += (mean - light_position).norm();
             tracking_samples += 1;
         }
-        for &i in &running {
-            let r = &robots[i];
-            let (b, target) = (r.body(), r.target());
-            out.steps.push(StepRecord::of(t, r.id(), &b, target));
+        if trace.keeps_step(step, scenario.steps, scenario.steps_per_retarget) {
+            for &i in &running {
+                let r = &robots[i];
+                if trace.keeps_robot(r.id()) {
+                    out.steps.push(StepRecord::of(t, r.id(), &r.body(), r.target()));
+                }
+            }
         }
         out.light_true_final = light_position;
         if step < scenario.steps {
-            for &i in &running {
-                robots[i].step(dt);
-            }
+            robots.par_iter_mut().zip(&alive).filter(|(_, a)| **a).for_each(|(r, _)| {
+                r.step(dt);
+            });
         }
         progress(step, scenario.steps);
     }
-    out.mark_convergence(scenario.settled_from_s(), scenario.file.convergence_tolerance);
+    out.mark_convergence(scenario.settled_from_s());
     out.mean_tracking_error = tracking_sum / tracking_samples.max(1) as f64;
     out.min_pair_distance = proximity.min_pair_distance;
     out.contacts = proximity.contacts;
@@ -142,49 +167,52 @@ fn read_onboard<R: rand::Rng>(model: &ReadingModel, light: &LightSource, robot: 
     let _ = robot.on_reading(SensorReading { sensor_id, position: q, intensity, sequence: k });
 }
 
-/// Every running robot broadcasts its pose and retargets against the instant's poses.
+/// Every running robot (`alive`, at `positions`) broadcasts its pose and retargets
+/// against the instant's poses, in parallel.
+#[allow(clippy::too_many_arguments)]
 fn retarget_all(
+    scenario: &Scenario,
     robots: &mut [AgentCore],
-    running: &[usize],
+    alive: &[bool],
+    positions: &[(u32, Point)],
     t: f64,
     light: Point,
     round: u64,
     out: &mut Simulation,
 ) -> RoundRecord {
-    let points: Vec<IndexedPoint> = running
-        .iter()
-        .map(|&i| {
-            let p = robots[i].body().position;
-            GeomWithData::new([p.x, p.y], robots[i].id())
+    let tree = RTree::bulk_load(positions.iter().map(|&(id, p)| GeomWithData::new([p.x, p.y], id)).collect());
+    let per_robot: Vec<(f64, f64, f64, bool, u64)> = robots
+        .par_iter_mut()
+        .zip(alive)
+        .filter(|(_, a)| **a)
+        .map(|(r, _)| {
+            let b = r.body();
+            let pose = Message::Pose(PoseMsg {
+                robot_id: r.id(),
+                stamp: Stamp::Round(round),
+                position: [b.position.x, b.position.y],
+                velocity: [b.velocity.x, b.velocity.y],
+                timestamp_ns: 0,
+                previous: None,
+            });
+            let bytes = bus_schema::encode(&pose).len() as u64;
+            let p = b.position;
+            let nearest = tree
+                .nearest_neighbor_iter(&[p.x, p.y])
+                .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
+            let result = r.retarget_with(nearest);
+            let fallback = !matches!(result.target, CellTarget::Centroid(_));
+            (result.cost, (result.target.point() - p).norm(), scenario.tolerance_in(&result.cell), fallback, bytes)
         })
         .collect();
-    for r in running.iter().map(|&i| &robots[i]) {
-        let b = r.body();
-        out.count_frame(&Message::Pose(PoseMsg {
-            robot_id: r.id(),
-            stamp: Stamp::Round(round),
-            position: [b.position.x, b.position.y],
-            velocity: [b.velocity.x, b.velocity.y],
-            timestamp_ns: 0,
-            previous: None,
-        }));
+    let (mut cost_h, mut residual, mut fallbacks) = (0.0, ResidualMax::default(), 0_u32);
+    for (cost, r, tolerance, fallback, bytes) in per_robot {
+        cost_h += cost;
+        residual.add(r, tolerance);
+        fallbacks += u32::from(fallback);
+        out.count_encoded(bytes);
     }
-    let positions: Vec<(u32, Point)> = running.iter().map(|&i| (robots[i].id(), robots[i].body().position)).collect();
-    let tree = RTree::bulk_load(points);
-    let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
-    for &i in running {
-        let r = &mut robots[i];
-        let p = r.body().position;
-        let nearest = tree
-            .nearest_neighbor_iter(&[p.x, p.y])
-            .map(|g| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
-        let result = r.retarget_with(nearest);
-        cost_h += result.cost;
-        max_residual = max_residual.max((result.target.point() - p).norm());
-        if !matches!(result.target, CellTarget::Centroid(_)) {
-            fallbacks += 1;
-        }
-    }
-    let estimate = running.first().and_then(|&i| robots[i].light_estimate()).map(|e| e.position);
-    RoundRecord::at(t, cost_h, max_residual, light, estimate, fallbacks, mean_position(&positions))
+    let estimate =
+        robots.iter().zip(alive).find(|(_, a)| **a).and_then(|(r, _)| r.light_estimate()).map(|e| e.position);
+    RoundRecord::at(t, cost_h, residual, light, estimate, fallbacks, mean_position(positions))
 }

@@ -27,6 +27,7 @@ mod stranger;
 pub mod world;
 
 use bus_schema::message::Message;
+use rayon::prelude::*;
 use robot::density::{CellTarget, Density, Gaussian, Uniform, cell_target};
 use robot::geometry::{ConvexPolygon, Point, Site, robot_cell};
 use rstar::RTree;
@@ -87,6 +88,9 @@ pub struct RoundRecord {
     pub cost_h: f64,
     /// Largest distance from a robot to its cell's centroid, metres.
     pub max_centroid_residual: f64,
+    /// Largest distance from a robot to its cell's centroid over that robot's tolerance
+    /// ([`Scenario::tolerance_in`]): below 1, every robot is converged.
+    pub max_residual_over_tolerance: f64,
     /// True light position.
     pub light_x: f64,
     /// True light position.
@@ -102,13 +106,13 @@ pub struct RoundRecord {
 }
 
 impl RoundRecord {
-    /// The record at `t_s`: the swarm's cost and largest residual, the true light, the
+    /// The record at `t_s`: the swarm's cost and largest residuals, the true light, the
     /// estimate in use (NaN when there is none yet) and the swarm's mean position (for the
     /// tracking error).
     pub fn at(
         t_s: f64,
         cost_h: f64,
-        max_centroid_residual: f64,
+        residual: ResidualMax,
         light: Point,
         estimate: Option<Point>,
         fallbacks: u32,
@@ -119,7 +123,8 @@ impl RoundRecord {
         Self {
             t_s,
             cost_h,
-            max_centroid_residual,
+            max_centroid_residual: residual.metres,
+            max_residual_over_tolerance: residual.over_tolerance,
             light_x: light.x,
             light_y: light.y,
             estimate_x: e.x,
@@ -127,6 +132,86 @@ impl RoundRecord {
             fallbacks,
             tracking_error,
         }
+    }
+}
+
+/// The largest robot-to-centroid distance at one instant, in metres and over each
+/// robot's own tolerance.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ResidualMax {
+    /// Metres.
+    pub metres: f64,
+    /// Over the robot's tolerance ([`Scenario::tolerance_in`]).
+    pub over_tolerance: f64,
+}
+
+impl ResidualMax {
+    /// Takes in one robot's residual and tolerance, metres.
+    pub fn add(&mut self, residual_m: f64, tolerance_m: f64) {
+        self.metres = self.metres.max(residual_m);
+        self.over_tolerance = self.over_tolerance.max(residual_m / tolerance_m);
+    }
+
+    /// The larger of both.
+    #[must_use]
+    pub fn max(self, other: Self) -> Self {
+        Self { metres: self.metres.max(other.metres), over_tolerance: self.over_tolerance.max(other.over_tolerance) }
+    }
+}
+
+/// Trace rows (robot x instant) a run keeps at most, about: 64 MB in memory, 140 MB as
+/// `trace.csv`. See [`TracePlan`].
+pub const TRACE_ROWS_MAX: u64 = 1_000_000;
+
+/// Which robots and instants the trace ([`Simulation::steps`]) keeps, so that a run of
+/// any size stays within [`TRACE_ROWS_MAX`] rows: every step of every robot when they
+/// fit; else every robot at each retarget (and at the end); else, at each retarget, the
+/// robots whose id is a multiple of `robot_stride`. The round records
+/// ([`Simulation::rounds`]) and the final positions always cover every robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct TracePlan {
+    /// Every integration step (else only the retargets and the last step).
+    pub every_step: bool,
+    /// Robots kept: those whose id is a multiple of this.
+    pub robot_stride: u32,
+}
+
+impl TracePlan {
+    /// The plan for `robots` robots over `steps` steps, retargeting every
+    /// `steps_per_retarget`.
+    #[must_use]
+    pub fn for_run(robots: usize, steps: u32, steps_per_retarget: u32) -> Self {
+        let robots = robots as u64;
+        if robots * (u64::from(steps) + 1) <= TRACE_ROWS_MAX {
+            return Self { every_step: true, robot_stride: 1 };
+        }
+        let instants = u64::from(steps / steps_per_retarget.max(1)) + 2;
+        let stride = (robots * instants).div_ceil(TRACE_ROWS_MAX).max(1);
+        Self { every_step: false, robot_stride: u32::try_from(stride).unwrap_or(u32::MAX) }
+    }
+
+    /// The plan for `scenario`.
+    #[must_use]
+    pub fn of(scenario: &Scenario) -> Self {
+        Self::for_run(scenario.robots.len(), scenario.steps, scenario.steps_per_retarget)
+    }
+
+    /// Whether step `step` (of `steps`, retargeting every `steps_per_retarget`) is kept.
+    #[must_use]
+    pub fn keeps_step(&self, step: u32, steps: u32, steps_per_retarget: u32) -> bool {
+        self.every_step || step.is_multiple_of(steps_per_retarget.max(1)) || step == steps
+    }
+
+    /// Whether robot `id`'s rows are kept.
+    #[must_use]
+    pub fn keeps_robot(&self, id: u32) -> bool {
+        id.is_multiple_of(self.robot_stride)
+    }
+}
+
+impl Default for TracePlan {
+    fn default() -> Self {
+        Self { every_step: true, robot_stride: 1 }
     }
 }
 
@@ -169,8 +254,10 @@ pub struct CellRecord {
 /// Everything a run produced.
 #[derive(Debug, Clone, Default)]
 pub struct Simulation {
-    /// Per-step trace, by time then robot.
+    /// Per-step trace, by time then robot: the rows [`Simulation::trace`] keeps.
     pub steps: Vec<StepRecord>,
+    /// Which rows the trace keeps.
+    pub trace: TracePlan,
     /// Per-retarget swarm metrics.
     pub rounds: Vec<RoundRecord>,
     /// Per-retarget cells and targets, by time then robot (runs of up to
@@ -233,16 +320,22 @@ impl Simulation {
 
     /// Counts one broadcast frame.
     pub fn count_frame(&mut self, frame: &Message) {
+        self.count_encoded(bus_schema::encode(frame).len() as u64);
+    }
+
+    /// Counts one broadcast frame of `bytes` encoded bytes.
+    pub fn count_encoded(&mut self, bytes: u64) {
         self.messages_sent += 1;
-        self.bytes_sent += bus_schema::encode(frame).len() as u64;
+        self.bytes_sent += bytes;
     }
 
     /// Sets [`Simulation::converged_at_s`] from the round records: the first record from
-    /// which every later one (those at or after `settled_from_s`) is under `tolerance`.
-    pub fn mark_convergence(&mut self, settled_from_s: f64, tolerance: f64) {
+    /// which in every later one (those at or after `settled_from_s`) every robot is within
+    /// its tolerance.
+    pub fn mark_convergence(&mut self, settled_from_s: f64) {
         let mut since = None;
         for r in self.rounds.iter().filter(|r| r.t_s >= settled_from_s - 1e-9) {
-            if r.max_centroid_residual < tolerance {
+            if r.max_residual_over_tolerance < 1.0 {
                 since.get_or_insert(r.t_s);
             } else {
                 since = None;
@@ -313,41 +406,61 @@ pub fn simulate_with_progress(
 
 type IndexedPoint = GeomWithData<[f64; 2], u32>;
 
-/// H, the largest centroid residual and the fallbacks of the robots at `positions` (id,
+/// H, the largest centroid residuals and the fallbacks of the robots at `positions` (id,
 /// position), with the density at `estimate` (uniform without one). H is the coverage of
 /// the whole region over full Voronoi cells; the residual is measured against the cells
 /// the robots use ([`robot_cell`]: range-limited, buffered with fresh poses), so such
-/// swarms converge to theirs.
+/// swarms converge to theirs. Robots are measured in parallel, and summed in order.
 #[must_use]
-pub fn swarm_metrics(scenario: &Scenario, positions: &[(u32, Point)], estimate: Option<Point>) -> (f64, f64, u32) {
-    let density: Box<dyn Density> = match estimate {
-        Some(e) => Box::new(Gaussian::new(e, scenario.file.parameters.coverage_sigma)),
-        None => Box::new(Uniform),
-    };
+pub fn swarm_metrics(
+    scenario: &Scenario,
+    positions: &[(u32, Point)],
+    estimate: Option<Point>,
+) -> (f64, ResidualMax, u32) {
+    let sigma = scenario.file.parameters.coverage_sigma;
     let tree = RTree::bulk_load(positions.iter().map(|(id, p)| GeomWithData::new([p.x, p.y], *id)).collect());
     let margin = scenario.cell_buffer().map_or(0.0, |b| b.robot_radius_m);
     let range = scenario.file.parameters.communication_range_m;
-    let (mut cost_h, mut max_residual, mut fallbacks) = (0.0, 0.0_f64, 0_u32);
-    for &(id, p) in positions {
-        let me = Site { id, position: p };
-        let nearest: Vec<Site> = tree
-            .nearest_neighbor_iter(&[p.x, p.y])
-            .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) })
-            .collect();
-        let full = robot_cell(&me, nearest.iter().map(|&s| (s, 0.0)), &scenario.region, None, 0.0);
-        let method = scenario.file.parameters.centroid_method;
-        let (target, moments) = cell_target(density.as_ref(), &full, p, method, None);
-        cost_h += moments.cost_about(p);
-        let target = if range.is_some() || margin > 0.0 {
-            let own = robot_cell(&me, nearest.iter().map(|&s| (s, margin)), &scenario.region, range, margin);
-            cell_target(density.as_ref(), &own, p, method, None).0
-        } else {
-            target
-        };
-        max_residual = max_residual.max((target.point() - p).norm());
-        fallbacks += u32::from(!matches!(target, CellTarget::Centroid(_)));
+    let method = scenario.file.parameters.centroid_method;
+    let per_robot: Vec<(f64, f64, f64, bool)> = positions
+        .par_iter()
+        .map(|&(id, p)| {
+            let (gaussian, uniform);
+            let density: &dyn Density = match estimate {
+                Some(e) => {
+                    gaussian = Gaussian::new(e, sigma);
+                    &gaussian
+                }
+                None => {
+                    uniform = Uniform;
+                    &uniform
+                }
+            };
+            let me = Site { id, position: p };
+            // Nearest first, read only as far as each cell needs.
+            let nearest = || {
+                tree.nearest_neighbor_iter(&[p.x, p.y])
+                    .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) })
+            };
+            let full = robot_cell(&me, nearest().map(|s| (s, 0.0)), &scenario.region, None, 0.0);
+            let (target, moments) = cell_target(density, &full, p, method, None);
+            let (target, own) = if range.is_some() || margin > 0.0 {
+                let own = robot_cell(&me, nearest().map(|s| (s, margin)), &scenario.region, range, margin);
+                (cell_target(density, &own, p, method, None).0, own)
+            } else {
+                (target, full)
+            };
+            let tolerance = scenario.tolerance_in(&own);
+            (moments.cost_about(p), (target.point() - p).norm(), tolerance, !matches!(target, CellTarget::Centroid(_)))
+        })
+        .collect();
+    let (mut cost_h, mut residual, mut fallbacks) = (0.0, ResidualMax::default(), 0_u32);
+    for (cost, r, tolerance, fallback) in per_robot {
+        cost_h += cost;
+        residual.add(r, tolerance);
+        fallbacks += u32::from(fallback);
     }
-    (cost_h, max_residual, fallbacks)
+    (cost_h, residual, fallbacks)
 }
 
 /// The mean of `positions`.
@@ -399,21 +512,23 @@ impl Proximity {
             .map(|(id, p)| GeomWithData::new([p.x, p.y], *id))
             .collect();
         let tree = RTree::bulk_load(points.clone());
-        for p in &points {
-            if let Some(q) = tree.nearest_neighbor_iter(p.geom()).find(|q| q.data != p.data) {
-                self.min_pair_distance = self.min_pair_distance.min(distance(p, q));
-            }
-        }
+        let nearest = points
+            .par_iter()
+            .filter_map(|p| tree.nearest_neighbor_iter(p.geom()).find(|q| q.data != p.data).map(|q| distance(p, q)))
+            .reduce(|| f64::INFINITY, f64::min);
+        self.min_pair_distance = self.min_pair_distance.min(nearest);
         if let (Some(radius), Some(contacts)) = (self.radius_m, self.contacts.as_mut()) {
             let reach = 2.0 * radius;
-            let mut now = std::collections::BTreeSet::new();
-            for p in &points {
-                for q in tree.locate_within_distance(*p.geom(), reach * reach) {
-                    if p.data < q.data && distance(p, q) < reach {
-                        now.insert((p.data, q.data));
-                    }
-                }
-            }
+            let pairs: Vec<Vec<(u32, u32)>> = points
+                .par_iter()
+                .map(|p| {
+                    tree.locate_within_distance(*p.geom(), reach * reach)
+                        .filter(|q| p.data < q.data && distance(p, q) < reach)
+                        .map(|q| (p.data, q.data))
+                        .collect()
+                })
+                .collect();
+            let now: std::collections::BTreeSet<(u32, u32)> = pairs.into_iter().flatten().collect();
             *contacts += now.difference(&self.in_contact).count() as u64;
             self.in_contact = now;
         }
@@ -440,13 +555,50 @@ mod tests {
     #[test]
     fn convergence_counts_from_the_last_entry_into_tolerance() {
         let mut sim = Simulation::default();
+        let residual = |r: f64| {
+            let mut m = ResidualMax::default();
+            m.add(r, 0.01);
+            m
+        };
         for (t, r) in [(0.0, 0.5), (1.0, 0.005), (2.0, 0.5), (3.0, 0.005), (4.0, 0.001)] {
-            sim.rounds.push(RoundRecord::at(t, 0.0, r, Point::origin(), None, 0, None));
+            sim.rounds.push(RoundRecord::at(t, 0.0, residual(r), Point::origin(), None, 0, None));
         }
-        sim.mark_convergence(0.0, 0.01);
+        sim.mark_convergence(0.0);
         assert_eq!(sim.converged_at_s, Some(3.0), "the dip at 1 s was not convergence");
-        sim.rounds.push(RoundRecord::at(5.0, 0.0, 0.5, Point::origin(), None, 0, None));
-        sim.mark_convergence(0.0, 0.01);
+        sim.rounds.push(RoundRecord::at(5.0, 0.0, residual(0.5), Point::origin(), None, 0, None));
+        sim.mark_convergence(0.0);
         assert_eq!(sim.converged_at_s, None, "it ended out of tolerance");
+    }
+
+    #[test]
+    fn the_trace_plan_keeps_every_row_that_fits_and_thins_out_robots_beyond() {
+        let full = TracePlan::for_run(4, 200, 4);
+        assert_eq!(full, TracePlan { every_step: true, robot_stride: 1 });
+        // 10,000 robots x 201 steps do not fit; x 52 retargets do.
+        let retargets = TracePlan::for_run(10_000, 200, 4);
+        assert_eq!(retargets, TracePlan { every_step: false, robot_stride: 1 });
+        assert!(
+            retargets.keeps_step(8, 200, 4) && retargets.keeps_step(200, 200, 4) && !retargets.keeps_step(9, 200, 4)
+        );
+        // A million robots: every 52nd, about 1e6 rows.
+        let sparse = TracePlan::for_run(1_000_000, 200, 4);
+        assert_eq!(sparse.robot_stride, 52);
+        assert!(sparse.keeps_robot(104) && !sparse.keeps_robot(105));
+    }
+
+    /// Issue 15: with the absolute tolerance alone, a dense swarm (here 1,000 random robots
+    /// in a 0.2 m square: cells about 6 mm across, so every robot is within 1 cm of its
+    /// centroid where it stands) counted as converged at 0 s.
+    #[test]
+    fn a_dense_swarm_is_not_converged_before_it_has_moved() {
+        let overrides =
+            ["robots.random=1000", "region=[0.0, 0.0, 0.2, 0.2]", "light.position=[0.1, 0.15]", "duration-s=0.4"]
+                .map(str::to_owned);
+        let scenario = Scenario::from_file(Scenario::load_file_with("swarm-1000", &overrides).unwrap()).unwrap();
+        let sim = simulate_with_progress(&scenario, Mode::Sync, Engine::Lockstep, |_, _| {}).unwrap();
+        let first = sim.rounds[0];
+        assert!(first.max_centroid_residual < scenario.file.convergence_tolerance, "{first:?}");
+        assert!(first.max_residual_over_tolerance > 1.0, "{first:?}");
+        assert_ne!(sim.converged_at_s, Some(0.0));
     }
 }

@@ -22,7 +22,7 @@
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, BinaryHeap};
 
-use bus_schema::message::{LightTruthMsg, Message};
+use bus_schema::message::Message;
 use bus_schema::topic::TopicKind;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -191,9 +191,19 @@ impl Robot {
     }
 }
 
-/// One robot's retarget of a sync round: (robot, cost, residual, fallback, position,
-/// estimate).
-type RoundPart = (u32, f64, f64, bool, Point, Option<Point>);
+/// One robot's retarget of a sync round.
+#[derive(Debug, Clone, Copy)]
+struct RoundPart {
+    robot: u32,
+    cost: f64,
+    /// Distance to its target, metres.
+    residual_m: f64,
+    /// Its convergence tolerance in its cell, metres.
+    tolerance_m: f64,
+    fallback: bool,
+    position: Point,
+    estimate: Option<Point>,
+}
 
 /// What a run of the world produced.
 #[derive(Debug)]
@@ -553,15 +563,7 @@ impl<'a> World<'a> {
     }
 
     fn sensor_tick(&mut self, t_s: f64, j: usize) {
-        let (position, velocity) = self.scenario.light_path.state_at(self.light_time_s(t_s));
-        let light = self.scenario.light;
-        let truth = Message::LightTruth(LightTruthMsg {
-            position: [position.x, position.y],
-            velocity: [velocity.x, velocity.y],
-            c: light.c,
-            sigma: light.sigma,
-            timestamp_ns: wall_ns(t_s),
-        });
+        let truth = Message::LightTruth(self.scenario.light_truth(self.light_time_s(t_s), wall_ns(t_s)));
         self.sensors[j].on_message(&truth, LIGHT_SOURCE);
         let mut no_files = |_: &std::path::Path| -> std::io::Result<String> {
             Err(std::io::Error::other("a simulated sensor reads no files"))

@@ -6,8 +6,10 @@ use robot::control::BodyState;
 use robot::geometry::Point;
 use robot::node::{Node, NodeEvent};
 
-use super::{World, WorldRun};
-use crate::sim::{CellRecord, Proximity, RoundRecord, StepRecord, mean_position, swarm_metrics};
+use super::{RoundPart, World, WorldRun};
+use crate::sim::{
+    CellRecord, Proximity, ResidualMax, RoundRecord, StepRecord, TracePlan, mean_position, swarm_metrics,
+};
 
 impl World<'_> {
     /// Keeps what robot `i`'s event says for the records.
@@ -48,16 +50,15 @@ impl World<'_> {
             });
         }
         if self.mode == Mode::Sync {
-            let residual = (target - from.position).norm();
-            let fallback = !matches!(retarget.target, robot::density::CellTarget::Centroid(_));
-            self.round_parts.entry(stamp.saturating_sub(1)).or_default().push((
-                i as u32,
-                retarget.cost,
-                residual,
-                fallback,
-                from.position,
+            self.round_parts.entry(stamp.saturating_sub(1)).or_default().push(RoundPart {
+                robot: i as u32,
+                cost: retarget.cost,
+                residual_m: (target - from.position).norm(),
+                tolerance_m: self.scenario.tolerance_in(&retarget.cell),
+                fallback: !matches!(retarget.target, robot::density::CellTarget::Centroid(_)),
+                position: from.position,
                 estimate,
-            ));
+            });
         }
     }
 
@@ -83,14 +84,19 @@ impl World<'_> {
         }
         let mut proximity = Proximity::new(scenario.file.parameters.robot_radius_m);
         let (mut tracking_sum, mut tracking_samples) = (0.0, 0_u64);
+        let trace = TracePlan::of(scenario);
+        self.sim.trace = trace;
         for step in 0..=steps {
             let t = f64::from(step) * dt;
             let (light, _) = scenario.light_path.state_at(t);
             let mut positions = Vec::with_capacity(n);
+            let traced = trace.keeps_step(step, steps, scenario.steps_per_retarget);
             for i in 0..n {
                 if let Some((b, target)) = self.state_at(i, t) {
                     positions.push((i as u32, b.position));
-                    self.sim.steps.push(StepRecord::of(t, i as u32, &b, target));
+                    if traced && trace.keeps_robot(i as u32) {
+                        self.sim.steps.push(StepRecord::of(t, i as u32, &b, target));
+                    }
                 }
             }
             proximity.observe(&positions);
@@ -111,9 +117,9 @@ impl World<'_> {
                         continue;
                     }
                     let (light, _) = scenario.light_path.state_at(t);
-                    let positions: Vec<(u32, Point)> = parts.iter().map(|p| (p.0, p.4)).collect();
-                    let estimate = parts.iter().min_by_key(|p| p.0).and_then(|p| p.5);
-                    let mut cost = parts.iter().map(|p| p.1).sum::<f64>();
+                    let positions: Vec<(u32, Point)> = parts.iter().map(|p| (p.robot, p.position)).collect();
+                    let estimate = parts.iter().min_by_key(|p| p.robot).and_then(|p| p.estimate);
+                    let mut cost = parts.iter().map(|p| p.cost).sum::<f64>();
                     if scenario.file.parameters.communication_range_m.is_some()
                         || scenario.file.parameters.buffered_cells
                     {
@@ -121,8 +127,11 @@ impl World<'_> {
                         // coverage of the whole region, over full cells.
                         cost = swarm_metrics(scenario, &positions, estimate).0;
                     }
-                    let residual = parts.iter().map(|p| p.2).fold(0.0, f64::max);
-                    let fallbacks = parts.iter().filter(|p| p.3).count() as u32;
+                    let mut residual = ResidualMax::default();
+                    for p in parts {
+                        residual.add(p.residual_m, p.tolerance_m);
+                    }
+                    let fallbacks = parts.iter().filter(|p| p.fallback).count() as u32;
                     self.sim.rounds.push(RoundRecord::at(
                         t,
                         cost,
@@ -159,7 +168,7 @@ impl World<'_> {
                 }
             }
         }
-        self.sim.mark_convergence(scenario.settled_from_s(), scenario.file.convergence_tolerance);
+        self.sim.mark_convergence(scenario.settled_from_s());
         let end = f64::from(steps) * dt;
         self.sim.light_true_final = scenario.light_path.state_at(end).0;
         self.sim.final_positions = (0..n)
