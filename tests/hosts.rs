@@ -19,8 +19,11 @@ mod common;
 
 use std::time::{Duration, Instant};
 
+use agent_report::ProcessReport;
 use bus_schema::topic::SwarmName;
 use common::netns::{Hosts, Watch, can_make_namespaces};
+use harness::observe::ObserveFacts;
+use robot::node::{NodeReport, StopReason};
 use test_support::unique;
 
 #[test]
@@ -141,29 +144,27 @@ fn swarm_on_three_hosts_survives_a_cut_link(mode: &str, net: u8) {
     watch.until("robot 3 back", Duration::from_secs(30), |w| w.seq(3) > silent_seq + 5);
 
     let deadline = Instant::now() + Duration::from_secs(90);
-    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(deadline)["node"].clone()).collect();
-    let stop = if mode == "async" { "duration" } else { "max-rounds" };
+    let reports: Vec<NodeReport> = (agents.iter_mut().enumerate())
+        .map(|(id, a)| a.report_as::<ProcessReport>(deadline).unwrap_or_else(|e| panic!("agent {id}: {e}")).node)
+        .collect();
+    let stop = if mode == "async" { StopReason::Duration } else { StopReason::MaxRounds };
     for (id, r) in reports.iter().enumerate() {
-        assert_eq!(r["stop"], stop, "agent {id}: {r}");
+        assert_eq!(r.stop, Some(stop), "agent {id}: {r:?}");
         if id < 3 {
-            let dropped: Vec<u64> =
-                r["dropped"].as_array().expect("dropped").iter().filter_map(|d| d["id"].as_u64()).collect();
-            assert!(dropped.contains(&3), "agent {id} never forgot the cut-off robot 3: {r}");
+            let dropped: Vec<u32> = r.dropped.iter().map(|d| d.id).collect();
+            assert!(dropped.contains(&3), "agent {id} never forgot the cut-off robot 3: {r:?}");
         }
     }
-    let finals: Vec<[f64; 2]> = reports
-        .iter()
-        .map(|r| [r["final_position"][0].as_f64().expect("x"), r["final_position"][1].as_f64().expect("y")])
-        .collect();
+    let finals: Vec<[f64; 2]> = reports.iter().map(|r| r.final_position).collect();
     eprintln!("final positions {finals:?}");
     assert_cvt_of_four(&finals);
     drop(sensors);
     // The observer ends once every robot has said Leave.
-    observer.report(Instant::now() + Duration::from_secs(60));
+    observer.wait_exit(Instant::now() + Duration::from_secs(60));
     let text = std::fs::read_to_string(out.join("observe.json")).expect("observe.json");
-    let facts: serde_json::Value = serde_json::from_str(&text).expect("observe JSON");
-    assert_eq!(facts["robots_heard"], serde_json::json!([0, 1, 2, 3]), "{facts}");
-    assert_eq!(facts["sensors_heard"].as_array().map(Vec::len), Some(9), "{facts}");
+    let facts: ObserveFacts = serde_json::from_str(&text).expect("observe JSON");
+    assert_eq!(facts.robots_heard, [0, 1, 2, 3], "{facts:?}");
+    assert_eq!(facts.sensors_heard.len(), 9, "{facts:?}");
     for file in ["summary.json", "trace.csv", "index.html", "paths.png"] {
         assert!(out.join(file).is_file(), "the observer wrote {file}");
     }

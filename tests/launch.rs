@@ -20,6 +20,7 @@ use std::time::{Duration, Instant};
 
 use bus_schema::topic::SwarmName;
 use common::netns::{Hosts, Watch, can_make_namespaces};
+use harness::deploy::supervise::{LaunchReport, MemberState, MemberStatus};
 use harness::scenario::Scenario;
 use harness::sim::{Mode, simulate};
 use test_support::unique;
@@ -27,25 +28,34 @@ use test_support::unique;
 /// How close to the paper's square the swarm must come again after the restart, metres.
 const CONVERGED_M: f64 = 0.02;
 
-fn json_file(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    serde_json::from_str(&text).unwrap_or(serde_json::Value::Null)
+/// A launcher's `status.json` at `path`, or why it cannot be read (not there yet).
+fn status_file(path: &Path) -> Result<LaunchReport, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    serde_json::from_str(&text).map_err(|e| format!("{e}: {text}"))
 }
 
 /// Member `name` in a launcher's `status.json`.
-fn member(status: &serde_json::Value, name: &str) -> serde_json::Value {
-    status["members"].as_array().and_then(|m| m.iter().find(|x| x["name"] == name)).cloned().unwrap_or_default()
+fn member<'a>(status: Option<&'a LaunchReport>, name: &str) -> Option<&'a MemberStatus> {
+    status?.members.iter().find(|m| m.name == name)
 }
 
-/// Waits until `done` holds for `path`'s JSON (failing after `within`, showing it).
-fn until_status(path: &Path, what: &str, within: Duration, done: impl Fn(&serde_json::Value) -> bool) {
+/// A member's process id, while it runs.
+fn pid_of(member: &MemberStatus) -> Option<u32> {
+    match member.state {
+        MemberState::Running { pid } => Some(pid),
+        _ => None,
+    }
+}
+
+/// Waits until `done` holds for `path`'s status (failing after `within`, showing it).
+fn until_status(path: &Path, what: &str, within: Duration, done: impl Fn(Option<&LaunchReport>) -> bool) {
     let end = Instant::now() + within;
     loop {
-        let status = json_file(path);
-        if done(&status) {
+        let status = status_file(path);
+        if done(status.as_ref().ok()) {
             return;
         }
-        assert!(Instant::now() < end, "{what}: not within {within:?}; {}: {status}", path.display());
+        assert!(Instant::now() < end, "{what}: not within {within:?}; {}: {status:?}", path.display());
         // A condition wait on the launcher's status file: the interval is not synchronisation.
         std::thread::sleep(Duration::from_millis(50));
     }
@@ -108,7 +118,7 @@ fn the_paper_swarm_launched_on_three_hosts_restarts_a_killed_agent_and_leaves_cl
     };
     let mut launchers = vec![launch("a")];
     until_status(&logs("a").join("status.json"), "the router runs", Duration::from_secs(30), |s| {
-        member(s, "router")["state"] == "running"
+        member(s, "router").is_some_and(|m| matches!(m.state, MemberState::Running { .. }))
     });
     let router_log = logs("a").join("router.log");
     until_status(&router_log, "the router listens", Duration::from_secs(30), |_| {
@@ -125,11 +135,11 @@ fn the_paper_swarm_launched_on_three_hosts_restarts_a_killed_agent_and_leaves_cl
     watch.until("every robot runs its rounds", Duration::from_secs(90), |w| (0..4).all(|id| w.seq(id) >= 15));
 
     // SIGKILL robot 3's agent: its launcher restarts it with the same id.
-    let pid = member(&json_file(&logs("c").join("status.json")), "robot-3")["pid"].as_u64().expect("robot-3's pid");
-    test_support::signal(pid as u32, "KILL");
+    let status = status_file(&logs("c").join("status.json"));
+    let pid = member(status.as_ref().ok(), "robot-3").and_then(pid_of).expect("robot-3's pid");
+    test_support::signal(pid, "KILL");
     until_status(&logs("c").join("status.json"), "robot-3 is restarted", Duration::from_secs(30), |s| {
-        let m = member(s, "robot-3");
-        m["restarts"] == 1 && m["state"] == "running" && m["pid"].as_u64() != Some(pid)
+        member(s, "robot-3").is_some_and(|m| m.restarts == 1 && pid_of(m).is_some_and(|p| p != pid))
     });
     let restarted = Instant::now();
     let scenario = Scenario::load("paper").expect("paper");
@@ -147,13 +157,14 @@ fn the_paper_swarm_launched_on_three_hosts_restarts_a_killed_agent_and_leaves_cl
         test_support::signal(l.0.id(), "TERM");
     }
     for (l, h) in launchers.iter_mut().zip(["a", "b", "c"]) {
-        let report = l.report(Instant::now() + Duration::from_secs(60));
+        let report = l.report_as::<LaunchReport>(Instant::now() + Duration::from_secs(60));
         let log = std::fs::read_to_string(dir.join(format!("launch-{h}.log"))).unwrap_or_default();
-        assert_eq!(report["clean"], true, "host {h}: {report}\n{log}");
-        for m in report["members"].as_array().expect("members") {
-            assert_eq!(m["state"], "left", "host {h}: {m}");
-            let restarts = if m["name"] == "robot-3" { 1 } else { 0 };
-            assert_eq!(m["restarts"], restarts, "host {h}: {m}");
+        let report = report.unwrap_or_else(|e| panic!("host {h}: {e}\n{log}"));
+        assert!(report.clean, "host {h}: {report:?}\n{log}");
+        for m in &report.members {
+            assert_eq!(m.state, MemberState::Left, "host {h}: {m:?}");
+            let restarts = if m.name == "robot-3" { 1 } else { 0 };
+            assert_eq!(m.restarts, restarts, "host {h}: {m:?}");
         }
         assert!(l.0.try_wait().expect("try_wait").is_some_and(|s| s.success()), "host {h}'s launcher failed");
     }

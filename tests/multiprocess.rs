@@ -19,6 +19,11 @@ use std::process::{Command, Output, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use agent_report::ProcessReport;
+use harness::compare::Comparison;
+use harness::process::TransportKind;
+use harness::process::facts::RunFacts;
+use harness::report::Summary;
 use harness::scenario::Scenario;
 use harness::sim::{Engine, Mode, simulate, simulate_with_progress};
 use test_support::Proc;
@@ -111,16 +116,15 @@ fn start_command(command: &str, scenario: &str, args: &[&str], log: &str) -> Run
 }
 
 /// Waits for the run (killing it when the watchdog fires) and returns `summary.json`.
-fn finish(run: Run) -> (serde_json::Value, tempfile::TempDir) {
+fn finish(run: Run) -> (Summary, tempfile::TempDir) {
     let (output, out) = wait_for(run);
     let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "sim-harness failed: {:?}\n{stdout}\n{stderr}", output.status);
     eprintln!("{stdout}");
-    let text = std::fs::read_to_string(out.path().join("summary.json")).expect("summary.json");
-    let summary: serde_json::Value = serde_json::from_str(&text).expect("summary JSON");
+    let summary = summary_of(out.path());
     let facts = run_facts(out.path());
-    assert_no_process_left(facts["swarm"].as_str().expect("swarm"));
+    assert_no_process_left(&facts.swarm);
     (summary, out)
 }
 
@@ -136,9 +140,15 @@ fn signal(pid: u32, name: &str) {
 }
 
 /// A run's `multiprocess.json`.
-fn run_facts(dir: &Path) -> serde_json::Value {
+fn run_facts(dir: &Path) -> RunFacts {
     let text = std::fs::read_to_string(dir.join("multiprocess.json")).expect("multiprocess.json");
     serde_json::from_str(&text).expect("multiprocess JSON")
+}
+
+/// A run's `summary.json`, a complete JSON document.
+fn summary_of(dir: &Path) -> Summary {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary JSON")
 }
 
 /// No process still running with this swarm name on its command line.
@@ -157,15 +167,6 @@ fn assert_no_process_left(swarm: &str) {
     assert!(left.is_empty(), "processes of swarm {swarm} left running: {left:?}");
 }
 
-fn positions(v: &serde_json::Value) -> Vec<[f64; 2]> {
-    v["final_positions"]
-        .as_array()
-        .expect("final_positions")
-        .iter()
-        .map(|p| [p[0].as_f64().expect("x"), p[1].as_f64().expect("y")])
-        .collect()
-}
-
 fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
@@ -178,11 +179,11 @@ fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
 const PROCESSES_MATCH_IN_PROCESS_M: f64 = 1e-12;
 
 /// Checks a sync multi-process summary against the in-process run of the same scenario.
-fn assert_matches_in_process(summary: &serde_json::Value, scenario: &Scenario, transport: &str) {
+fn assert_matches_in_process(summary: &Summary, scenario: &Scenario, transport: &str) {
     let sim = simulate(scenario, Mode::Sync).expect("in-process run");
-    assert_eq!(summary["transport"], transport);
-    assert_eq!(summary["partial"], false, "{summary}");
-    let got = positions(summary);
+    assert_eq!(summary.transport, transport);
+    assert!(!summary.partial, "{summary:?}");
+    let got = &summary.final_positions;
     assert_eq!(got.len(), sim.final_positions.len());
     for (i, (g, want)) in got.iter().zip(&sim.final_positions).enumerate() {
         let d = distance(*g, [want.x, want.y]);
@@ -194,14 +195,13 @@ fn assert_matches_in_process(summary: &serde_json::Value, scenario: &Scenario, t
         );
     }
     let light = scenario.light.position;
-    let est = &summary["light_estimate_final"];
-    let est = [est[0].as_f64().expect("estimate x"), est[1].as_f64().expect("estimate y")];
+    let est = summary.light_estimate_final.expect("estimate");
     assert!(distance(est, [light.x, light.y]) < 0.01, "estimate {est:?}, light {light:?}");
-    let converged = summary["converged_at_s"].as_f64().unwrap_or_else(|| panic!("not converged: {summary}"));
+    let converged = summary.converged_at_s.unwrap_or_else(|| panic!("not converged: {summary:?}"));
     let want = sim.converged_at_s.expect("in-process converges");
-    assert!((converged - want).abs() < 1.0, "converged at {converged} s, in-process {want} s: {summary}");
-    assert!(summary["messages_sent"].as_u64().expect("messages") > 0);
-    assert!(summary["bytes_sent"].as_u64().expect("bytes") > 0);
+    assert!((converged - want).abs() < 1.0, "converged at {converged} s, in-process {want} s: {summary:?}");
+    assert!(summary.messages_sent > 0);
+    assert!(summary.bytes_sent > 0);
 }
 
 fn trace_rows(dir: &Path) -> usize {
@@ -218,8 +218,8 @@ fn paper_over_iceoryx2_in_sync_matches_the_in_process_run() {
     for id in 0..4 {
         let path = out.path().join(format!("children/agent-{id}.report.json"));
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let report: serde_json::Value = serde_json::from_str(&text).expect("a JSON report");
-        assert_eq!(report["node"]["rounds"], 50, "agent {id}: {report}");
+        let report: ProcessReport = serde_json::from_str(&text).expect("a JSON report");
+        assert_eq!(report.node.rounds, 50, "agent {id}: {report:?}");
     }
 }
 
@@ -240,8 +240,8 @@ fn a_spread_swarm_over_iceoryx2_with_a_local_barrier_ends_where_the_global_barri
     let scenario =
         Scenario::from_file(Scenario::load_file_with("spread-out", &overrides).expect("preset")).expect("scenario");
     let global = simulate_with_progress(&scenario, Mode::Sync, Engine::Lockstep, |_, _| {}).expect("lockstep run");
-    assert_eq!(summary["partial"], false, "{summary}");
-    let got = positions(&summary);
+    assert!(!summary.partial, "{summary:?}");
+    let got = &summary.final_positions;
     assert_eq!(got.len(), 16);
     for (i, (g, want)) in got.iter().zip(&global.final_positions).enumerate() {
         let d = distance(*g, [want.x, want.y]);
@@ -250,15 +250,15 @@ fn a_spread_swarm_over_iceoryx2_with_a_local_barrier_ends_where_the_global_barri
     for id in 0..16 {
         let path = out.path().join(format!("children/agent-{id}.report.json"));
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let report: serde_json::Value = serde_json::from_str(&text).expect("a JSON report");
-        let node = &report["node"];
-        assert_eq!(node["rounds"], 30, "agent {id}: {node}");
-        assert_eq!(node["late_neighbours"], 0, "agent {id}: {node}");
-        assert_eq!(node["dropped"].as_array().map(Vec::len), Some(0), "agent {id}: {node}");
+        let report: ProcessReport = serde_json::from_str(&text).expect("a JSON report");
+        let node = &report.node;
+        assert_eq!(node.rounds, 30, "agent {id}: {node:?}");
+        assert_eq!(node.late_neighbours, 0, "agent {id}: {node:?}");
+        assert_eq!(node.dropped.len(), 0, "agent {id}: {node:?}");
         // Within 0.6 m of a robot at the end of the strip: five others, not fifteen.
-        let heard = node["neighbours_heard"].as_u64().expect("a range: neighbourhood");
+        let heard = node.neighbours_heard.expect("a range: neighbourhood");
         if id == 0 || id == 7 {
-            assert!(heard <= 6, "agent {id} heard {heard}: {node}");
+            assert!(heard <= 6, "agent {id} heard {heard}: {node:?}");
         }
     }
 }
@@ -272,14 +272,14 @@ fn paper_over_zenoh_in_sync_matches_the_in_process_run() {
 #[test]
 fn paper_over_iceoryx2_in_async_heads_for_the_corner() {
     let (summary, _out) = finish(start("paper", &["--transport", "ipc", "--mode", "async"]));
-    assert_eq!(summary["transport"], "ipc");
-    assert_eq!(summary["mode"], "async");
-    assert_eq!(summary["partial"], false, "{summary}");
-    let got = positions(&summary);
+    assert_eq!(summary.transport, "ipc");
+    assert_eq!(summary.mode, Mode::Async);
+    assert!(!summary.partial, "{summary:?}");
+    let got = &summary.final_positions;
     for (i, p) in got.iter().enumerate() {
         assert!(p[0].hypot(p[1]) < 0.25, "robot {i} ended at {p:?}, not near the light at (0, 0)");
     }
-    let min_pair = summary["min_pair_distance"].as_f64().expect("min pair");
+    let min_pair = summary.min_pair_distance;
     assert!(min_pair > 0.01, "robots collapsed: {got:?}");
 }
 
@@ -291,22 +291,22 @@ fn compare_over_iceoryx2_runs_both_modes_as_processes_and_writes_the_report() {
     assert!(output.status.success(), "compare failed: {stdout}\n{}", String::from_utf8_lossy(&output.stderr));
     assert!(stdout.contains("| converged runs"), "the table is printed: {stdout}");
     let text = std::fs::read_to_string(out.path().join("compare.json")).expect("compare.json");
-    let comparison: serde_json::Value = serde_json::from_str(&text).expect("compare JSON");
-    let runs = comparison["runs"].as_array().expect("runs");
-    let modes: Vec<&str> = runs.iter().map(|r| r["mode"].as_str().expect("mode")).collect();
-    assert_eq!(modes, ["sync", "async"]);
+    let comparison: Comparison = serde_json::from_str(&text).expect("compare JSON");
+    let runs = &comparison.runs;
+    let modes: Vec<Mode> = runs.iter().map(|r| r.mode).collect();
+    assert_eq!(modes, [Mode::Sync, Mode::Async]);
     for r in runs {
-        assert_eq!(r["transport"], "ipc", "{r}");
-        assert_eq!(r["partial"], false, "{r}");
-        assert_eq!(r["duration_s"], 4.0);
+        assert_eq!(r.transport, "ipc", "{r:?}");
+        assert!(!r.partial, "{r:?}");
+        assert_eq!(r.duration_s, 4.0);
     }
     for (mode, run) in [("sync", &runs[0]), ("async", &runs[1])] {
         let dir = out.path().join(format!("seed-0-{mode}"));
         let facts = run_facts(&dir);
-        assert_eq!(facts["backend"], "ipc", "{facts}");
-        assert_no_process_left(facts["swarm"].as_str().expect("swarm"));
+        assert_eq!(facts.backend, TransportKind::Ipc, "{facts:?}");
+        assert_no_process_left(&facts.swarm);
         // Every robot moved toward the light at the corner in 4 s.
-        assert!(positions(run).iter().all(|p| p[0].hypot(p[1]) < 0.6), "{mode}: {run}");
+        assert!(run.final_positions.iter().all(|p| p[0].hypot(p[1]) < 0.6), "{mode}: {run:?}");
     }
     for file in ["index.html", "compare.png", "compare.svg", "paths-sync.png", "paths-async.png"] {
         assert!(out.path().join(file).is_file(), "{file} written");
@@ -406,7 +406,7 @@ fn a_killed_harness_takes_its_children_along_and_the_next_run_removes_its_shared
     // The next run removes it before it starts, says so, and runs as usual.
     let (summary, out) = finish(start("paper", &["--transport", "ipc", "--mode", "sync"]));
     let facts = run_facts(out.path());
-    assert!(facts["stale_files_removed"].as_u64().expect("count") >= stale as u64, "{facts}");
+    assert!(facts.stale_files_removed >= stale, "{facts:?}");
     assert!(shm_files(&format!("{swarm}_")).is_empty(), "files of the dead run left");
     // Issue 12, item 14: the entries in iceoryx2's own directory went too.
     let left = iceoryx2_dir_files(&format!("{swarm}_"));
@@ -439,16 +439,14 @@ fn sigint_leaves_a_valid_partial_summary_and_trace() {
     assert_eq!(output.status.code(), Some(1), "a partial run exits non-zero: {output:?}");
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(stdout.contains("(partial)"), "{stdout}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.out.path().join("summary.json")).expect("summary"))
-            .expect("a complete JSON document");
-    assert_eq!(summary["partial"], true, "{summary}");
+    let summary = summary_of(run.out.path());
+    assert!(summary.partial, "{summary:?}");
     // The trace is a whole CSV: a header and rows of the same width, up to the interruption.
     let trace = std::fs::read_to_string(run.out.path().join("trace.csv")).expect("trace.csv");
     let widths: Vec<usize> = trace.lines().map(|l| l.split(',').count()).collect();
     assert!(widths.len() >= 2 && widths.iter().all(|&w| w == widths[0]), "{trace}");
     let facts = run_facts(run.out.path());
-    assert_eq!(facts["stop"], "signal", "{facts}");
+    assert_eq!(facts.stop, "signal", "{facts:?}");
     wait_until_no_process_left(&swarm);
 }
 
@@ -482,17 +480,17 @@ fn a_killed_sensor_node_stops_reporting_and_the_swarm_still_finds_the_light() {
     let (summary, out) = finish(run);
     let facts = run_facts(out.path());
     // The harness saw it die and says so; the others kept publishing to the end.
-    let exit = facts["exits"].as_array().expect("exits").iter().find(|e| e[0] == "sensor-4").expect("sensor-4 exit");
-    assert!(exit[1].as_str().expect("status").contains("signal: 9"), "{exit}");
-    let heard = facts["readings_by_sensor"].as_array().expect("readings_by_sensor");
-    let last = |i: usize| heard[i]["last_s"].as_f64().unwrap_or(0.0);
+    let exit = facts.exits.iter().find(|e| e.0 == "sensor-4").expect("sensor-4 exit");
+    assert!(exit.1.contains("signal: 9"), "{exit:?}");
+    let heard = &facts.readings_by_sensor;
+    let last = |i: usize| heard[i].last_s.unwrap_or(0.0);
     let others = (0..9).filter(|&i| i != 4).map(last).fold(f64::INFINITY, f64::min);
     assert!(last(4) < others, "sensor 4 was heard until {} s, the others until at least {others} s", last(4));
     // The agents estimate from the eight live sensors and the last reading of the dead
     // one (the light is static): the swarm still gathers at the corner.
-    let e = summary["light_estimate_final"].as_array().expect("estimate");
-    assert!(e.iter().all(|v| v.as_f64().expect("coordinate").abs() < 1e-6), "{summary}");
-    assert!(summary["converged_at_s"].is_number(), "{summary}");
+    let e = summary.light_estimate_final.expect("estimate");
+    assert!(e.iter().all(|v| v.abs() < 1e-6), "{summary:?}");
+    assert!(summary.converged_at_s.is_some(), "{summary:?}");
 }
 
 /// The largest distance of `robots` (indices into `positions`) from the mass centroid of
@@ -510,16 +508,14 @@ fn cvt_residual(scenario: &Scenario, positions: &[[f64; 2]], robots: &[u32]) -> 
 }
 
 /// The events `multiprocess.json` says were played, as (robot, kind).
-fn played_events(facts: &serde_json::Value) -> Vec<(u64, String)> {
-    let events = facts["events"].as_array().expect("events");
-    events.iter().map(|e| (e["robot"].as_u64().expect("robot"), e["kind"].as_str().expect("kind").to_owned())).collect()
+fn played_events(facts: &RunFacts) -> Vec<(u32, &str)> {
+    facts.events.iter().map(|e| (e.robot, e.kind.as_str())).collect()
 }
 
 /// The exit `multiprocess.json` records for child `name`.
-fn exit_of(facts: &serde_json::Value, name: &str) -> String {
-    let exits = facts["exits"].as_array().expect("exits");
-    let exit = exits.iter().find(|e| e[0] == name).unwrap_or_else(|| panic!("no exit of {name}: {facts}"));
-    exit[1].as_str().expect("exit text").to_owned()
+fn exit_of(facts: &RunFacts, name: &str) -> String {
+    let exit = facts.exits.iter().find(|e| e.0 == name).unwrap_or_else(|| panic!("no exit of {name}: {facts:?}"));
+    exit.1.clone()
 }
 
 /// Trace rows of `robot`: (time, x, y).
@@ -543,20 +539,20 @@ fn a_robot_that_dies_is_killed_and_the_four_left_reconverge_over_iceoryx2() {
     // As fast as possible it may run a few rounds past its death before the kill lands.
     let (summary, out) =
         finish(start("robot-dies", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time"]));
-    assert_eq!(summary["partial"], false, "{summary}");
+    assert!(!summary.partial, "{summary:?}");
     let facts = run_facts(out.path());
-    assert_eq!(played_events(&facts), [(4, "dies".to_owned())], "{facts}");
+    assert_eq!(played_events(&facts), [(4, "dies")], "{facts:?}");
     let exit = exit_of(&facts, "agent-4");
     assert!(exit.contains("signal: 9"), "robot 4 was not killed: {exit}");
     // Issue 12, item 12: a run with a killed agent reported no barrier latency at all.
     // The four survivors report every round they waited for (75 rounds, the first is
     // start-up), the wait for the dead one included.
-    let samples = facts["round_latency_samples"].as_u64().expect("samples");
-    assert!(samples >= 70, "barrier latency of {samples} rounds: {facts}");
+    let samples = facts.round_latency_samples;
+    assert!(samples >= 70, "barrier latency of {samples} rounds: {facts:?}");
     // Killed once round 19 (3.8 s), its last before the death at 4 s, was complete (a
     // round later if the observer lagged); the barrier keeps it at most one round ahead
     // of the newest complete one. The others go on.
-    let played_at = facts["events"][0]["played_at_s"].as_f64().expect("played_at_s");
+    let played_at = facts.events.first().expect("played_at_s").played_at_s;
     assert!((3.8 - 1e-9..=4.0 + 1e-9).contains(&played_at), "killed after the round at {played_at} s");
     let last_4 = trace_of(out.path(), 4).iter().map(|r| r.0).fold(0.0, f64::max);
     assert!(last_4 <= played_at + 0.2 + 1e-9, "robot 4 heard at {last_4} s, killed at {played_at} s");
@@ -564,10 +560,10 @@ fn a_robot_that_dies_is_killed_and_the_four_left_reconverge_over_iceoryx2() {
     assert!(last_0 > 14.0, "robot 0 last heard at {last_0} s");
     // Convergence counts from the death, and the four left sit at a CVT of four, where
     // the in-process run puts them.
-    let converged = summary["converged_at_s"].as_f64().unwrap_or_else(|| panic!("not converged: {summary}"));
+    let converged = summary.converged_at_s.unwrap_or_else(|| panic!("not converged: {summary:?}"));
     assert!(converged >= 4.0, "converged at {converged} s, before the death");
-    let got = positions(&summary);
-    let residual = cvt_residual(&scenario, &got, &[0, 1, 2, 3]);
+    let got = &summary.final_positions;
+    let residual = cvt_residual(&scenario, got, &[0, 1, 2, 3]);
     assert!(residual < 0.02, "the four are {residual} m from a CVT of four: {got:?}");
     let sim = simulate(&scenario, Mode::Sync).expect("in-process run");
     for (i, (g, want)) in got.iter().zip(&sim.final_positions).take(4).enumerate() {
@@ -582,22 +578,22 @@ fn a_robot_that_joins_is_started_at_its_time_and_the_five_converge_over_iceoryx2
     // 20 s instead of 15: the far joiner's async approach gets 16 s to settle.
     let (summary, out) =
         finish(start("robot-joins", &["--transport", "ipc", "--mode", "async", "--set", "duration-s=20.0"]));
-    assert_eq!(summary["partial"], false, "{summary}");
+    assert!(!summary.partial, "{summary:?}");
     let facts = run_facts(out.path());
-    assert_eq!(played_events(&facts), [(4, "joins".to_owned())], "{facts}");
-    let played_at = facts["events"][0]["played_at_s"].as_f64().expect("played_at_s");
+    assert_eq!(played_events(&facts), [(4, "joins")], "{facts:?}");
+    let played_at = facts.events.first().expect("played_at_s").played_at_s;
     assert!((4.0..4.5).contains(&played_at), "started at {played_at} s, joins at 4 s");
-    assert!(exit_of(&facts, "agent-4").contains("exit status: 0"), "{facts}");
+    assert!(exit_of(&facts, "agent-4").contains("exit status: 0"), "{facts:?}");
     // Robot 4 is heard only after its join, first at its start position.
     let rows = trace_of(out.path(), 4);
-    let &(t0, x0, y0) = rows.first().unwrap_or_else(|| panic!("robot 4 never heard: {facts}"));
+    let &(t0, x0, y0) = rows.first().unwrap_or_else(|| panic!("robot 4 never heard: {facts:?}"));
     assert!(t0 >= 4.0, "robot 4 heard at {t0} s");
     assert!(distance([x0, y0], [0.9, 0.9]) < 0.05, "robot 4 started at ({x0}, {y0})");
-    let got = positions(&summary);
+    let got = &summary.final_positions;
     assert_eq!(got.len(), 5);
-    let residual = cvt_residual(&scenario, &got, &[0, 1, 2, 3, 4]);
+    let residual = cvt_residual(&scenario, got, &[0, 1, 2, 3, 4]);
     assert!(residual < 0.03, "the five are {residual} m from a CVT of five: {got:?}");
-    if let Some(converged) = summary["converged_at_s"].as_f64() {
+    if let Some(converged) = summary.converged_at_s {
         assert!(converged >= t0, "converged at {converged} s, before robot 4 was heard at {t0} s");
     }
 }
@@ -622,11 +618,9 @@ fn an_agent_killed_from_outside_is_reported_as_failed_and_the_records_partial() 
     let (output, out) = wait_for(run);
     assert_eq!(output.status.code(), Some(1), "{output:?}");
     let facts = run_facts(out.path());
-    let stop = facts["stop"].as_str().expect("stop");
+    let stop = &facts.stop;
     assert!(stop.contains("1 of the agents failed") && stop.contains("agent-2") && stop.contains("9"), "{stop}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("summary.json")).expect("summary"))
-            .expect("json");
-    assert_eq!(summary["partial"], true, "{summary}");
+    let summary = summary_of(out.path());
+    assert!(summary.partial, "{summary:?}");
     assert_no_process_left(&swarm);
 }

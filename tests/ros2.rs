@@ -18,10 +18,13 @@ use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use agent_report::{BodyReport, ProcessReport};
 use bus_transport::zenoh::free_loopback_port;
+use harness::observe::ObserveFacts;
 use harness::scenario::Scenario;
 use harness::sim::{Mode, simulate};
 use robot::config::{Pacing, RawBody, RawRos2, RawRos2Body};
+use robot::node::StopReason;
 use test_support::{Proc, bin, python, unique, wait_for_listener};
 
 /// How far the unicycles may end from the double-integrator run, metres (the bar).
@@ -167,6 +170,11 @@ fn log(dir: &Path, name: &str) -> String {
     std::fs::read_to_string(dir.join(name)).unwrap_or_default()
 }
 
+/// The ROS 2 body's part of an agent's report, if it has one.
+fn body_of(report: &ProcessReport) -> Option<&BodyReport> {
+    report.ros2.as_ref()?.body.as_ref()
+}
+
 #[test]
 fn four_agents_drive_four_ros2_unicycles_to_the_papers_square() {
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -218,22 +226,27 @@ fn four_agents_drive_four_ros2_unicycles_to_the_papers_square() {
     assert!(nodes.contains("/swarm/cvt_observer"), "{seen}");
 
     let deadline = Instant::now() + DEADLINE;
-    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(deadline)).collect();
+    let reports: Vec<ProcessReport> = (agents.iter_mut().enumerate())
+        .map(|(id, a)| {
+            let report = a.report_as(deadline);
+            report.unwrap_or_else(|e| panic!("agent {id}: {e}\n{}", log(dir, &format!("agent-{id}.log"))))
+        })
+        .collect();
     let sim = simulate(&scenario, Mode::Sync).expect("in-process run");
     for (id, r) in reports.iter().enumerate() {
         let agent_log = log(dir, &format!("agent-{id}.log"));
-        assert_eq!(r["node"]["stop"], "max-rounds", "agent {id}: {r}\n{agent_log}");
-        let body = &r["ros2"]["body"];
-        assert!(body["poses"]["received"].as_u64().unwrap_or(0) > 100, "agent {id}: {r}");
-        assert_eq!(body["poses"]["malformed"], 0, "agent {id}: {r}");
-        assert!(r["node"]["body_measurements"].as_u64().unwrap_or(0) > 100, "agent {id}: {r}");
+        assert_eq!(r.node.stop, Some(StopReason::MaxRounds), "agent {id}: {r:?}\n{agent_log}");
+        let body = body_of(r);
+        assert!(body.map_or(0, |b| b.poses.received) > 100, "agent {id}: {r:?}");
+        assert_eq!(body.map(|b| b.poses.malformed), Some(0), "agent {id}: {r:?}");
+        assert!(r.node.body_measurements > 100, "agent {id}: {r:?}");
     }
     // The observer ends when every robot has left, with the records of the run.
     let status = observer.wait_exit(deadline);
     assert!(status.success(), "observer: {status}\n{}", log(dir, "observer.log"));
-    let facts: serde_json::Value = serde_json::from_str(&log(&observed, "observe.json")).expect("observe.json");
-    assert_eq!(facts["stop"], "every robot left", "{facts}");
-    assert!(facts["ros2_published"].as_u64().unwrap_or(0) > 4 * 70, "{facts}");
+    let facts: ObserveFacts = serde_json::from_str(&log(&observed, "observe.json")).expect("observe.json");
+    assert_eq!(facts.stop, "every robot left", "{facts:?}");
+    assert!(facts.ros2_published > 4 * 70, "{facts:?}");
     assert!(observed.join("run.mcap").is_file());
     // The robots where they stopped.
     for (id, robot) in robots.iter().enumerate() {
@@ -255,9 +268,8 @@ fn four_agents_drive_four_ros2_unicycles_to_the_papers_square() {
         assert_eq!(last["malformed"], 0, "robot {id}: {last}");
         assert_eq!(last["last_cmd"], serde_json::json!([0.0, 0.0]), "robot {id}: {last}");
         // The agent's last command was a stop: the robot stood still once the agent ended.
-        let agent_pose = &reports[id]["ros2"]["body"]["last_pose"];
-        let moved =
-            (agent_pose[0].as_f64().unwrap_or(f64::NAN) - x).hypot(agent_pose[1].as_f64().unwrap_or(f64::NAN) - y);
+        let agent_pose = body_of(&reports[id]).and_then(|b| b.last_pose).unwrap_or([f64::NAN; 3]);
+        let moved = (agent_pose[0] - x).hypot(agent_pose[1] - y);
         assert!(moved < 0.005, "robot {id} moved {moved} m after its agent stopped: {last}");
     }
 }
@@ -311,10 +323,11 @@ fn the_watchdog_stops_a_robot_whose_pose_goes_stale() {
     raw.body = RawBody::Ros2(toml::from_str("pose-timeout-s = 0.5").expect("body table"));
     let config = dir.join("agent.toml");
     std::fs::write(&config, toml::to_string(&raw).expect("toml")).expect("config");
-    let report = agent(dir, 0, &config, &endpoint).report(Instant::now() + DEADLINE);
+    let report = agent(dir, 0, &config, &endpoint).report_as::<ProcessReport>(Instant::now() + DEADLINE);
     let text = log(dir, "agent-0.log");
-    assert_eq!(report["node"]["stop"], "max-rounds", "{report}\n{text}");
-    assert_eq!(report["ros2"]["body"]["watchdog_stops"], 1, "{report}");
+    let report = report.unwrap_or_else(|e| panic!("{e}\n{text}"));
+    assert_eq!(report.node.stop, Some(StopReason::MaxRounds), "{report:?}\n{text}");
+    assert_eq!(body_of(&report).map(|b| b.watchdog_stops), Some(1), "{report:?}");
     assert!(text.contains("pose stale: robot stopped"), "{text}");
     test_support::signal(robot.proc.id(), "TERM");
     let last = robot.line("\"final\"", Instant::now() + DEADLINE);

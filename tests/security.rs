@@ -26,6 +26,7 @@ use bus_schema::topic::{SwarmName, TopicKind};
 use bus_transport::tls::{Authority, write_client_config, write_router_config};
 use bus_transport::transport::{Bus, Received};
 use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
+use robot::node::{NodeReport, StopReason};
 use test_support::unique;
 
 fn authority(name: &str) -> Authority {
@@ -176,7 +177,12 @@ fn only_members_with_certificates_in_the_acl_can_publish_and_each_only_on_its_ow
         observer.receive(Duration::from_millis(20), &mut heard).expect("receive");
         running = agents.iter_mut().map(|a| a.0.try_wait().expect("try_wait").is_none()).filter(|&r| r).count();
     }
-    let reports: Vec<serde_json::Value> = agents.iter_mut().map(|a| a.report(Instant::now())["node"].clone()).collect();
+    let reports: Vec<NodeReport> = (agents.iter_mut().enumerate())
+        .map(|(id, a)| {
+            let report = a.report_as::<agent_report::ProcessReport>(Instant::now());
+            report.unwrap_or_else(|e| panic!("agent {id}: {e}")).node
+        })
+        .collect();
 
     // Nothing of the intruder reached a member.
     assert!(!heard.iter().any(|r| is_pose(r, 1, fake_1) || is_pose(r, 3, fake_3)), "an intruder's pose got through");
@@ -188,13 +194,11 @@ fn only_members_with_certificates_in_the_acl_can_publish_and_each_only_on_its_ow
         assert!(heard.iter().any(|r| matches!(&r.message, Message::Pose(p) if p.robot_id == id)), "robot {id} heard");
     }
     for (id, r) in reports.iter().enumerate() {
-        assert_eq!(r["stop"], "duration", "agent {id}: {r}");
-        let dropped: Vec<u64> =
-            r["dropped"].as_array().expect("dropped").iter().filter_map(|x| x["id"].as_u64()).collect();
-        assert!(!dropped.contains(&3), "agent {id} once held a robot 3 (the intruder's): {r}");
-        assert_eq!(r["refused"]["foreign_source"], 0, "agent {id} even saw the fakes: {r}");
-        let e = &r["light_estimate"];
-        let (ex, ey) = (e[0].as_f64().expect("estimate"), e[1].as_f64().expect("estimate"));
+        assert_eq!(r.stop, Some(StopReason::Duration), "agent {id}: {r:?}");
+        let dropped: Vec<u32> = r.dropped.iter().map(|x| x.id).collect();
+        assert!(!dropped.contains(&3), "agent {id} once held a robot 3 (the intruder's): {r:?}");
+        assert_eq!(r.refused.foreign_source, 0, "agent {id} even saw the fakes: {r:?}");
+        let [ex, ey] = r.light_estimate.expect("estimate");
         assert!(ex.hypot(ey) < 0.05, "agent {id} estimates the light at ({ex}, {ey}): a bogus reading counted");
     }
 

@@ -19,8 +19,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use agent_report::ProcessReport;
+use harness::process::facts::RunFacts;
+use harness::report::Summary;
 use harness::scenario::Scenario;
 use harness::sim::{Mode, simulate};
+use robot::node::barrier::DropReason;
 use test_support::{Proc, bin, python};
 
 /// Longest a harness run may take here.
@@ -118,38 +122,46 @@ fn finish(run: &mut Proc) -> String {
     stdout
 }
 
-fn json(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).expect("JSON")
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// A run's `summary.json`.
+fn summary_of(out: &Path) -> Summary {
+    serde_json::from_str(&read(&out.join("summary.json"))).expect("JSON")
+}
+
+/// A run's `multiprocess.json`.
+fn facts_of(out: &Path) -> RunFacts {
+    serde_json::from_str(&read(&out.join("multiprocess.json"))).expect("JSON")
 }
 
 /// The attacked run ended as the undisturbed one: every agent to its end, final
 /// positions and light estimate, records of every round with nothing forged in them.
-fn assert_undisturbed(out: &Path, stdout: &str) -> serde_json::Value {
-    let summary = json(&out.join("summary.json"));
-    let facts = json(&out.join("multiprocess.json"));
-    assert_eq!(facts["stop"], "agents finished", "{facts}");
-    assert_eq!(summary["partial"], false, "{summary}");
+fn assert_undisturbed(out: &Path, stdout: &str) -> Summary {
+    let summary = summary_of(out);
+    let facts = facts_of(out);
+    assert_eq!(facts.stop, "agents finished", "{facts:?}");
+    assert!(!summary.partial, "{summary:?}");
     let scenario = Scenario::load("paper").expect("paper");
     let sim = simulate(&scenario, Mode::Sync).expect("in-process run");
-    let got = summary["final_positions"].as_array().expect("final_positions");
-    for (i, (g, want)) in got.iter().zip(&sim.final_positions).enumerate() {
-        let d = (g[0].as_f64().expect("x") - want.x).hypot(g[1].as_f64().expect("y") - want.y);
+    for (i, (g, want)) in summary.final_positions.iter().zip(&sim.final_positions).enumerate() {
+        let d = (g[0] - want.x).hypot(g[1] - want.y);
         assert!(d < UNDISTURBED_M, "robot {i} ended {d} m from the undisturbed run: {stdout}");
     }
-    let e = &summary["light_estimate_final"];
-    assert!(e[0].as_f64().expect("x").hypot(e[1].as_f64().expect("y")) < 0.01, "estimate {e}");
+    let e = summary.light_estimate_final.expect("estimate");
+    assert!(e[0].hypot(e[1]) < 0.01, "estimate {e:?}");
     // Every agent computed every round, none was made to jump ahead (a forged round), and
     // nothing forged reached the records. (A robot dropped as silent while the host was
     // starved would be taken back at its next pose; the positions above show the end.)
     for i in 0..4 {
-        let r = json(&out.join(format!("children/agent-{i}.report.json")));
-        assert_eq!(r["node"]["last_stamp"], 50, "agent {i}: {r}");
-        assert_eq!(r["node"]["jumps"], 0, "agent {i} was made to jump: {r}");
-        let dropped = r["node"]["dropped"].as_array().expect("dropped");
+        let r: ProcessReport =
+            serde_json::from_str(&read(&out.join(format!("children/agent-{i}.report.json")))).expect("JSON");
+        assert_eq!(r.node.last_stamp, 50, "agent {i}: {r:?}");
+        assert_eq!(r.node.jumps, 0, "agent {i} was made to jump: {r:?}");
         assert!(
-            dropped.iter().all(|d| d["reason"] == "silent" || d["reason"] == "stalled"),
-            "agent {i} dropped a robot on a forged word (a Leave): {r}"
+            r.node.dropped.iter().all(|d| matches!(d.reason, DropReason::Silent | DropReason::Stalled)),
+            "agent {i} dropped a robot on a forged word (a Leave): {r:?}"
         );
     }
     let trace = std::fs::read_to_string(out.join("trace.csv")).expect("trace.csv");
@@ -194,9 +206,16 @@ fn on_an_open_zenoh_bus_a_python_stranger_neither_steers_nor_stalls_the_swarm_no
     }
     let summary = assert_undisturbed(&out, &stdout);
     // What reached the screen was refused and counted, by kind.
-    let r = &summary["refusals"];
-    for kind in ["foreign_source", "non_finite", "outside_region", "round_beyond_reach", "sequence_jump"] {
-        assert!(r[kind].as_u64().expect("count") > 0, "no {kind} refusal counted: {r}");
+    let r = &summary.refusals;
+    let counted = [
+        ("foreign_source", r.foreign_source),
+        ("non_finite", r.non_finite),
+        ("outside_region", r.outside_region),
+        ("round_beyond_reach", r.round_beyond_reach),
+        ("sequence_jump", r.sequence_jump),
+    ];
+    for (kind, count) in counted {
+        assert!(count > 0, "no {kind} refusal counted: {r:?}");
     }
     // The sensors refused the forged light.
     let logs: String = (0..9)
@@ -242,16 +261,16 @@ fn on_the_default_tls_bus_a_stranger_cannot_connect_and_a_stolen_sensor_certific
     assert_eq!(code, 0, "the stranger failed: {report}");
     assert!(report["sent"]["nan-pose"].as_u64().unwrap_or(0) > 0, "{report}");
     let summary = assert_undisturbed(&out, &stdout);
-    assert_eq!(json(&out.join("multiprocess.json"))["zenoh_security"], facts_security);
-    let r = &summary["refusals"];
+    assert_eq!(facts_of(&out).zenoh_security.as_deref(), Some(facts_security));
+    let r = &summary.refusals;
     // Its poses, rounds, joins, leaves and light never passed the router ...
-    for kind in ["non_finite", "outside_region", "round_beyond_reach"] {
-        assert_eq!(r[kind], 0, "a frame off the sensor's topic reached a member: {r}");
+    for count in [r.non_finite, r.outside_region, r.round_beyond_reach] {
+        assert_eq!(count, 0, "a frame off the sensor's topic reached a member: {r:?}");
     }
     // ... and on sensor 0's topic the screen refused its readings: a second publisher of
     // sensor 0, and a sequence 2^63 under the sensor's copied publisher id.
-    assert!(r["foreign_source"].as_u64().expect("count") > 0, "{r}");
-    assert!(r["sequence_jump"].as_u64().expect("count") > 0, "{r}");
+    assert!(r.foreign_source > 0, "{r:?}");
+    assert!(r.sequence_jump > 0, "{r:?}");
 }
 
 /// Over iceoryx2 the trust boundary is the host's user: the run's service files are its

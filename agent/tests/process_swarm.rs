@@ -24,7 +24,10 @@ const AGENT: &str = env!("CARGO_BIN_EXE_agent");
 /// Longest a whole multi-process run may take before the test fails.
 const WATCHDOG: Duration = Duration::from_secs(60);
 
-use test_support::{Proc as Guard, last_json_line, unique};
+use agent_report::ProcessReport;
+use robot::node::barrier::DropReason;
+use robot::node::{NodeReport, RoundTiming, StopReason};
+use test_support::{Proc as Guard, last_json_as, unique};
 
 fn strings(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| (*s).to_owned()).collect()
@@ -91,17 +94,15 @@ fn play_sensors_until_exit_with<T: Transport>(
     (statuses.into_iter().flatten().collect(), heard)
 }
 
-/// The node's report the agent printed when it ended (`{"node": ..., "bus": ...}`).
-fn final_report(child: &mut Guard) -> serde_json::Value {
+/// The node's report the agent printed when it ended (its [`ProcessReport`]'s `node`).
+fn final_report(child: &mut Guard) -> NodeReport {
     let text = child.stdout();
-    let report = last_json_line(&text);
-    assert!(report["node"].is_object(), "no report in {text:?}");
-    report["node"].clone()
+    let report: ProcessReport = last_json_as(&text).unwrap_or_else(|e| panic!("no report: {e}"));
+    report.node
 }
 
-fn position(report: &serde_json::Value) -> [f64; 2] {
-    let p = &report["final_position"];
-    [p[0].as_f64().expect("x"), p[1].as_f64().expect("y")]
+fn position(report: &NodeReport) -> [f64; 2] {
+    report.final_position
 }
 
 const STARTS: [&str; 4] = ["0.25,0.25", "0.75,0.25", "0.25,0.75", "0.75,0.75"];
@@ -136,12 +137,12 @@ fn four_agents_reach_the_corner_light<T: Transport>(mut bus: Bus<T>, transport: 
     while heard.iter().filter(|r| is_leave(r)).count() < 4 && Instant::now() < end {
         bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
     }
-    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    let reports: Vec<NodeReport> = children.iter_mut().map(final_report).collect();
     let finals: Vec<[f64; 2]> = reports.iter().map(position).collect();
     for (id, r) in reports.iter().enumerate() {
-        assert_eq!(r["id"], id as u64);
-        assert_eq!(r["stop"], "max-rounds", "{r}");
-        assert_eq!(r["rounds"], rounds, "{r}");
+        assert_eq!(r.id, id as u32);
+        assert_eq!(r.stop, Some(StopReason::MaxRounds), "{r:?}");
+        assert_eq!(r.rounds, rounds, "{r:?}");
         let [x, y] = finals[id];
         assert!((x * x + y * y).sqrt() < 0.2, "robot {id} ended at ({x}, {y}), not near the light at (0, 0)");
     }
@@ -161,17 +162,21 @@ fn four_agents_reach_the_corner_light<T: Transport>(mut bus: Bus<T>, transport: 
 
 /// Prints the sync round latency: for round k, from the first robot publishing its
 /// round-k pose to the last robot starting round k + 1 (informational, not asserted).
-fn report_round_latency(reports: &[serde_json::Value], rounds: u64) {
-    let at = |r: &serde_json::Value, round: u64, key: &str| -> Option<u64> {
-        r["timings"].as_array()?.iter().find(|t| t["round"] == round).and_then(|t| t[key].as_u64())
+fn report_round_latency(reports: &[NodeReport], rounds: u64) {
+    let at = |r: &NodeReport, round: u64, field: fn(&RoundTiming) -> u64| -> Option<u64> {
+        r.timings.iter().find(|t| t.round == round).map(field)
     };
     let mut latencies_us: Vec<f64> = (1..rounds)
         .filter_map(|k| {
-            let first =
-                reports.iter().map(|r| at(r, k, "published_unix_ns")).collect::<Option<Vec<_>>>()?.into_iter().min()?;
+            let first = reports
+                .iter()
+                .map(|r| at(r, k, |t| t.published_unix_ns))
+                .collect::<Option<Vec<_>>>()?
+                .into_iter()
+                .min()?;
             let last = reports
                 .iter()
-                .map(|r| at(r, k + 1, "started_unix_ns"))
+                .map(|r| at(r, k + 1, |t| t.started_unix_ns))
                 .collect::<Option<Vec<_>>>()?
                 .into_iter()
                 .max()?;
@@ -307,7 +312,7 @@ fn sigterm_stops_an_agent_cleanly_with_a_leave() {
         bus.receive(Duration::from_millis(20), &mut heard).expect("receive");
     };
     assert!(exit.success(), "{exit:?}");
-    assert_eq!(final_report(&mut child)["stop"], "shutdown");
+    assert_eq!(final_report(&mut child).stop, Some(StopReason::Shutdown));
     drop(bus);
     let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
@@ -373,11 +378,10 @@ fn a_killed_agent_is_dropped_after_the_peer_timeout_and_the_rest_carry_on() {
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
     for (id, child) in children.iter_mut().enumerate() {
         let r = final_report(child);
-        assert_eq!(r["rounds"], 20, "robot {id}: {r}");
-        let dropped = r["dropped"].as_array().expect("dropped");
+        assert_eq!(r.rounds, 20, "robot {id}: {r:?}");
         assert!(
-            dropped.iter().any(|d| d["id"] == 2 && d["reason"] == "silent"),
-            "robot {id} did not drop the dead robot: {r}"
+            r.dropped.iter().any(|d| d.id == 2 && d.reason == DropReason::Silent),
+            "robot {id} did not drop the dead robot: {r:?}"
         );
     }
     drop(bus);
@@ -411,17 +415,16 @@ fn an_agent_joining_mid_run_enters_at_the_next_round() {
     children.push(spawn_agent(&joiner));
     let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
-    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
-    assert_eq!(reports[0]["rounds"], 30);
-    assert_eq!(reports[1]["rounds"], 30);
+    let reports: Vec<NodeReport> = children.iter_mut().map(final_report).collect();
+    assert_eq!(reports[0].rounds, 30);
+    assert_eq!(reports[1].rounds, 30);
     let j = &reports[2];
-    assert_eq!(j["last_stamp"], 30, "{j}");
-    let first_round = j["timings"][0]["round"].as_u64().expect("first round");
-    assert!(first_round > seen, "the joiner computed round {first_round}, the swarm was already at {seen}: {j}");
+    assert_eq!(j.last_stamp, 30, "{j:?}");
+    let first_round = j.timings.first().expect("first round").round;
+    assert!(first_round > seen, "the joiner computed round {first_round}, the swarm was already at {seen}: {j:?}");
     // The others took the joiner in and kept it to the end.
     for r in &reports[..2] {
-        let dropped = r["dropped"].as_array().expect("dropped");
-        assert!(dropped.iter().all(|d| d["id"] != 2 || d["reason"] == "left"), "{r}");
+        assert!(r.dropped.iter().all(|d| d.id != 2 || d.reason == DropReason::Left), "{r:?}");
     }
     drop(bus);
     let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
@@ -450,11 +453,11 @@ fn four_async_agents_over_iceoryx2_head_for_the_light() {
         .collect();
     let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
-    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    let reports: Vec<NodeReport> = children.iter_mut().map(final_report).collect();
     let finals: Vec<[f64; 2]> = reports.iter().map(position).collect();
     eprintln!("async final positions after 30 updates of ~0.1 s: {finals:?}");
     for (id, r) in reports.iter().enumerate() {
-        assert_eq!(r["stop"], "max-rounds", "{r}");
+        assert_eq!(r.stop, Some(StopReason::MaxRounds), "{r:?}");
         let start: Vec<f64> = STARTS[id].split(',').map(|v| v.parse().expect("number")).collect();
         let (d0, d1) = (start[0].hypot(start[1]), finals[id][0].hypot(finals[id][1]));
         // About 3 s of body time toward the corner light: well over half way.
@@ -489,11 +492,13 @@ fn six_agents_reconverge_to_a_cvt_of_five_after_one_is_killed() {
     drop(victim); // SIGKILL and reap: a zombie would look alive to iceoryx2
     let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
-    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    let reports: Vec<NodeReport> = children.iter_mut().map(final_report).collect();
     for (id, r) in reports.iter().enumerate() {
-        assert_eq!(r["rounds"], 200, "robot {id}: {r}");
-        let dropped = r["dropped"].as_array().expect("dropped");
-        assert!(dropped.iter().any(|d| d["id"] == 5 && d["reason"] == "silent"), "robot {id} kept the dead robot: {r}");
+        assert_eq!(r.rounds, 200, "robot {id}: {r:?}");
+        assert!(
+            r.dropped.iter().any(|d| d.id == 5 && d.reason == DropReason::Silent),
+            "robot {id} kept the dead robot: {r:?}"
+        );
     }
     // The five survivors sit at a CVT of five (at the kill their residuals were tenths of
     // a metre).
@@ -558,16 +563,15 @@ fn a_robot_started_mid_run_joins_and_the_swarm_reconverges_to_a_cvt_of_five() {
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
     for (id, child) in children.iter_mut().enumerate() {
         let r = final_report(child);
-        assert_eq!(r["rounds"], LAST, "robot {id}: {r}");
-        let dropped = r["dropped"].as_array().expect("dropped");
-        assert!(dropped.iter().all(|d| d["id"] != 4), "robot {id} dropped the joiner: {r}");
+        assert_eq!(r.rounds, LAST, "robot {id}: {r:?}");
+        assert!(r.dropped.iter().all(|d| d.id != 4), "robot {id} dropped the joiner: {r:?}");
     }
     signal(&joiner, "TERM");
     let report = final_report(&mut joiner);
     let status = joiner.wait_exit(Instant::now() + WATCHDOG);
     assert!(status.success(), "joiner: {status:?}");
-    let entered = report["timings"][0]["round"].as_u64().expect("first round");
-    assert!(entered > 20, "the joiner entered at round {entered}, the swarm was past 20: {report}");
+    let entered = report.timings.first().expect("first round").round;
+    assert!(entered > 20, "the joiner entered at round {entered}, the swarm was past 20: {report:?}");
     // A CVT of five at round 200, not of four: the joiner's cell counts.
     assert_cvt(&positions);
     drop(bus);
@@ -638,19 +642,17 @@ fn a_frozen_agent_is_dropped_and_taken_back_at_the_swarms_round_when_resumed() {
     assert!(latest_stamp(&heard, 2) > frozen_at + 40);
     let (statuses, heard) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
-    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    let reports: Vec<NodeReport> = children.iter_mut().map(final_report).collect();
     for r in &reports[..2] {
-        assert_eq!(r["rounds"], 150, "{r}");
-        let dropped = r["dropped"].as_array().expect("dropped");
-        let drops_of_2 = dropped.iter().filter(|d| d["id"] == 2).count();
-        assert_eq!(drops_of_2, 1, "robot 2 dropped once, while frozen, and taken back: {r}");
+        assert_eq!(r.rounds, 150, "{r:?}");
+        let drops_of_2 = r.dropped.iter().filter(|d| d.id == 2).count();
+        assert_eq!(drops_of_2, 1, "robot 2 dropped once, while frozen, and taken back: {r:?}");
     }
     // The resumed robot caught up: it jumped at most once to the swarm's round (when the
     // frames it found on waking showed the swarm two or more rounds ahead), else computed
     // the rounds it slept through at once, from the poses buffered for it; either way it
     // computed every round after, to the last.
-    let rounds: Vec<u64> =
-        reports[2]["timings"].as_array().expect("timings").iter().filter_map(|t| t["round"].as_u64()).collect();
+    let rounds: Vec<u64> = reports[2].timings.iter().map(|t| t.round).collect();
     let jumps: Vec<(u64, u64)> = rounds.windows(2).filter(|w| w[1] > w[0] + 1).map(|w| (w[0], w[1])).collect();
     assert!(jumps.len() <= 1, "rounds of the frozen robot: {rounds:?}");
     if let Some(&(from, to)) = jumps.first() {
@@ -690,14 +692,14 @@ fn an_agent_restarted_with_the_same_id_rejoins_the_swarm() {
     assert!(latest_stamp(&heard, 2) > killed_at + 20);
     let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
-    let reports: Vec<serde_json::Value> = children.iter_mut().map(final_report).collect();
+    let reports: Vec<NodeReport> = children.iter_mut().map(final_report).collect();
     for r in &reports[..2] {
-        assert_eq!(r["rounds"], 150, "{r}");
+        assert_eq!(r.rounds, 150, "{r:?}");
     }
     let new = &reports[2];
-    assert_eq!(new["last_stamp"], 150, "it ran to the swarm's last round: {new}");
-    let entered = new["timings"][0]["round"].as_u64().expect("first round");
-    assert!(entered > killed_at, "the new robot 2 computed round {entered}, the old one died at {killed_at}: {new}");
+    assert_eq!(new.last_stamp, 150, "it ran to the swarm's last round: {new:?}");
+    let entered = new.timings.first().expect("first round").round;
+    assert!(entered > killed_at, "the new robot 2 computed round {entered}, the old one died at {killed_at}: {new:?}");
     drop(bus);
     let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));
 }
@@ -731,8 +733,8 @@ fn another_process_cannot_publish_on_a_running_robots_topic() {
     let (statuses, _) = play_sensors_until_exit(&mut bus, &mut children);
     assert!(statuses.iter().all(ExitStatus::success), "{statuses:?}");
     for (id, r) in children.iter_mut().map(final_report).enumerate() {
-        assert_eq!(r["stop"], "max-rounds", "{r}");
-        assert_eq!(r["dropped"].as_array().map(Vec::len), Some(0), "robot {id} dropped a member: {r}");
+        assert_eq!(r.stop, Some(StopReason::MaxRounds), "{r:?}");
+        assert_eq!(r.dropped.len(), 0, "robot {id} dropped a member: {r:?}");
     }
     drop(bus);
     let _ = bus_transport::ipc::remove_prefix_leftovers(&format!("{name}_"));

@@ -134,6 +134,15 @@ pub struct NeighbourPose {
     pub sent_at_s: f64,
 }
 
+/// A light estimate and what it was computed from ([`AgentCore::shared_estimate`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SharedEstimate {
+    readings: Vec<(u32, Point, f64)>,
+    estimator: Estimator,
+    region: ConvexPolygon,
+    estimate: LightEstimate,
+}
+
 /// A light reading as the robot holds it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorReading {
@@ -492,6 +501,40 @@ impl AgentCore {
         result
     }
 
+    /// This robot's light estimate with what it was computed from, when it is up to date
+    /// with the readings held (`None` before the first estimate, or once a reading
+    /// changed since).
+    #[must_use]
+    pub fn shared_estimate(&self) -> Option<SharedEstimate> {
+        let estimate = self.estimate.filter(|_| !self.readings_changed)?;
+        Some(SharedEstimate {
+            readings: self.readings.values().map(|r| (r.sensor_id, r.position, r.intensity)).collect(),
+            estimator: self.config.estimator,
+            region: self.config.region.clone(),
+            estimate,
+        })
+    }
+
+    /// Takes `shared` as this robot's estimate if this robot holds the same readings (ids,
+    /// positions, intensities), region and estimator: the estimate is a function of those
+    /// alone, so it is exactly what this robot's next retarget would compute, without the
+    /// search. A simulator whose robots all hear the same sensors estimates once a round
+    /// this way. Returns whether it took it.
+    pub fn adopt_estimate(&mut self, shared: &SharedEstimate) -> bool {
+        let same = self.readings_changed
+            && self.readings.len() == shared.readings.len()
+            && self.readings.values().zip(&shared.readings).all(|(r, &(id, position, intensity))| {
+                r.sensor_id == id && r.position == position && r.intensity == intensity
+            })
+            && self.config.estimator == shared.estimator
+            && self.config.region == shared.region;
+        if same {
+            self.estimate = Some(shared.estimate);
+            self.readings_changed = false;
+        }
+        same
+    }
+
     /// Drops a sensor's reading (the sensor went silent).
     pub fn forget_reading(&mut self, sensor_id: u32) {
         if self.readings.remove(&sensor_id).is_some() {
@@ -788,5 +831,42 @@ mod tests {
             a.step(0.05);
         }
         assert!((a.body().position - light).norm() < before);
+    }
+
+    #[test]
+    fn a_robot_with_the_same_readings_adopts_an_estimate_as_if_it_had_searched() {
+        let light = Point::new(0.8, 0.2);
+        let read = |a: &mut AgentCore, bias: f64| {
+            for (k, &(x, y)) in [(0.2, 0.2), (0.5, 0.5), (0.8, 0.8), (0.2, 0.8), (0.5, 0.1)].iter().enumerate() {
+                let q = Point::new(x, y);
+                let intensity = (q - light).norm().powf(-0.3) * if k == 0 { bias } else { 1.0 };
+                a.on_reading(SensorReading { sensor_id: k as u32, position: q, intensity, sequence: 0 }).unwrap();
+            }
+        };
+        let mut leader = AgentCore::new(config(0), Point::new(0.1, 0.9)).unwrap();
+        assert!(leader.shared_estimate().is_none(), "no estimate yet");
+        read(&mut leader, 1.0);
+        assert!(leader.shared_estimate().is_none(), "the readings are newer than any estimate");
+        leader.retarget();
+        let shared = leader.shared_estimate().unwrap();
+        let (mut same, mut searched) = (
+            AgentCore::new(config(1), Point::new(0.4, 0.6)).unwrap(),
+            AgentCore::new(config(1), Point::new(0.4, 0.6)).unwrap(),
+        );
+        read(&mut same, 1.0);
+        read(&mut searched, 1.0);
+        assert!(same.adopt_estimate(&shared));
+        let (a, b) = (same.retarget(), searched.retarget());
+        assert_eq!(a.light.estimate(), b.light.estimate());
+        assert_eq!(a.target, b.target);
+        assert_eq!(same.rejections(), searched.rejections());
+        let mut other = AgentCore::new(config(2), Point::new(0.4, 0.6)).unwrap();
+        read(&mut other, 1.5);
+        assert!(!other.adopt_estimate(&shared), "another reading: its own search");
+        let mut wider =
+            AgentCore::new(AgentConfig { estimator: Estimator::zooming_grid(), ..config(3) }, Point::new(0.4, 0.6))
+                .unwrap();
+        read(&mut wider, 1.0);
+        assert!(!wider.adopt_estimate(&shared), "another estimator: its own search");
     }
 }

@@ -44,18 +44,23 @@ pub struct Summary {
     /// Robot 0's estimate at the end (null if none).
     pub light_estimate_final: Option<[f64; 2]>,
     /// Coverage cost H (eq. 3) at the last retarget.
+    #[serde(deserialize_with = "nan_if_null")]
     pub final_cost_h: f64,
     /// Largest robot-to-centroid distance at the last retarget, metres.
+    #[serde(deserialize_with = "nan_if_null")]
     pub final_max_centroid_residual: f64,
     /// Largest robot-to-centroid distance over the robot's own tolerance at the last
     /// retarget (below 1: every robot within tolerance).
+    #[serde(deserialize_with = "nan_if_null")]
     pub final_max_residual_over_tolerance: f64,
     /// Smallest and largest max-centroid-residual over the last quarter of the run,
     /// metres: async coverage settles in a band around a CVT, not exactly on one.
+    #[serde(deserialize_with = "nan_if_null_pair")]
     pub residual_band_m: [f64; 2],
     /// Retargets at which H rose by more than 1e-9 relative (0 expected for a static light).
     pub cost_h_increases: u32,
     /// Smallest distance between two robots over the run, metres.
+    #[serde(deserialize_with = "nan_if_null")]
     pub min_pair_distance: f64,
     /// The robots' radius (`robot-radius-m`), metres, if they have one.
     pub robot_radius_m: Option<f64>,
@@ -64,6 +69,7 @@ pub struct Summary {
     /// Times two robots came closer than twice the radius (null for point robots).
     pub contacts: Option<u64>,
     /// Time mean of |mean robot position - true light|, metres.
+    #[serde(deserialize_with = "nan_if_null")]
     pub mean_tracking_error: f64,
     /// Messages broadcast.
     pub messages_sent: u64,
@@ -85,6 +91,18 @@ pub struct Summary {
     pub wall_time_s: f64,
     /// True when the run was interrupted and the records stop early.
     pub partial: bool,
+}
+
+/// JSON has no NaN or infinity: serde_json writes them as `null` (a run without a
+/// retarget has no final cost), and this reads `null` back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// [`nan_if_null`] for a pair.
+fn nan_if_null_pair<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let pair = <[Option<f64>; 2] as serde::Deserialize>::deserialize(d)?;
+    Ok(pair.map(|v| v.unwrap_or(f64::NAN)))
 }
 
 impl Summary {
@@ -281,4 +299,24 @@ pub fn write_index(dir: &Path, title: &str, text: &str, figures: &[&str], files:
 
 fn escape_html(text: &str) -> String {
     text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run stopped before its first retarget has no final cost or residual: NaN, which
+    /// JSON writes as null and which must read back.
+    #[test]
+    fn the_summary_of_a_run_without_a_retarget_reads_back() {
+        let scenario = Scenario::load("paper").unwrap();
+        let sim = Simulation { min_pair_distance: f64::INFINITY, ..Simulation::default() };
+        let summary = Summary::of(&scenario, Mode::Sync, &sim, 0.0);
+        let text = serde_json::to_string(&summary).unwrap();
+        assert!(text.contains("\"final_cost_h\":null"), "{text}");
+        let back: Summary = serde_json::from_str(&text).unwrap();
+        assert!(back.final_cost_h.is_nan() && back.residual_band_m.iter().all(|v| v.is_nan()));
+        assert!(back.min_pair_distance.is_nan(), "no pair: null, read as NaN");
+        assert_eq!((back.robots, back.scenario), (summary.robots, summary.scenario));
+    }
 }

@@ -95,18 +95,41 @@ impl Proc {
         text
     }
 
-    /// Waits for its exit (failing past `deadline`) and returns stdout's last JSON line
-    /// (null if there is none).
-    pub fn report(&mut self, deadline: Instant) -> serde_json::Value {
+    /// Waits for its exit (failing past `deadline`) and reads stdout's last JSON line as
+    /// a `T` ([`last_json_as`]): the report a workspace binary prints when it ends.
+    ///
+    /// # Errors
+    /// When stdout has no JSON line, or the line is not a `T`; the error shows what was
+    /// printed.
+    pub fn report_as<T: serde::de::DeserializeOwned>(&mut self, deadline: Instant) -> Result<T, String> {
         self.wait_exit(deadline);
-        last_json_line(&self.stdout())
+        last_json_as(&self.stdout())
     }
 }
 
-/// The last line of `text` that is a JSON object (null if none).
+/// The last line of `text` that is a JSON object, if any.
+fn last_json_object_line(text: &str) -> Option<&str> {
+    text.lines().rev().find(|l| l.trim_start().starts_with('{'))
+}
+
+/// The last line of `text` that is a JSON object, read with serde as a `T`: what a
+/// workspace binary prints last (an agent's `agent_report::ProcessReport`, a launcher's
+/// `harness::deploy::supervise::LaunchReport`).
+///
+/// # Errors
+/// When `text` has no such line (the error holds `text`), or the line is not a `T` (the
+/// error holds serde's message and the line).
+pub fn last_json_as<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    let line = last_json_object_line(text).ok_or_else(|| format!("no JSON line in {text:?}"))?;
+    serde_json::from_str(line).map_err(|e| format!("{e}: {line}"))
+}
+
+/// The last line of `text` that is a JSON object, untyped (null if none): for JSON no
+/// type of this workspace describes (a Python script's report). Read the workspace's own
+/// reports with [`last_json_as`].
 #[must_use]
 pub fn last_json_line(text: &str) -> serde_json::Value {
-    let line = text.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("null");
+    let line = last_json_object_line(text).unwrap_or("null");
     serde_json::from_str(line).unwrap_or(serde_json::Value::Null)
 }
 

@@ -12,7 +12,7 @@ pub struct PlayedEvent {
     /// The robot.
     pub robot: u32,
     /// `dies` (its process was killed with SIGKILL) or `joins` (its process was started).
-    pub kind: &'static str,
+    pub kind: String,
     /// The event's scenario time, seconds.
     pub at_s: f64,
     /// The scenario time it was played at (sync: the newest complete round's), seconds.
@@ -36,12 +36,12 @@ pub struct RunFacts {
     pub router: Option<String>,
     /// Zenoh runs: `"mutual-tls+acl"` (each member identified by its certificate and
     /// allowed to speak only on its own topics) or `"none"`.
-    pub zenoh_security: Option<&'static str>,
+    pub zenoh_security: Option<String>,
     /// The observer's bus counters: frames received, overflowed (its inbox full), without
     /// a publisher, malformed, misrouted.
     pub observer_bus: bus_transport::BusStats,
     /// Which light the records' cells use.
-    pub cells_density: &'static str,
+    pub cells_density: String,
     /// Poses observed (first copy of each robot and stamp).
     pub poses_observed: usize,
     /// Readings observed.

@@ -351,7 +351,13 @@ pub fn run(
             Mode::Sync => (rounds.latest as f64 * period, (rounds.latest + 1) as f64 * period),
             Mode::Async => (now, now),
         };
-        let event = |i: usize, kind, at_s| PlayedEvent { robot: i as u32, kind, at_s, played_at_s: t_now, wall_s: now };
+        let event = |i: usize, kind: &str, at_s| PlayedEvent {
+            robot: i as u32,
+            kind: kind.to_owned(),
+            at_s,
+            played_at_s: t_now,
+            wall_s: now,
+        };
         for (i, life) in scenario.lifetimes.iter().enumerate() {
             if let Some(d) = life.dies_at_s
                 && !killed[i]
@@ -543,10 +549,10 @@ pub fn run(
         router: router_endpoint,
         observer_bus,
         zenoh_security: (opts.backend == TransportKind::Zenoh).then_some(match opts.zenoh_security {
-            ZenohSecurity::MutualTls => "mutual-tls+acl",
-            ZenohSecurity::None => "none",
+            ZenohSecurity::MutualTls => "mutual-tls+acl".to_owned(),
+            ZenohSecurity::None => "none".to_owned(),
         }),
-        cells_density: "light estimated by the harness from the readings it heard (agent core estimator)",
+        cells_density: "light estimated by the harness from the readings it heard (agent core estimator)".to_owned(),
         poses_observed: obs.poses.len(),
         readings_observed: obs.readings.len(),
         readings_by_sensor: readings_by_sensor(m, &obs.readings),

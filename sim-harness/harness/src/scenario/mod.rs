@@ -104,6 +104,7 @@ pub const PRESETS: &[(&str, &str)] = &[
     ("swarm32", include_str!("../../scenarios/swarm32.toml")),
     ("spread-out", include_str!("../../scenarios/spread-out.toml")),
     ("swarm-local", include_str!("../../scenarios/swarm-local.toml")),
+    ("swarm-100k", include_str!("../../scenarios/swarm-100k.toml")),
 ];
 
 /// Why a scenario is unusable. Every variant names the field.

@@ -168,7 +168,9 @@ fn read_onboard<R: rand::Rng>(model: &ReadingModel, light: &LightSource, robot: 
 }
 
 /// Every running robot (`alive`, at `positions`) broadcasts its pose and retargets
-/// against the instant's poses, in parallel.
+/// against the instant's poses: the first one alone, then the others in parallel, each
+/// taking the first one's light estimate when it holds the same readings (the static
+/// sensors' broadcast: one search a round instead of one per robot, the same estimate).
 #[allow(clippy::too_many_arguments)]
 fn retarget_all(
     scenario: &Scenario,
@@ -181,30 +183,45 @@ fn retarget_all(
     out: &mut Simulation,
 ) -> RoundRecord {
     let tree = RTree::bulk_load(positions.iter().map(|&(id, p)| GeomWithData::new([p.x, p.y], id)).collect());
-    let per_robot: Vec<(f64, f64, f64, bool, u64)> = robots
+    let retarget = |r: &mut AgentCore| {
+        let b = r.body();
+        let pose = Message::Pose(PoseMsg {
+            robot_id: r.id(),
+            stamp: Stamp::Round(round),
+            position: [b.position.x, b.position.y],
+            velocity: [b.velocity.x, b.velocity.y],
+            timestamp_ns: 0,
+            previous: None,
+        });
+        let bytes = bus_schema::encode(&pose).len() as u64;
+        let p = b.position;
+        let nearest = tree
+            .nearest_neighbor_iter(&[p.x, p.y])
+            .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
+        let result = r.retarget_with(nearest);
+        let fallback = !matches!(result.target, CellTarget::Centroid(_));
+        (result.cost, (result.target.point() - p).norm(), scenario.tolerance_in(&result.cell), fallback, bytes)
+    };
+    let first = alive.iter().position(|a| *a);
+    let mut per_robot = Vec::with_capacity(positions.len());
+    let mut shared = None;
+    if let Some(i) = first {
+        per_robot.push(retarget(&mut robots[i]));
+        shared = robots[i].shared_estimate();
+    }
+    let others: Vec<_> = robots
         .par_iter_mut()
+        .enumerate()
         .zip(alive)
-        .filter(|(_, a)| **a)
-        .map(|(r, _)| {
-            let b = r.body();
-            let pose = Message::Pose(PoseMsg {
-                robot_id: r.id(),
-                stamp: Stamp::Round(round),
-                position: [b.position.x, b.position.y],
-                velocity: [b.velocity.x, b.velocity.y],
-                timestamp_ns: 0,
-                previous: None,
-            });
-            let bytes = bus_schema::encode(&pose).len() as u64;
-            let p = b.position;
-            let nearest = tree
-                .nearest_neighbor_iter(&[p.x, p.y])
-                .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
-            let result = r.retarget_with(nearest);
-            let fallback = !matches!(result.target, CellTarget::Centroid(_));
-            (result.cost, (result.target.point() - p).norm(), scenario.tolerance_in(&result.cell), fallback, bytes)
+        .filter(|((i, _), a)| **a && Some(*i) != first)
+        .map(|((_, r), _)| {
+            if let Some(s) = &shared {
+                r.adopt_estimate(s);
+            }
+            retarget(r)
         })
         .collect();
+    per_robot.extend(others);
     let (mut cost_h, mut residual, mut fallbacks) = (0.0, ResidualMax::default(), 0_u32);
     for (cost, r, tolerance, fallback, bytes) in per_robot {
         cost_h += cost;
@@ -212,7 +229,6 @@ fn retarget_all(
         fallbacks += u32::from(fallback);
         out.count_encoded(bytes);
     }
-    let estimate =
-        robots.iter().zip(alive).find(|(_, a)| **a).and_then(|(r, _)| r.light_estimate()).map(|e| e.position);
+    let estimate = first.and_then(|i| robots[i].light_estimate()).map(|e| e.position);
     RoundRecord::at(t, cost_h, residual, light, estimate, fallbacks, mean_position(positions))
 }
