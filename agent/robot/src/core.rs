@@ -855,11 +855,18 @@ mod tests {
         );
         read(&mut same, 1.0);
         read(&mut searched, 1.0);
+        for a in [&mut same, &mut searched] {
+            // A refused reading changes nothing held: the counters still agree below.
+            assert!(
+                a.on_reading(SensorReading { sensor_id: 9, position: light, intensity: -1.0, sequence: 0 }).is_err()
+            );
+        }
         assert!(same.adopt_estimate(&shared));
         let (a, b) = (same.retarget(), searched.retarget());
         assert_eq!(a.light.estimate(), b.light.estimate());
         assert_eq!(a.target, b.target);
         assert_eq!(same.rejections(), searched.rejections());
+        assert_eq!(same.rejections().reading_non_positive, 1);
         let mut other = AgentCore::new(config(2), Point::new(0.4, 0.6)).unwrap();
         read(&mut other, 1.5);
         assert!(!other.adopt_estimate(&shared), "another reading: its own search");

@@ -99,8 +99,9 @@ impl<T> McapChannel<T> {
 pub struct McapRecorder<W: Write + Seek = BufWriter<File>> {
     writer: mcap::Writer<W>,
     recorder_id: u64,
-    /// Schema id per ROS type name: each schema is written once.
-    schema_ids: HashMap<&'static str, u16>,
+    /// Schema id and type hash text per ROS type name: each schema is written, and each
+    /// hash computed, once (a 10,000-robot run has as many pose channels).
+    schema_ids: HashMap<&'static str, (u16, String)>,
     /// Messages written so far per channel id (the next MCAP `sequence`).
     sequences: HashMap<u16, u32>,
     /// Reused CDR buffer.
@@ -167,19 +168,18 @@ impl<W: Write + Seek> McapRecorder<W> {
         qos: &QosProfile,
     ) -> Result<McapChannel<T>, McapRecordError> {
         let description = &T::DESCRIPTION;
-        let schema_id = match self.schema_ids.get(description.ros_name) {
-            Some(&id) => id,
+        let (schema_id, type_hash) = match self.schema_ids.get(description.ros_name) {
+            Some((id, hash)) => (*id, hash.clone()),
             None => {
                 let schema = description.ros2msg_schema();
                 let id = self.writer.add_schema(description.ros_name, SCHEMA_ENCODING, schema.as_bytes())?;
-                self.schema_ids.insert(description.ros_name, id);
-                id
+                let hash = description.type_hash().to_string();
+                self.schema_ids.insert(description.ros_name, (id, hash.clone()));
+                (id, hash)
             }
         };
-        let metadata = BTreeMap::from([
-            (OFFERED_QOS_KEY.to_owned(), qos.rosbag2_yaml()),
-            (TYPE_HASH_KEY.to_owned(), description.type_hash().to_string()),
-        ]);
+        let metadata =
+            BTreeMap::from([(OFFERED_QOS_KEY.to_owned(), qos.rosbag2_yaml()), (TYPE_HASH_KEY.to_owned(), type_hash)]);
         let channel_id = self.writer.add_channel(schema_id, topic, MESSAGE_ENCODING, &metadata)?;
         Ok(McapChannel {
             recorder_id: self.recorder_id,

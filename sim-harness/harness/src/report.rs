@@ -51,7 +51,7 @@ pub struct Summary {
     pub final_max_centroid_residual: f64,
     /// Largest robot-to-centroid distance over the robot's own tolerance at the last
     /// retarget (below 1: every robot within tolerance).
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub final_max_residual_over_tolerance: f64,
     /// Smallest and largest max-centroid-residual over the last quarter of the run,
     /// metres: async coverage settles in a band around a CVT, not exactly on one.
@@ -85,7 +85,9 @@ pub struct Summary {
     /// Frames the agents' buses dropped for carrying another topic's message, such as a
     /// pose claiming another robot's id (multi-process runs).
     pub misrouted_frames: u64,
-    /// Which rows `trace.csv` and `run.mcap` hold ([`crate::sim::TracePlan`]).
+    /// Which rows `trace.csv` and `run.mcap` hold ([`crate::sim::TracePlan`]; summaries
+    /// written before it read as every step of every robot).
+    #[serde(default)]
     pub trace: crate::sim::TracePlan,
     /// Wall-clock time of the run, seconds.
     pub wall_time_s: f64,
@@ -97,6 +99,11 @@ pub struct Summary {
 /// retarget has no final cost), and this reads `null` back as NaN.
 fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// NaN, for figures an older summary lacks.
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// [`nan_if_null`] for a pair.

@@ -263,8 +263,9 @@ mod tests {
         assert_eq!(runs.len(), 3);
         assert_eq!(runs[2].range_m, None);
         assert!(runs.iter().all(|r| r.converged_at_s.is_some()), "{runs:?}");
-        // Robots 0.5 m apart still hear each other at 2 m: the run is the unlimited one.
-        assert_eq!(runs[1].final_cost_h, runs[2].final_cost_h);
+        // Robots 0.5 m apart still hear each other at 2 m: the run is the unlimited one (to
+        // rounding: a range-limited cell is clipped from the range disk, not the region).
+        assert!((runs[1].final_cost_h - runs[2].final_cost_h).abs() <= 1e-9 * runs[2].final_cost_h, "{runs:?}");
         // At 0.5 m the cells are cut to disks of 0.25 m: the swarm ends elsewhere, and
         // covers the region worse (H over full cells is higher).
         assert!(runs[0].final_cost_h > runs[2].final_cost_h, "{runs:?}");

@@ -31,3 +31,21 @@ fn lockstep_ends_where_the_nodes_end_on_the_paper_scenario_and_a_32_robot_swarm(
         assert_eq!(a, b, "{name}: the same readings, the same estimate");
     }
 }
+
+/// The lockstep engine runs on every core; whatever it sums over robots it gathers in
+/// robot order, so one core and several give the same run to the bit.
+#[test]
+fn lockstep_gives_the_same_run_on_one_core_and_on_several() {
+    let overrides = ["robots.random=600", "duration-s=1.0"].map(str::to_owned);
+    let scenario = Scenario::from_file(Scenario::load_file_with("swarm-100k", &overrides).unwrap()).unwrap();
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| simulate_with_progress(&scenario, Mode::Sync, Engine::Lockstep, |_, _| {}).unwrap())
+    };
+    let (one, several) = (on(1), on(4));
+    assert_eq!(one.final_positions, several.final_positions);
+    assert_eq!(one.rounds, several.rounds);
+    assert_eq!(one.steps, several.steps);
+    assert_eq!((one.min_pair_distance, one.bytes_sent), (several.min_pair_distance, several.bytes_sent));
+    assert!(one.rounds.iter().any(|r| r.cost_h > 0.0), "the run did something");
+}

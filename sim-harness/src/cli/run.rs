@@ -1,9 +1,11 @@
-//! `sim-harness run SCENARIO [--mode sync|async] [--transport mem|ipc|zenoh] [--out DIR]`.
+//! `sim-harness run SCENARIO [--mode sync|async] [--engine nodes|lockstep]
+//! [--transport mem|ipc|zenoh] [--out DIR]`.
 
 use std::path::PathBuf;
 
 use anyhow::bail;
 use harness::report::Summary;
+use harness::sim::Engine;
 use robot::config::Mode;
 
 use super::{MultiArgs, ScenarioArgs, parse_from_str, progress_bar, stop_on_signals};
@@ -18,6 +20,10 @@ pub struct RunArgs {
     /// Output folder for summary.json, trace.csv, rounds.csv, the plots and index.html.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// In-process runs: the engine (default: robot nodes up to 2,000 robots and in async,
+    /// lockstep above and for onboard sensors in sync).
+    #[arg(long, value_parser = parse_from_str::<Engine>, value_name = "nodes|lockstep")]
+    engine: Option<Engine>,
     #[command(flatten)]
     multi: MultiArgs,
 }
@@ -27,6 +33,9 @@ impl RunArgs {
         let scenario = self.scenario.load()?;
         let out = &self.out;
         if let Some(opts) = self.multi.options(self.mode)? {
+            if self.engine.is_some() {
+                bail!("--engine chooses the in-process engine; --transport {} runs processes", opts.backend);
+            }
             let stop = stop_on_signals()?;
             let (summary, facts, _) = harness::process::run(&scenario, &opts, out, &stop)?;
             println!("{}", summary.human());
@@ -41,7 +50,7 @@ impl RunArgs {
         #[allow(clippy::disallowed_methods)]
         let started = std::time::Instant::now();
         let bar = progress_bar(u64::from(scenario.steps) + 1, "steps");
-        let engine = harness::sim::default_engine(&scenario, self.mode);
+        let engine = self.engine.unwrap_or_else(|| harness::sim::default_engine(&scenario, self.mode));
         let sim = harness::sim::simulate_with_progress(&scenario, self.mode, engine, |step, _| {
             if step % 64 == 0 {
                 bar.set_position(u64::from(step));

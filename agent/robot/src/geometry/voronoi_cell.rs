@@ -123,8 +123,7 @@ pub fn range_limited_cell<I>(site: &Site, nearest: I, region: &ConvexPolygon, ra
 where
     I: IntoIterator<Item = Site>,
 {
-    let heard = nearest.into_iter().take_while(|o| (o.position - site.position).norm() <= range);
-    within_range_disk(voronoi_cell_from_nearest(site, heard, region), site, range)
+    robot_cell(site, nearest.into_iter().map(|s| (s, 0.0)), region, Some(range), 0.0)
 }
 
 /// The cell a robot moves in: the one home of the rule. Its Voronoi cell among the
@@ -143,28 +142,44 @@ where
 {
     match range {
         Some(range) => {
+            // The disk first: the cell's radius is then at most range / 2 from the start,
+            // so reading stops at the neighbours that can cut the disk (about the few
+            // nearest), not at every robot within range.
             let heard = nearest.into_iter().take_while(|(o, _)| (o.position - site.position).norm() <= range);
-            within_range_disk(buffered_voronoi_cell(site, heard, region, max_margin), site, range)
+            buffered_voronoi_cell(site, heard, &within_range_disk(region.clone(), site, range), max_margin)
         }
         None => buffered_voronoi_cell(site, nearest, region, max_margin),
     }
 }
 
 /// `cell` intersected with the [`RANGE_DISK_SIDES`]-gon inscribed in the disk of radius
-/// `range / 2` about `site`: the last step of [`range_limited_cell`], for cells built
-/// otherwise (a buffered cell, say).
-pub fn within_range_disk(mut cell: ConvexPolygon, site: &Site, range: f64) -> ConvexPolygon {
+/// `range / 2` about `site`. [`robot_cell`] applies it to the region first, so a
+/// range-limited cell is clipped from the disk.
+pub fn within_range_disk(cell: ConvexPolygon, site: &Site, range: f64) -> ConvexPolygon {
+    // The n-gon's sides face the angles 2 pi k / n, so its vertices lie on the circle at
+    // the angles between them. It is clipped by the cell's edges (a region has a handful)
+    // rather than the cell by its 32 sides.
     let n = f64::from(RANGE_DISK_SIDES);
-    let apothem = 0.5 * range * (std::f64::consts::PI / n).cos();
-    for k in 0..RANGE_DISK_SIDES {
-        if cell.is_degenerate() {
+    let radius = 0.5 * range;
+    let vertices = (0..RANGE_DISK_SIDES)
+        .map(|k| {
+            let phi = 2.0 * std::f64::consts::PI * (f64::from(k) + 0.5) / n;
+            site.position + radius * Vector::new(phi.cos(), phi.sin())
+        })
+        .collect();
+    let mut disk = ConvexPolygon::from_clipped(vertices);
+    if cell.is_degenerate() {
+        return cell;
+    }
+    for (a, b) in cell.edges() {
+        if disk.is_degenerate() {
             break;
         }
-        let theta = 2.0 * std::f64::consts::PI * f64::from(k) / n;
-        let normal = Vector::new(theta.cos(), theta.sin());
-        cell = clip_half_plane(&cell, &HalfPlane { normal, offset: normal.dot(&site.position.coords) + apothem });
+        let d = b - a;
+        let normal = Vector::new(d.y, -d.x);
+        disk = clip_half_plane(&disk, &HalfPlane { normal, offset: normal.dot(&a.coords) });
     }
-    cell
+    disk
 }
 
 /// The Voronoi cell of `site` within `region` against `neighbours` in any order.

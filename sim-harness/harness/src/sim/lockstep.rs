@@ -25,7 +25,7 @@ use sensor::light::{LightSource, ReadingModel};
 
 use crate::scenario::Scenario;
 use crate::sim::{
-    Proximity, ResidualMax, RoundRecord, SimulateError, Simulation, StepRecord, TracePlan, mean_position, swarm_metrics,
+    Proximity, ResidualMax, RoundRecord, SimulateError, Simulation, StepRecord, TracePlan, mean_position, swarm_cost_h,
 };
 
 /// Onboard readings a robot keeps: its readings at its last this many retargets.
@@ -117,7 +117,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
                 // The robots' own cells are range-limited or buffered: H is the coverage
                 // of the whole region, over full cells.
                 let estimate = running.first().and_then(|&i| robots[i].light_estimate()).map(|e| e.position);
-                record.cost_h = swarm_metrics(scenario, &positions, estimate).0;
+                record.cost_h = swarm_cost_h(scenario, &positions, estimate);
             }
             out.rounds.push(record);
             round += 1;

@@ -49,6 +49,34 @@ pub enum Engine {
     Lockstep,
 }
 
+impl Engine {
+    /// `nodes` or `lockstep`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Engine::Nodes => "nodes",
+            Engine::Lockstep => "lockstep",
+        }
+    }
+}
+
+/// An engine name other than `nodes` and `lockstep`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0:?} is not an engine (nodes, lockstep)")]
+pub struct UnknownEngine(pub String);
+
+impl std::str::FromStr for Engine {
+    type Err = UnknownEngine;
+
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "nodes" => Ok(Engine::Nodes),
+            "lockstep" => Ok(Engine::Lockstep),
+            other => Err(UnknownEngine(other.to_owned())),
+        }
+    }
+}
+
 /// One robot at one integration step.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct StepRecord {
@@ -149,7 +177,9 @@ impl ResidualMax {
     /// Takes in one robot's residual and tolerance, metres.
     pub fn add(&mut self, residual_m: f64, tolerance_m: f64) {
         self.metres = self.metres.max(residual_m);
-        self.over_tolerance = self.over_tolerance.max(residual_m / tolerance_m);
+        // A degenerate cell has no size and its robot holds still (residual 0): within.
+        let ratio = if residual_m > 0.0 { residual_m / tolerance_m } else { 0.0 };
+        self.over_tolerance = self.over_tolerance.max(ratio);
     }
 
     /// The larger of both.
@@ -163,10 +193,14 @@ impl ResidualMax {
 /// `trace.csv`. See [`TracePlan`].
 pub const TRACE_ROWS_MAX: u64 = 1_000_000;
 
+/// Robots a trace follows at most: each is a topic of `run.mcap` (which holds at most
+/// 65,535 channels) and a trail in the player.
+pub const TRACED_ROBOTS_MAX: u64 = 10_000;
+
 /// Which robots and instants the trace ([`Simulation::steps`]) keeps, so that a run of
 /// any size stays within [`TRACE_ROWS_MAX`] rows: every step of every robot when they
 /// fit; else every robot at each retarget (and at the end); else, at each retarget, the
-/// robots whose id is a multiple of `robot_stride`. The round records
+/// robots whose id is a multiple of `robot_stride`, at most [`TRACED_ROBOTS_MAX`] of them. The round records
 /// ([`Simulation::rounds`]) and the final positions always cover every robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct TracePlan {
@@ -182,11 +216,11 @@ impl TracePlan {
     #[must_use]
     pub fn for_run(robots: usize, steps: u32, steps_per_retarget: u32) -> Self {
         let robots = robots as u64;
-        if robots * (u64::from(steps) + 1) <= TRACE_ROWS_MAX {
+        if robots <= TRACED_ROBOTS_MAX && robots * (u64::from(steps) + 1) <= TRACE_ROWS_MAX {
             return Self { every_step: true, robot_stride: 1 };
         }
         let instants = u64::from(steps / steps_per_retarget.max(1)) + 2;
-        let stride = (robots * instants).div_ceil(TRACE_ROWS_MAX).max(1);
+        let stride = (robots * instants).div_ceil(TRACE_ROWS_MAX).max(robots.div_ceil(TRACED_ROBOTS_MAX)).max(1);
         Self { every_step: false, robot_stride: u32::try_from(stride).unwrap_or(u32::MAX) }
     }
 
@@ -463,6 +497,31 @@ pub fn swarm_metrics(
     (cost_h, residual, fallbacks)
 }
 
+/// H alone (eq. 3) of the robots at `positions` over full Voronoi cells of the region,
+/// with the density at `estimate` (uniform without one): [`swarm_metrics`]'s first
+/// figure, for engines that have the residuals from the robots' own cells already.
+#[must_use]
+pub fn swarm_cost_h(scenario: &Scenario, positions: &[(u32, Point)], estimate: Option<Point>) -> f64 {
+    let sigma = scenario.file.parameters.coverage_sigma;
+    let tree = RTree::bulk_load(positions.iter().map(|(id, p)| GeomWithData::new([p.x, p.y], *id)).collect());
+    let method = scenario.file.parameters.centroid_method;
+    let costs: Vec<f64> = positions
+        .par_iter()
+        .map(|&(id, p)| {
+            let nearest = tree
+                .nearest_neighbor_iter(&[p.x, p.y])
+                .map(|g: &IndexedPoint| (Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) }, 0.0));
+            let full = robot_cell(&Site { id, position: p }, nearest, &scenario.region, None, 0.0);
+            let moments = match estimate {
+                Some(e) => cell_target(&Gaussian::new(e, sigma), &full, p, method, None).1,
+                None => cell_target(&Uniform, &full, p, method, None).1,
+            };
+            moments.cost_about(p)
+        })
+        .collect();
+    costs.iter().sum()
+}
+
 /// The mean of `positions`.
 #[must_use]
 pub fn mean_position(positions: &[(u32, Point)]) -> Option<Point> {
@@ -580,10 +639,13 @@ mod tests {
         assert!(
             retargets.keeps_step(8, 200, 4) && retargets.keeps_step(200, 200, 4) && !retargets.keeps_step(9, 200, 4)
         );
-        // A million robots: every 52nd, about 1e6 rows.
+        // 20,000 robots over 2 s: every robot's retargets would fit in the rows, but not
+        // as run.mcap's topics: every second robot.
+        assert_eq!(TracePlan::for_run(20_000, 40, 4).robot_stride, 2);
+        // A million robots: every 100th, 10,000 robots.
         let sparse = TracePlan::for_run(1_000_000, 200, 4);
-        assert_eq!(sparse.robot_stride, 52);
-        assert!(sparse.keeps_robot(104) && !sparse.keeps_robot(105));
+        assert_eq!(sparse.robot_stride, 100);
+        assert!(sparse.keeps_robot(200) && !sparse.keeps_robot(201));
     }
 
     /// Issue 15: with the absolute tolerance alone, a dense swarm (here 1,000 random robots

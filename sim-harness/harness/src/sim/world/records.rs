@@ -8,7 +8,7 @@ use robot::node::{Node, NodeEvent};
 
 use super::{RoundPart, World, WorldRun};
 use crate::sim::{
-    CellRecord, Proximity, ResidualMax, RoundRecord, StepRecord, TracePlan, mean_position, swarm_metrics,
+    CellRecord, Proximity, ResidualMax, RoundRecord, StepRecord, TracePlan, mean_position, swarm_cost_h, swarm_metrics,
 };
 
 impl World<'_> {
@@ -125,7 +125,7 @@ impl World<'_> {
                     {
                         // The robots' own cells are range-limited or buffered: H is the
                         // coverage of the whole region, over full cells.
-                        cost = swarm_metrics(scenario, &positions, estimate).0;
+                        cost = swarm_cost_h(scenario, &positions, estimate);
                     }
                     let mut residual = ResidualMax::default();
                     for p in parts {
