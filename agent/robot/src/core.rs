@@ -11,7 +11,7 @@
 //! [`Rejections`], so a driver can log it and a run's summary can show it.
 //!
 //! Why one long file: the core is one state (neighbours, readings, estimate, body) and the
-//! few operations on it; about 640 lines before the tests, most of them docs.
+//! few operations on it; about 690 lines before the tests, most of them docs.
 
 use std::collections::BTreeMap;
 

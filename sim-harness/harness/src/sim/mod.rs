@@ -12,13 +12,17 @@
 //!   period all robots retarget at once against the instant's positions from an R-tree
 //!   (a round of N robots costs O(N log N)) and step their bodies together; no bus, no
 //!   protocol, so no faults. Its sync results equal the nodes' (a test checks the paper
-//!   scenario to the bit). See [`lockstep`].
+//!   scenario to rounding, `tests/engines.rs`). See [`lockstep`].
 //!
 //! # Layout
 //! - [`network`]: topics, subscriptions and links.
 //! - [`faults`]: link models, clocks and fault schedules.
 //! - [`world`]: the node engine.
 //! - [`lockstep`]: the fast path.
+//!
+//! Why one long file (about 600 lines before the tests): it is the records both engines
+//! share and the metrics computed over them (steps, rounds, cells, the trace plan,
+//! residuals and tolerances, H, proximity), which belong together.
 
 pub mod faults;
 pub mod lockstep;
