@@ -18,14 +18,13 @@ use rand::SeedableRng;
 use rayon::prelude::*;
 use robot::core::{AgentCore, SensorReading};
 use robot::density::CellTarget;
-use robot::geometry::{Point, Site};
-use rstar::RTree;
-use rstar::primitives::GeomWithData;
+use robot::geometry::Point;
 use sensor::light::{LightSource, ReadingModel};
 
 use crate::scenario::Scenario;
 use crate::sim::{
-    Proximity, ResidualMax, RoundRecord, SimulateError, Simulation, StepRecord, TracePlan, mean_position, swarm_cost_h,
+    Proximity, ResidualMax, RoundRecord, SimulateError, Simulation, StepRecord, TracePlan, mean_position,
+    nearest_sites, site_tree, swarm_cost_h,
 };
 
 /// Onboard readings a robot keeps: its readings at its last this many retargets.
@@ -33,8 +32,6 @@ pub const ONBOARD_HISTORY: u32 = 8;
 /// Sensor ids from here up are onboard readings (robot `r`'s slot `k` is
 /// `ONBOARD_SENSOR_BASE + r * ONBOARD_HISTORY + k`), far above any static sensor's id.
 pub const ONBOARD_SENSOR_BASE: u32 = 1 << 30;
-
-type IndexedPoint = GeomWithData<[f64; 2], u32>;
 
 /// Runs a sync scenario to its end, calling `progress(step, steps)` after every step.
 ///
@@ -182,7 +179,7 @@ fn retarget_all(
     round: u64,
     out: &mut Simulation,
 ) -> RoundRecord {
-    let tree = RTree::bulk_load(positions.iter().map(|&(id, p)| GeomWithData::new([p.x, p.y], id)).collect());
+    let tree = site_tree(positions);
     let retarget = |r: &mut AgentCore| {
         let b = r.body();
         let pose = Message::Pose(PoseMsg {
@@ -195,10 +192,7 @@ fn retarget_all(
         });
         let bytes = bus_schema::encode(&pose).len() as u64;
         let p = b.position;
-        let nearest = tree
-            .nearest_neighbor_iter(&[p.x, p.y])
-            .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) });
-        let result = r.retarget_with(nearest);
+        let result = r.retarget_with(nearest_sites(&tree, p));
         let fallback = !matches!(result.target, CellTarget::Centroid(_));
         (result.cost, (result.target.point() - p).norm(), scenario.tolerance_in(&result.cell), fallback, bytes)
     };

@@ -456,7 +456,7 @@ pub fn swarm_metrics(
     estimate: Option<Point>,
 ) -> (f64, ResidualMax, u32) {
     let sigma = scenario.file.parameters.coverage_sigma;
-    let tree = RTree::bulk_load(positions.iter().map(|(id, p)| GeomWithData::new([p.x, p.y], *id)).collect());
+    let tree = site_tree(positions);
     let margin = scenario.cell_buffer().map_or(0.0, |b| b.robot_radius_m);
     let range = scenario.file.parameters.communication_range_m;
     let method = scenario.file.parameters.centroid_method;
@@ -476,10 +476,7 @@ pub fn swarm_metrics(
             };
             let me = Site { id, position: p };
             // Nearest first, read only as far as each cell needs.
-            let nearest = || {
-                tree.nearest_neighbor_iter(&[p.x, p.y])
-                    .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) })
-            };
+            let nearest = || nearest_sites(&tree, p);
             let full = robot_cell(&me, nearest().map(|s| (s, 0.0)), &scenario.region, None, 0.0);
             let (target, moments) = cell_target(density, &full, p, method, None);
             let (target, own) = if range.is_some() || margin > 0.0 {
@@ -501,20 +498,29 @@ pub fn swarm_metrics(
     (cost_h, residual, fallbacks)
 }
 
+/// The instant's positions (id, position) as an R-tree for [`nearest_sites`].
+pub(crate) fn site_tree(positions: &[(u32, Point)]) -> RTree<IndexedPoint> {
+    RTree::bulk_load(positions.iter().map(|&(id, p)| GeomWithData::new([p.x, p.y], id)).collect())
+}
+
+/// The robots in `tree`, nearest `p` first: what a cell reads, only as far as it needs.
+pub(crate) fn nearest_sites(tree: &RTree<IndexedPoint>, p: Point) -> impl Iterator<Item = Site> + '_ {
+    tree.nearest_neighbor_iter(&[p.x, p.y])
+        .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) })
+}
+
 /// H alone (eq. 3) of the robots at `positions` over full Voronoi cells of the region,
 /// with the density at `estimate` (uniform without one): [`swarm_metrics`]'s first
 /// figure, for engines that have the residuals from the robots' own cells already.
 #[must_use]
 pub fn swarm_cost_h(scenario: &Scenario, positions: &[(u32, Point)], estimate: Option<Point>) -> f64 {
     let sigma = scenario.file.parameters.coverage_sigma;
-    let tree = RTree::bulk_load(positions.iter().map(|(id, p)| GeomWithData::new([p.x, p.y], *id)).collect());
+    let tree = site_tree(positions);
     let method = scenario.file.parameters.centroid_method;
     let costs: Vec<f64> = positions
         .par_iter()
         .map(|&(id, p)| {
-            let nearest = tree
-                .nearest_neighbor_iter(&[p.x, p.y])
-                .map(|g: &IndexedPoint| (Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) }, 0.0));
+            let nearest = nearest_sites(&tree, p).map(|s| (s, 0.0));
             let full = robot_cell(&Site { id, position: p }, nearest, &scenario.region, None, 0.0);
             let moments = match estimate {
                 Some(e) => cell_target(&Gaussian::new(e, sigma), &full, p, method, None).1,
