@@ -6,7 +6,7 @@ use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
-use crate::inbox::Inbox;
+use crate::inbox::{Inbox, Wake};
 use crate::transport::{ReceivedFrame, Transport, TransportError, TransportStats};
 use bus_schema::topic::Topic;
 
@@ -15,7 +15,8 @@ pub const DEFAULT_INBOX_CAPACITY: usize = 4096;
 
 #[derive(Default)]
 struct TopicState {
-    subscribers: HashMap<u64, Arc<Inbox>>,
+    /// Each subscriber's inbox, and whether its frames wake it (not for a polled topic).
+    subscribers: HashMap<u64, (Arc<Inbox>, Wake)>,
     /// Latest frame of each live publisher (history depth 1).
     latest: HashMap<u64, Vec<u8>>,
 }
@@ -79,6 +80,20 @@ pub struct MemoryTransport {
     stats: TransportStats,
 }
 
+impl MemoryTransport {
+    fn subscribe_with(&mut self, topic: &Topic, wake: Wake) {
+        if !self.subscribed.insert(topic.clone()) {
+            return;
+        }
+        let mut st = self.hub.lock();
+        let ts = st.topics.entry(topic.clone()).or_default();
+        for (&publisher, frame) in &ts.latest {
+            self.inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.clone(), source: publisher }, wake);
+        }
+        ts.subscribers.insert(self.id, (Arc::clone(&self.inbox), wake));
+    }
+}
+
 impl Transport for MemoryTransport {
     fn advertise(&mut self, topic: &Topic) -> Result<(), TransportError> {
         self.advertised.insert(topic.clone());
@@ -91,8 +106,8 @@ impl Transport for MemoryTransport {
         }
         let mut st = self.hub.lock();
         let ts = st.topics.entry(topic.clone()).or_default();
-        for inbox in ts.subscribers.values() {
-            inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.to_vec(), source: self.id });
+        for (inbox, wake) in ts.subscribers.values() {
+            inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.to_vec(), source: self.id }, *wake);
         }
         ts.latest.insert(self.id, frame.to_vec());
         self.stats.count_sent(frame.len());
@@ -100,15 +115,12 @@ impl Transport for MemoryTransport {
     }
 
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
-        if !self.subscribed.insert(topic.clone()) {
-            return Ok(());
-        }
-        let mut st = self.hub.lock();
-        let ts = st.topics.entry(topic.clone()).or_default();
-        for (&publisher, frame) in &ts.latest {
-            self.inbox.push(ReceivedFrame { topic: topic.clone(), payload: frame.clone(), source: publisher });
-        }
-        ts.subscribers.insert(self.id, Arc::clone(&self.inbox));
+        self.subscribe_with(topic, Wake::Reader);
+        Ok(())
+    }
+
+    fn subscribe_polled(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        self.subscribe_with(topic, Wake::No);
         Ok(())
     }
 

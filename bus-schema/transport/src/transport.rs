@@ -118,6 +118,16 @@ pub enum TransportError {
     },
 }
 
+/// A frame of a polled topic ([`Transport::subscribe_polled`]) is returned by `receive`
+/// at most this long after it arrived: one look per 50 Hz reading period, so a reading is
+/// taken at most 20 ms late. Over iceoryx2 a woken `receive` looks at the polled topics
+/// at most this often: a robot woken by each of a dozen neighbours' poses in a round
+/// would otherwise walk every sensor's subscription a dozen times per round, the largest
+/// share of an agent's CPU in a 100-agent `perf` profile (a receive that times out, and
+/// one with only polled topics, always looks). Over zenoh and the in-memory hub a
+/// polled frame does not wake a waiting `receive` unless it would otherwise wait longer.
+pub const POLLED_EVERY: Duration = Duration::from_millis(20);
+
 /// Moves frames on exact topic names. One endpoint per process (or per simulated robot),
 /// driven from a single thread.
 pub trait Transport {
@@ -141,12 +151,11 @@ pub trait Transport {
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError>;
 
     /// Like [`Transport::subscribe`], but frames of `topic` do not end a blocking
-    /// [`Transport::receive`]: a `receive` returns those that arrived, while it waits for
-    /// the other topics or its timeout (the iceoryx2 backend looks at them at most every
-    /// few milliseconds, and always when a receive times out). For a high-rate topic a process consumes
-    /// at its own pace, e.g. 50 Hz readings heard by a 5 Hz control round, which would
-    /// otherwise wake every robot 50 times a second per sensor. A backend without the
-    /// distinction treats it as `subscribe` (the default).
+    /// [`Transport::receive`] at once: a `receive` returns them with the other topics'
+    /// frames, or at most [`POLLED_EVERY`] after they arrived. For a high-rate topic a
+    /// process consumes at its own pace, e.g. 50 Hz readings heard by a 5 Hz control
+    /// round, which would otherwise wake every robot 50 times a second per sensor. A
+    /// backend without the distinction treats it as `subscribe` (the default).
     ///
     /// # Errors
     /// As [`Transport::subscribe`].

@@ -28,12 +28,13 @@ use std::time::Duration;
 use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::Priority;
 use zenoh::query::{ConsolidationMode, QueryTarget, Queryable};
 
-use crate::inbox::Inbox;
+use crate::inbox::{Inbox, Wake};
 use crate::memory::DEFAULT_INBOX_CAPACITY;
 use crate::transport::{ReceivedFrame, Transport, TransportError, TransportStats};
-use bus_schema::topic::Topic;
+use bus_schema::topic::{Topic, TopicKind};
 
 const BACKEND: &str = "zenoh";
 
@@ -95,7 +96,7 @@ pub enum Scouting {
 /// Deserialises from TOML/JSON with kebab-case keys (`mode = "client"`,
 /// `connect = ["tcp/10.0.0.1:7447"]`, `config-file`, `scouting = "off"`,
 /// `inbox-capacity`); missing keys take the defaults. The liveliness token is set in code.
-#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct ZenohConfig {
     /// Session mode. Default peer.
@@ -115,6 +116,21 @@ pub struct ZenohConfig {
     /// [`Topic::alive`]; watchers see it vanish when the process dies.
     #[serde(skip)]
     pub liveliness_token: Option<Topic>,
+    /// A router's rate limits on what it sends each client (set in code).
+    #[serde(skip)]
+    pub rate_limits: Vec<RateLimit>,
+}
+
+/// A router sends each client the frames of `topic` at most `max_hz` times a second, and
+/// drops the rest (zenoh's egress downsampling, one budget per link). For a topic sampled
+/// more slowly than it is published: a sensor's 50 Hz readings to robots that take one
+/// reading a round. Sessions inside the router's process (its observer) get every frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RateLimit {
+    /// The topic (a key, not a wildcard: each topic gets its own budget).
+    pub topic: Topic,
+    /// Frames a second, > 0.
+    pub max_hz: f64,
 }
 
 fn start_err(reason: impl std::fmt::Display) -> TransportError {
@@ -153,6 +169,18 @@ impl ZenohConfig {
         }
         let multicast = matches!(self.scouting, Scouting::Multicast);
         cfg.insert_json5("scouting/multicast/enabled", if multicast { "true" } else { "false" }).map_err(start_err)?;
+        if !self.rate_limits.is_empty() {
+            let rules: Vec<String> = self
+                .rate_limits
+                .iter()
+                .map(|r| format!("{{ key_expr: {:?}, freq: {:?} }}", r.topic.as_str(), r.max_hz))
+                .collect();
+            let item = format!(
+                r#"[{{ id: "rate-limits", flows: ["egress"], messages: ["put"], rules: [{}] }}]"#,
+                rules.join(", ")
+            );
+            cfg.insert_json5("downsampling", &item).map_err(start_err)?;
+        }
         Ok(cfg)
     }
 }
@@ -207,7 +235,14 @@ enum Origin {
 /// under a copied id in the live stream never makes real frames look like repeats; the
 /// robot's trust screen judges every frame itself. A frame naming no publisher is
 /// dropped and counted: every endpoint of this bus attaches one.
-fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], att: Option<Vec<u8>>, origin: Origin) {
+fn accept(
+    (inbox, wake): (&Inbox, Wake),
+    seen: &SeenSequences,
+    topic: &Topic,
+    payload: &[u8],
+    att: Option<Vec<u8>>,
+    origin: Origin,
+) {
     let Some((id, seq)) = att.as_deref().and_then(parse_attachment) else {
         inbox.count_unattributed();
         return;
@@ -235,7 +270,20 @@ fn accept(inbox: &Inbox, seen: &SeenSequences, topic: &Topic, payload: &[u8], at
             }
         }
     }
-    inbox.push(ReceivedFrame { topic: topic.clone(), payload: payload.to_vec(), source: id });
+    inbox.push(ReceivedFrame { topic: topic.clone(), payload: payload.to_vec(), source: id }, wake);
+}
+
+/// The zenoh priority a topic's frames travel at: a robot's poses, Join and Leave (what
+/// the barrier waits for) ahead of beacons, and both ahead of readings and the light's
+/// state, which a robot samples once a round. Zenoh queues each priority apart on every
+/// link, so a router's egress backed up with 50 Hz readings to hundreds of robots does
+/// not hold a pose behind them, and a full queue drops readings first.
+fn priority(topic: &Topic) -> Priority {
+    match topic.kind() {
+        Some(TopicKind::Robot { .. }) => Priority::InteractiveHigh,
+        Some(TopicKind::Tile { .. }) => Priority::InteractiveLow,
+        Some(TopicKind::Sensor { .. } | TopicKind::Light) | None => Priority::DataLow,
+    }
 }
 
 /// Latest frame of one publisher and its sequence.
@@ -306,6 +354,42 @@ impl ZenohTransport {
         Ok(())
     }
 
+    /// Declares the subscriber, then queries every publisher's latest frame; `wake` says
+    /// whether the frames end a blocking `receive`.
+    fn subscribe_with(&mut self, topic: &Topic, wake: Wake) -> Result<(), TransportError> {
+        if self.subscribers.contains_key(topic) {
+            return Ok(());
+        }
+        let seen: SeenSequences = Arc::new(Mutex::new(HashMap::new()));
+        let (inbox, seen_live, t) = (Arc::clone(&self.inbox), Arc::clone(&seen), topic.clone());
+        let subscriber = self
+            .session
+            .declare_subscriber(topic.as_str().to_owned())
+            .callback(move |sample| {
+                let att = sample.attachment().map(|a| a.to_bytes().into_owned());
+                accept((&inbox, wake), &seen_live, &t, &sample.payload().to_bytes(), att, Origin::Live);
+            })
+            .wait()
+            .map_err(|e| open_err(topic, e))?;
+        let (inbox, t) = (Arc::clone(&self.inbox), topic.clone());
+        self.session
+            .get(topic.as_str().to_owned())
+            .callback(move |reply| {
+                if let Ok(sample) = reply.result() {
+                    let att = sample.attachment().map(|a| a.to_bytes().into_owned());
+                    accept((&inbox, wake), &seen, &t, &sample.payload().to_bytes(), att, Origin::Reply);
+                }
+            })
+            // Every publisher's latest, not zenoh's default of one reply per key.
+            .target(QueryTarget::All)
+            .consolidation(ConsolidationMode::None)
+            .timeout(Duration::from_secs(2))
+            .wait()
+            .map_err(|e| open_err(topic, e))?;
+        self.subscribers.insert(topic.clone(), subscriber);
+        Ok(())
+    }
+
     fn publisher_id(&self, topic: &Topic) -> u64 {
         let mut h = std::collections::hash_map::DefaultHasher::new();
         self.session.zid().to_string().hash(&mut h);
@@ -321,8 +405,12 @@ impl Transport for ZenohTransport {
         if self.publishers.contains_key(topic) {
             return Ok(());
         }
-        let publisher =
-            self.session.declare_publisher(topic.as_str().to_owned()).wait().map_err(|e| open_err(topic, e))?;
+        let publisher = self
+            .session
+            .declare_publisher(topic.as_str().to_owned())
+            .priority(priority(topic))
+            .wait()
+            .map_err(|e| open_err(topic, e))?;
         let latest: Latest = Arc::new(Mutex::new(None));
         let served = Arc::clone(&latest);
         let id = self.publisher_id(topic);
@@ -360,37 +448,13 @@ impl Transport for ZenohTransport {
     }
 
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
-        if self.subscribers.contains_key(topic) {
-            return Ok(());
-        }
-        let seen: SeenSequences = Arc::new(Mutex::new(HashMap::new()));
-        let (inbox, seen_live, t) = (Arc::clone(&self.inbox), Arc::clone(&seen), topic.clone());
-        let subscriber = self
-            .session
-            .declare_subscriber(topic.as_str().to_owned())
-            .callback(move |sample| {
-                let att = sample.attachment().map(|a| a.to_bytes().into_owned());
-                accept(&inbox, &seen_live, &t, &sample.payload().to_bytes(), att, Origin::Live);
-            })
-            .wait()
-            .map_err(|e| open_err(topic, e))?;
-        let (inbox, t) = (Arc::clone(&self.inbox), topic.clone());
-        self.session
-            .get(topic.as_str().to_owned())
-            .callback(move |reply| {
-                if let Ok(sample) = reply.result() {
-                    let att = sample.attachment().map(|a| a.to_bytes().into_owned());
-                    accept(&inbox, &seen, &t, &sample.payload().to_bytes(), att, Origin::Reply);
-                }
-            })
-            // Every publisher's latest, not zenoh's default of one reply per key.
-            .target(QueryTarget::All)
-            .consolidation(ConsolidationMode::None)
-            .timeout(Duration::from_secs(2))
-            .wait()
-            .map_err(|e| open_err(topic, e))?;
-        self.subscribers.insert(topic.clone(), subscriber);
-        Ok(())
+        self.subscribe_with(topic, Wake::Reader)
+    }
+
+    /// Frames of a polled topic are queued without waking `receive`: 50 Hz readings
+    /// would otherwise wake every robot 50 times a second per sensor.
+    fn subscribe_polled(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        self.subscribe_with(topic, Wake::No)
     }
 
     fn unsubscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
@@ -419,6 +483,23 @@ impl Transport for ZenohTransport {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rate_limits_become_egress_downsampling_rules() {
+        let swarm = bus_schema::topic::SwarmName::new("rl").unwrap();
+        let topic = Topic::new(&swarm, TopicKind::Sensor { sensor_id: 2 });
+        let c = ZenohConfig {
+            mode: ZenohMode::Router,
+            rate_limits: vec![RateLimit { topic, max_hz: 12.5 }],
+            ..ZenohConfig::default()
+        };
+        let json = c.to_zenoh().unwrap().get_json("downsampling").unwrap();
+        for part in
+            [r#""flows":["egress"]"#, r#""messages":["put"]"#, r#""key_expr":"cvt/rl/sensor/2""#, r#""freq":12.5"#]
+        {
+            assert!(json.contains(part), "{part} not in {json}");
+        }
+    }
 
     #[test]
     fn multicast_is_off_unless_asked_even_if_the_file_enables_it() {
@@ -458,14 +539,14 @@ mod tests {
         let t = Topic::light(&bus_schema::topic::SwarmName::new("s").unwrap());
         // The reply (3) comes first; live 3 repeats it, live 4 is new; a late reply of 4
         // repeats the live one.
-        accept(&inbox, &seen, &t, &[3], Some(attachment(1, 3)), Origin::Reply);
-        accept(&inbox, &seen, &t, &[3], Some(attachment(1, 3)), Origin::Live);
-        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Live);
-        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Reply);
+        accept((&inbox, Wake::Reader), &seen, &t, &[3], Some(attachment(1, 3)), Origin::Reply);
+        accept((&inbox, Wake::Reader), &seen, &t, &[3], Some(attachment(1, 3)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[4], Some(attachment(1, 4)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[4], Some(attachment(1, 4)), Origin::Reply);
         // Another publisher: live first, then its older reply.
-        accept(&inbox, &seen, &t, &[7], Some(attachment(2, 7)), Origin::Live);
-        accept(&inbox, &seen, &t, &[6], Some(attachment(2, 6)), Origin::Reply);
-        accept(&inbox, &seen, &t, &[9], None, Origin::Live); // no attachment: dropped, counted
+        accept((&inbox, Wake::Reader), &seen, &t, &[7], Some(attachment(2, 7)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[6], Some(attachment(2, 6)), Origin::Reply);
+        accept((&inbox, Wake::Reader), &seen, &t, &[9], None, Origin::Live); // no attachment: dropped, counted
         assert_eq!(taken(&inbox), vec![3, 4, 7]);
         assert_eq!(inbox.stats(TransportStats::default()).frames_unattributed, 1);
     }
@@ -479,11 +560,11 @@ mod tests {
         let seen: SeenSequences = Arc::default();
         let t = Topic::robot(&bus_schema::topic::SwarmName::new("s").unwrap(), 2);
         for seq in 1..=3 {
-            accept(&inbox, &seen, &t, &[seq as u8], Some(attachment(1, seq)), Origin::Live);
+            accept((&inbox, Wake::Reader), &seen, &t, &[seq as u8], Some(attachment(1, seq)), Origin::Live);
         }
-        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Reply);
-        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Live);
-        accept(&inbox, &seen, &t, &[5], Some(attachment(1, 5)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[4], Some(attachment(1, 4)), Origin::Reply);
+        accept((&inbox, Wake::Reader), &seen, &t, &[4], Some(attachment(1, 4)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[5], Some(attachment(1, 5)), Origin::Live);
         assert_eq!(taken(&inbox), vec![1, 2, 3, 4, 5]);
     }
 
@@ -494,13 +575,13 @@ mod tests {
         let inbox = Inbox::new(16);
         let seen: SeenSequences = Arc::default();
         let t = Topic::robot(&bus_schema::topic::SwarmName::new("s").unwrap(), 2);
-        accept(&inbox, &seen, &t, &[0xFF], Some(attachment(1, u64::MAX)), Origin::Reply);
-        accept(&inbox, &seen, &t, &[1], Some(attachment(1, 1)), Origin::Live);
-        accept(&inbox, &seen, &t, &[2], Some(attachment(1, 2)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[0xFF], Some(attachment(1, u64::MAX)), Origin::Reply);
+        accept((&inbox, Wake::Reader), &seen, &t, &[1], Some(attachment(1, 1)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[2], Some(attachment(1, 2)), Origin::Live);
         let seen2: SeenSequences = Arc::default();
-        accept(&inbox, &seen2, &t, &[0xFE], Some(attachment(1, 3)), Origin::Reply);
+        accept((&inbox, Wake::Reader), &seen2, &t, &[0xFE], Some(attachment(1, 3)), Origin::Reply);
         for seq in 1..=5 {
-            accept(&inbox, &seen2, &t, &[seq as u8 + 10], Some(attachment(1, seq)), Origin::Live);
+            accept((&inbox, Wake::Reader), &seen2, &t, &[seq as u8 + 10], Some(attachment(1, seq)), Origin::Live);
         }
         assert_eq!(taken(&inbox), vec![0xFF, 1, 2, 0xFE, 14, 15]);
     }
@@ -513,11 +594,11 @@ mod tests {
         let inbox = Inbox::new(16);
         let seen: SeenSequences = Arc::default();
         let t = Topic::robot(&bus_schema::topic::SwarmName::new("s").unwrap(), 2);
-        accept(&inbox, &seen, &t, &[4], Some(attachment(1, 4)), Origin::Live);
-        accept(&inbox, &seen, &t, &[0xFF], Some(attachment(1, u64::MAX)), Origin::Live);
-        accept(&inbox, &seen, &t, &[5], Some(attachment(1, 5)), Origin::Live);
-        accept(&inbox, &seen, &t, &[0xFE], Some(attachment(1, 6)), Origin::Live);
-        accept(&inbox, &seen, &t, &[6], Some(attachment(1, 6)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[4], Some(attachment(1, 4)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[0xFF], Some(attachment(1, u64::MAX)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[5], Some(attachment(1, 5)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[0xFE], Some(attachment(1, 6)), Origin::Live);
+        accept((&inbox, Wake::Reader), &seen, &t, &[6], Some(attachment(1, 6)), Origin::Live);
         assert_eq!(
             taken(&inbox),
             vec![4, 0xFF, 5, 0xFE, 6],

@@ -62,6 +62,8 @@ pub use files::{
     validate_prefix,
 };
 
+use crate::transport::POLLED_EVERY;
+
 const BACKEND: &str = "iceoryx2";
 
 /// Quietens iceoryx2's own logger to errors, unless `IOX2_LOG_LEVEL` says otherwise: a
@@ -79,14 +81,6 @@ pub const IPC_SPARE_PORTS: usize = 8;
 /// service; in a `perf` profile of 32 agents with 41 subscriptions each, looking at all of
 /// them after every round was the agents' largest single cost.
 pub const SCAN_SUBSCRIPTIONS: usize = 4;
-
-/// Polled topics (readings) are looked at by a woken `receive` at most this often: a
-/// robot woken by each of a dozen neighbours' poses in a round would otherwise walk every
-/// sensor's subscription a dozen times per round, the largest share of an agent's
-/// CPU in a 100-agent `perf` profile. One look per 50 Hz reading period: a reading is
-/// taken at most 20 ms late (a blocking receive wakes when they fall due; the buffers
-/// hold 32); a receive that times out, and one with only polled topics, always looks.
-pub const POLLED_EVERY: Duration = Duration::from_millis(20);
 
 /// Frames buffered per connection on a topic of many speakers (a tile's beacons): each
 /// beacon is superseded by the robot's next, so only the newest few matter, and the

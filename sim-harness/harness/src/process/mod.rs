@@ -41,7 +41,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use agent_report::ProcessReport;
 use anyhow::Context;
-use bus_schema::topic::{SwarmName, TopicKind};
+use bus_schema::topic::{SwarmName, Topic, TopicKind};
 use bus_transport::backend::{BackendConfig, open_transport};
 use bus_transport::clock;
 use bus_transport::transport::{Bus, Received, Transport};
@@ -149,12 +149,17 @@ fn run_members(robots: usize, sensors: usize) -> Vec<String> {
     (0..robots).map(|i| format!("robot-{i}")).chain((0..sensors).map(|j| format!("sensor-{j}"))).collect()
 }
 
+/// Readings a robot's link from the router carries per sensor and round period: two, so a
+/// round holds a reading at most half a period old however its phase falls.
+pub const READINGS_PER_ROUND: f64 = 2.0;
+
 fn open_run_bus(
     backend: TransportKind,
     security: ZenohSecurity,
     swarm: &SwarmName,
     members: &[String],
     swarm_size: usize,
+    (sensors, retarget_period_s): (usize, f64),
 ) -> anyhow::Result<RunBus> {
     let swarm_text = swarm.as_str().to_owned();
     let prefix = format!("{swarm_text}_");
@@ -179,7 +184,7 @@ fn open_run_bus(
             })
         }
         TransportKind::Zenoh => {
-            use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
+            use bus_transport::zenoh::{RateLimit, ZenohConfig, ZenohMode, ZenohTransport};
             let port = bus_transport::backend::free_loopback_port().context("choosing a loopback port")?;
             let mut credentials = None;
             let (listen, endpoint, router_file) = match security {
@@ -208,10 +213,20 @@ fn open_run_bus(
             // The observer is the router's own session: it hears every member without a
             // link of its own (no queue between the router and the records to drop
             // frames from when the host is busy) and plays the light from it.
+            // Sensors publish faster than robots take readings (50 Hz against a 5 Hz
+            // round): sent whole, 200 robots' readings were most of the router's and the
+            // agents' work, and held their poses up. The records get every reading.
+            let rate_limits = (0..sensors as u32)
+                .map(|sensor_id| RateLimit {
+                    topic: Topic::new(swarm, TopicKind::Sensor { sensor_id }),
+                    max_hz: READINGS_PER_ROUND / retarget_period_s,
+                })
+                .collect();
             let router = ZenohTransport::new(&ZenohConfig {
                 mode: ZenohMode::Router,
                 listen: vec![listen],
                 config_file: router_file,
+                rate_limits,
                 ..ZenohConfig::default()
             })
             .context("starting the zenoh router")?;
@@ -261,7 +276,8 @@ pub fn run(
     let swarm = SwarmName::new(&swarm_text).context("swarm name")?;
     let swarm_size = n + m + 4;
     let members = run_members(n, m);
-    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &members, swarm_size)?;
+    let period = scenario.file.parameters.retarget_period_s;
+    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &members, swarm_size, (m, period))?;
     // In `members`' order: robots 0..n, then sensors.
     let member_args: Vec<Vec<std::ffi::OsString>> = members.iter().map(|name| run_bus.args_of(name)).collect();
     let RunBus { mut bus, router_endpoint, prefix, credentials, .. } = run_bus;
@@ -273,7 +289,6 @@ pub fn run(
     }
     bus.advertise(TopicKind::Light)?;
 
-    let period = scenario.file.parameters.retarget_period_s;
     // Generous: start-up plus the run (real time) plus slack for a loaded host.
     let watchdog_s = 60.0 + 4.0 * scenario.file.duration_s;
     let mut light = LightPlayer::start(&mut bus, scenario, opts.mode)?;
