@@ -40,13 +40,6 @@ pub fn locate_binaries(bin_dir: Option<&Path>) -> anyhow::Result<(PathBuf, PathB
     Ok((agent, sensor))
 }
 
-/// How much nicer (lower CPU priority) than the harness a run's agents and sensor-nodes
-/// are. The harness hosts the zenoh router every frame of a zenoh run passes through, and
-/// the observer: scheduled as one among hundreds of equal children on two cores it got
-/// a sliver of the CPU, and a robot's frames waited seconds in it, long enough for its
-/// neighbours to drop it as silent (see `docs/performance.md#scale-neighbour-only-traffic-and-the-local-barrier`).
-pub const CHILD_NICENESS: libc::c_int = 10;
-
 /// A child process killed (SIGKILL) and reaped when dropped; its stdout is collected by a
 /// reader thread.
 pub struct ChildGuard {
@@ -57,9 +50,8 @@ pub struct ChildGuard {
 }
 
 impl ChildGuard {
-    /// Spawns `cmd` with stdout piped, stdin null, stderr to `log`,
-    /// `PR_SET_PDEATHSIG = SIGKILL` so it dies with the harness, and [`CHILD_NICENESS`]
-    /// nicer than the harness.
+    /// Spawns `cmd` with stdout piped, stdin null, stderr to `log`, and
+    /// `PR_SET_PDEATHSIG = SIGKILL` so it dies with the harness.
     ///
     /// # Errors
     /// Spawn and log-file errors.
@@ -67,12 +59,8 @@ impl ChildGuard {
         use std::os::unix::process::CommandExt;
         let log_file = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
         let parent = std::process::id() as libc::pid_t;
-        // SAFETY: getpriority has no memory effects; -1 can be a valid nice value, and an
-        // error leaves the child at the harness's priority plus the offset from 0.
-        let niceness = unsafe { libc::getpriority(libc::PRIO_PROCESS, 0) }.saturating_add(CHILD_NICENESS);
         cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::from(log_file));
-        // SAFETY: only async-signal-safe calls (prctl, getppid, setpriority, _exit) between
-        // fork and exec.
+        // SAFETY: only async-signal-safe calls (prctl, getppid, _exit) between fork and exec.
         unsafe {
             cmd.pre_exec(move || {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong, 0, 0, 0) != 0 {
@@ -82,8 +70,6 @@ impl ChildGuard {
                 if libc::getppid() != parent {
                     libc::_exit(1);
                 }
-                // Lowering one's own priority needs no privilege; a failure only leaves it.
-                libc::setpriority(libc::PRIO_PROCESS, 0, niceness);
                 Ok(())
             });
         }
