@@ -66,6 +66,13 @@ pub struct RunFacts {
     pub round_latency_samples: usize,
     /// Every sync round latency, milliseconds, by round from 1.
     pub round_latencies_ms: Vec<f64>,
+    /// Each robot's own round time (its round-k pose to its round-k+1 pose, k >= 1,
+    /// [`crate::process::reconstruct::robot_round_times`]) over every robot-round, ms, p50.
+    #[serde(default)]
+    pub robot_round_ms_p50: Option<f64>,
+    /// 99th percentile.
+    #[serde(default)]
+    pub robot_round_ms_p99: Option<f64>,
     /// Round span from the observer's view (first Round(k) pose heard to last
     /// Round(k+1) pose heard, [`crate::process::reconstruct::sync_round_latencies`]): the barrier plus one round of
     /// computing, milliseconds, p50.
@@ -93,11 +100,13 @@ impl RunFacts {
     pub fn human(&self) -> String {
         let ms = |v: Option<f64>| v.map_or("n/a".to_owned(), |v| format!("{v:.2} ms"));
         format!(
-            "swarm {} | {} poses, {} readings observed | start-up {} | sync barrier latency p50 {} p99 {} max {} ({} rounds), observed round span p50 {} p99 {} | children CPU {:.2} s ({:.2} cores), harness CPU {:.2} s | stop: {}",
+            "swarm {} | {} poses, {} readings observed | start-up {} | robot round time p50 {} p99 {} | sync barrier latency p50 {} p99 {} max {} ({} rounds), observed round span p50 {} p99 {} | children CPU {:.2} s ({:.2} cores), harness CPU {:.2} s | stop: {}",
             self.swarm,
             self.poses_observed,
             self.readings_observed,
             self.startup_s.map_or("n/a".to_owned(), |s| format!("{s:.2} s")),
+            ms(self.robot_round_ms_p50),
+            ms(self.robot_round_ms_p99),
             ms(self.round_latency_ms_p50),
             ms(self.round_latency_ms_p99),
             ms(self.round_latency_ms_max),

@@ -57,7 +57,7 @@ use facts::{PlayedEvent, RunFacts};
 use observer::{LightPlayer, Observations, SLICE, readings_by_sensor};
 use reconstruct::{
     CompleteRounds, ReportedRound, Roster, barrier_latencies, quantile, reconstruct, reported_rounds,
-    sync_round_latencies,
+    robot_round_times, sync_round_latencies,
 };
 
 /// The bus a multi-process run uses: [`TransportKind::Ipc`] (iceoryx2) or
@@ -532,7 +532,7 @@ pub fn run(
     {
         summary.light_estimate_final = Some(e);
     }
-    let (latencies, spans): (Vec<f64>, Vec<f64>) = match opts.mode {
+    let (latencies, spans, paces): (Vec<f64>, Vec<f64>, Vec<f64>) = match opts.mode {
         Mode::Sync => {
             let reported_rounds: Vec<ReportedRound> = reports.iter().flat_map(|r| reported_rounds(&r.node)).collect();
             let mut roster = Roster::new(scenario, Mode::Sync);
@@ -543,9 +543,10 @@ pub fn run(
             (
                 barrier_latencies(reported, &reported_rounds).into_iter().map(|s| s * 1e3).collect(),
                 sync_round_latencies(expected, &obs.poses).into_iter().map(|s| s * 1e3).collect(),
+                robot_round_times(&reported_rounds).into_iter().map(|s| s * 1e3).collect(),
             )
         }
-        Mode::Async => (Vec::new(), Vec::new()),
+        Mode::Async => (Vec::new(), Vec::new(), Vec::new()),
     };
     let startup_s = {
         let mut first: BTreeMap<u32, f64> = BTreeMap::new();
@@ -579,6 +580,8 @@ pub fn run(
         round_latency_ms_max: quantile(&latencies, 1.0),
         round_latency_samples: latencies.len(),
         round_latencies_ms: latencies.clone(),
+        robot_round_ms_p50: quantile(&paces, 0.5),
+        robot_round_ms_p99: quantile(&paces, 0.99),
         observed_round_span_ms_p50: quantile(&spans, 0.5),
         observed_round_span_ms_p99: quantile(&spans, 0.99),
         startup_s,

@@ -195,6 +195,27 @@ pub fn barrier_latencies(robots: impl Fn(u64) -> usize, rounds: &[ReportedRound]
         .collect()
 }
 
+/// Each robot's own round time: from its publishing round `k`'s pose to its publishing
+/// round `k + 1`'s, seconds, for every robot and `k >= 1` (round 1 follows the start-up)
+/// with both rounds reported. With a local barrier robots far apart may be rounds
+/// apart, so this, not [`barrier_latencies`] (a swarm-wide span), is the pace a robot
+/// keeps: its neighbourhood's barrier plus its own computing.
+pub fn robot_round_times(rounds: &[ReportedRound]) -> Vec<f64> {
+    let mut by_robot: BTreeMap<u32, BTreeMap<u64, u64>> = BTreeMap::new();
+    for r in rounds {
+        by_robot.entry(r.robot).or_default().insert(r.round, r.published_unix_ns);
+    }
+    by_robot
+        .values()
+        .flat_map(|published| {
+            published.iter().filter(|(k, _)| **k >= 1).filter_map(|(k, &t0)| {
+                let &t1 = published.get(&(k + 1))?;
+                Some(t1.saturating_sub(t0) as f64 * 1e-9)
+            })
+        })
+        .collect()
+}
+
 /// The `q` quantile (0..=1) of `values` (nearest rank), None when empty.
 pub fn quantile(values: &[f64], q: f64) -> Option<f64> {
     if values.is_empty() {
@@ -780,6 +801,10 @@ mod tests {
         // Round 1: first published at 11 ms, last ready for round 2 at 17 ms.
         assert_eq!(barrier_latencies(|_| 2, &rounds), vec![0.006]);
         assert!(barrier_latencies(|_| 3, &rounds).is_empty(), "a third robot never reported");
+        // Each robot's own pace: robot 0 published rounds 1, 2, 3 at 11, 16, 21 ms;
+        // robot 1 rounds 1, 2 at 13, 18 ms.
+        let paces: Vec<f64> = robot_round_times(&rounds).iter().map(|s| (s * 1e3).round()).collect();
+        assert_eq!(paces, vec![5.0, 5.0, 5.0]);
         let mut report = NodeReport::new(4, Mode::Sync);
         report.timings.push(robot::node::RoundTiming {
             round: 1,
