@@ -121,6 +121,29 @@ pub struct ZenohConfig {
     pub rate_limits: Vec<RateLimit>,
 }
 
+/// Readings per sensor and round period a router sends each robot: two, so a round holds
+/// a reading at most half a period old however its phase falls.
+pub const READINGS_PER_ROUND: f64 = 2.0;
+
+/// The rate limits of a router serving `sensors` sensors of `swarm` to robots whose
+/// rounds are `retarget_period_s` long: [`READINGS_PER_ROUND`] per sensor and period.
+/// Sensors publish faster than robots take readings (50 Hz against a 5 Hz round): sent
+/// whole, 200 robots' readings were most of the router's and the agents' work, and held
+/// their poses up.
+#[must_use]
+pub fn readings_rate_limits(
+    swarm: &bus_schema::topic::SwarmName,
+    sensors: u32,
+    retarget_period_s: f64,
+) -> Vec<RateLimit> {
+    (0..sensors)
+        .map(|sensor_id| RateLimit {
+            topic: Topic::new(swarm, TopicKind::Sensor { sensor_id }),
+            max_hz: READINGS_PER_ROUND / retarget_period_s,
+        })
+        .collect()
+}
+
 /// A router sends each client the frames of `topic` at most `max_hz` times a second, and
 /// drops the rest (zenoh's egress downsampling, one budget per link). For a topic sampled
 /// more slowly than it is published: a sensor's 50 Hz readings to robots that take one

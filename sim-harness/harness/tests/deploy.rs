@@ -57,7 +57,8 @@ fn the_shipped_swarm_file_gives_each_host_its_members_and_commands() {
     );
     assert_eq!(
         line(MemberKind::Router),
-        "/opt/cvt/bin/sim-harness router --listen quic/0.0.0.0:7448 --zenoh-config /var/lib/cvt/router.json5"
+        "/opt/cvt/bin/sim-harness router --listen quic/0.0.0.0:7448 --swarm paper --sensors 9 --retarget-period-s 0.2 \
+         --zenoh-config /var/lib/cvt/router.json5"
     );
     assert!(line(MemberKind::Observer).contains("observe paper --mode sync"), "{}", line(MemberKind::Observer));
     assert!(line(MemberKind::Observer).contains("--publish-light"));

@@ -1,10 +1,12 @@
-//! `sim-harness router [--listen ENDPOINT]... [--zenoh-config FILE]`: the one zenoh
-//! router of a swarm spread over hosts.
+//! `sim-harness router [--listen ENDPOINT]... [--zenoh-config FILE] [--swarm NAME --sensors N
+//! --retarget-period-s S]`: the one zenoh router of a swarm spread over hosts, rate-limiting
+//! its sensors' readings to each client when told how many there are.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
-use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport};
+use bus_schema::topic::SwarmName;
+use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport, readings_rate_limits};
 
 use super::stop_on_signals;
 
@@ -17,14 +19,29 @@ pub struct RouterArgs {
     /// endpoints.
     #[arg(long)]
     zenoh_config: Option<PathBuf>,
+    /// The swarm whose readings `--sensors` rate-limits.
+    #[arg(long, default_value = bus_schema::topic::DEFAULT_SWARM)]
+    swarm: String,
+    /// Rate-limit the readings of sensors 0..N to each client: two per sensor and
+    /// `--retarget-period-s` (zenoh egress downsampling). 0: every reading goes out.
+    #[arg(long, default_value_t = 0)]
+    sensors: u32,
+    /// The robots' round period, seconds, for `--sensors`.
+    #[arg(long, default_value_t = 0.2)]
+    retarget_period_s: f64,
 }
 
 impl RouterArgs {
     pub fn run(self) -> anyhow::Result<()> {
+        if !(self.retarget_period_s.is_finite() && self.retarget_period_s > 0.0) {
+            anyhow::bail!("--retarget-period-s must be a positive number of seconds, not {}", self.retarget_period_s);
+        }
+        let swarm = SwarmName::new(&self.swarm).context("--swarm")?;
         let config = ZenohConfig {
             mode: ZenohMode::Router,
             listen: self.listen.clone(),
             config_file: self.zenoh_config,
+            rate_limits: readings_rate_limits(&swarm, self.sensors, self.retarget_period_s),
             ..ZenohConfig::default()
         };
         let mut router = ZenohTransport::new(&config).context("starting the zenoh router")?;

@@ -34,12 +34,9 @@
 //!   heartbeats) but not ready that long after this robot entered its round is dropped as
 //!   stalled. Either way a dead or stuck robot holds the swarm up for at most that long.
 //!   A member that has not computed a round yet (its poses are of round 0) is starting:
-//!   it waits for its own start quorum and readings, so it is dropped as stalled or
-//!   silent only after [`BarrierParams::start_timeout_s`] (with a local barrier,
-//!   neighbours' quorums differ, so neighbours start at different times; and a host
-//!   starting hundreds of processes delays their frames by seconds: 200 agents over one
-//!   zenoh router dropped each other as silent 2,500 times at round 0 with the peer
-//!   timeout). A waiting robot re-publishes its pose (a heartbeat) every quarter
+//!   it waits for its own start quorum and readings, so it is dropped as stalled only
+//!   after [`BarrierParams::start_timeout_s`] (with a local barrier, neighbours' quorums
+//!   differ, so neighbours start at different times). A waiting robot re-publishes its pose (a heartbeat) every quarter
 //!   timeout.
 //! - **Leave.** A Leave of round `L` drops the member as soon as this robot's own round
 //!   passes `L` (at once if it already has: its last pose, of round `L`, is still used for
@@ -236,9 +233,7 @@ impl SyncBarrier {
     /// stalled: the peer timeout, or the start timeout for a member that has not
     /// computed a round yet (its latest pose is of round 0), which waits for its own
     /// start quorum and readings.
-    /// How long member `m` may be silent, or required and not ready: the peer timeout,
-    /// or, while it is still starting (its poses are of round 0), the start timeout.
-    fn timeout_s(&self, m: &Member) -> f64 {
+    fn stall_timeout_s(&self, m: &Member) -> f64 {
         if m.latest_round == Some(0) {
             self.params.peer_timeout_s.max(self.params.start_timeout_s)
         } else {
@@ -385,16 +380,17 @@ impl SyncBarrier {
 
     /// Drops silent and stalled members and tells whether round `round() + 1` can start.
     pub fn poll(&mut self, now_s: f64) -> BarrierDecision {
+        let timeout = self.params.peer_timeout_s;
         let own = self.round;
         let stalled_since = self.round_started_s;
         let mut gone: Vec<(u32, DropReason)> = Vec::new();
         for (id, m) in &self.members {
-            if now_s >= m.last_heard_s + self.timeout_s(m) {
+            if now_s >= m.last_heard_s + timeout {
                 gone.push((*id, DropReason::Silent));
             } else if self.started
                 && self.is_required(m)
                 && Self::usable(m, own).is_none()
-                && now_s >= stalled_since + self.timeout_s(m)
+                && now_s >= stalled_since + self.stall_timeout_s(m)
             {
                 gone.push((*id, DropReason::Stalled));
             }
@@ -416,15 +412,15 @@ impl SyncBarrier {
             } else {
                 until_s = self.start_deadline_s;
                 for m in self.members.values() {
-                    until_s = until_s.min(m.last_heard_s + self.timeout_s(m));
+                    until_s = until_s.min(m.last_heard_s + timeout);
                 }
                 return BarrierDecision::Wait { until_s };
             }
         }
         for m in self.members.values() {
             if self.is_required(m) && Self::usable(m, own).is_none() {
-                let patience_s = self.timeout_s(m);
-                until_s = until_s.min((m.last_heard_s + patience_s).min(self.round_started_s + patience_s));
+                let stall_s = self.round_started_s + self.stall_timeout_s(m);
+                until_s = until_s.min((m.last_heard_s + timeout).min(stall_s));
             }
         }
         if until_s.is_finite() {
@@ -511,8 +507,7 @@ mod tests {
     /// the light, on top of the other.
     #[test]
     fn a_robot_behind_a_member_it_dropped_catches_up_at_once() {
-        // A start timeout shorter than the peer timeout: robot 1 is silent after 1 s.
-        let mut b = SyncBarrier::new(0, BarrierParams { start_timeout_s: 0.05, ..params() }, 0.0);
+        let mut b = SyncBarrier::new(0, params(), 0.0);
         b.on_pose(pose(1, 0), None, 0.0);
         b.poll(0.0);
         b.advance(0.0);
@@ -545,10 +540,7 @@ mod tests {
 
     #[test]
     fn one_silent_member_waits_then_is_dropped_after_the_timeout() {
-        // A start timeout shorter than the peer timeout: a member at round 0 is silent
-        // after the peer timeout (for the start timeout, see
-        // `a_starting_member_unheard_past_the_peer_timeout_is_dropped_only_at_the_start_timeout`).
-        let mut b = SyncBarrier::new(0, BarrierParams { start_timeout_s: 0.05, ..params() }, 0.0);
+        let mut b = SyncBarrier::new(0, params(), 0.0);
         b.on_pose(pose(1, 0), None, 0.0);
         b.on_pose(pose(2, 0), None, 0.0);
         assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
@@ -608,36 +600,13 @@ mod tests {
             let t = f64::from(k) * 0.25;
             b.on_pose(pose(1, 1), None, t);
             b.on_pose(pose(2, 0), None, t);
-            assert_eq!(b.poll(t), BarrierDecision::Wait { until_s: 10.0 }, "at {t} s");
+            assert_eq!(b.poll(t), BarrierDecision::Wait { until_s: (t + 1.0).min(10.0) }, "at {t} s");
         }
         assert!(b.take_dropped().is_empty());
         b.on_pose(pose(1, 1), None, 10.0);
         b.on_pose(pose(2, 0), None, 10.0);
         assert_eq!(b.poll(10.0), BarrierDecision::Proceed { round: 2 });
         assert_eq!(b.take_dropped(), vec![Dropped { id: 2, reason: DropReason::Stalled }]);
-    }
-
-    /// swarm-local, 200 agents over one zenoh router: while the host started them, a
-    /// starting robot's heartbeats reached its neighbours in bursts seconds apart, and
-    /// they dropped it as silent after the peer timeout, 2,500 times at round 0.
-    #[test]
-    fn a_starting_member_unheard_past_the_peer_timeout_is_dropped_only_at_the_start_timeout() {
-        let mut b = three();
-        b.on_pose(pose(1, 0), None, 0.0);
-        b.on_pose(pose(2, 0), None, 0.0);
-        assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: 1 });
-        b.advance(0.0);
-        // Robot 2, still at round 0, is not heard for 5 s (five peer timeouts).
-        b.on_pose(pose(1, 1), None, 4.9);
-        assert_eq!(b.poll(5.0), BarrierDecision::Wait { until_s: 10.0 });
-        assert!(b.take_dropped().is_empty(), "a starting member gets the start timeout");
-        b.on_pose(pose(2, 1), None, 5.0);
-        assert_eq!(b.poll(5.0), BarrierDecision::Proceed { round: 2 });
-        // Once it computed a round, the peer timeout is its own again.
-        b.advance(5.0);
-        b.on_pose(pose(1, 2), None, 5.5);
-        assert_eq!(b.poll(6.0), BarrierDecision::Proceed { round: 3 });
-        assert_eq!(b.take_dropped(), vec![Dropped { id: 2, reason: DropReason::Silent }]);
     }
 
     #[test]
@@ -794,8 +763,7 @@ mod tests {
         assert_eq!(b.poll(0.0), BarrierDecision::Wait { until_s: 2.0 });
         b.on_join(1, 0, 0.5);
         b.on_pose(pose(1, 0), None, 0.5);
-        // A starting member goes silent only after the start timeout: that comes first.
-        assert_eq!(b.poll(0.5), BarrierDecision::Wait { until_s: 2.0 });
+        assert_eq!(b.poll(0.5), BarrierDecision::Wait { until_s: 1.5 }, "robot 1 may go silent first");
         b.on_join(2, 0, 0.6);
         b.on_pose(pose(2, 0), None, 0.6);
         assert_eq!(b.poll(0.6), BarrierDecision::Proceed { round: 1 });

@@ -548,6 +548,12 @@ impl Deployment {
                 for l in &self.file.router.listen {
                     a.extend(["--listen".into(), l.clone()]);
                 }
+                // Readings rate-limited to each client: the agents' sensors and rounds.
+                if let Some((_, raw)) = self.agents.first() {
+                    a.extend(["--swarm".into(), self.file.swarm.clone()]);
+                    a.extend(["--sensors".into(), raw.max_sensors.to_string()]);
+                    a.extend(["--retarget-period-s".into(), raw.parameters.retarget_period_s.to_string()]);
+                }
                 if tls {
                     a.extend(["--zenoh-config".into(), state("router.json5".into())]);
                 }
@@ -625,5 +631,20 @@ impl Deployment {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_router_rate_limits_the_swarms_readings_to_two_a_round() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy");
+        let d = SwarmFile::load(&root.join("paper-swarm.toml")).unwrap().validate(&root).unwrap();
+        let router = d.members.iter().find(|m| m.kind == MemberKind::Router).unwrap();
+        let paths = LaunchPaths { bin_dir: "bin".into(), state_dir: "state".into() };
+        let args = d.command(router, &paths).args.join(" ");
+        assert!(args.contains("--swarm paper --sensors 9 --retarget-period-s 0.2"), "{args}");
     }
 }

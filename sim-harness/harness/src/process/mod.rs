@@ -41,7 +41,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use agent_report::ProcessReport;
 use anyhow::Context;
-use bus_schema::topic::{SwarmName, Topic, TopicKind};
+use bus_schema::topic::{SwarmName, TopicKind};
 use bus_transport::backend::{BackendConfig, open_transport};
 use bus_transport::clock;
 use bus_transport::transport::{Bus, Received, Transport};
@@ -149,10 +149,6 @@ fn run_members(robots: usize, sensors: usize) -> Vec<String> {
     (0..robots).map(|i| format!("robot-{i}")).chain((0..sensors).map(|j| format!("sensor-{j}"))).collect()
 }
 
-/// Readings a robot's link from the router carries per sensor and round period: two, so a
-/// round holds a reading at most half a period old however its phase falls.
-pub const READINGS_PER_ROUND: f64 = 2.0;
-
 fn open_run_bus(
     backend: TransportKind,
     security: ZenohSecurity,
@@ -184,7 +180,7 @@ fn open_run_bus(
             })
         }
         TransportKind::Zenoh => {
-            use bus_transport::zenoh::{RateLimit, ZenohConfig, ZenohMode, ZenohTransport};
+            use bus_transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport, readings_rate_limits};
             let port = bus_transport::backend::free_loopback_port().context("choosing a loopback port")?;
             let mut credentials = None;
             let (listen, endpoint, router_file) = match security {
@@ -213,15 +209,8 @@ fn open_run_bus(
             // The observer is the router's own session: it hears every member without a
             // link of its own (no queue between the router and the records to drop
             // frames from when the host is busy) and plays the light from it.
-            // Sensors publish faster than robots take readings (50 Hz against a 5 Hz
-            // round): sent whole, 200 robots' readings were most of the router's and the
-            // agents' work, and held their poses up. The records get every reading.
-            let rate_limits = (0..sensors as u32)
-                .map(|sensor_id| RateLimit {
-                    topic: Topic::new(swarm, TopicKind::Sensor { sensor_id }),
-                    max_hz: READINGS_PER_ROUND / retarget_period_s,
-                })
-                .collect();
+            // The records get every reading: the observer is inside the router.
+            let rate_limits = readings_rate_limits(swarm, sensors as u32, retarget_period_s);
             let router = ZenohTransport::new(&ZenohConfig {
                 mode: ZenohMode::Router,
                 listen: vec![listen],
