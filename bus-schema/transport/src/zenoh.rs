@@ -1,6 +1,10 @@
 //! zenoh backend (feature `zenoh`): TCP or TLS (mutual authentication, see
 //! `deploy/make-certs.sh`) between processes and hosts.
 //!
+//! Why one long file: the session's configuration, the latest-value queries and the
+//! attachment bookkeeping that keeps them from duplicating live frames are one backend;
+//! about 500 lines before the tests.
+//!
 //! One zenoh session per endpoint, used synchronously through [`zenoh::Wait`] (no tokio
 //! runtime of ours). Topic names are used verbatim as key expressions (never wildcards).
 //! Subscribers use callbacks that only push into a bounded in-process queue, so

@@ -1,6 +1,10 @@
 //! Deploying a swarm from one file: the swarm file, its validation as a whole, and the
 //! command line of every member on a host (`sim-harness launch`, `sim-harness certs`).
 //!
+//! Why one long file: the swarm file's entries are validated against each other (hosts,
+//! ids, the agents' shared configuration) and every member's command is built from that
+//! one validated whole; about 630 lines, a quarter of them docs of the file's keys.
+//!
 //! Why one file of 600 lines: the format, its checks and the members' command lines are
 //! one description of a deployment; a fifth of it is the format's documentation.
 //!
