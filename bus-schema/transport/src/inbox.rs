@@ -26,7 +26,8 @@ struct InboxState {
 pub(crate) enum Wake {
     /// It does (an ordinary subscription).
     Reader,
-    /// It does not: it waits for the next frame that does, or the reader's timeout.
+    /// It does not: it goes with the next frame that does, the reader's timeout, or
+    /// [`POLLED_EVERY`] after it arrived, whichever comes first.
     No,
 }
 
