@@ -11,8 +11,8 @@ use crate::transport::{POLLED_EVERY, ReceivedFrame, TransportStats};
 #[derive(Debug)]
 struct InboxState {
     frames: VecDeque<ReceivedFrame>,
-    /// Frames queued that end a reader's wait (not those of polled subscriptions).
-    waking: usize,
+    /// A frame that ends a reader's wait (not a polled subscription's) is queued.
+    waking: bool,
     /// When the oldest queued polled frame arrived: it is due [`POLLED_EVERY`] later.
     quiet_since: Option<Instant>,
     /// Until when the reader waits, while it does.
@@ -46,7 +46,7 @@ impl Inbox {
             capacity: capacity.max(1),
             state: Mutex::new(InboxState {
                 frames: VecDeque::new(),
-                waking: 0,
+                waking: false,
                 quiet_since: None,
                 waiting_until: None,
                 overflowed: 0,
@@ -82,7 +82,7 @@ impl Inbox {
             st.overflowed += 1;
         }
         st.frames.push_back(frame);
-        st.waking += usize::from(wake == Wake::Reader);
+        st.waking |= wake == Wake::Reader;
         drop(st);
         if notify {
             self.ready.notify_one();
@@ -101,7 +101,7 @@ impl Inbox {
     pub(crate) fn wait_drain(&self, timeout: Duration, out: &mut Vec<ReceivedFrame>) -> usize {
         let deadline = Instant::now().checked_add(timeout);
         let mut st = self.lock();
-        while st.waking == 0 {
+        while !st.waking {
             let now = Instant::now();
             let due = st.quiet_since.map(|at| at + POLLED_EVERY);
             let until = match (deadline, due) {
@@ -120,7 +120,7 @@ impl Inbox {
         st.waiting_until = None;
         let n = st.frames.len();
         out.extend(st.frames.drain(..));
-        st.waking = 0;
+        st.waking = false;
         st.quiet_since = None;
         n
     }
