@@ -31,13 +31,20 @@
 //!   ([`SyncBarrier::behind`]), without waiting for its pacing.
 //! - **Silent and stalled members are dropped.** A member not heard for
 //!   [`BarrierParams::peer_timeout_s`] is dropped as silent; a required member heard (it
-//!   heartbeats) but not ready that long after this robot entered its round is dropped as
-//!   stalled. Either way a dead or stuck robot holds the swarm up for at most that long.
+//!   heartbeats) but not ready that long after this robot entered its round (longer for
+//!   one starting or behind, below) is dropped as stalled. Either way a dead or stuck robot holds the swarm up for at most that long.
 //!   A member that has not computed a round yet (its poses are of round 0) is starting:
 //!   it waits for its own start quorum and readings, so it is dropped as stalled only
 //!   after [`BarrierParams::start_timeout_s`] (with a local barrier, neighbours' quorums
-//!   differ, so neighbours start at different times). A waiting robot re-publishes its pose (a heartbeat) every quarter
-//!   timeout.
+//!   differ, so neighbours start at different times). A member whose latest round is
+//!   behind this robot's is waiting on members of its own: a robot that holds a pose of
+//!   a later round computes as soon as its barrier opens, pacing or not, so only its
+//!   barrier can hold it. Its wait ends when its own members are ready or dropped, by
+//!   these same rules, and began no later than this robot's round (this robot needed
+//!   its pose of the round before), so it is dropped as stalled only after the start
+//!   timeout plus the peer timeout. With a local barrier such waits chain: a robot
+//!   waits on a neighbour that waits on a starting or dead robot this one does not
+//!   hear. A waiting robot re-publishes its pose (a heartbeat) every quarter timeout.
 //! - **Leave.** A Leave of round `L` drops the member as soon as this robot's own round
 //!   passes `L` (at once if it already has: its last pose, of round `L`, is still used for
 //!   round `L+1`). Poses of rounds `<= L` arriving after it do not bring it back; a pose
@@ -230,14 +237,18 @@ impl SyncBarrier {
     }
 
     /// How long a required member may be heard but not ready before it is dropped as
-    /// stalled: the peer timeout, or the start timeout for a member that has not
-    /// computed a round yet (its latest pose is of round 0), which waits for its own
-    /// start quorum and readings.
+    /// stalled, from when this robot entered its round (see the module docs): the start
+    /// timeout for a member that has not computed a round yet (its latest pose is of
+    /// round 0), which waits for its own start quorum and readings; that plus the peer
+    /// timeout for a member behind this robot's round, which waits on members of its own
+    /// (a robot behind computes as soon as its barrier opens); the peer timeout for one
+    /// that has left the round this robot needs.
     fn stall_timeout_s(&self, m: &Member) -> f64 {
-        if m.latest_round == Some(0) {
-            self.params.peer_timeout_s.max(self.params.start_timeout_s)
-        } else {
-            self.params.peer_timeout_s
+        let (peer, start) = (self.params.peer_timeout_s, self.params.start_timeout_s);
+        match m.latest_round {
+            Some(0) => peer.max(start),
+            Some(r) if r < self.round => peer.max(start) + peer,
+            _ => peer,
         }
     }
 
@@ -567,23 +578,54 @@ mod tests {
         b.on_pose(pose(2, 1), None, 0.1);
         assert_eq!(b.poll(0.1), BarrierDecision::Proceed { round: 2 });
         b.advance(0.1);
-        // Robot 1 goes on; robot 2 keeps re-sending its round-1 pose (alive, stuck).
+        // Robot 1 goes on; robot 2 keeps re-sending its round-1 pose (alive, stuck). Behind
+        // this robot, it may be waiting on members of its own: it has the start timeout
+        // plus the peer timeout (0.05 s + 1 s, at least the peer timeout: 2 s) from 0.1 s.
         b.on_pose(pose(1, 2), None, 0.2);
-        for t in [0.25, 0.5, 0.75, 1.09] {
+        for t in [0.25, 0.5, 0.75, 1.1, 1.5, 2.09] {
+            b.on_pose(pose(1, 2), None, t);
             b.on_pose(pose(2, 1), None, t);
-            assert!(matches!(b.poll(t), BarrierDecision::Wait { .. }));
+            assert!(matches!(b.poll(t), BarrierDecision::Wait { .. }), "at {t} s");
         }
-        b.on_pose(pose(2, 1), None, 1.1);
-        assert_eq!(b.poll(1.1), BarrierDecision::Proceed { round: 3 });
+        b.on_pose(pose(1, 2), None, 2.1);
+        b.on_pose(pose(2, 1), None, 2.1);
+        assert_eq!(b.poll(2.1), BarrierDecision::Proceed { round: 3 });
         assert_eq!(b.take_dropped(), vec![Dropped { id: 2, reason: DropReason::Stalled }]);
         // Its old rounds do not bring it back; a pose of the current round does.
-        b.on_pose(pose(2, 1), None, 1.2);
+        b.on_pose(pose(2, 1), None, 2.2);
         assert_eq!(b.required_members(), vec![1]);
-        b.advance(1.2);
-        b.on_pose(pose(2, 2), None, 1.3);
+        b.advance(2.2);
+        b.on_pose(pose(2, 2), None, 2.3);
         assert_eq!(b.required_members(), vec![1], "one behind is not enough after a drop");
-        b.on_pose(pose(2, 3), None, 1.4);
+        b.on_pose(pose(2, 3), None, 2.4);
         assert_eq!(b.required_members(), vec![1, 2]);
+    }
+
+    /// spread-out with robot 0 cut off for its first 4 s: its neighbours waited for it at
+    /// round 0 (their quorum counts it), theirs computed round 1 and waited for them, and
+    /// the robots beyond, at round 2, dropped those as stalled after the peer timeout.
+    #[test]
+    fn a_member_behind_waits_on_its_own_members_up_to_the_start_timeout() {
+        let mut b = three();
+        for k in 0..2 {
+            b.on_pose(pose(1, k), None, 0.0);
+            b.on_pose(pose(2, k), None, 0.0);
+            assert_eq!(b.poll(0.0), BarrierDecision::Proceed { round: k + 1 });
+            b.advance(0.0);
+        }
+        // Robot 1 keeps step; robot 2 heartbeats its round-1 pose, waiting on a starting
+        // neighbour this robot does not hear.
+        for k in 1..40 {
+            let t = f64::from(k) * 0.25;
+            b.on_pose(pose(1, 2), None, t);
+            b.on_pose(pose(2, 1), None, t);
+            assert_eq!(b.poll(t), BarrierDecision::Wait { until_s: (t + 1.0).min(11.0) }, "at {t} s");
+        }
+        assert!(b.take_dropped().is_empty());
+        // Its neighbour started: it computes round 2, and this robot goes on.
+        b.on_pose(pose(2, 2), Some(pose(2, 1)), 10.0);
+        assert_eq!(b.poll(10.0), BarrierDecision::Proceed { round: 3 });
+        assert!(b.take_dropped().is_empty());
     }
 
     /// spread-out over iceoryx2: robot 0 reached its start quorum (its seven neighbours)
