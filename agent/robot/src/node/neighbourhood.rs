@@ -12,8 +12,11 @@
 //!   last beacon as the topic's history), and it hears the beacons of
 //!   the 3 x 3 tiles around its own: every robot within `1.75 R` of it (a robot keeps
 //!   its tile until it is [`TILE_SLACK_OF_RANGE`] `* R` beyond it, so one at rest on an
-//!   edge does not swap tiles every round). A beacon wakes only the robots hearing its
-//!   tile.
+//!   edge does not swap tiles every round). A beacon wakes nobody ([`Wake::Polled`]): its
+//!   hearers take it with their next wake-up, a pose or their own timer, within the
+//!   transport's polled-topic look (20 ms). Woken, every beacon of the robots in the nine
+//!   tiles around a robot cost it a notification to read: 200 agents over iceoryx2 read
+//!   four times fewer with beacons polled, and spent a quarter less CPU.
 //! - **Hearing.** A robot whose beacon or pose puts it within the listen radius
 //!   `R + m` ([`listen_radius_m`]) of this robot, now or after this robot moved, is
 //!   subscribed (its own topic: poses, Join, Leave); one whose latest position is beyond
@@ -271,7 +274,7 @@ impl Neighbourhood {
         let wanted = self.grid.around(self.own_tile);
         let mut outputs = Vec::new();
         for &[column, row] in wanted.difference(&self.tiles) {
-            outputs.push(Output::Subscribe { topic: TopicKind::Tile { column, row }, wake: Wake::OnArrival });
+            outputs.push(Output::Subscribe { topic: TopicKind::Tile { column, row }, wake: Wake::Polled });
         }
         for &[column, row] in self.tiles.difference(&wanted) {
             outputs.push(Output::Unsubscribe(TopicKind::Tile { column, row }));

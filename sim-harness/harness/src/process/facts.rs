@@ -79,8 +79,13 @@ pub struct RunFacts {
     pub observed_round_span_ms_p50: Option<f64>,
     /// 99th percentile.
     pub observed_round_span_ms_p99: Option<f64>,
-    /// Observer time from spawning the agents to every robot's Round(1) / first pose, s.
+    /// From spawning the first agent to the observer hearing every robot's Round(1)
+    /// (async: first) pose, s: the spawning included.
     pub startup_s: Option<f64>,
+    /// How long spawning the agents took, s (part of `startup_s`): on a loaded host the
+    /// harness shares the cores with the agents already up.
+    #[serde(default)]
+    pub spawn_s: f64,
     /// User + system CPU of the reaped children, seconds (getrusage RUSAGE_CHILDREN).
     pub children_cpu_s: f64,
     /// User + system CPU of the harness itself, seconds.
@@ -100,11 +105,12 @@ impl RunFacts {
     pub fn human(&self) -> String {
         let ms = |v: Option<f64>| v.map_or("n/a".to_owned(), |v| format!("{v:.2} ms"));
         format!(
-            "swarm {} | {} poses, {} readings observed | start-up {} | robot round time p50 {} p99 {} | sync barrier latency p50 {} p99 {} max {} ({} rounds), observed round span p50 {} p99 {} | children CPU {:.2} s ({:.2} cores), harness CPU {:.2} s | stop: {}",
+            "swarm {} | {} poses, {} readings observed | start-up {} (spawning {:.2} s) | robot round time p50 {} p99 {} | sync barrier latency p50 {} p99 {} max {} ({} rounds), observed round span p50 {} p99 {} | children CPU {:.2} s ({:.2} cores), harness CPU {:.2} s | stop: {}",
             self.swarm,
             self.poses_observed,
             self.readings_observed,
             self.startup_s.map_or("n/a".to_owned(), |s| format!("{s:.2} s")),
+            self.spawn_s,
             ms(self.robot_round_ms_p50),
             ms(self.robot_round_ms_p99),
             ms(self.round_latency_ms_p50),

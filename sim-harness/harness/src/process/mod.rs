@@ -314,6 +314,7 @@ pub fn run(
     let mut agent_ids: Vec<usize> = Vec::with_capacity(n);
     let is_initial = |i: usize| !scenario.lifetimes[i].joins_mid_run();
     let initial: Vec<usize> = (0..n).filter(|&i| is_initial(i)).collect();
+    let spawning = clock::Monotonic::start();
     for &i in &initial {
         agents.push(spawn_agent(i, initial.len())?);
         agent_ids.push(i);
@@ -330,6 +331,7 @@ pub fn run(
     let mut killed = vec![false; n];
     let mut played: Vec<PlayedEvent> = Vec::new();
     let mut joiners_stopped = false;
+    let spawn_s = spawning.now_s();
     let started = clock::Monotonic::start();
     // The observer takes sync rounds up to one past the run's last.
     let ceiling = match opts.mode {
@@ -544,7 +546,7 @@ pub fn run(
                 first.entry(p.robot).or_insert(p.received_s);
             }
         }
-        (first.len() == initial.len()).then(|| first.values().copied().fold(0.0, f64::max))
+        (first.len() == initial.len()).then(|| spawn_s + first.values().copied().fold(0.0, f64::max))
     };
     let facts = RunFacts {
         swarm: swarm_text,
@@ -574,6 +576,7 @@ pub fn run(
         observed_round_span_ms_p50: quantile(&spans, 0.5),
         observed_round_span_ms_p99: quantile(&spans, 0.99),
         startup_s,
+        spawn_s,
         children_cpu_s,
         harness_cpu_s,
         children_cores_used: children_cpu_s / wall_s,
