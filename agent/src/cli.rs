@@ -93,6 +93,9 @@ pub struct Cli {
     /// The bus.
     #[command(flatten)]
     pub transport: transport_args::TransportArgs,
+    /// Started by a harness or a launcher.
+    #[command(flatten)]
+    pub child: transport_args::ChildArgs,
 }
 
 /// A parsed command line, with whether the shared `--swarm` / `--swarm-size` flags were

@@ -43,6 +43,10 @@ fn main() -> ExitCode {
     bus_transport::ipc::quiet_logs();
 
     let line = CommandLine::parse_from(std::env::args_os()).unwrap_or_else(|e| e.exit());
+    if let Err(e) = line.cli.child.apply() {
+        eprintln!("agent: {e}");
+        return ExitCode::FAILURE;
+    }
     let params = match line.raw_config().and_then(|raw| Ok(raw.validate()?)) {
         Ok(p) => p,
         Err(e) => {

@@ -282,6 +282,24 @@ fn a_bad_config_exits_non_zero_naming_the_field() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/robot.toml"), "{out:?}");
 }
 
+/// `--exit-with-parent` names the process that started this one: an agent whose parent
+/// is another (it died first, and the agent was re-parented) refuses to run; one whose
+/// parent it is runs.
+#[test]
+fn an_agent_told_a_parent_that_is_not_its_own_refuses_to_run() {
+    let start = ["--id", "0", "--start", "0.5,0.5"];
+    let out = Command::new(AGENT).args(start).args(["--exit-with-parent", "1"]).output().expect("run agent");
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    assert!(out.stdout.is_empty(), "no report: nothing ran");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("parent process 1 is gone"), "{err}");
+    // Its own parent: it gets past the check and on to the configuration (refused here).
+    let me = std::process::id().to_string();
+    let out = Command::new(AGENT).args(["--exit-with-parent", &me, "--start", "0.5,0.5"]).output().expect("run agent");
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("id: is required"), "{out:?}");
+}
+
 #[test]
 fn sigterm_stops_an_agent_cleanly_with_a_leave() {
     let name = unique("pt");

@@ -27,7 +27,7 @@ use clap::parser::ValueSource;
 use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, ValueEnum};
 use runtime::{RunReport, StopWhen, WallClock, open_source, run};
 use sensor::config::{AtEnd, IioConfig, ReplayConfig, SensorConfig, SimulatedConfig, SourceConfig};
-use transport_args::{TransportArgs, parse_from_str};
+use transport_args::{ChildArgs, TransportArgs, parse_from_str};
 
 mod runtime;
 #[path = "../../bus-schema/transport/cli/transport_args.rs"]
@@ -90,6 +90,9 @@ struct Cli {
     duration_s: Option<f64>,
     #[command(flatten)]
     transport: TransportArgs,
+    /// Started by a harness or a launcher.
+    #[command(flatten)]
+    child: ChildArgs,
 }
 
 impl SourceKind {
@@ -242,7 +245,6 @@ fn main() -> Result<()> {
         )
         .with_writer(std::io::stderr)
         // Colour codes only on a terminal: logs redirected to files stay plain text.
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_ansi(std::io::stderr().is_terminal())
         .init();
     // iceoryx2 logs through its own logger; keep it to errors unless IOX2_LOG_LEVEL says
@@ -251,6 +253,7 @@ fn main() -> Result<()> {
 
     let matches: ArgMatches = Cli::command().get_matches();
     let mut cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    cli.child.apply()?;
     let given = |id: &str| matches.value_source(id) == Some(ValueSource::CommandLine);
 
     let config = cli.sensor_config()?;

@@ -32,6 +32,25 @@ where
     text.parse().map_err(|e: T::Err| e.to_string())
 }
 
+/// The flags of a process a harness or a launcher starts (`agent`, `sensor-node`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct ChildArgs {
+    /// Exit (SIGKILL) when the process PID, which started this one, exits; refuse to
+    /// start if it already has.
+    #[arg(long, value_name = "PID")]
+    pub exit_with_parent: Option<u32>,
+}
+
+impl ChildArgs {
+    /// Applies `--exit-with-parent`; call first thing.
+    ///
+    /// # Errors
+    /// The parent is gone, or the kernel refused.
+    pub fn apply(&self) -> Result<(), bus_transport::parent::ParentError> {
+        self.exit_with_parent.map_or(Ok(()), bus_transport::parent::exit_with_parent)
+    }
+}
+
 /// Transport arguments shared by every binary (flatten with `#[command(flatten)]`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct TransportArgs {

@@ -17,6 +17,7 @@
 //!   subscriptions (feature `zenoh`).
 //! - [`tls`]: run-time certificates and configs for mutual TLS with the ACL (feature `zenoh`).
 //! - [`clock`]: the monotonic and wall clocks of the processes (`timestamp_ns`).
+//! - [`parent`]: a child process that dies with the process that started it.
 //! - `inbox` (private): the bounded blocking frame queue the backends share.
 
 pub mod acl;
@@ -26,6 +27,7 @@ mod inbox;
 #[cfg(feature = "ipc")]
 pub mod ipc;
 pub mod memory;
+pub mod parent;
 #[cfg(feature = "zenoh")]
 pub mod ros2;
 #[cfg(feature = "zenoh")]

@@ -50,29 +50,17 @@ pub struct ChildGuard {
 }
 
 impl ChildGuard {
-    /// Spawns `cmd` with stdout piped, stdin null, stderr to `log`, and
-    /// `PR_SET_PDEATHSIG = SIGKILL` so it dies with the harness.
+    /// Spawns `cmd` (an `agent` or a `sensor-node`) with stdout piped, stdin null,
+    /// stderr to `log`, and `--exit-with-parent` this process, so it dies with the harness
+    /// ([`bus_transport::parent`]: the child asks for it, the harness `posix_spawn`s it
+    /// instead of `fork`ing its whole address space).
     ///
     /// # Errors
     /// Spawn and log-file errors.
     pub fn spawn(name: String, mut cmd: Command, log: &Path) -> anyhow::Result<Self> {
-        use std::os::unix::process::CommandExt;
         let log_file = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
-        let parent = std::process::id() as libc::pid_t;
+        cmd.arg("--exit-with-parent").arg(std::process::id().to_string());
         cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::from(log_file));
-        // SAFETY: only async-signal-safe calls (prctl, getppid, _exit) between fork and exec.
-        unsafe {
-            cmd.pre_exec(move || {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong, 0, 0, 0) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                // The harness died between fork and prctl: do not run orphaned.
-                if libc::getppid() != parent {
-                    libc::_exit(1);
-                }
-                Ok(())
-            });
-        }
         let mut child = cmd.spawn().with_context(|| format!("spawning {name}"))?;
         let mut out = child.stdout.take().context("child stdout")?;
         let stdout = std::thread::spawn(move || {

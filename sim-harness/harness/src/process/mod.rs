@@ -17,8 +17,9 @@
 //! `k` complete (body time, so `as-fast-as-possible` runs see the light move at body
 //! speed); async runs publish it at the wall time since the agents started.
 //!
-//! Children: every child gets `prctl(PR_SET_PDEATHSIG, SIGKILL)` before `exec`, so none
-//! outlives the harness even if it is killed with SIGKILL; [`children::ChildGuard`] kills
+//! Children: every child is started with `--exit-with-parent` (it asks the kernel for
+//! `PR_SET_PDEATHSIG = SIGKILL` first thing), so none outlives the harness even if it is
+//! killed with SIGKILL; [`children::ChildGuard`] kills
 //! and reaps on drop. Each run has its own swarm name and iceoryx2 prefix (pid and clock),
 //! and over zenoh its own router on a loopback port chosen at run time. The children's
 //! configurations and logs go to `<out>/children/`.
