@@ -143,27 +143,30 @@ fn assert_undisturbed(out: &Path, stdout: &str) -> Summary {
     let facts = facts_of(out);
     assert_eq!(facts.stop, "agents finished", "{facts:?}");
     assert!(!summary.partial, "{summary:?}");
-    let scenario = Scenario::load("paper").expect("paper");
-    let sim = simulate(&scenario, Mode::Sync).expect("in-process run");
-    for (i, (g, want)) in summary.final_positions.iter().zip(&sim.final_positions).enumerate() {
-        let d = (g[0] - want.x).hypot(g[1] - want.y);
-        assert!(d < UNDISTURBED_M, "robot {i} ended {d} m from the undisturbed run: {stdout}");
-    }
-    let e = summary.light_estimate_final.expect("estimate");
-    assert!(e[0].hypot(e[1]) < 0.01, "estimate {e:?}");
     // Every agent computed every round, none was made to jump ahead (a forged round), and
-    // nothing forged reached the records. (A robot dropped as silent while the host was
-    // starved would be taken back at its next pose; the positions above show the end.)
+    // none dropped a robot on a forged word. These come before the positions: a robot
+    // dropped as silent (a host starved for the peer timeout) jumps back into step and
+    // ends elsewhere, and the reports say which it was.
+    let mut drops = Vec::new();
     for i in 0..4 {
         let r: ProcessReport =
             serde_json::from_str(&read(&out.join(format!("children/agent-{i}.report.json")))).expect("JSON");
         assert_eq!(r.node.last_stamp, 50, "agent {i}: {r:?}");
-        assert_eq!(r.node.jumps, 0, "agent {i} was made to jump: {r:?}");
         assert!(
             r.node.dropped.iter().all(|d| matches!(d.reason, DropReason::Silent | DropReason::Stalled)),
             "agent {i} dropped a robot on a forged word (a Leave): {r:?}"
         );
+        assert_eq!(r.node.jumps, 0, "agent {i} jumped (dropped by the others: {drops:?}): {r:?}");
+        drops.push((i, r.node.dropped));
     }
+    let scenario = Scenario::load("paper").expect("paper");
+    let sim = simulate(&scenario, Mode::Sync).expect("in-process run");
+    for (i, (g, want)) in summary.final_positions.iter().zip(&sim.final_positions).enumerate() {
+        let d = (g[0] - want.x).hypot(g[1] - want.y);
+        assert!(d < UNDISTURBED_M, "robot {i} ended {d} m from the undisturbed run (drops {drops:?}): {stdout}");
+    }
+    let e = summary.light_estimate_final.expect("estimate");
+    assert!(e[0].hypot(e[1]) < 0.01, "estimate {e:?}");
     let trace = std::fs::read_to_string(out.join("trace.csv")).expect("trace.csv");
     let mut rows = 0;
     let mut last_round = [false; 4];
