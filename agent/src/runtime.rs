@@ -111,6 +111,7 @@ pub fn run<T: Transport>(
                 Output::Subscribe { topic, wake: Wake::OnArrival } => drop(bus.subscribe(topic)?),
                 Output::Subscribe { topic, wake: Wake::Polled } => drop(bus.subscribe_polled(topic)?),
                 Output::Unsubscribe(topic) => bus.unsubscribe(topic)?,
+                Output::Unadvertise(topic) => bus.unadvertise(topic)?,
                 Output::Stopped(reason) => {
                     if let Some(side) = &mut ros {
                         side.stop_body(clock::unix_ns()).map_err(RosSideError::from)?;

@@ -114,6 +114,15 @@ impl Transport for MemoryTransport {
         Ok(())
     }
 
+    fn unadvertise(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        if self.advertised.remove(topic)
+            && let Some(ts) = self.hub.lock().topics.get_mut(topic)
+        {
+            ts.latest.remove(&self.id);
+        }
+        Ok(())
+    }
+
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
         self.subscribe_with(topic, Wake::Reader);
         Ok(())

@@ -143,6 +143,14 @@ pub trait Transport {
     /// [`TransportError::NotAdvertised`], [`TransportError::FrameTooLarge`], [`TransportError::Io`].
     fn publish(&mut self, topic: &Topic, frame: &[u8]) -> Result<(), TransportError>;
 
+    /// Stops publishing on `topic`: drops its publisher, and with it the topic's latest
+    /// frame of this endpoint (a later subscriber no longer gets it as history).
+    /// Unadvertising a topic never advertised is a no-op.
+    ///
+    /// # Errors
+    /// Backend specific; the in-memory and iceoryx2 backends never fail.
+    fn unadvertise(&mut self, topic: &Topic) -> Result<(), TransportError>;
+
     /// Starts receiving `topic`. Idempotent. The latest frame of each live publisher
     /// arrives first (history depth 1).
     ///
@@ -196,6 +204,9 @@ impl<T: Transport + ?Sized> Transport for Box<T> {
     }
     fn publish(&mut self, topic: &Topic, frame: &[u8]) -> Result<(), TransportError> {
         (**self).publish(topic, frame)
+    }
+    fn unadvertise(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        (**self).unadvertise(topic)
     }
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
         (**self).subscribe(topic)
@@ -338,6 +349,18 @@ impl<T: Transport> Bus<T> {
         self.transport.advertise(&topic)?;
         self.advertised.insert(kind, topic.clone());
         Ok(topic)
+    }
+
+    /// Drops the publisher of `kind` and its latest frame ([`Transport::unadvertise`]);
+    /// a later [`Bus::publish`] of the kind advertises it again.
+    ///
+    /// # Errors
+    /// See [`Transport::unadvertise`].
+    pub fn unadvertise(&mut self, kind: TopicKind) -> Result<(), TransportError> {
+        match self.advertised.remove(&kind) {
+            Some(topic) => self.transport.unadvertise(&topic),
+            None => Ok(()),
+        }
     }
 
     /// Starts receiving `kind`.

@@ -318,7 +318,7 @@ type Latest = Arc<Mutex<Option<(Vec<u8>, u64)>>>;
 
 struct ZenohPublisher {
     publisher: Publisher<'static>,
-    _queryable: Queryable<()>,
+    queryable: Queryable<()>,
     latest: Latest,
     id: u64,
     sequence: u64,
@@ -455,8 +455,7 @@ impl Transport for ZenohTransport {
             })
             .wait()
             .map_err(|e| open_err(topic, e))?;
-        self.publishers
-            .insert(topic.clone(), ZenohPublisher { publisher, _queryable: queryable, latest, id, sequence: 0 });
+        self.publishers.insert(topic.clone(), ZenohPublisher { publisher, queryable, latest, id, sequence: 0 });
         Ok(())
     }
 
@@ -471,6 +470,15 @@ impl Transport for ZenohTransport {
             .wait()
             .map_err(|e| io_err("publish", e))?;
         self.stats.count_sent(frame.len());
+        Ok(())
+    }
+
+    /// Undeclares the publisher and the queryable serving its latest frame.
+    fn unadvertise(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        if let Some(p) = self.publishers.remove(topic) {
+            p.queryable.undeclare().wait().map_err(|e| io_err("unadvertise", e))?;
+            p.publisher.undeclare().wait().map_err(|e| io_err("unadvertise", e))?;
+        }
         Ok(())
     }
 

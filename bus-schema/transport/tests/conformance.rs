@@ -119,6 +119,40 @@ pub fn late_joiner_gets_the_latest_frame_of_each_publisher<B: Backend>(mut b: B)
     assert_eq!(ids, vec![(0, 3), (1, 3)], "only the latest of each publisher");
 }
 
+pub fn an_unadvertised_topic_leaves_no_history<B: Backend>(mut b: B) {
+    let topic = Topic::tile(b.swarm(), 0, 1);
+    let mut gone = b.endpoint();
+    let mut stays = b.endpoint();
+    gone.advertise(&topic).unwrap();
+    stays.advertise(&topic).unwrap();
+    gone.publish(&topic, &frame(0, 1)).unwrap();
+    stays.publish(&topic, &frame(1, 1)).unwrap();
+    gone.unadvertise(&topic).unwrap();
+    gone.unadvertise(&topic).unwrap();
+    assert!(matches!(
+        gone.publish(&topic, &frame(0, 2)),
+        Err(bus_transport::transport::TransportError::NotAdvertised { .. })
+    ));
+    let mut s = b.endpoint();
+    s.subscribe(&topic).unwrap();
+    wait_for_subscriber(&mut stays, &topic);
+    assert!(!gone.has_subscribers(&topic).unwrap(), "an unadvertised topic has no subscriber");
+    // The history of the publisher that stays, then a live frame: the history of both
+    // would have come together (iceoryx2: as each publisher sees the subscriber; zenoh:
+    // as the replies to one query).
+    let mut got = collect_until(&mut s, |g| g.iter().any(|f| parse(f) == (1, 1)));
+    stays.publish(&topic, &frame(1, 2)).unwrap();
+    got.extend(collect_until(&mut s, |g| g.iter().any(|f| parse(f) == (1, 2))));
+    let ids: Vec<(u32, u64)> = got.iter().map(parse).collect();
+    assert_eq!(ids, vec![(1, 1), (1, 2)], "the unadvertised publisher's latest frame is gone");
+    // Advertised again, it publishes as before.
+    gone.advertise(&topic).unwrap();
+    wait_for_subscriber(&mut gone, &topic);
+    gone.publish(&topic, &frame(0, 3)).unwrap();
+    let got = collect_until(&mut s, |g| g.iter().any(|f| parse(f) == (0, 3)));
+    assert!(got.iter().all(|f| parse(f) == (0, 3)), "{:?}", got.iter().map(parse).collect::<Vec<_>>());
+}
+
 pub fn many_publishers_reach_one_subscriber<B: Backend>(mut b: B) {
     const P: u32 = 8;
     let shared = Topic::tile(b.swarm(), 0, 0);
@@ -354,6 +388,10 @@ macro_rules! conformance {
             #[test]
             fn late_joiner_gets_the_latest_frame_of_each_publisher() {
                 super::late_joiner_gets_the_latest_frame_of_each_publisher($backend)
+            }
+            #[test]
+            fn an_unadvertised_topic_leaves_no_history() {
+                super::an_unadvertised_topic_leaves_no_history($backend)
             }
             #[test]
             fn many_publishers_reach_one_subscriber() {

@@ -132,6 +132,9 @@ pub enum Output {
     },
     /// Stop hearing a topic.
     Unsubscribe(TopicKind),
+    /// Stop publishing on a topic: its publisher, and the latest frame a later
+    /// subscriber would get from it, go (a robot's beacons on a tile it left).
+    Unadvertise(TopicKind),
     /// The node has stopped (after its Leave was published): the run is over.
     Stopped(StopReason),
 }

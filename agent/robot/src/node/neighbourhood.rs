@@ -12,7 +12,10 @@
 //!   last beacon as the topic's history), and it hears the beacons of
 //!   the 3 x 3 tiles around its own: every robot within `1.75 R` of it (a robot keeps
 //!   its tile until it is [`TILE_SLACK_OF_RANGE`] `* R` beyond it, so one at rest on an
-//!   edge does not swap tiles every round). A beacon wakes nobody ([`Wake::Polled`]): its
+//!   edge does not swap tiles every round). A robot that leaves a tile drops its
+//!   publisher there ([`Output::Unadvertise`]), so a tile's history holds the robots in
+//!   it, not every robot that ever crossed it, and beacons on its new tile at once. A
+//!   beacon wakes nobody ([`Wake::Polled`]): its
 //!   hearers take it with their next wake-up, a pose or their own timer, within the
 //!   transport's polled-topic look (20 ms). Woken, every beacon of the robots in the nine
 //!   tiles around a robot cost it a notification to read: 200 agents over iceoryx2 read
@@ -268,11 +271,16 @@ impl Neighbourhood {
     fn retile(&mut self, me: Point) -> Vec<Output> {
         // A robot keeps its tile until it is an eighth of the range beyond it, so one at
         // rest on a tile's edge does not swap tiles (and nine subscriptions) every round.
+        let mut outputs = Vec::new();
         if !self.grid.near(self.own_tile, me, TILE_SLACK_OF_RANGE * self.range_m) {
-            self.own_tile = self.grid.of(me);
+            // Its beacons leave the old tile's history, and one is due on the new tile.
+            let [column, row] = std::mem::replace(&mut self.own_tile, self.grid.of(me));
+            if self.beaconed_at.is_some() {
+                outputs.push(Output::Unadvertise(TopicKind::Tile { column, row }));
+                self.beaconed_at = None;
+            }
         }
         let wanted = self.grid.around(self.own_tile);
-        let mut outputs = Vec::new();
         for &[column, row] in wanted.difference(&self.tiles) {
             outputs.push(Output::Subscribe { topic: TopicKind::Tile { column, row }, wake: Wake::Polled });
         }
@@ -362,6 +370,33 @@ mod tests {
         assert!(out.contains(&Output::Unsubscribe(TopicKind::Tile { column: 0, row: 1 })));
         let Message::Beacon(b) = n.beacon(0, Stamp::Round(3), Point::new(0.5, 0.1), 7) else { unreachable!() };
         assert_eq!(b.tile, [2, 0]);
+    }
+
+    #[test]
+    fn a_robot_leaving_a_tile_drops_its_beacons_there_and_beacons_on_the_new_one() {
+        let t = Now::at;
+        let (mut n, _) = Neighbourhood::new(0.1, &unit(), Point::new(0.1, 0.1));
+        // Before its first beacon a robot has nothing on its tile to take back.
+        let (out, _) = n.moved(Point::new(0.3, 0.1));
+        assert!(!out.iter().any(|o| matches!(o, Output::Unadvertise(_))), "{out:?}");
+        assert!(n.beacon_due(0, Stamp::Round(1), Point::new(0.3, 0.1), t(0.0)).is_some());
+        assert!(n.beacon_due(0, Stamp::Round(2), Point::new(0.3, 0.1), t(0.1)).is_none());
+        // Within the slack of tile [1, 0] it keeps it.
+        let (out, _) = n.moved(Point::new(0.405, 0.1));
+        assert!(out.is_empty(), "{out:?}");
+        assert!(n.beacon_due(0, Stamp::Round(3), Point::new(0.405, 0.1), t(0.15)).is_some());
+        // 8.5 mm on it crosses the slack into tile [2, 0]: a step too short for a beacon
+        // (12.5 mm), but its beacons are now due on the new tile and gone from the old.
+        let (out, _) = n.moved(Point::new(0.4135, 0.1));
+        assert_eq!(out.iter().filter(|o| matches!(o, Output::Unadvertise(_))).count(), 1, "{out:?}");
+        assert!(out.contains(&Output::Unadvertise(TopicKind::Tile { column: 1, row: 0 })));
+        let Some(Message::Beacon(b)) = n.beacon_due(0, Stamp::Round(4), Point::new(0.4135, 0.1), t(0.2)) else {
+            panic!("no beacon on the new tile")
+        };
+        assert_eq!(b.tile, [2, 0]);
+        // Rocking back inside the slack changes nothing.
+        let (out, _) = n.moved(Point::new(0.395, 0.1));
+        assert!(out.is_empty(), "{out:?}");
     }
 
     #[test]

@@ -701,6 +701,13 @@ impl Transport for IpcTransport {
         Ok(())
     }
 
+    /// The publisher's port goes, and its data segment (the topic's history of this
+    /// endpoint) with it; the family's notifier stays for the other topics.
+    fn unadvertise(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        self.publishers.remove(topic);
+        Ok(())
+    }
+
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
         self.subscribe_as(topic, false)
     }

@@ -99,6 +99,11 @@ impl Network {
         }
     }
 
+    /// `who` stops publishing on `topic`: its latest frame there goes.
+    pub fn unadvertise(&mut self, who: Endpoint, topic: TopicKind) {
+        self.latest.retain(|(t, _), (from, _)| *t != topic || *from != who);
+    }
+
     /// `who` leaves the bus (a crash): its subscriptions and its latest frames go.
     pub fn remove(&mut self, who: Endpoint) {
         for s in self.subscribers.values_mut() {

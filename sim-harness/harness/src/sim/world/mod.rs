@@ -521,6 +521,7 @@ impl<'a> World<'a> {
                     }
                 }
                 Output::Unsubscribe(topic) => self.net.unsubscribe(Endpoint::Robot(i), topic),
+                Output::Unadvertise(topic) => self.net.unadvertise(Endpoint::Robot(i), topic),
                 Output::Stopped(_) => {}
             }
         }
