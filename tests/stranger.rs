@@ -3,7 +3,8 @@
 //! `sim-harness run paper --transport zenoh --pacing real-time` and sends the attacks of
 //! the hostile-traffic issue for the whole run: forged readings with sequence 2^63, NaN
 //! and 1e308 poses, rounds near 2^64 and 10^9, poses without an attachment, copied
-//! publisher ids with sequence 2^64 - 1, ghost Joins, a forged Leave and a forged light.
+//! publisher ids with sequence 2^64 - 1, ghost Joins, a forged Leave and a forged light;
+//! on the open bus also a flood of plausible forged readings, four times the sensors' rate.
 //!
 //! Shown, on the default bus (mutual TLS over QUIC, a certificate per member, the
 //! per-member ACL):
@@ -32,6 +33,12 @@ const WATCHDOG: Duration = Duration::from_secs(120);
 
 /// How far the attacked run may end from the undisturbed one, metres (the issue's bar).
 const UNDISTURBED_M: f64 = 0.02;
+
+/// Forged readings a second per sensor of the open-bus stranger's flood: four times the
+/// sensors' own 50 Hz. Through the router's rate limit (ten a second per sensor to each
+/// robot, whoever sent them) this flood took the sensors' ids over and the swarm ended
+/// up to 0.5 m from the undisturbed run; without the limit nothing of it is taken.
+const FLOOD_HZ: u32 = 200;
 
 fn stranger_script() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/stranger.py")
@@ -94,12 +101,12 @@ fn flag(args: &[String], name: &str) -> String {
     args[at + 1].clone()
 }
 
-/// Starts the stranger (it stops at SIGTERM, after 60 s, or at once when it cannot
-/// connect).
-fn spawn_stranger(swarm: &str, endpoint: &str, config: Option<&str>) -> Proc {
+/// Starts the stranger with `extra` flags (it stops at SIGTERM, after 60 s, or at once
+/// when it cannot connect).
+fn spawn_stranger(swarm: &str, endpoint: &str, config: Option<&str>, extra: &[&str]) -> Proc {
     let py = python(&["zenoh"], "\"eclipse-zenoh==1.10.*\"");
     let mut cmd = Command::new(py);
-    cmd.arg(stranger_script()).args(["--swarm", swarm, "--connect", endpoint, "--duration-s", "60"]);
+    cmd.arg(stranger_script()).args(["--swarm", swarm, "--connect", endpoint, "--duration-s", "60"]).args(extra);
     if let Some(c) = config {
         cmd.args(["--zenoh-config", c]);
     }
@@ -199,12 +206,13 @@ fn on_an_open_zenoh_bus_a_python_stranger_neither_steers_nor_stalls_the_swarm_no
     let agent = child_args(&mut run, &out, "agent-0.toml");
     let (swarm, endpoint) = (flag(&agent, "--swarm"), flag(&agent, "--connect"));
     assert!(endpoint.starts_with("tcp/"), "{endpoint}");
-    let attacker = spawn_stranger(&swarm, &endpoint, None);
+    let attacker = spawn_stranger(&swarm, &endpoint, None, &["--flood-hz", &FLOOD_HZ.to_string()]);
     let stdout = finish(&mut run);
     let (report, code) = stop_stranger(attacker);
     assert_eq!(code, 0, "the stranger failed: {report}");
     let sent = &report["sent"];
-    for attack in ["readings", "nan-pose", "huge-pose", "huge-round", "copied-id-max-sequence", "ghost-joins"] {
+    for attack in ["readings", "flood", "nan-pose", "huge-pose", "huge-round", "copied-id-max-sequence", "ghost-joins"]
+    {
         assert!(sent[attack].as_u64().unwrap_or(0) > 0, "the stranger never sent {attack}: {report}");
     }
     let summary = assert_undisturbed(&out, &stdout);
@@ -215,7 +223,7 @@ fn on_an_open_zenoh_bus_a_python_stranger_neither_steers_nor_stalls_the_swarm_no
         ("non_finite", r.non_finite),
         ("outside_region", r.outside_region),
         ("round_beyond_reach", r.round_beyond_reach),
-        ("sequence_jump", r.sequence_jump),
+        ("sequence_beyond_reach", r.sequence_beyond_reach),
     ];
     for (kind, count) in counted {
         assert!(count > 0, "no {kind} refusal counted: {r:?}");
@@ -245,14 +253,14 @@ fn on_the_default_tls_bus_a_stranger_cannot_connect_and_a_stolen_sensor_certific
     // A stolen certificate: sensor 0's (its process's own config).
     let sensor = child_args(&mut run, &out, "--id 0 ");
     let config = flag(&sensor, "--zenoh-config");
-    let attacker = spawn_stranger(&swarm, &endpoint, Some(&config));
+    let attacker = spawn_stranger(&swarm, &endpoint, Some(&config), &[]);
     let started = Instant::now();
 
     // No certificate: the router does not let it in, over QUIC, TLS or plain TCP.
     let tls = endpoint.replace("quic/", "tls/");
     let tcp = endpoint.replace("quic/localhost", "tcp/127.0.0.1");
     for ep in [&endpoint, &tls, &tcp] {
-        let mut p = spawn_stranger(&swarm, ep, None);
+        let mut p = spawn_stranger(&swarm, ep, None, &[]);
         p.wait_exit(Instant::now() + Duration::from_secs(60));
         let (report, code) = stop_stranger(p);
         eprintln!("{ep}: refused after {:?}", started.elapsed());
@@ -270,10 +278,11 @@ fn on_the_default_tls_bus_a_stranger_cannot_connect_and_a_stolen_sensor_certific
     for count in [r.non_finite, r.outside_region, r.round_beyond_reach] {
         assert_eq!(count, 0, "a frame off the sensor's topic reached a member: {r:?}");
     }
-    // ... and on sensor 0's topic the screen refused its readings: a second publisher of
-    // sensor 0, and a sequence 2^63 under the sensor's copied publisher id.
-    assert!(r.foreign_source > 0, "{r:?}");
-    assert!(r.sequence_jump > 0, "{r:?}");
+    // ... and on sensor 0's topic the screen refused its readings: sequence 2^63 (beyond
+    // any member's reach) under its own publisher id and the sensor's copied one, and
+    // the copies of the sensor's frames as stale.
+    assert!(r.sequence_beyond_reach > 0, "{r:?}");
+    assert!(r.stale > 0, "{r:?}");
 }
 
 /// Over iceoryx2 the trust boundary is the host's user: the run's service files are its

@@ -17,7 +17,12 @@ the members' publisher ids and sequences, then, ten times a second until stopped
 - ``copied-id-max-sequence``: a copy of a member's last frame under its publisher id with
   attachment sequence 2^64 - 1 (the old "silence a publisher with one frame");
 - ``ghost-joins``: Joins for roster ids no robot runs and for ids beyond the roster;
-- ``forged-leave``: a Leave of robot 1; ``forged-light``: a light at (0.9, 0.9).
+- ``forged-leave``: a Leave of robot 1; ``forged-light``: a light at (0.9, 0.9);
+- ``flood`` (with ``--flood-hz N``): from its own thread, N forged readings a second for
+  every sensor, under a publisher id of its own with a sequence counting up from 0 (what
+  a restarted sensor sends): more than a router's rate limit lets through, it takes the
+  limit's budget from the sensor, and where the sensor then looks silent to a robot for
+  the hold, the flood takes the sensor's id over.
 
 Frames copying a member's id go out once a second, the rest every tick. Prints one JSON
 line on exit: what it sent, by attack, and whether it could connect at all
@@ -103,6 +108,7 @@ def main():
     ap.add_argument("--connect", action="append", default=[], help="zenoh endpoint, e.g. tcp/127.0.0.1:7447")
     ap.add_argument("--zenoh-config", help="a zenoh json5 config file (e.g. a stolen member's TLS config)")
     ap.add_argument("--duration-s", type=float, default=120.0)
+    ap.add_argument("--flood-hz", type=float, default=0.0, help="forged readings a second per sensor")
     args = ap.parse_args()
 
     import zenoh
@@ -138,6 +144,27 @@ def main():
 
     light = (0.9, 0.9)
     end = time.monotonic() + args.duration_s
+
+    def forged_reading(sid, x, y, sequence):
+        intensity = 1.0 / max(math.hypot(x - light[0], y - light[1]), 1e-9) ** 0.3
+        return reading(sid, x, y, intensity, sequence)
+
+    def flood():
+        flood_id = int.from_bytes(os.urandom(8), "little")
+        n = 0
+        while not stop.is_set() and time.monotonic() < end:
+            with heard.lock:
+                sensors = dict(heard.sensors)
+            n += 1
+            for sid, (x, y) in sensors.items():
+                session.put(f"{base}/sensor/{sid}", forged_reading(sid, x, y, n), attachment=attachment(flood_id, n))
+                sent["flood"] = sent.get("flood", 0) + 1
+            stop.wait(1.0 / args.flood_hz)
+
+    flooder = None
+    if args.flood_hz > 0:
+        flooder = threading.Thread(target=flood, daemon=True)
+        flooder.start()
     tick = 0
     while not stop.is_set() and time.monotonic() < end:
         tick += 1
@@ -146,8 +173,7 @@ def main():
             publishers = dict(heard.publishers)
             round_, mode = heard.round, heard.mode
         for sid, (x, y) in sensors.items():
-            intensity = 1.0 / max(math.hypot(x - light[0], y - light[1]), 1e-9) ** 0.3
-            forged = reading(sid, x, y, intensity, 2**63)
+            forged = forged_reading(sid, x, y, 2**63)
             key = f"{base}/sensor/{sid}"
             put("readings", key, forged)
             put("readings", key, forged, "own")
@@ -178,6 +204,8 @@ def main():
         put("forged-light", f"{base}/light", light_truth(light[0], light[1], 1.0, 0.3), "own")
         stop.wait(0.1)
 
+    if flooder is not None:
+        flooder.join()
     sub.undeclare()
     session.close()
     print(json.dumps({"connected": True, "sent": sent, "sensors_heard": len(heard.sensors)}), flush=True)

@@ -152,6 +152,9 @@ pub fn readings_rate_limits(
 /// drops the rest (zenoh's egress downsampling, one budget per link). For a topic sampled
 /// more slowly than it is published: a sensor's 50 Hz readings to robots that take one
 /// reading a round. Sessions inside the router's process (its observer) get every frame.
+/// The budget goes to the first frames of each period, whoever published them: only a
+/// topic that an access-control list keeps to one publisher may be limited, or a
+/// stranger's flood on it crowds the publisher out.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RateLimit {
     /// The topic (a key, not a wildcard: each topic gets its own budget).

@@ -23,7 +23,10 @@ pub struct RouterArgs {
     #[arg(long, default_value = bus_schema::topic::DEFAULT_SWARM)]
     swarm: String,
     /// Rate-limit the readings of sensors 0..N to each client: two per sensor and
-    /// `--retarget-period-s` (zenoh egress downsampling). 0: every reading goes out.
+    /// `--retarget-period-s` (zenoh egress downsampling). 0: every reading goes out. Only
+    /// behind an access-control list that keeps each sensor's key to its certificate
+    /// (`--zenoh-config`): the budget goes to whoever publishes on the key first, so on
+    /// an open bus a stranger flooding a sensor's key crowds the sensor out.
     #[arg(long, default_value_t = 0)]
     sensors: u32,
     /// The robots' round period, seconds, for `--sensors`.

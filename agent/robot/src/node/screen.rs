@@ -98,6 +98,9 @@ pub enum Refusal {
     /// A sync round beyond what the run can have reached.
     #[error("message for robot {id} claims round {round}, beyond the reachable {ceiling}")]
     RoundBeyondReach { id: u32, round: u64, ceiling: u64 },
+    /// A sequence beyond what any member can have counted ([`MAX_SEQUENCE`]).
+    #[error("message for id {id} claims sequence {sequence}, beyond the reachable {ceiling}")]
+    SequenceBeyondReach { id: u32, sequence: u64, ceiling: u64 },
     /// A pose carrying the other mode's stamp.
     #[error("pose of robot {id} carries the other mode's stamp")]
     WrongMode { id: u32 },
@@ -125,6 +128,7 @@ pub struct Refusals {
     pub stale: u64,
     pub sequence_jump: u64,
     pub round_beyond_reach: u64,
+    pub sequence_beyond_reach: u64,
     pub wrong_mode: u64,
     pub non_positive_reading: u64,
     pub sensor_moved: u64,
@@ -145,6 +149,7 @@ impl Refusals {
             stale,
             sequence_jump,
             round_beyond_reach,
+            sequence_beyond_reach,
             wrong_mode,
             non_positive_reading,
             sensor_moved,
@@ -159,6 +164,7 @@ impl Refusals {
             + stale
             + sequence_jump
             + round_beyond_reach
+            + sequence_beyond_reach
             + wrong_mode
             + non_positive_reading
             + sensor_moved
@@ -176,6 +182,7 @@ impl Refusals {
             Refusal::Stale { .. } => &mut self.stale,
             Refusal::SequenceJump { .. } => &mut self.sequence_jump,
             Refusal::RoundBeyondReach { .. } => &mut self.round_beyond_reach,
+            Refusal::SequenceBeyondReach { .. } => &mut self.sequence_beyond_reach,
             Refusal::WrongMode { .. } => &mut self.wrong_mode,
             Refusal::NonPositiveReading { .. } => &mut self.non_positive_reading,
             Refusal::SensorMoved { .. } => &mut self.sensor_moved,
@@ -200,6 +207,7 @@ impl std::ops::Add for Refusals {
             stale: self.stale + o.stale,
             sequence_jump: self.sequence_jump + o.sequence_jump,
             round_beyond_reach: self.round_beyond_reach + o.round_beyond_reach,
+            sequence_beyond_reach: self.sequence_beyond_reach + o.sequence_beyond_reach,
             wrong_mode: self.wrong_mode + o.wrong_mode,
             non_positive_reading: self.non_positive_reading + o.non_positive_reading,
             sensor_moved: self.sensor_moved + o.sensor_moved,
@@ -419,9 +427,7 @@ impl Screen {
             (Mode::Async, Stamp::Sequence(s)) => Some(s),
             _ => return Err(Some(Refusal::WrongMode { id })),
         };
-        let limits = self.params.limits;
-        let step = limits.max_sequence_step;
-        claim(&mut self.robots, id, source, sequence, now_s, limits.source_hold_s, step)?;
+        claim(&mut self.robots, id, source, sequence, now_s, &self.params.limits)?;
         Ok(Screened::Pose { pose, previous })
     }
 
@@ -461,9 +467,7 @@ impl Screen {
         {
             return Err(Some(Refusal::SensorMoved { id, x, y }));
         }
-        let limits = self.params.limits;
-        let step = limits.max_sequence_step;
-        claim(&mut self.sensors, id, source, Some(r.sequence), now_s, limits.source_hold_s, step)?;
+        claim(&mut self.sensors, id, source, Some(r.sequence), now_s, &self.params.limits)?;
         self.sensor_at.entry(id).or_insert(at);
         Ok(Screened::Reading(SensorReading {
             sensor_id: id,
@@ -486,8 +490,7 @@ impl Screen {
         if self.params.mode == Mode::Sync && round > ceiling.0 {
             return Err(Some(Refusal::RoundBeyondReach { id, round, ceiling: ceiling.0 }));
         }
-        let hold = self.params.limits.source_hold_s;
-        claim(&mut self.robots, id, source, None, now_s, hold, self.params.limits.max_sequence_step)
+        claim(&mut self.robots, id, source, None, now_s, &self.params.limits)
     }
 
     /// A beacon is a hint (it only makes the robot subscribe to the speaker's own topic,
@@ -539,18 +542,30 @@ impl Screen {
     }
 }
 
+/// The largest sequence (a reading's, an async pose's) any member can have reached: one
+/// counting from 0 at a kilohertz gets there in 285,000 years. A sequence has no shared
+/// reference a bound could be tighter against (a robot joining late first hears sensors
+/// that have long been counting), but a number beyond this one is forged: it would
+/// otherwise hold the id on first contact, or on taking over a silent owner's, and be
+/// used until the owner's next message after the hold.
+pub const MAX_SEQUENCE: u64 = 1 << 53;
+
 /// `source` claims `id` with `sequence` (if the message has one) at `now_s`: refused if
-/// another source holds the id and has been heard within `hold_s`, if the sequence is not
-/// after the owner's, or if it jumps more than `step` while the owner is heard.
+/// the sequence is beyond [`MAX_SEQUENCE`], if another source holds the id and has been
+/// heard within the hold, if the sequence is not after the owner's, or if it jumps more
+/// than the step while the owner is heard.
 fn claim(
     owners: &mut BTreeMap<u32, Owner>,
     id: u32,
     source: Source,
     sequence: Option<u64>,
     now_s: f64,
-    hold_s: f64,
-    step: u64,
+    limits: &PoseLimits,
 ) -> Result<(), Option<Refusal>> {
+    let (hold_s, step) = (limits.source_hold_s, limits.max_sequence_step);
+    if let Some(s) = sequence.filter(|&s| s > MAX_SEQUENCE) {
+        return Err(Some(Refusal::SequenceBeyondReach { id, sequence: s, ceiling: MAX_SEQUENCE }));
+    }
     let fresh = Owner { source, last_heard_s: now_s, sequence };
     let Some(owner) = owners.get_mut(&id) else {
         owners.insert(id, fresh);
@@ -594,182 +609,4 @@ fn neighbour_pose(id: u32, stamp: u64, position: [f64; 2], velocity: [f64; 2], t
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use bus_schema::message::PreviousPose;
-
-    fn params(mode: Mode) -> ScreenParams {
-        ScreenParams {
-            me: Some(0),
-            region: ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap(),
-            mode,
-            max_robots: 4,
-            max_sensors: 9,
-            sensor_positions: None,
-            limits: PoseLimits { max_sequence_step: 8, ..PoseLimits::default() },
-        }
-    }
-
-    fn pose(id: u32, stamp: Stamp, x: f64) -> Message {
-        Message::Pose(PoseMsg {
-            robot_id: id,
-            stamp,
-            position: [x, 0.5],
-            velocity: [0.0, 0.0],
-            timestamp_ns: 1_000_000_000,
-            previous: None,
-        })
-    }
-
-    fn reading(id: u32, x: f64, intensity: f64, sequence: u64) -> Message {
-        Message::Reading(ReadingMsg { sensor_id: id, position: [x, 0.5], intensity, sequence, timestamp_ns: 0 })
-    }
-
-    const FAR: RoundCeiling = RoundCeiling(1_000);
-
-    /// A robot's beacons come from one publisher per tile it passes through; bound to the
-    /// first, the beacons of its next tile were refused for the hold (2 s), and a
-    /// stranger beaconing first for an id kept the robot's own beacons out.
-    #[test]
-    fn beacons_bind_no_id_to_a_publisher() {
-        let mut s = Screen::new(params(Mode::Sync));
-        let beacon = |tile: [u32; 2], x: f64| {
-            Message::Beacon(BeaconMsg {
-                robot_id: 1,
-                tile,
-                stamp: Stamp::Round(0),
-                position: [x, 0.5],
-                reach_m: 0.3,
-                timestamp_ns: 0,
-            })
-        };
-        // A stranger first, then the robot from two tiles' publishers: all hints, all taken.
-        for (tile, x, source) in [([0, 0], 0.1, 9), ([1, 0], 0.5, 7), ([2, 0], 0.9, 8)] {
-            assert!(matches!(s.screen(&beacon(tile, x), Source(source), 1.0, FAR), Verdict::Accepted(_)));
-        }
-        assert_eq!(s.refusals().foreign_source, 0);
-        // Poses are still bound to one source.
-        assert!(matches!(s.screen(&pose(1, Stamp::Round(0), 0.5), Source(7), 1.0, FAR), Verdict::Accepted(_)));
-        assert!(matches!(s.screen(&pose(1, Stamp::Round(0), 0.5), Source(9), 1.0, FAR), Verdict::Refused(_)));
-    }
-
-    #[test]
-    fn strangers_outside_the_roster_are_refused() {
-        let mut s = Screen::new(params(Mode::Sync));
-        let join = Message::Join(JoinMsg { robot_id: 1000, round: 0, timestamp_ns: 0 });
-        assert!(matches!(
-            s.screen(&join, Source(9), 0.0, FAR),
-            Verdict::Refused(Refusal::UnknownRobot { id: 1000, .. })
-        ));
-        assert!(matches!(
-            s.screen(&reading(9, 0.5, 1.0, 0), Source(9), 0.0, FAR),
-            Verdict::Refused(Refusal::UnknownSensor { id: 9, .. })
-        ));
-        assert_eq!((s.refusals().unknown_robot, s.refusals().unknown_sensor), (1, 1));
-    }
-
-    #[test]
-    fn an_id_belongs_to_one_source_until_it_is_silent_for_the_hold() {
-        let mut s = Screen::new(params(Mode::Sync));
-        assert!(matches!(s.screen(&pose(1, Stamp::Round(3), 0.5), Source(7), 10.0, FAR), Verdict::Accepted(_)));
-        // A forged pose, a forged leave: another source.
-        assert!(matches!(
-            s.screen(&pose(1, Stamp::Round(3), 0.9), Source(8), 10.5, FAR),
-            Verdict::Refused(Refusal::ForeignSource { id: 1, from: 8, owner: 7 })
-        ));
-        let leave = Message::Leave(LeaveMsg { robot_id: 1, round: 3, timestamp_ns: 0 });
-        assert!(matches!(s.screen(&leave, Source(8), 11.0, FAR), Verdict::Refused(Refusal::ForeignSource { .. })));
-        // Silent for 2 s: a restarted robot (source 8) takes the id back.
-        assert!(matches!(s.screen(&pose(1, Stamp::Round(0), 0.5), Source(8), 12.1, FAR), Verdict::Accepted(_)));
-        assert!(matches!(s.screen(&pose(1, Stamp::Round(4), 0.5), Source(7), 12.2, FAR), Verdict::Refused(_)));
-        assert_eq!(s.refusals().foreign_source, 3);
-    }
-
-    #[test]
-    fn huge_sequences_cannot_silence_an_owner_that_keeps_talking() {
-        let mut s = Screen::new(params(Mode::Sync));
-        assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 5), Source(3), 0.0, FAR), Verdict::Accepted(_)));
-        // 2^63 from the owner's own source (a copied id): a jump, refused.
-        assert!(matches!(
-            s.screen(&reading(2, 0.5, 9.0, 1 << 63), Source(3), 0.1, FAR),
-            Verdict::Refused(Refusal::SequenceJump { .. })
-        ));
-        // The genuine next reading still passes.
-        assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 6), Source(3), 0.2, FAR), Verdict::Accepted(_)));
-        // A gap of lost frames within the step passes; an older one is stale.
-        assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 14), Source(3), 0.3, FAR), Verdict::Accepted(_)));
-        assert!(matches!(
-            s.screen(&reading(2, 0.5, 1.0, 13), Source(3), 0.4, FAR),
-            Verdict::Refused(Refusal::Stale { .. })
-        ));
-        // After the hold of silence a jump re-synchronises.
-        assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 500), Source(3), 2.5, FAR), Verdict::Accepted(_)));
-    }
-
-    #[test]
-    fn a_sensor_stays_where_it_first_read() {
-        let mut s = Screen::new(params(Mode::Sync));
-        assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 0), Source(3), 0.0, FAR), Verdict::Accepted(_)));
-        assert!(matches!(
-            s.screen(&reading(2, 0.6, 1.0, 1), Source(3), 0.1, FAR),
-            Verdict::Refused(Refusal::SensorMoved { id: 2, .. })
-        ));
-        // Configured positions bind from the start.
-        let mut p = params(Mode::Sync);
-        p.sensor_positions = Some(vec![Point::new(0.1, 0.5)]);
-        let mut s = Screen::new(p);
-        assert!(matches!(
-            s.screen(&reading(0, 0.5, 1.0, 0), Source(3), 0.0, FAR),
-            Verdict::Refused(Refusal::SensorMoved { .. })
-        ));
-        assert!(matches!(s.screen(&reading(0, 0.1, 1.0, 0), Source(3), 0.0, FAR), Verdict::Accepted(_)));
-    }
-
-    #[test]
-    fn rounds_beyond_reach_and_the_other_modes_stamps_are_refused() {
-        let mut s = Screen::new(params(Mode::Sync));
-        assert!(matches!(
-            s.screen(&pose(1, Stamp::Round(u64::MAX), 0.5), Source(1), 0.0, RoundCeiling(30)),
-            Verdict::Refused(Refusal::RoundBeyondReach { round: u64::MAX, ceiling: 30, .. })
-        ));
-        assert!(matches!(
-            s.screen(&pose(1, Stamp::Sequence(3), 0.5), Source(1), 0.0, FAR),
-            Verdict::Refused(Refusal::WrongMode { .. })
-        ));
-        let mut a = Screen::new(params(Mode::Async));
-        assert!(matches!(a.screen(&pose(1, Stamp::Sequence(3), 0.5), Source(1), 0.0, FAR), Verdict::Accepted(_)));
-        assert!(matches!(
-            a.screen(&pose(1, Stamp::Sequence(3), 0.5), Source(1), 0.1, FAR),
-            Verdict::Refused(Refusal::Stale { .. })
-        ));
-    }
-
-    #[test]
-    fn implausible_poses_and_previous_poses_are_refused() {
-        let mut s = Screen::new(params(Mode::Sync));
-        assert!(matches!(
-            s.screen(&pose(1, Stamp::Round(1), f64::NAN), Source(1), 0.0, FAR),
-            Verdict::Refused(Refusal::NonFinite { .. })
-        ));
-        assert!(matches!(
-            s.screen(&pose(1, Stamp::Round(1), 1e308), Source(1), 0.0, FAR),
-            Verdict::Refused(Refusal::OutsideRegion { .. })
-        ));
-        let bad_previous = Message::Pose(PoseMsg {
-            robot_id: 1,
-            stamp: Stamp::Round(2),
-            position: [0.5, 0.5],
-            velocity: [0.0, 0.0],
-            timestamp_ns: 0,
-            previous: Some(PreviousPose { position: [2.0, 0.5], velocity: [0.0, 0.0], timestamp_ns: 0 }),
-        });
-        assert!(matches!(
-            s.screen(&bad_previous, Source(1), 0.0, FAR),
-            Verdict::Refused(Refusal::OutsideRegion { .. })
-        ));
-        // Own messages are ignored; the counts add up.
-        assert_eq!(s.screen(&pose(0, Stamp::Round(1), 0.5), Source(1), 0.0, FAR), Verdict::Ignored);
-        assert_eq!(s.screened(), 4);
-        assert_eq!(s.refusals().total(), 3);
-    }
-}
+mod tests;

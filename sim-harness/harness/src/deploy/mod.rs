@@ -552,8 +552,10 @@ impl Deployment {
                 for l in &self.file.router.listen {
                     a.extend(["--listen".into(), l.clone()]);
                 }
-                // Readings rate-limited to each client: the agents' sensors and rounds.
-                if let Some((_, raw)) = self.agents.first() {
+                // Readings rate-limited to each client (the agents' sensors and rounds),
+                // behind the ACL only: on an open bus a stranger's flood would take the
+                // budget (`bus_transport::zenoh::RateLimit`).
+                if let Some((_, raw)) = self.agents.first().filter(|_| tls) {
                     a.extend(["--swarm".into(), self.file.swarm.clone()]);
                     a.extend(["--sensors".into(), raw.max_sensors.to_string()]);
                     a.extend(["--retarget-period-s".into(), raw.parameters.retarget_period_s.to_string()]);

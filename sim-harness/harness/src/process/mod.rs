@@ -210,8 +210,16 @@ fn open_run_bus(
             // The observer is the router's own session: it hears every member without a
             // link of its own (no queue between the router and the records to drop
             // frames from when the host is busy) and plays the light from it.
-            // The records get every reading: the observer is inside the router.
-            let rate_limits = readings_rate_limits(swarm, sensors as u32, retarget_period_s);
+            // The records get every reading: the observer is inside the router. The rate
+            // limit is a budget per key and client, spent by whoever publishes on the key
+            // first in each period: on an open bus a stranger flooding a sensor's key
+            // crowded the sensor out and took its id over (`tests/stranger.rs`), so only
+            // a bus whose access-control list keeps a sensor's key to its own
+            // certificate is rate limited.
+            let rate_limits = match security {
+                ZenohSecurity::MutualTls => readings_rate_limits(swarm, sensors as u32, retarget_period_s),
+                ZenohSecurity::None => Vec::new(),
+            };
             let router = ZenohTransport::new(&ZenohConfig {
                 mode: ZenohMode::Router,
                 listen: vec![listen],
