@@ -123,6 +123,11 @@ pub struct ZenohConfig {
     /// A router's rate limits on what it sends each client (set in code).
     #[serde(skip)]
     pub rate_limits: Vec<RateLimit>,
+    /// Sessions a router lets open at once (`transport/unicast/accept_pending`, zenoh's
+    /// default 100): more clients connecting at once than this are refused ("early eof"),
+    /// as 40 of 200 agents spawned within a second were. `None` keeps zenoh's (or the
+    /// file's).
+    pub accept_pending: Option<usize>,
 }
 
 /// Readings per sensor and round period a router sends each robot: two, so a round holds
@@ -199,6 +204,9 @@ impl ZenohConfig {
         }
         let multicast = matches!(self.scouting, Scouting::Multicast);
         cfg.insert_json5("scouting/multicast/enabled", if multicast { "true" } else { "false" }).map_err(start_err)?;
+        if let Some(n) = self.accept_pending {
+            cfg.insert_json5("transport/unicast/accept_pending", &n.to_string()).map_err(start_err)?;
+        }
         if !self.rate_limits.is_empty() {
             let rules: Vec<String> = self
                 .rate_limits
@@ -521,6 +529,14 @@ impl Transport for ZenohTransport {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_router_lets_as_many_sessions_open_at_once_as_it_is_told() {
+        let c = ZenohConfig { mode: ZenohMode::Router, accept_pending: Some(604), ..ZenohConfig::default() };
+        assert_eq!(c.to_zenoh().unwrap().get_json("transport/unicast/accept_pending").unwrap(), "604");
+        let default = ZenohConfig::default().to_zenoh().unwrap();
+        assert_eq!(default.get_json("transport/unicast/accept_pending").unwrap(), "100", "zenoh's own");
+    }
 
     #[test]
     fn rate_limits_become_egress_downsampling_rules() {

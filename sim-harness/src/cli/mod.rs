@@ -145,10 +145,11 @@ pub struct MultiArgs {
     /// this executable, or $CVT_BIN_DIR).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
-    /// Multi-process runs: readings per second of each sensor-node (more than a deployed
-    /// sensor's default, so rounds run as fast as possible still get fresh readings).
-    #[arg(long, default_value_t = 5.0 * sensor::config::DEFAULT_RATE_HZ)]
-    pub sensor_rate_hz: f64,
+    /// Multi-process runs: readings per second of each sensor-node (default: over
+    /// iceoryx2 50, more than a deployed sensor's default, so rounds run as fast as
+    /// possible get fresh readings; over Zenoh two per round period, what a robot takes).
+    #[arg(long)]
+    pub sensor_rate_hz: Option<f64>,
     /// Zenoh runs: tls (mutual TLS over QUIC with a certificate per member, made for the
     /// run, and the router's per-member access-control list) or none (plain TCP on loopback: any
     /// process on the host can publish as any member).
@@ -162,8 +163,10 @@ impl MultiArgs {
         if self.transport == TransportKind::Mem {
             return Ok(None);
         }
-        if !(self.sensor_rate_hz.is_finite() && self.sensor_rate_hz > 0.0) {
-            bail!("--sensor-rate-hz must be a positive number, got {}", self.sensor_rate_hz);
+        if let Some(hz) = self.sensor_rate_hz
+            && !(hz.is_finite() && hz > 0.0)
+        {
+            bail!("--sensor-rate-hz must be a positive number, got {hz}");
         }
         Ok(Some(Options {
             backend: self.transport,

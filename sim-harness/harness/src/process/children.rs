@@ -49,18 +49,48 @@ pub struct ChildGuard {
     status: Option<std::process::ExitStatus>,
 }
 
-impl ChildGuard {
-    /// Spawns `cmd` (an `agent` or a `sensor-node`) with stdout piped, stdin null,
-    /// stderr to `log`, and `--exit-with-parent` this process, so it dies with the harness
+/// A child's command with its log file (`<dir>/<name>.log`) open, ready to spawn: a run
+/// makes every file before it spawns anyone.
+pub struct Prepared {
+    name: String,
+    cmd: Command,
+}
+
+impl Prepared {
+    /// `cmd` (an `agent` or a `sensor-node`) with stdout piped, stdin null, stderr to its
+    /// log, and `--exit-with-parent` this process, so it dies with the harness
     /// ([`bus_transport::parent`]: the child asks for it, the harness `posix_spawn`s it
     /// instead of `fork`ing its whole address space).
     ///
     /// # Errors
-    /// Spawn and log-file errors.
-    pub fn spawn(name: String, mut cmd: Command, log: &Path) -> anyhow::Result<Self> {
-        let log_file = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+    /// Log-file errors.
+    pub fn new(name: String, mut cmd: Command, dir: &Path) -> anyhow::Result<Self> {
+        let log = dir.join(format!("{name}.log"));
+        let log_file = std::fs::File::create(&log).with_context(|| format!("creating {}", log.display()))?;
         cmd.arg("--exit-with-parent").arg(std::process::id().to_string());
         cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::from(log_file));
+        Ok(Self { name, cmd })
+    }
+
+    /// Starts it.
+    ///
+    /// # Errors
+    /// Spawn errors.
+    pub fn spawn(self) -> anyhow::Result<ChildGuard> {
+        ChildGuard::start(self.name, self.cmd)
+    }
+}
+
+impl ChildGuard {
+    /// Spawns `cmd` as [`Prepared::new`] makes it, logging to `<dir>/<name>.log`.
+    ///
+    /// # Errors
+    /// Spawn and log-file errors.
+    pub fn spawn(name: String, cmd: Command, dir: &Path) -> anyhow::Result<Self> {
+        Prepared::new(name, cmd, dir)?.spawn()
+    }
+
+    fn start(name: String, mut cmd: Command) -> anyhow::Result<Self> {
         let mut child = cmd.spawn().with_context(|| format!("spawning {name}"))?;
         let mut out = child.stdout.take().context("child stdout")?;
         let stdout = std::thread::spawn(move || {

@@ -52,7 +52,7 @@ use crate::report::{Summary, write_atomically};
 use crate::scenario::Scenario;
 use crate::sim::{Mode, Simulation};
 use children::{
-    ChildGuard, cpu_s, ensure_ipc_file_limit, exit_text, locate_binaries, remove_dead_runs, run_swarm_name,
+    ChildGuard, Prepared, cpu_s, ensure_ipc_file_limit, exit_text, locate_binaries, remove_dead_runs, run_swarm_name,
 };
 use facts::{PlayedEvent, RunFacts};
 use observer::{LightPlayer, Observations, SLICE, readings_by_sensor};
@@ -79,14 +79,29 @@ pub struct Options {
     /// Where `agent` and `sensor-node` are (default: next to this executable, or
     /// `CVT_BIN_DIR`).
     pub bin_dir: Option<PathBuf>,
-    /// Readings per second of every sensor-node.
-    pub sensor_rate_hz: f64,
+    /// Readings per second of every sensor-node (default [`default_sensor_rate_hz`]).
+    pub sensor_rate_hz: Option<f64>,
     /// Zenoh runs: mutual TLS with the ACL (default), or plain TCP.
     pub zenoh_security: ZenohSecurity,
 }
 
 /// Longest wait for children to stop after SIGTERM before they are killed.
 const STOP_GRACE_S: f64 = 3.0;
+
+/// A run's sensor rate unless told, readings per second: over iceoryx2 five times a
+/// deployed sensor's default (polled readings wake nobody, and rounds run as fast as
+/// possible get fresh ones); over Zenoh [`bus_transport::zenoh::READINGS_PER_ROUND`] per
+/// round period, what a robot takes. A router could thin faster sensors to that, but
+/// its budget per key goes to whoever publishes first: on a bus without the ACL a
+/// stranger's flood took it and the sensors' ids (`tests/stranger.rs`), and sent whole,
+/// 50 Hz readings to 200 robots overloaded the router.
+#[must_use]
+pub fn default_sensor_rate_hz(transport: TransportKind, retarget_period_s: f64) -> f64 {
+    match transport {
+        TransportKind::Zenoh => bus_transport::zenoh::READINGS_PER_ROUND / retarget_period_s,
+        TransportKind::Ipc | TransportKind::Mem => 5.0 * sensor::config::DEFAULT_RATE_HZ,
+    }
+}
 
 /// The stop of a run whose agents all ran to their end.
 const AGENTS_FINISHED: &str = "agents finished";
@@ -225,6 +240,8 @@ fn open_run_bus(
                 listen: vec![listen],
                 config_file: router_file,
                 rate_limits,
+                // Every member may be opening its session at once.
+                accept_pending: Some(swarm_size),
                 ..ZenohConfig::default()
             })
             .context("starting the zenoh router")?;
@@ -294,28 +311,31 @@ pub fn run(
     // Sensors first (they need the light), then the agents (they wait for readings).
     let mut sensors: Vec<ChildGuard> = Vec::with_capacity(m);
     let sp = &scenario.file.sensors;
+    let sensor_rate_hz = opts.sensor_rate_hz.unwrap_or_else(|| default_sensor_rate_hz(opts.backend, period));
     for (k, q) in scenario.sensors.iter().enumerate() {
         let mut cmd = Command::new(&sensor_bin);
         cmd.args(["--id", &k.to_string(), "--position", &q.x.to_string(), &q.y.to_string()])
-            .args(["--rate-hz", &opts.sensor_rate_hz.to_string(), "--source", "simulated"])
+            .args(["--rate-hz", &sensor_rate_hz.to_string(), "--source", "simulated"])
             .args(["--noise-std", &sp.noise_std.to_string(), "--ambient", &sp.ambient.to_string()])
             .args(["--seed", &scenario.file.seed.to_string(), "--duration-s", &(watchdog_s + 30.0).to_string()])
             .args(&member_args[n + k]);
         let name = format!("sensor-{k}");
-        sensors.push(ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))?);
+        sensors.push(ChildGuard::spawn(name, cmd, &children_dir)?);
     }
-    // Robot `i`'s process: it waits to know `quorum` robots (itself included) and runs to
-    // the end.
-    let spawn_agent = |i: usize, quorum: usize| -> anyhow::Result<ChildGuard> {
+    // Robot `i`'s process, ready to spawn: it waits to know `quorum` robots (itself
+    // included) and runs to the end.
+    let agent_command = |i: usize, quorum: usize| -> anyhow::Result<Prepared> {
         let mut cfg = scenario.agent_config(i as u32, opts.mode, opts.pacing, quorum);
         cfg.swarm.clone_from(&swarm_text);
         cfg.swarm_size = swarm_size;
         let path = children_dir.join(format!("agent-{i}.toml"));
-        write_atomically(&path, toml::to_string(&cfg).context("agent config TOML")?.as_bytes())?;
+        // An input the child reads at once, not a record: no sync to disk (one per agent
+        // made a third of spawning 200 agents).
+        std::fs::write(&path, toml::to_string(&cfg).context("agent config TOML")?)
+            .with_context(|| format!("writing {}", path.display()))?;
         let mut cmd = Command::new(&agent_bin);
         cmd.arg("--config").arg(&path).args(&member_args[i]);
-        let name = format!("agent-{i}");
-        ChildGuard::spawn(name.clone(), cmd, &children_dir.join(format!("{name}.log")))
+        Prepared::new(format!("agent-{i}"), cmd, &children_dir)
     };
     // The robots of the start; joiners are started, and the dying killed, as the run's
     // scenario time reaches their events (sync: the newest complete round's time).
@@ -323,9 +343,12 @@ pub fn run(
     let mut agent_ids: Vec<usize> = Vec::with_capacity(n);
     let is_initial = |i: usize| !scenario.lifetimes[i].joins_mid_run();
     let initial: Vec<usize> = (0..n).filter(|&i| is_initial(i)).collect();
+    // Every file first, then the spawns back to back: agents already up compete with the
+    // harness for the cores, and with 200 of them each file took milliseconds.
+    let prepared = initial.iter().map(|&i| agent_command(i, initial.len())).collect::<anyhow::Result<Vec<_>>>()?;
     let spawning = clock::Monotonic::start();
-    for &i in &initial {
-        agents.push(spawn_agent(i, initial.len())?);
+    for (p, &i) in prepared.into_iter().zip(&initial) {
+        agents.push(p.spawn()?);
         agent_ids.push(i);
     }
     if opts.mode == Mode::Sync
@@ -391,7 +414,7 @@ pub fn run(
             if life.joins_mid_run() && !agent_ids.contains(&i) && t_now + 1e-9 >= life.joins_at_s {
                 // It waits to know every robot running (and itself) before computing.
                 let quorum = agent_ids.iter().filter(|&&a| !killed[a]).count() + 1;
-                agents.push(spawn_agent(i, quorum)?);
+                agents.push(agent_command(i, quorum)?.spawn()?);
                 agent_ids.push(i);
                 played.push(event(i, "joins", life.joins_at_s));
                 tracing::info!(robot = i, at_s = life.joins_at_s, "started (the scenario's join)");
