@@ -8,7 +8,7 @@
 //! Needs the workspace binaries next to this test's executable (`target/debug`): run
 //! `cargo build --workspace` first (or `cargo test --workspace`, which builds them).
 //! Every harness run has a watchdog (the test kills it and fails when it passes); the
-//! harness gives its children `PR_SET_PDEATHSIG`, and each test checks that no process of
+//! harness's children ask for `PR_SET_PDEATHSIG` (`--exit-with-parent`), and each test checks that no process of
 //! its swarm is left.
 // Watchdog deadlines read the clock (never to synchronise: waits are on a child's exit).
 #![allow(clippy::disallowed_methods)]

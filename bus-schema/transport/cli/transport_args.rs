@@ -32,7 +32,8 @@ where
     text.parse().map_err(|e: T::Err| e.to_string())
 }
 
-/// The flags of a process a harness or a launcher starts (`agent`, `sensor-node`).
+/// The flags of a process another one starts and supervises (`agent`, `sensor-node`; the
+/// harness passes them).
 #[derive(Debug, Clone, clap::Args)]
 pub struct ChildArgs {
     /// Exit (SIGKILL) when the process PID, which started this one, exits; refuse to

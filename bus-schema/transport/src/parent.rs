@@ -1,5 +1,5 @@
-//! A child process that must not outlive the process that started it (a harness, a
-//! launcher): `--exit-with-parent PID` in the shared flags.
+//! A child process that must not outlive the process that started it (the harness's
+//! agents and sensor-nodes): `--exit-with-parent PID` in the shared flags.
 //!
 //! The parent could ask for this itself between `fork` and `exec` (`pre_exec`), but a
 //! `pre_exec` hook makes the standard library `fork` the whole parent, page tables and

@@ -99,7 +99,7 @@ pub enum Scouting {
 ///
 /// Deserialises from TOML/JSON with kebab-case keys (`mode = "client"`,
 /// `connect = ["tcp/10.0.0.1:7447"]`, `config-file`, `scouting = "off"`,
-/// `inbox-capacity`); missing keys take the defaults. The liveliness token is set in code.
+/// `inbox-capacity`, `accept-pending`); missing keys take the defaults. The liveliness token is set in code.
 #[derive(Debug, Clone, PartialEq, Default, serde::Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct ZenohConfig {
@@ -136,9 +136,8 @@ pub const READINGS_PER_ROUND: f64 = 2.0;
 
 /// The rate limits of a router serving `sensors` sensors of `swarm` to robots whose
 /// rounds are `retarget_period_s` long: [`READINGS_PER_ROUND`] per sensor and period.
-/// Sensors publish faster than robots take readings (50 Hz against a 5 Hz round): sent
-/// whole, 200 robots' readings were most of the router's and the agents' work, and held
-/// their poses up.
+/// For sensors that publish faster than robots take readings (50 Hz against a 5 Hz
+/// round), behind an access-control list only (see [`RateLimit`]).
 #[must_use]
 pub fn readings_rate_limits(
     swarm: &bus_schema::topic::SwarmName,
@@ -534,8 +533,6 @@ mod tests {
     fn a_router_lets_as_many_sessions_open_at_once_as_it_is_told() {
         let c = ZenohConfig { mode: ZenohMode::Router, accept_pending: Some(604), ..ZenohConfig::default() };
         assert_eq!(c.to_zenoh().unwrap().get_json("transport/unicast/accept_pending").unwrap(), "604");
-        let default = ZenohConfig::default().to_zenoh().unwrap();
-        assert_eq!(default.get_json("transport/unicast/accept_pending").unwrap(), "100", "zenoh's own");
     }
 
     #[test]

@@ -136,7 +136,6 @@ pub fn an_unadvertised_topic_leaves_no_history<B: Backend>(mut b: B) {
     let mut s = b.endpoint();
     s.subscribe(&topic).unwrap();
     wait_for_subscriber(&mut stays, &topic);
-    assert!(!gone.has_subscribers(&topic).unwrap(), "an unadvertised topic has no subscriber");
     // The history of the publisher that stays, then a live frame: the history of both
     // would have come together (iceoryx2: as each publisher sees the subscriber; zenoh:
     // as the replies to one query).

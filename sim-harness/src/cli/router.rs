@@ -1,6 +1,6 @@
 //! `sim-harness router [--listen ENDPOINT]... [--zenoh-config FILE] [--swarm NAME --sensors N
-//! --retarget-period-s S]`: the one zenoh router of a swarm spread over hosts, rate-limiting
-//! its sensors' readings to each client when told how many there are.
+//! --retarget-period-s S] [--accept-pending N]`: the one zenoh router of a swarm spread over
+//! hosts, rate-limiting its sensors' readings to each client when told how many there are.
 
 use std::path::PathBuf;
 
@@ -32,6 +32,11 @@ pub struct RouterArgs {
     /// The robots' round period, seconds, for `--sensors`.
     #[arg(long, default_value_t = 0.2)]
     retarget_period_s: f64,
+    /// Sessions let open at once (zenoh's `transport/unicast/accept_pending`, its own
+    /// default 100): robots started together connect together, and those beyond it are
+    /// refused.
+    #[arg(long, default_value_t = 1000)]
+    accept_pending: usize,
 }
 
 impl RouterArgs {
@@ -40,11 +45,18 @@ impl RouterArgs {
             anyhow::bail!("--retarget-period-s must be a positive number of seconds, not {}", self.retarget_period_s);
         }
         let swarm = SwarmName::new(&self.swarm).context("--swarm")?;
+        if self.sensors > 0 && self.zenoh_config.is_none() {
+            tracing::warn!(
+                "--sensors without --zenoh-config: on a bus without an access-control list a stranger flooding a \
+                 sensor's key takes the rate limit's budget from the sensor"
+            );
+        }
         let config = ZenohConfig {
             mode: ZenohMode::Router,
             listen: self.listen.clone(),
             config_file: self.zenoh_config,
             rate_limits: readings_rate_limits(&swarm, self.sensors, self.retarget_period_s),
+            accept_pending: Some(self.accept_pending),
             ..ZenohConfig::default()
         };
         let mut router = ZenohTransport::new(&config).context("starting the zenoh router")?;

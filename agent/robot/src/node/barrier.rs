@@ -29,7 +29,9 @@
 //! - **Silent and stalled members are dropped.** A member not heard for
 //!   [`BarrierParams::peer_timeout_s`] is dropped as silent; a required member heard (it
 //!   heartbeats) but not ready that long after this robot entered its round (longer for
-//!   one starting or behind, below) is dropped as stalled. Either way a dead or stuck robot holds the swarm up for at most that long.
+//!   one starting or behind, below) is dropped as stalled. A dead robot so holds the
+//!   swarm up for at most the peer timeout, a stuck one for at most that after its
+//!   stall timeout.
 //!   A member that has not computed a round yet (its poses are of round 0) is starting:
 //!   it waits for its own start quorum and readings, so it is dropped as stalled only
 //!   after [`BarrierParams::start_timeout_s`] (with a local barrier, neighbours' quorums
@@ -76,7 +78,8 @@ use crate::core::NeighbourPose;
 /// Parameters of the barrier.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BarrierParams {
-    /// A member silent (or, when required, stalled) this long is dropped, seconds (> 0).
+    /// A member silent this long is dropped, seconds (> 0); a required one heard but not
+    /// ready this long (longer while it starts or waits one round behind) too.
     pub peer_timeout_s: f64,
     /// Robots, this one included, to know before the first round (1 = do not wait).
     pub start_quorum: usize,
@@ -129,7 +132,8 @@ pub enum PoseVerdict {
 pub enum DropReason {
     /// Silent past the peer timeout.
     Silent,
-    /// Heard, but required and not ready past the peer timeout.
+    /// Heard, but required and not ready past its stall timeout (the peer timeout, or
+    /// longer while it starts or waits one round behind: see the module docs).
     Stalled,
     /// It announced a Leave.
     Left,
@@ -244,7 +248,7 @@ impl SyncBarrier {
         let (peer, start) = (self.params.peer_timeout_s, self.params.start_timeout_s);
         match m.latest_round {
             Some(0) => peer.max(start),
-            Some(r) if r < self.round => peer.max(start) + peer,
+            Some(r) if r + 1 == self.round => peer.max(start) + peer,
             _ => peer,
         }
     }

@@ -11,7 +11,7 @@
 //!  driver ─▶ Input::Tick                          (after a batch of frames, or a wake-up)
 //!            Input::Stop                          (shut down cleanly)
 //!
-//!  driver ◀─ poll_output():  Output::Publish(Message) | Subscribe | Unsubscribe | Stopped
+//!  driver ◀─ poll_output():  Output::Publish(Message) | Subscribe | Unsubscribe | Unadvertise | Stopped
 //!            poll_timeout(): when to call again with Input::Tick at the latest
 //!            poll_event():   what the node did (retargets, drops, jumps), for logs and records
 //! ```
@@ -114,7 +114,7 @@ pub enum Wake {
     /// Every frame wakes the driver (poses, membership).
     OnArrival,
     /// Frames are taken with the next wake-up and never wake the driver on their own
-    /// (readings: 50 Hz of them against a 5 Hz round).
+    /// (readings: 50 Hz of them against a 5 Hz round; beacons).
     Polled,
 }
 
@@ -604,7 +604,7 @@ impl Node {
             return;
         }
         self.drive_mode(now);
-        if self.follow_neighbourhood() {
+        if self.follow_neighbourhood(now) {
             // Robots left the neighbourhood: the barrier may open without them.
             self.drive_mode(now);
         }
@@ -617,18 +617,24 @@ impl Node {
         }
     }
 
-    /// After a new stamp, the neighbourhood follows the robot: its tiles, and the robots
-    /// now too far to matter, which are forgotten. Returns whether any was.
-    fn follow_neighbourhood(&mut self) -> bool {
+    /// After a new stamp, the neighbourhood follows the robot: its tiles (a robot that
+    /// moved to another tile beacons there now; its pose of the stamp went out before),
+    /// and the robots now too far to matter, which are forgotten. Returns whether any was.
+    fn follow_neighbourhood(&mut self, now: Now) -> bool {
         let shared = &mut self.shared;
         if shared.stopped || shared.neighbourhood_stamp == Some(shared.stamp) {
             return false;
         }
         let me = shared.core.body().position;
+        let (id, stamp) = (shared.id(), shared.stamp_of(shared.stamp));
         let Some(n) = shared.neighbourhood.as_mut() else { return false };
         shared.neighbourhood_stamp = Some(shared.stamp);
         let (outputs, gone) = n.moved(me);
+        let retiled = outputs.iter().any(|o| matches!(o, Output::Unadvertise(_)));
         shared.outputs.extend(outputs);
+        if retiled && let Some(beacon) = n.beacon_due(id, stamp, me, now) {
+            shared.outputs.push_back(Output::Publish(beacon));
+        }
         for &id in &gone {
             if let Driver::Sync(s) = &mut self.driver {
                 s.release(id);

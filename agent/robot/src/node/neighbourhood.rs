@@ -14,12 +14,11 @@
 //!   its tile until it is [`TILE_SLACK_OF_RANGE`] `* R` beyond it, so one at rest on an
 //!   edge does not swap tiles every round). A robot that leaves a tile drops its
 //!   publisher there ([`Output::Unadvertise`]), so a tile's history holds the robots in
-//!   it, not every robot that ever crossed it, and beacons on its new tile at once. A
-//!   beacon wakes nobody ([`Wake::Polled`]): its
-//!   hearers take it with their next wake-up, a pose or their own timer, within the
-//!   transport's polled-topic look (20 ms). Woken, every beacon of the robots in the nine
-//!   tiles around a robot cost it a notification to read: 200 agents over iceoryx2 read
-//!   four times fewer with beacons polled, and spent a quarter less CPU.
+//!   it, not every robot that ever crossed it, and beacons on its new tile in the same
+//!   step. A beacon wakes nobody ([`Wake::Polled`]): its hearers take it with their next
+//!   wake-up, a pose or their own timer, within the transport's polled-topic look
+//!   (20 ms); woken, every beacon of the robots in the nine tiles around a robot would
+//!   cost it a notification to read.
 //! - **Hearing.** A robot whose beacon or pose puts it within the listen radius
 //!   `R + m` ([`listen_radius_m`]) of this robot, now or after this robot moved, is
 //!   subscribed (its own topic: poses, Join, Leave); one whose latest position is beyond

@@ -545,15 +545,16 @@ impl Screen {
 /// The largest sequence (a reading's, an async pose's) any member can have reached: one
 /// counting from 0 at a kilohertz gets there in 285,000 years. A sequence has no shared
 /// reference a bound could be tighter against (a robot joining late first hears sensors
-/// that have long been counting), but a number beyond this one is forged: it would
-/// otherwise hold the id on first contact, or on taking over a silent owner's, and be
-/// used until the owner's next message after the hold.
+/// that have long been counting), so this refuses only the absurd: a forged 2^63 took
+/// the id on first contact, or from an owner silent for the hold, and was used until the
+/// owner's next message after a second hold. A plausible forged sequence still can
+/// (see docs/robustness.md, what the screen alone cannot stop).
 pub const MAX_SEQUENCE: u64 = 1 << 53;
 
 /// `source` claims `id` with `sequence` (if the message has one) at `now_s`: refused if
 /// the sequence is beyond [`MAX_SEQUENCE`], if another source holds the id and has been
-/// heard within the hold, if the sequence is not after the owner's, or if it jumps more
-/// than the step while the owner is heard.
+/// heard within the hold, or, while the owner is heard, if the sequence is not after the
+/// owner's or jumps more than the step.
 fn claim(
     owners: &mut BTreeMap<u32, Owner>,
     id: u32,
@@ -581,11 +582,13 @@ fn claim(
         *owner = fresh;
         return Ok(());
     }
-    if let (Some(s), Some(held)) = (sequence, owner.sequence) {
+    // After the hold of silence the owner's sequence re-synchronises either way: a forged
+    // one far ahead under a copied id must not leave every genuine one stale.
+    if let (Some(s), Some(held), false) = (sequence, owner.sequence, silent) {
         if s <= held {
             return Err(Some(Refusal::Stale { id, stamp: s, held }));
         }
-        if s - held > step && !silent {
+        if s - held > step {
             return Err(Some(Refusal::SequenceJump { id, stamp: s, held }));
         }
     }

@@ -93,8 +93,8 @@ const STOP_GRACE_S: f64 = 3.0;
 /// possible get fresh ones); over Zenoh [`bus_transport::zenoh::READINGS_PER_ROUND`] per
 /// round period, what a robot takes. A router could thin faster sensors to that, but
 /// its budget per key goes to whoever publishes first: on a bus without the ACL a
-/// stranger's flood took it and the sensors' ids (`tests/stranger.rs`), and sent whole,
-/// 50 Hz readings to 200 robots overloaded the router.
+/// stranger's flood took it and the sensors' ids (`tests/stranger.rs`); sent whole,
+/// 50 Hz readings to 200 robots are most of the router's work (docs/performance.md).
 #[must_use]
 pub fn default_sensor_rate_hz(transport: TransportKind, retarget_period_s: f64) -> f64 {
     match transport {
@@ -171,7 +171,7 @@ fn open_run_bus(
     swarm: &SwarmName,
     members: &[String],
     swarm_size: usize,
-    (sensors, retarget_period_s): (usize, f64),
+    (sensors, sensor_rate_hz, retarget_period_s): (usize, f64, f64),
 ) -> anyhow::Result<RunBus> {
     let swarm_text = swarm.as_str().to_owned();
     let prefix = format!("{swarm_text}_");
@@ -225,15 +225,18 @@ fn open_run_bus(
             // The observer is the router's own session: it hears every member without a
             // link of its own (no queue between the router and the records to drop
             // frames from when the host is busy) and plays the light from it.
-            // The records get every reading: the observer is inside the router. The rate
-            // limit is a budget per key and client, spent by whoever publishes on the key
-            // first in each period: on an open bus a stranger flooding a sensor's key
-            // crowded the sensor out and took its id over (`tests/stranger.rs`), so only
-            // a bus whose access-control list keeps a sensor's key to its own
-            // certificate is rate limited.
+            // The records get every reading: the observer is inside the router. Sensors
+            // faster than a robot takes readings are thinned for the robots, behind the
+            // access-control list only: the limit is a budget per key and client, spent
+            // by whoever publishes on the key first in each period, and on an open bus a
+            // stranger flooding a sensor's key crowded the sensor out and took its id
+            // (`tests/stranger.rs`). A limit at the sensors' own rate would drop the
+            // readings that arrive a little early.
+            let limits = readings_rate_limits(swarm, sensors as u32, retarget_period_s);
+            let faster = limits.first().is_some_and(|l| sensor_rate_hz > l.max_hz);
             let rate_limits = match security {
-                ZenohSecurity::MutualTls => readings_rate_limits(swarm, sensors as u32, retarget_period_s),
-                ZenohSecurity::None => Vec::new(),
+                ZenohSecurity::MutualTls if faster => limits,
+                ZenohSecurity::MutualTls | ZenohSecurity::None => Vec::new(),
             };
             let router = ZenohTransport::new(&ZenohConfig {
                 mode: ZenohMode::Router,
@@ -292,7 +295,9 @@ pub fn run(
     let swarm_size = n + m + 4;
     let members = run_members(n, m);
     let period = scenario.file.parameters.retarget_period_s;
-    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &members, swarm_size, (m, period))?;
+    let sensor_rate_hz = opts.sensor_rate_hz.unwrap_or_else(|| default_sensor_rate_hz(opts.backend, period));
+    let readings = (m, sensor_rate_hz, period);
+    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &members, swarm_size, readings)?;
     // In `members`' order: robots 0..n, then sensors.
     let member_args: Vec<Vec<std::ffi::OsString>> = members.iter().map(|name| run_bus.args_of(name)).collect();
     let RunBus { mut bus, router_endpoint, prefix, credentials, .. } = run_bus;
@@ -311,7 +316,6 @@ pub fn run(
     // Sensors first (they need the light), then the agents (they wait for readings).
     let mut sensors: Vec<ChildGuard> = Vec::with_capacity(m);
     let sp = &scenario.file.sensors;
-    let sensor_rate_hz = opts.sensor_rate_hz.unwrap_or_else(|| default_sensor_rate_hz(opts.backend, period));
     for (k, q) in scenario.sensors.iter().enumerate() {
         let mut cmd = Command::new(&sensor_bin);
         cmd.args(["--id", &k.to_string(), "--position", &q.x.to_string(), &q.y.to_string()])
@@ -329,8 +333,7 @@ pub fn run(
         cfg.swarm.clone_from(&swarm_text);
         cfg.swarm_size = swarm_size;
         let path = children_dir.join(format!("agent-{i}.toml"));
-        // An input the child reads at once, not a record: no sync to disk (one per agent
-        // made a third of spawning 200 agents).
+        // An input the child reads at once, not a record: no sync to disk.
         std::fs::write(&path, toml::to_string(&cfg).context("agent config TOML")?)
             .with_context(|| format!("writing {}", path.display()))?;
         let mut cmd = Command::new(&agent_bin);
@@ -344,7 +347,7 @@ pub fn run(
     let is_initial = |i: usize| !scenario.lifetimes[i].joins_mid_run();
     let initial: Vec<usize> = (0..n).filter(|&i| is_initial(i)).collect();
     // Every file first, then the spawns back to back: agents already up compete with the
-    // harness for the cores, and with 200 of them each file took milliseconds.
+    // harness for the cores.
     let prepared = initial.iter().map(|&i| agent_command(i, initial.len())).collect::<anyhow::Result<Vec<_>>>()?;
     let spawning = clock::Monotonic::start();
     for (p, &i) in prepared.into_iter().zip(&initial) {

@@ -132,7 +132,7 @@ fn a_member_that_heartbeats_but_never_advances_is_dropped_as_stalled() {
 /// round 0 (their quorum counts it), theirs computed round 1 and waited for them, and
 /// the robots beyond, at round 2, dropped those as stalled after the peer timeout.
 #[test]
-fn a_member_behind_waits_on_its_own_members_up_to_the_start_timeout() {
+fn a_member_behind_waits_on_its_own_members_up_to_the_start_and_peer_timeouts() {
     let mut b = three();
     for k in 0..2 {
         b.on_pose(pose(1, k), None, 0.0);

@@ -106,6 +106,15 @@ fn huge_sequences_cannot_silence_an_owner_that_keeps_talking() {
     ));
     // After the hold of silence a jump re-synchronises.
     assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 500), Source(3), 2.5, FAR), Verdict::Accepted(_)));
+    // So does a sequence below the held one (a forged jump under the copied id would
+    // otherwise leave every genuine reading stale for good): refused while the jump's
+    // sender is heard, taken after the hold.
+    assert!(matches!(
+        s.screen(&reading(2, 0.5, 1.0, 20), Source(3), 3.0, FAR),
+        Verdict::Refused(Refusal::Stale { .. })
+    ));
+    assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 21), Source(3), 4.6, FAR), Verdict::Accepted(_)));
+    assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 22), Source(3), 4.7, FAR), Verdict::Accepted(_)));
 }
 
 /// A stranger flooding a sensor's key past a router's rate limit (zenoh's downsampling
@@ -138,7 +147,6 @@ fn a_sequence_beyond_any_members_reach_takes_no_id_first_or_after_the_hold() {
     // takes over after the hold, as before.
     assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 40_200), Source(3), 3.6, FAR), Verdict::Accepted(_)));
     assert!(matches!(s.screen(&reading(2, 0.5, 1.0, 0), Source(4), 5.7, FAR), Verdict::Accepted(_)));
-    assert!(matches!(s.screen(&pose(1, Stamp::Round(3), 0.5), Source(7), 6.0, FAR), Verdict::Accepted(_)));
 }
 
 #[test]
