@@ -180,7 +180,12 @@ fn only_members_with_certificates_in_the_acl_can_publish_and_each_only_on_its_ow
     let reports: Vec<NodeReport> = (agents.iter_mut().enumerate())
         .map(|(id, a)| {
             let report = a.report_as::<agent_report::ProcessReport>(Instant::now());
-            report.unwrap_or_else(|e| panic!("agent {id}: {e}")).node
+            report
+                .unwrap_or_else(|e| {
+                    let log = std::fs::read_to_string(d.join(format!("agent-{id}.log"))).unwrap_or_default();
+                    panic!("agent {id}: {e}\nits log:\n{log}")
+                })
+                .node
         })
         .collect();
 

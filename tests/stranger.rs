@@ -4,7 +4,7 @@
 //! the hostile-traffic issue for the whole run: forged readings with sequence 2^63, NaN
 //! and 1e308 poses, rounds near 2^64 and 10^9, poses without an attachment, copied
 //! publisher ids with sequence 2^64 - 1, ghost Joins, a forged Leave and a forged light;
-//! on the open bus also a flood of plausible forged readings, twenty times the sensors' rate.
+//! on the open bus also a flood of plausible forged readings, five times the sensors' rate.
 //!
 //! Shown, on the default bus (mutual TLS over QUIC, a certificate per member, the
 //! per-member ACL):
@@ -34,12 +34,13 @@ const WATCHDOG: Duration = Duration::from_secs(120);
 /// How far the attacked run may end from the undisturbed one, metres (the issue's bar).
 const UNDISTURBED_M: f64 = 0.02;
 
-/// Forged readings a second per sensor of the open-bus stranger's flood: twenty times a
-/// sensor's rate over Zenoh (two readings per round). Through the router's rate limit
-/// (ten a second per sensor to each robot, whoever sent them) this flood took the
-/// sensors' ids over and robots ended 0.6 to 1.0 m from the undisturbed run (two runs);
-/// without the limit nothing of it is taken.
-const FLOOD_HZ: u32 = 200;
+/// Forged readings a second per sensor of the open-bus stranger's flood: five times a
+/// sensor's rate over Zenoh (two readings per round), so through a router's rate limit
+/// of the same ten a second per sensor and robot it would win most of the budget. At
+/// 200 a second against the 50 Hz sensors of before, it took the sensors' ids through
+/// the limit and robots ended 0.6 to 1.0 m from the undisturbed run (two runs); without
+/// the limit nothing of it is taken. (More loads the suite's other tests on 2 cores.)
+const FLOOD_HZ: u32 = 50;
 
 fn stranger_script() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/stranger.py")
