@@ -134,6 +134,13 @@ pub struct ZenohConfig {
 /// a reading at most half a period old however its phase falls.
 pub const READINGS_PER_ROUND: f64 = 2.0;
 
+/// The readings a second a robot with rounds `retarget_period_s` long takes from one
+/// sensor: [`READINGS_PER_ROUND`] per period.
+#[must_use]
+pub fn readings_hz(retarget_period_s: f64) -> f64 {
+    READINGS_PER_ROUND / retarget_period_s
+}
+
 /// The rate limits of a router serving `sensors` sensors of `swarm` to robots whose
 /// rounds are `retarget_period_s` long: [`READINGS_PER_ROUND`] per sensor and period.
 /// For sensors that publish faster than robots take readings (50 Hz against a 5 Hz
@@ -147,7 +154,7 @@ pub fn readings_rate_limits(
     (0..sensors)
         .map(|sensor_id| RateLimit {
             topic: Topic::new(swarm, TopicKind::Sensor { sensor_id }),
-            max_hz: READINGS_PER_ROUND / retarget_period_s,
+            max_hz: readings_hz(retarget_period_s),
         })
         .collect()
 }

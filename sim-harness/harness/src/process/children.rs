@@ -82,14 +82,6 @@ impl Prepared {
 }
 
 impl ChildGuard {
-    /// Spawns `cmd` as [`Prepared::new`] makes it, logging to `<dir>/<name>.log`.
-    ///
-    /// # Errors
-    /// Spawn and log-file errors.
-    pub fn spawn(name: String, cmd: Command, dir: &Path) -> anyhow::Result<Self> {
-        Prepared::new(name, cmd, dir)?.spawn()
-    }
-
     fn start(name: String, mut cmd: Command) -> anyhow::Result<Self> {
         let mut child = cmd.spawn().with_context(|| format!("spawning {name}"))?;
         let mut out = child.stdout.take().context("child stdout")?;

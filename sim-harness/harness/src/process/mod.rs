@@ -90,15 +90,15 @@ const STOP_GRACE_S: f64 = 3.0;
 
 /// A run's sensor rate unless told, readings per second: over iceoryx2 five times a
 /// deployed sensor's default (polled readings wake nobody, and rounds run as fast as
-/// possible get fresh ones); over Zenoh [`bus_transport::zenoh::READINGS_PER_ROUND`] per
-/// round period, what a robot takes. A router could thin faster sensors to that, but
+/// possible get fresh ones); over Zenoh [`bus_transport::zenoh::readings_hz`], what a
+/// robot takes. A router could thin faster sensors to that, but
 /// its budget per key goes to whoever publishes first: on a bus without the ACL a
 /// stranger's flood took it and the sensors' ids (`tests/stranger.rs`); sent whole,
 /// 50 Hz readings to 200 robots are most of the router's work (docs/performance.md).
 #[must_use]
 pub fn default_sensor_rate_hz(transport: TransportKind, retarget_period_s: f64) -> f64 {
     match transport {
-        TransportKind::Zenoh => bus_transport::zenoh::READINGS_PER_ROUND / retarget_period_s,
+        TransportKind::Zenoh => bus_transport::zenoh::readings_hz(retarget_period_s),
         TransportKind::Ipc | TransportKind::Mem => 5.0 * sensor::config::DEFAULT_RATE_HZ,
     }
 }
@@ -232,10 +232,9 @@ fn open_run_bus(
             // stranger flooding a sensor's key crowded the sensor out and took its id
             // (`tests/stranger.rs`). A limit at the sensors' own rate would drop the
             // readings that arrive a little early.
-            let limits = readings_rate_limits(swarm, sensors as u32, retarget_period_s);
-            let faster = limits.first().is_some_and(|l| sensor_rate_hz > l.max_hz);
+            let faster = sensor_rate_hz > bus_transport::zenoh::readings_hz(retarget_period_s);
             let rate_limits = match security {
-                ZenohSecurity::MutualTls if faster => limits,
+                ZenohSecurity::MutualTls if faster => readings_rate_limits(swarm, sensors as u32, retarget_period_s),
                 ZenohSecurity::MutualTls | ZenohSecurity::None => Vec::new(),
             };
             let router = ZenohTransport::new(&ZenohConfig {
@@ -324,7 +323,7 @@ pub fn run(
             .args(["--seed", &scenario.file.seed.to_string(), "--duration-s", &(watchdog_s + 30.0).to_string()])
             .args(&member_args[n + k]);
         let name = format!("sensor-{k}");
-        sensors.push(ChildGuard::spawn(name, cmd, &children_dir)?);
+        sensors.push(Prepared::new(name, cmd, &children_dir)?.spawn()?);
     }
     // Robot `i`'s process, ready to spawn: it waits to know `quorum` robots (itself
     // included) and runs to the end.
