@@ -118,6 +118,14 @@ pub fn encode(message: &Message) -> Vec<u8> {
     postcard::to_allocvec(&envelope).expect("postcard cannot fail on fixed-shape messages")
 }
 
+/// The length of [`encode`]'s frame for `message`, without building it (what a
+/// simulator counts as sent).
+pub fn encoded_len(message: &Message) -> usize {
+    let envelope = EnvelopeRef { version: SCHEMA_VERSION, body: message };
+    // Cannot fail, as for `encode`: postcard's size flavour has no error path either.
+    postcard::experimental::serialized_size(&envelope).expect("postcard cannot fail on fixed-shape messages")
+}
+
 /// Decodes one frame.
 ///
 /// # Errors
@@ -386,6 +394,7 @@ mod tests {
         fn encode_then_decode_is_identity(m in arb_message()) {
             let f = encode(&m);
             prop_assert!(f.len() <= MAX_FRAME_LEN);
+            prop_assert_eq!(encoded_len(&m), f.len());
             prop_assert_eq!(decode(&f), Ok(m));
         }
 

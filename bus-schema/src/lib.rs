@@ -58,6 +58,6 @@ pub mod codec;
 pub mod message;
 pub mod topic;
 
-pub use codec::{FrameDecodeError, MAX_FRAME_LEN, SCHEMA_VERSION, decode, encode};
+pub use codec::{FrameDecodeError, MAX_FRAME_LEN, SCHEMA_VERSION, decode, encode, encoded_len};
 pub use message::{BeaconMsg, JoinMsg, LeaveMsg, LightTruthMsg, Message, PoseMsg, PreviousPose, ReadingMsg, Stamp};
 pub use topic::{SwarmName, Topic, TopicKind};

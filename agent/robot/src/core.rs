@@ -269,6 +269,8 @@ pub struct Retarget {
     pub cost: f64,
     /// The light estimate in use.
     pub light: LightKnowledge,
+    /// Where the Gaussian density was centred (`None`: the uniform density).
+    pub density_centre: Option<Point>,
 }
 
 /// One robot's pure state machine.
@@ -613,7 +615,7 @@ impl AgentCore {
         self.target = target.point();
         self.follow_target();
         self.retargets += 1;
-        Retarget { target, cost: moments.cost_about(position), moments, cell, light }
+        Retarget { target, cost: moments.cost_about(position), moments, cell, light, density_centre: centre }
     }
 
     /// Where the density goes: the estimate (Lloyd), or where the filtered light will be

@@ -17,10 +17,11 @@
 //!   distance from `c` to the cell) out of every term: no underflow at any distance.
 //!
 //! Where the density varies little over the cell (`sigma (R_max^2 - d0^2) <= 2`, which
-//! covers `sigma -> 0`), an 8 x 8 Gauss-Legendre rule on a fan of triangles is more
-//! accurate than either form and is used instead.
+//! covers `sigma -> 0`), a Gauss-Legendre product rule on a fan of triangles is more
+//! accurate than either form and is used instead: 8 x 8 points, down to 4 x 4 for the
+//! small cells of a dense swarm, whose exponent spans little (`TriangleRule::for_exponent_span`).
 
-use super::quadrature::{COMPONENTS, integrate_adaptive, integrate_triangle};
+use super::quadrature::{COMPONENTS, TriangleRule, integrate_adaptive, integrate_triangle_with};
 use super::special::{SQRT_PI, erfcx};
 use super::uniform::polygon_moments;
 use super::{CellMoments, Density};
@@ -82,7 +83,7 @@ impl Density for Gaussian {
         let inside = cell.contains(c);
         let span = self.sigma * (rmax * rmax - if inside { 0.0 } else { d0_sq });
         if span <= SMOOTH_EXPONENT_SPAN {
-            return self.smooth_moments(cell, d0_sq);
+            return self.smooth_moments(cell, d0_sq, span);
         }
         if inside { self.head_moments(cell) } else { self.tail_moments(cell, d0_sq) }
     }
@@ -220,7 +221,7 @@ impl Gaussian {
     }
 
     /// Product rule on a fan from vertex 0, for a density that varies little over the cell.
-    fn smooth_moments(&self, cell: &ConvexPolygon, d0_sq: f64) -> CellMoments {
+    fn smooth_moments(&self, cell: &ConvexPolygon, d0_sq: f64, span: f64) -> CellMoments {
         let c = self.center;
         let s = self.sigma;
         let mut f = |q: Point| {
@@ -229,10 +230,11 @@ impl Gaussian {
             let w = (-s * (r2 - d0_sq)).exp();
             [w, w * d.x, w * d.y, w * r2]
         };
+        let rule = TriangleRule::for_exponent_span(span);
         let v = cell.vertices();
         let mut total = [0.0; COMPONENTS];
         for i in 1..v.len() - 1 {
-            let part = integrate_triangle(&mut f, v[0], v[i], v[i + 1]);
+            let part = integrate_triangle_with(rule, &mut f, v[0], v[i], v[i + 1]);
             for k in 0..COMPONENTS {
                 total[k] += part[k];
             }
@@ -274,7 +276,7 @@ fn gaussian_line_integral(s: f64, h: f64, t0: f64, t1: f64, d0_sq: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::density::quadrature::Values;
+    use crate::density::quadrature::{Values, integrate_triangle};
 
     /// High-accuracy reference: adaptive subdivision of triangles with the 8 x 8 rule
     /// (each triangle split in four until the four halves agree with the parent to 1e-14
@@ -450,6 +452,78 @@ mod tests {
             check(Gaussian::new(Point::new(0.45, 0.35), sigma), tri.clone(), 1e-9);
             check(Gaussian::new(Point::new(0.0, 0.0), sigma), tri.clone(), 1e-9);
             check(Gaussian::new(Point::new(0.0, 0.5), sigma), thin.clone(), 1e-8);
+        }
+    }
+
+    /// The 8 x 8 rule on every triangle of the fan cut in 16: for exponents that span at
+    /// most 2 over the cell, exact to rounding. `[mass, first x, first y]` about the
+    /// centre, divided by `exp(-sigma d0^2)`.
+    fn two_level_reference(g: &Gaussian, cell: &ConvexPolygon) -> [f64; 3] {
+        let c = g.center;
+        let d0_sq = (cell.closest_point(c) - c).norm_squared();
+        let mut f = |q: Point| {
+            let d = q - c;
+            let w = (-g.sigma * (d.norm_squared() - d0_sq)).exp();
+            [w, w * d.x, w * d.y, 0.0]
+        };
+        let mut triangles: Vec<[Point; 3]> =
+            cell.vertices().windows(2).skip(1).map(|w| [cell.vertices()[0], w[0], w[1]]).collect();
+        for _ in 0..2 {
+            triangles = triangles
+                .iter()
+                .flat_map(|&[a, b, c]| {
+                    let (ab, bc, ca) = (nalgebra::center(&a, &b), nalgebra::center(&b, &c), nalgebra::center(&c, &a));
+                    [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+                })
+                .collect();
+        }
+        let mut total = [0.0; 3];
+        for [a, b, c] in triangles {
+            let part = integrate_triangle(&mut f, a, b, c);
+            for k in 0..3 {
+                total[k] += part[k];
+            }
+        }
+        total
+    }
+
+    /// Small cells far from the peak (a dense swarm's) take the smallest product rule
+    /// their exponent's span allows (`TriangleRule::for_exponent_span`): at and just
+    /// below each rule's bound they still match the subdivision reference to 2e-12.
+    #[test]
+    fn small_cells_match_reference_at_each_rules_span_bound() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let centre = Point::new(0.45, 0.55);
+        for bound in [0.01, 0.05, 0.3, 2.0] {
+            let mut checked = 0;
+            for _ in 0..60 {
+                // A random convex cell of 4 to 7 vertices about a site 0.05 to 1 m away.
+                let (distance, angle): (f64, f64) = (rng.random_range(0.05..1.0), rng.random_range(0.0..6.3));
+                let site = centre + distance * Vector::new(angle.cos(), angle.sin());
+                let size = distance * rng.random_range(0.01..0.3);
+                let n = rng.random_range(4..8);
+                let mut angles: Vec<f64> = (0..n).map(|_| rng.random_range(0.0..std::f64::consts::TAU)).collect();
+                angles.sort_by(f64::total_cmp);
+                let vertices =
+                    angles.iter().map(|a| site + size * rng.random_range(0.9..1.0) * Vector::new(a.cos(), a.sin()));
+                let Ok(cell) = ConvexPolygon::new(vertices.collect()) else { continue };
+                let d0_sq = (cell.closest_point(centre) - centre).norm_squared();
+                let rmax = cell.max_vertex_distance(centre);
+                let sigma = bound * rng.random_range(0.9..1.0) / (rmax * rmax - d0_sq);
+                let g = Gaussian::new(centre, sigma);
+                let m = g.cell_moments(&cell);
+                let r = two_level_reference(&g, &cell);
+                // Our moments at the reference's scale exp(-sigma d0^2), about the centre.
+                assert_eq!(m.log_scale, -sigma * d0_sq);
+                let first = m.scaled_first + (m.origin - centre) * m.scaled_mass;
+                let size = cell.diameter_bound();
+                assert!((m.scaled_mass / r[0] - 1.0).abs() < 2e-12, "mass {} vs {} at {bound}", m.scaled_mass, r[0]);
+                let (centroid, reference) = (first / m.scaled_mass, Vector::new(r[1], r[2]) / r[0]);
+                assert!((centroid - reference).norm() < 2e-12 * size, "{centroid:?} vs {reference:?} at {bound}");
+                checked += 1;
+            }
+            assert!(checked >= 20, "only {checked} convex cells at {bound}");
         }
     }
 }

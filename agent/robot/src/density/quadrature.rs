@@ -109,7 +109,44 @@ pub(crate) fn integrate_adaptive<const N: usize, F: FnMut(f64) -> [f64; N]>(
     sum
 }
 
-// 8-point Gauss-Legendre on [0, 1]: nodes and weights.
+/// A Gauss-Legendre rule on `[0, 1]`, used in both directions of a triangle's collapsed
+/// square: with `n` points it integrates polynomials of degree `2n - 2` over a triangle
+/// exactly.
+#[derive(Debug)]
+pub(crate) struct TriangleRule {
+    nodes: &'static [f64],
+    weights: &'static [f64],
+}
+
+const GL4_X: [f64; 4] =
+    [0.069_431_844_202_973_71, 0.330_009_478_207_571_87, 0.669_990_521_792_428_1, 0.930_568_155_797_026_3];
+const GL4_W: [f64; 4] =
+    [0.173_927_422_568_726_92, 0.326_072_577_431_273_05, 0.326_072_577_431_273_05, 0.173_927_422_568_726_92];
+const GL5_X: [f64; 5] =
+    [0.046_910_077_030_668_004, 0.230_765_344_947_158_45, 0.5, 0.769_234_655_052_841_5, 0.953_089_922_969_332];
+const GL5_W: [f64; 5] = [
+    0.118_463_442_528_094_54,
+    0.239_314_335_249_683_24,
+    0.284_444_444_444_444_44,
+    0.239_314_335_249_683_24,
+    0.118_463_442_528_094_54,
+];
+const GL6_X: [f64; 6] = [
+    0.033_765_242_898_423_99,
+    0.169_395_306_766_867_73,
+    0.380_690_406_958_401_56,
+    0.619_309_593_041_598_5,
+    0.830_604_693_233_132_2,
+    0.966_234_757_101_576,
+];
+const GL6_W: [f64; 6] = [
+    0.085_662_246_189_585_18,
+    0.180_380_786_524_069_3,
+    0.233_956_967_286_345_52,
+    0.233_956_967_286_345_52,
+    0.180_380_786_524_069_3,
+    0.085_662_246_189_585_18,
+];
 const GL8_X: [f64; 8] = [
     0.019_855_071_751_231_88,
     0.101_666_761_293_186_6,
@@ -131,10 +168,52 @@ const GL8_W: [f64; 8] = [
     0.050_614_268_145_188_13,
 ];
 
+impl TriangleRule {
+    /// 4 x 4 points: exact to degree 6.
+    pub(crate) const GL4: Self = Self { nodes: &GL4_X, weights: &GL4_W };
+    /// 5 x 5 points: exact to degree 8.
+    pub(crate) const GL5: Self = Self { nodes: &GL5_X, weights: &GL5_W };
+    /// 6 x 6 points: exact to degree 10.
+    pub(crate) const GL6: Self = Self { nodes: &GL6_X, weights: &GL6_W };
+    /// 8 x 8 points: exact to degree 14.
+    pub(crate) const GL8: Self = Self { nodes: &GL8_X, weights: &GL8_W };
+
+    /// The smallest rule that integrates `exp(x(q))` times a polynomial of degree 2 over
+    /// a triangle to about 1e-12 relative, where the exponent `x` is a quadratic in `q`
+    /// whose values over the triangle span `span` (at most 2). The bounds were found by
+    /// comparing each rule with the 8 x 8 rule on subdivided triangles (random cells,
+    /// test `every_rule_is_as_accurate_as_its_span_bound_says`): the 4 x 4 rule's error
+    /// at a span of 0.01 is at most 6e-13, the 5 x 5's at 0.05 2e-14, the 6 x 6's at 0.3
+    /// 6e-14.
+    pub(crate) fn for_exponent_span(span: f64) -> &'static Self {
+        if span <= 0.01 {
+            &Self::GL4
+        } else if span <= 0.05 {
+            &Self::GL5
+        } else if span <= 0.3 {
+            &Self::GL6
+        } else {
+            &Self::GL8
+        }
+    }
+}
+
 /// Integral of `f` over the triangle `(a, b, c)` (any orientation; the result carries the
 /// sign of its orientation) with the 8 x 8 collapsed Gauss-Legendre rule: exact for
-/// polynomials of degree 14, for smooth integrands very accurate.
+/// polynomials of degree 14, for smooth integrands very accurate (the tests' reference).
+#[cfg(test)]
 pub(crate) fn integrate_triangle<F: FnMut(Point) -> Values + ?Sized>(
+    f: &mut F,
+    a: Point,
+    b: Point,
+    c: Point,
+) -> Values {
+    integrate_triangle_with(&TriangleRule::GL8, f, a, b, c)
+}
+
+/// Integral of `f` over the triangle `(a, b, c)` with the collapsed `rule` x `rule`.
+pub(crate) fn integrate_triangle_with<F: FnMut(Point) -> Values + ?Sized>(
+    rule: &TriangleRule,
     f: &mut F,
     a: Point,
     b: Point,
@@ -142,8 +221,8 @@ pub(crate) fn integrate_triangle<F: FnMut(Point) -> Values + ?Sized>(
 ) -> Values {
     let twice_area = crate::geometry::cross(b - a, c - a);
     let mut sum = [0.0; COMPONENTS];
-    for (&u, &wu) in GL8_X.iter().zip(GL8_W.iter()) {
-        for (&v, &wv) in GL8_X.iter().zip(GL8_W.iter()) {
+    for (&u, &wu) in rule.nodes.iter().zip(rule.weights) {
+        for (&v, &wv) in rule.nodes.iter().zip(rule.weights) {
             // (u, v) in the unit square -> a + u (b - a) + u v (c - b); Jacobian 2|T| u.
             let q = a + (b - a) * u + (c - b) * (u * v);
             let w = wu * wv * u * twice_area;

@@ -47,11 +47,24 @@ impl HalfPlane {
 /// assert!((strip.area() - 0.25).abs() < 1e-15);
 /// ```
 pub fn clip_half_plane(polygon: &ConvexPolygon, half_plane: &HalfPlane) -> ConvexPolygon {
-    let vertices = polygon.vertices();
+    let mut out = Vec::with_capacity(polygon.vertices().len() + 1);
+    clip_into(polygon.vertices(), half_plane, &mut out);
+    ConvexPolygon::from_clipped(out)
+}
+
+/// Clips `polygon` in place, with `scratch` as the buffer the clipped vertices are built
+/// in (it ends with the old ones): no allocation once the buffers are large enough.
+pub(crate) fn clip_half_plane_in_place(polygon: &mut ConvexPolygon, half_plane: &HalfPlane, scratch: &mut Vec<Point>) {
+    clip_into(polygon.vertices(), half_plane, scratch);
+    polygon.swap_vertices(scratch);
+}
+
+/// The clipped vertices of `vertices` (convex, counter-clockwise) into `out` (cleared).
+fn clip_into(vertices: &[Point], half_plane: &HalfPlane, out: &mut Vec<Point>) {
+    out.clear();
     let n = vertices.len();
-    let mut out = Vec::with_capacity(n + 1);
     if n == 0 {
-        return ConvexPolygon::from_clipped(out);
+        return;
     }
     let mut prev = vertices[n - 1];
     let mut prev_excess = half_plane.signed_excess(prev);
@@ -74,7 +87,6 @@ pub fn clip_half_plane(polygon: &ConvexPolygon, half_plane: &HalfPlane) -> Conve
     if out.len() > 1 && out.first() == out.last() {
         out.pop();
     }
-    ConvexPolygon::from_clipped(out)
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ mod voronoi_cell;
 pub use clip_half_plane::{HalfPlane, clip_half_plane};
 pub use polygon::{ConvexPolygon, PolygonBuildError};
 pub use voronoi_cell::{
-    RANGE_DISK_SIDES, Site, buffered_voronoi_cell, range_limited_cell, robot_cell, voronoi_cell,
+    RANGE_DISK_SIDES, Site, buffered_voronoi_cell, is_full_voronoi_cell, range_limited_cell, robot_cell, voronoi_cell,
     voronoi_cell_from_nearest, within_range_disk,
 };
 

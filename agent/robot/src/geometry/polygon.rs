@@ -94,6 +94,12 @@ impl ConvexPolygon {
         Ok(Self { vertices: vec![Point::new(x0, y0), Point::new(x1, y0), Point::new(x1, y1), Point::new(x0, y1)] })
     }
 
+    /// Exchanges the vertices with `vertices`, which must be convex and counter-clockwise
+    /// (clipping's output), possibly degenerate.
+    pub(crate) fn swap_vertices(&mut self, vertices: &mut Vec<Point>) {
+        std::mem::swap(&mut self.vertices, vertices);
+    }
+
     /// Wraps vertices known to be convex and counter-clockwise (the output of clipping a
     /// valid polygon), possibly degenerate.
     pub(crate) fn from_clipped(vertices: Vec<Point>) -> Self {
@@ -198,7 +204,7 @@ impl ConvexPolygon {
 
     /// The largest distance from `q` to a vertex (the polygon lies in that disc).
     pub fn max_vertex_distance(&self, q: Point) -> f64 {
-        self.vertices.iter().map(|v| (v - q).norm()).fold(0.0, f64::max)
+        self.vertices.iter().map(|v| (v - q).norm_squared()).fold(0.0, f64::max).sqrt()
     }
 }
 

@@ -1,5 +1,6 @@
 //! The Voronoi cell of one generator (eq. 1), exact, clipped to a convex region.
 
+use super::clip_half_plane::clip_half_plane_in_place;
 use super::{ConvexPolygon, HalfPlane, Point, Vector, clip_half_plane};
 
 /// A generator of the tessellation: a robot's id and position.
@@ -77,9 +78,22 @@ pub fn buffered_voronoi_cell<I>(site: &Site, nearest: I, region: &ConvexPolygon,
 where
     I: IntoIterator<Item = (Site, f64)>,
 {
+    cut_by_neighbours(site, nearest, region.clone(), max_margin, &mut Vec::new())
+}
+
+/// [`buffered_voronoi_cell`] within `cell`, with `scratch` as the clipping's buffer.
+fn cut_by_neighbours<I>(
+    site: &Site,
+    nearest: I,
+    mut cell: ConvexPolygon,
+    max_margin: f64,
+    scratch: &mut Vec<Point>,
+) -> ConvexPolygon
+where
+    I: IntoIterator<Item = (Site, f64)>,
+{
     let max_margin = if max_margin.is_finite() { max_margin.max(0.0) } else { 0.0 };
-    let scale = region.diameter_bound().max((site.position.coords).norm()).max(f64::MIN_POSITIVE);
-    let mut cell = region.clone();
+    let scale = cell.diameter_bound().max((site.position.coords).norm()).max(f64::MIN_POSITIVE);
     let mut radius = cell.max_vertex_distance(site.position);
     for (other, margin) in nearest {
         if other.id == site.id {
@@ -92,7 +106,10 @@ where
         let mut half_plane = kept_half_plane(site, &other, scale);
         let margin = if margin.is_finite() { margin.clamp(0.0, max_margin) } else { max_margin };
         half_plane.offset -= margin * half_plane.normal.norm();
-        cell = clip_half_plane(&cell, &half_plane);
+        if cell.vertices().iter().all(|&v| half_plane.signed_excess(v) <= 0.0) {
+            continue; // the cell is all on this robot's side: clipping would change nothing
+        }
+        clip_half_plane_in_place(&mut cell, &half_plane, scratch);
         radius = cell.max_vertex_distance(site.position);
     }
     cell
@@ -142,31 +159,61 @@ where
 {
     match range {
         Some(range) => {
-            // The disk first: the cell's radius is then at most range / 2 from the start,
-            // so reading stops at the neighbours that can cut the disk (about the few
-            // nearest), not at every robot within range.
+            // The cell within the disk's bounding square first (a few vertices to clip,
+            // not the disk's 32), against the neighbours that can cut it: its radius is
+            // then at most range / sqrt(2), so reading stops at about the few nearest,
+            // not at every robot within range. The disk cuts last, and only a cell that
+            // reaches out of the circle inscribed in it (a sparse swarm's).
+            let radius = 0.5 * range;
+            let (mut square, mut scratch) = (region.clone(), Vec::with_capacity(region.vertices().len() + 8));
+            for (x, y) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+                let normal = Vector::new(x, y);
+                let side = HalfPlane { normal, offset: normal.dot(&site.position.coords) + radius };
+                clip_half_plane_in_place(&mut square, &side, &mut scratch);
+            }
             let heard = nearest.into_iter().take_while(|(o, _)| (o.position - site.position).norm() <= range);
-            buffered_voronoi_cell(site, heard, &within_range_disk(region.clone(), site, range), max_margin)
+            let cell = cut_by_neighbours(site, heard, square, max_margin, &mut scratch);
+            if is_full_voronoi_cell(&cell, site, range) { cell } else { within_range_disk(cell, site, range) }
         }
         None => buffered_voronoi_cell(site, nearest, region, max_margin),
     }
 }
 
-/// `cell` intersected with the [`RANGE_DISK_SIDES`]-gon inscribed in the disk of radius
-/// `range / 2` about `site`. [`robot_cell`] applies it to the region first, so a
-/// range-limited cell is clipped from the disk.
-pub fn within_range_disk(cell: ConvexPolygon, site: &Site, range: f64) -> ConvexPolygon {
-    // The n-gon's sides face the angles 2 pi k / n, so its vertices lie on the circle at
-    // the angles between them. It is clipped by the cell's edges (a region has a handful)
-    // rather than the cell by its 32 sides.
-    let n = f64::from(RANGE_DISK_SIDES);
-    let radius = 0.5 * range;
-    let vertices = (0..RANGE_DISK_SIDES)
-        .map(|k| {
-            let phi = 2.0 * std::f64::consts::PI * (f64::from(k) + 0.5) / n;
-            site.position + radius * Vector::new(phi.cos(), phi.sin())
+/// Whether `cell`, `site`'s cell against the neighbours within `range` (before or
+/// after the range disk's cut), lies in the circle inscribed in its range disk's
+/// polygon, so that the disk does not cut it and it is `site`'s full Voronoi cell.
+///
+/// The full cell is the heard neighbours' cell cut by the bisectors of the robots
+/// farther than `range`, which lie farther than `range / 2` from `site`: they leave the
+/// disk of radius `range / 2` alone, so the full cell and the heard cell agree within
+/// the disk. A convex cell that reached out of the disk would cross its boundary, so a
+/// heard cell strictly inside the disk is the full cell.
+#[must_use]
+pub fn is_full_voronoi_cell(cell: &ConvexPolygon, site: &Site, range: f64) -> bool {
+    let inscribed = 0.5 * range * (std::f64::consts::PI / f64::from(RANGE_DISK_SIDES)).cos();
+    !cell.is_degenerate() && cell.max_vertex_distance(site.position) < inscribed
+}
+
+/// The unit vectors to the vertices of the range disk's [`RANGE_DISK_SIDES`]-gon: its
+/// sides face the angles `2 pi k / n`, so its vertices lie at the angles between them.
+fn range_disk_directions() -> &'static [Vector; RANGE_DISK_SIDES as usize] {
+    static DIRECTIONS: std::sync::LazyLock<[Vector; RANGE_DISK_SIDES as usize]> = std::sync::LazyLock::new(|| {
+        std::array::from_fn(|k| {
+            let phi = 2.0 * std::f64::consts::PI * (k as f64 + 0.5) / f64::from(RANGE_DISK_SIDES);
+            Vector::new(phi.cos(), phi.sin())
         })
-        .collect();
+    });
+    &DIRECTIONS
+}
+
+/// `cell` intersected with the [`RANGE_DISK_SIDES`]-gon inscribed in the disk of radius
+/// `range / 2` about `site`. [`robot_cell`] applies it last, to a cell that reaches out
+/// of the circle the polygon inscribes.
+pub fn within_range_disk(cell: ConvexPolygon, site: &Site, range: f64) -> ConvexPolygon {
+    // The n-gon is clipped by the cell's edges (a cell has a handful) rather than the
+    // cell by its 32 sides.
+    let radius = 0.5 * range;
+    let vertices = range_disk_directions().iter().map(|u| site.position + radius * u).collect();
     let mut disk = ConvexPolygon::from_clipped(vertices);
     if cell.is_degenerate() {
         return cell;

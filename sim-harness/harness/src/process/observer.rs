@@ -138,7 +138,7 @@ impl Observations {
                     }
                 }
                 Screened::Reading(q) => {
-                    self.reading_bytes += bus_schema::encode(&r.message).len() as u64;
+                    self.reading_bytes += bus_schema::encoded_len(&r.message) as u64;
                     self.readings.push(ObservedReading {
                         sensor: q.sensor_id,
                         position: [q.position.x, q.position.y],

@@ -3,9 +3,9 @@
 //!
 //! What the sync barrier guarantees when nothing goes wrong (every robot computes round
 //! `k+1` from the round-`k` poses of all the others) is taken as given here: no bus, no
-//! node, no faults. Neighbours come from an R-tree of the instant's positions, nearest
-//! first, and each robot reads only as many as its cell needs, so a round of N robots
-//! costs O(N log N). With `onboard-sensors` every robot also reads the light where it
+//! node, no faults. Neighbours come from the instant's positions binned on a grid
+//! ([`SiteGrid`]), nearest first, and each robot reads only as many as its cell needs,
+//! so a round of N robots costs O(N). With `onboard-sensors` every robot also reads the light where it
 //! stands (a simulator-only sensor).
 //!
 //! The robots' work within an instant is independent (each reads the instant's positions
@@ -16,15 +16,16 @@
 use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
 use rand::SeedableRng;
 use rayon::prelude::*;
-use robot::core::{AgentCore, SensorReading};
+use robot::core::{AgentCore, Retarget, SensorReading};
 use robot::density::CellTarget;
-use robot::geometry::Point;
+use robot::geometry::{Point, Site, is_full_voronoi_cell};
 use sensor::light::{LightSource, ReadingModel};
 
 use crate::scenario::Scenario;
 use crate::sim::{
-    Proximity, ResidualMax, RoundRecord, SimulateError, Simulation, StepRecord, TracePlan, mean_position,
-    nearest_sites, site_tree, swarm_cost_h,
+    Proximity, ResidualMax, RoundRecord, SimulateError, Simulation, StepRecord, TracePlan, full_cell_cost,
+    mean_position,
+    site_grid::{NearestScratch, SiteGrid},
 };
 
 /// Onboard readings a robot keeps: its readings at its last this many retargets.
@@ -108,14 +109,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
                     read_onboard(&model, &light, &mut robots[i], round, &mut rng);
                 }
             }
-            let mut record =
-                retarget_all(scenario, &mut robots, &alive, &positions, t, light_position, round, &mut out);
-            if scenario.file.parameters.communication_range_m.is_some() || scenario.file.parameters.buffered_cells {
-                // The robots' own cells are range-limited or buffered: H is the coverage
-                // of the whole region, over full cells.
-                let estimate = running.first().and_then(|&i| robots[i].light_estimate()).map(|e| e.position);
-                record.cost_h = swarm_cost_h(scenario, &positions, estimate);
-            }
+            let record = retarget_all(scenario, &mut robots, &alive, &positions, t, light_position, round, &mut out);
             out.rounds.push(record);
             round += 1;
         }
@@ -168,6 +162,12 @@ fn read_onboard<R: rand::Rng>(model: &ReadingModel, light: &LightSource, robot: 
 /// against the instant's poses: the first one alone, then the others in parallel, each
 /// taking the first one's light estimate when it holds the same readings (the static
 /// sensors' broadcast: one search a round instead of one per robot, the same estimate).
+///
+/// H is the coverage of the whole region over full Voronoi cells, with the density at
+/// the first robot's estimate. Where the robots' own cells are range-limited or
+/// buffered, a robot's term is its own cell's cost only when that cell is its full cell
+/// under that density ([`is_full_voronoi_cell`]: a dense swarm's cells, inside their
+/// range disks), and is computed over its full cell otherwise.
 #[allow(clippy::too_many_arguments)]
 fn retarget_all(
     scenario: &Scenario,
@@ -179,8 +179,12 @@ fn retarget_all(
     round: u64,
     out: &mut Simulation,
 ) -> RoundRecord {
-    let tree = site_tree(positions);
-    let retarget = |r: &mut AgentCore| {
+    let grid = SiteGrid::new(positions);
+    let parameters = &scenario.file.parameters;
+    let own_cells_are_full = parameters.communication_range_m.is_none() && !parameters.buffered_cells;
+    let own_cost_may_be_h = scenario.cell_buffer().is_none()
+        && !matches!(parameters.centroid_method, robot::density::CentroidMethod::Sampled { .. });
+    let retarget = |r: &mut AgentCore, scratch: &mut NearestScratch| {
         let b = r.body();
         let pose = Message::Pose(PoseMsg {
             robot_id: r.id(),
@@ -190,39 +194,54 @@ fn retarget_all(
             timestamp_ns: 0,
             previous: None,
         });
-        let bytes = bus_schema::encode(&pose).len() as u64;
+        let bytes = bus_schema::encoded_len(&pose) as u64;
         let p = b.position;
-        let result = r.retarget_with(nearest_sites(&tree, p));
+        let result = r.retarget_with(grid.nearest_with(p, scratch));
         let fallback = !matches!(result.target, CellTarget::Centroid(_));
-        (result.cost, (result.target.point() - p).norm(), scenario.tolerance_in(&result.cell), fallback, bytes)
+        let measured = ((result.target.point() - p).norm(), scenario.tolerance_in(&result.cell), fallback, bytes);
+        (result, measured)
+    };
+    let cost_h = |site: Site, result: &Retarget, estimate: Option<Point>, scratch: &mut NearestScratch| {
+        let full = own_cells_are_full
+            || own_cost_may_be_h
+                && result.density_centre == estimate
+                && parameters
+                    .communication_range_m
+                    .is_some_and(|range| is_full_voronoi_cell(&result.cell, &site, range));
+        if full { result.cost } else { full_cell_cost(scenario, &grid, site, estimate, scratch) }
     };
     let first = alive.iter().position(|a| *a);
     let mut per_robot = Vec::with_capacity(positions.len());
-    let mut shared = None;
+    let (mut shared, mut estimate) = (None, None);
     if let Some(i) = first {
-        per_robot.push(retarget(&mut robots[i]));
+        let site = Site { id: robots[i].id(), position: robots[i].body().position };
+        let mut scratch = NearestScratch::default();
+        let (result, measured) = retarget(&mut robots[i], &mut scratch);
         shared = robots[i].shared_estimate();
+        estimate = robots[i].light_estimate().map(|e| e.position);
+        per_robot.push((cost_h(site, &result, estimate, &mut scratch), measured));
     }
     let others: Vec<_> = robots
         .par_iter_mut()
         .enumerate()
         .zip(alive)
         .filter(|((i, _), a)| **a && Some(*i) != first)
-        .map(|((_, r), _)| {
+        .map_init(NearestScratch::default, |scratch, ((_, r), _)| {
             if let Some(s) = &shared {
                 r.adopt_estimate(s);
             }
-            retarget(r)
+            let site = Site { id: r.id(), position: r.body().position };
+            let (result, measured) = retarget(r, scratch);
+            (cost_h(site, &result, estimate, scratch), measured)
         })
         .collect();
     per_robot.extend(others);
     let (mut cost_h, mut residual, mut fallbacks) = (0.0, ResidualMax::default(), 0_u32);
-    for (cost, r, tolerance, fallback, bytes) in per_robot {
+    for (cost, (r, tolerance, fallback, bytes)) in per_robot {
         cost_h += cost;
         residual.add(r, tolerance);
         fallbacks += u32::from(fallback);
         out.count_encoded(bytes);
     }
-    let estimate = first.and_then(|i| robots[i].light_estimate()).map(|e| e.position);
     RoundRecord::at(t, cost_h, residual, light, estimate, fallbacks, mean_position(positions))
 }

@@ -9,8 +9,8 @@
 //!   restarts, freezes, slow robots, a hostile stranger). Sync and async, every protocol
 //!   rule included. See [`world`].
 //! - [`Engine::Lockstep`]: the fast path for very large sync swarms. Every retarget
-//!   period all robots retarget at once against the instant's positions from an R-tree
-//!   (a round of N robots costs O(N log N)) and step their bodies together; no bus, no
+//!   period all robots retarget at once against the instant's positions from a grid of
+//!   bins ([`site_grid`]; a round of N robots costs O(N)) and step their bodies together; no bus, no
 //!   protocol, so no faults. Its sync results equal the nodes' (a test checks the paper
 //!   scenario to rounding, `tests/engines.rs`). See [`lockstep`].
 //!
@@ -19,6 +19,7 @@
 //! - [`faults`]: link models, clocks and fault schedules.
 //! - [`world`]: the node engine.
 //! - [`lockstep`]: the fast path.
+//! - [`site_grid`]: the instant's robots on a grid, nearest first.
 //!
 //! Why one long file (about 600 lines before the tests): it is the records both engines
 //! share and the metrics computed over them (steps, rounds, cells, the trace plan,
@@ -27,6 +28,7 @@
 pub mod faults;
 pub mod lockstep;
 pub mod network;
+pub mod site_grid;
 mod stranger;
 pub mod world;
 
@@ -34,10 +36,9 @@ use bus_schema::message::Message;
 use rayon::prelude::*;
 use robot::density::{CellTarget, Density, Gaussian, Uniform, cell_target};
 use robot::geometry::{ConvexPolygon, Point, Site, robot_cell};
-use rstar::RTree;
-use rstar::primitives::GeomWithData;
 
 use crate::scenario::Scenario;
+use site_grid::{NearestScratch, SiteGrid};
 
 /// How robots are coordinated: sync rounds or async clocks.
 pub use robot::config::Mode;
@@ -358,7 +359,7 @@ impl Simulation {
 
     /// Counts one broadcast frame.
     pub fn count_frame(&mut self, frame: &Message) {
-        self.count_encoded(bus_schema::encode(frame).len() as u64);
+        self.count_encoded(bus_schema::encoded_len(frame) as u64);
     }
 
     /// Counts one broadcast frame of `bytes` encoded bytes.
@@ -442,8 +443,6 @@ pub fn simulate_with_progress(
     }
 }
 
-type IndexedPoint = GeomWithData<[f64; 2], u32>;
-
 /// H, the largest centroid residuals and the fallbacks of the robots at `positions` (id,
 /// position), with the density at `estimate` (uniform without one). H is the coverage of
 /// the whole region over full Voronoi cells; the residual is measured against the cells
@@ -456,13 +455,13 @@ pub fn swarm_metrics(
     estimate: Option<Point>,
 ) -> (f64, ResidualMax, u32) {
     let sigma = scenario.file.parameters.coverage_sigma;
-    let tree = site_tree(positions);
+    let grid = SiteGrid::new(positions);
     let margin = scenario.cell_buffer().map_or(0.0, |b| b.robot_radius_m);
     let range = scenario.file.parameters.communication_range_m;
     let method = scenario.file.parameters.centroid_method;
     let per_robot: Vec<(f64, f64, f64, bool)> = positions
         .par_iter()
-        .map(|&(id, p)| {
+        .map_init(NearestScratch::default, |scratch, &(id, p)| {
             let (gaussian, uniform);
             let density: &dyn Density = match estimate {
                 Some(e) => {
@@ -476,11 +475,12 @@ pub fn swarm_metrics(
             };
             let me = Site { id, position: p };
             // Nearest first, read only as far as each cell needs.
-            let nearest = || nearest_sites(&tree, p);
-            let full = robot_cell(&me, nearest().map(|s| (s, 0.0)), &scenario.region, None, 0.0);
+            let full =
+                robot_cell(&me, grid.nearest_with(p, &mut *scratch).map(|s| (s, 0.0)), &scenario.region, None, 0.0);
             let (target, moments) = cell_target(density, &full, p, method, None);
             let (target, own) = if range.is_some() || margin > 0.0 {
-                let own = robot_cell(&me, nearest().map(|s| (s, margin)), &scenario.region, range, margin);
+                let nearest = grid.nearest_with(p, &mut *scratch).map(|s| (s, margin));
+                let own = robot_cell(&me, nearest, &scenario.region, range, margin);
                 (cell_target(density, &own, p, method, None).0, own)
             } else {
                 (target, full)
@@ -498,38 +498,40 @@ pub fn swarm_metrics(
     (cost_h, residual, fallbacks)
 }
 
-/// The instant's positions (id, position) as an R-tree for [`nearest_sites`].
-pub(crate) fn site_tree(positions: &[(u32, Point)]) -> RTree<IndexedPoint> {
-    RTree::bulk_load(positions.iter().map(|&(id, p)| GeomWithData::new([p.x, p.y], id)).collect())
-}
-
-/// The robots in `tree`, nearest `p` first: what a cell reads, only as far as it needs.
-pub(crate) fn nearest_sites(tree: &RTree<IndexedPoint>, p: Point) -> impl Iterator<Item = Site> + '_ {
-    tree.nearest_neighbor_iter(&[p.x, p.y])
-        .map(|g: &IndexedPoint| Site { id: g.data, position: Point::new(g.geom()[0], g.geom()[1]) })
-}
-
 /// H alone (eq. 3) of the robots at `positions` over full Voronoi cells of the region,
 /// with the density at `estimate` (uniform without one): [`swarm_metrics`]'s first
 /// figure, for engines that have the residuals from the robots' own cells already.
 #[must_use]
 pub fn swarm_cost_h(scenario: &Scenario, positions: &[(u32, Point)], estimate: Option<Point>) -> f64 {
-    let sigma = scenario.file.parameters.coverage_sigma;
-    let tree = site_tree(positions);
-    let method = scenario.file.parameters.centroid_method;
+    let grid = SiteGrid::new(positions);
     let costs: Vec<f64> = positions
         .par_iter()
-        .map(|&(id, p)| {
-            let nearest = nearest_sites(&tree, p).map(|s| (s, 0.0));
-            let full = robot_cell(&Site { id, position: p }, nearest, &scenario.region, None, 0.0);
-            let moments = match estimate {
-                Some(e) => cell_target(&Gaussian::new(e, sigma), &full, p, method, None).1,
-                None => cell_target(&Uniform, &full, p, method, None).1,
-            };
-            moments.cost_about(p)
+        .map_init(NearestScratch::default, |scratch, &(id, position)| {
+            full_cell_cost(scenario, &grid, Site { id, position }, estimate, scratch)
         })
         .collect();
     costs.iter().sum()
+}
+
+/// Robot `site`'s term of H (eq. 3) over its full Voronoi cell of the region among the
+/// robots in `grid`, with the density at `estimate` (uniform without one): H for engines
+/// whose robots' own cells are range-limited or buffered.
+#[must_use]
+pub(crate) fn full_cell_cost(
+    scenario: &Scenario,
+    grid: &SiteGrid,
+    site: Site,
+    estimate: Option<Point>,
+    scratch: &mut NearestScratch,
+) -> f64 {
+    let p = site.position;
+    let method = scenario.file.parameters.centroid_method;
+    let full = robot_cell(&site, grid.nearest_with(p, scratch).map(|s| (s, 0.0)), &scenario.region, None, 0.0);
+    let moments = match estimate {
+        Some(e) => cell_target(&Gaussian::new(e, scenario.file.parameters.coverage_sigma), &full, p, method, None).1,
+        None => cell_target(&Uniform, &full, p, method, None).1,
+    };
+    moments.cost_about(p)
 }
 
 /// The mean of `positions`.
@@ -575,25 +577,22 @@ impl Proximity {
     /// Takes in the robots' positions at one instant, by id. Positions that are not
     /// finite are left out (they are no robot's place).
     pub fn observe(&mut self, robots: &[(u32, Point)]) {
-        let points: Vec<IndexedPoint> = robots
-            .iter()
-            .filter(|(_, p)| p.x.is_finite() && p.y.is_finite())
-            .map(|(id, p)| GeomWithData::new([p.x, p.y], *id))
-            .collect();
-        let tree = RTree::bulk_load(points.clone());
-        let nearest = points
-            .par_iter()
-            .filter_map(|p| tree.nearest_neighbor_iter(p.geom()).find(|q| q.data != p.data).map(|q| distance(p, q)))
-            .reduce(|| f64::INFINITY, f64::min);
+        let grid = SiteGrid::new(robots);
+        let nearest = grid.min_pair_distance().unwrap_or(f64::INFINITY);
         self.min_pair_distance = self.min_pair_distance.min(nearest);
         if let (Some(radius), Some(contacts)) = (self.radius_m, self.contacts.as_mut()) {
             let reach = 2.0 * radius;
-            let pairs: Vec<Vec<(u32, u32)>> = points
+            let finite: Vec<Site> = robots
+                .iter()
+                .filter(|(_, p)| p.x.is_finite() && p.y.is_finite())
+                .map(|&(id, position)| Site { id, position })
+                .collect();
+            let pairs: Vec<Vec<(u32, u32)>> = finite
                 .par_iter()
-                .map(|p| {
-                    tree.locate_within_distance(*p.geom(), reach * reach)
-                        .filter(|q| p.data < q.data && distance(p, q) < reach)
-                        .map(|q| (p.data, q.data))
+                .map(|s| {
+                    grid.within(s.position, reach)
+                        .filter(|q| s.id < q.id && (q.position - s.position).norm() < reach)
+                        .map(|q| (s.id, q.id))
                         .collect()
                 })
                 .collect();
@@ -602,10 +601,6 @@ impl Proximity {
             self.in_contact = now;
         }
     }
-}
-
-fn distance(p: &IndexedPoint, q: &IndexedPoint) -> f64 {
-    (Point::new(p.geom()[0], p.geom()[1]) - Point::new(q.geom()[0], q.geom()[1])).norm()
 }
 
 #[cfg(test)]

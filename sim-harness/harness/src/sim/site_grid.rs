@@ -1,0 +1,401 @@
+//! The instant's robots binned on a uniform grid: nearest-first neighbours and the
+//! robots within a distance, for the lockstep engine and the swarm's metrics.
+//!
+//! A swarm is spread roughly evenly over its region, so square bins of a few robots each
+//! answer a cell's question (its nearest dozen neighbours) from the few bins about it.
+//! The bins are one sorted array (a counting sort by bin, O(N) to build), and a query
+//! loads rings of bins around the query point, emitting a loaded robot as soon as no
+//! unloaded bin can hold a nearer one: no tree to walk and no heap per query.
+
+use robot::geometry::{Point, Site};
+use std::borrow::BorrowMut;
+
+/// Robots per bin the grid aims at (on average, over the robots' bounding box).
+const SITES_PER_BIN: f64 = 2.0;
+
+/// Robots binned by position. Robots whose position is not finite are left out (they
+/// are no robot's place).
+#[derive(Debug, Clone)]
+pub struct SiteGrid {
+    /// Lower-left corner of bin (0, 0).
+    origin: Point,
+    /// A bin's side, metres.
+    side: f64,
+    columns: usize,
+    rows: usize,
+    /// Bin `b`'s robots are `sites[starts[b]..starts[b + 1]]`; bins in row-major order.
+    starts: Vec<u32>,
+    sites: Vec<Site>,
+}
+
+impl SiteGrid {
+    /// Bins `positions` (id, position).
+    #[must_use]
+    pub fn new(positions: &[(u32, Point)]) -> Self {
+        let finite: Vec<Site> = positions
+            .iter()
+            .filter(|(_, p)| p.x.is_finite() && p.y.is_finite())
+            .map(|&(id, position)| Site { id, position })
+            .collect();
+        let (mut lo, mut hi) =
+            (Point::new(f64::INFINITY, f64::INFINITY), Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        for s in &finite {
+            lo = Point::new(lo.x.min(s.position.x), lo.y.min(s.position.y));
+            hi = Point::new(hi.x.max(s.position.x), hi.y.max(s.position.y));
+        }
+        if finite.is_empty() {
+            return Self { origin: Point::origin(), side: 1.0, columns: 1, rows: 1, starts: vec![0, 0], sites: finite };
+        }
+        let (width, height) = (hi.x - lo.x, hi.y - lo.y);
+        let n = finite.len() as f64;
+        // Bins of SITES_PER_BIN robots on average over the bounding box, and no more bins
+        // along a side than robots (a thin box, or a line); one bin for a point.
+        let side = (width * height * SITES_PER_BIN / n).sqrt().max(width.max(height) / n);
+        let side = if side > 0.0 && side.is_finite() { side } else { 1.0 };
+        // The same expression as `cell_of`, so the robots at `hi` fall in the last bins.
+        let (columns, rows) = ((width / side).floor() as usize + 1, (height / side).floor() as usize + 1);
+        let mut grid = Self { origin: lo, side, columns, rows, starts: vec![0; columns * rows + 1], sites: Vec::new() };
+        let bins: Vec<usize> = finite.iter().map(|s| grid.bin_of(s.position)).collect();
+        for &b in &bins {
+            grid.starts[b + 1] += 1;
+        }
+        for b in 0..columns * rows {
+            grid.starts[b + 1] += grid.starts[b];
+        }
+        let mut next: Vec<u32> = grid.starts[..columns * rows].to_vec();
+        let mut sites = vec![Site { id: 0, position: Point::origin() }; finite.len()];
+        for (s, &b) in finite.iter().zip(&bins) {
+            sites[next[b] as usize] = *s;
+            next[b] += 1;
+        }
+        grid.sites = sites;
+        grid
+    }
+
+    /// The robots binned (those with a finite position).
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.sites.len()
+    }
+
+    /// No robot binned.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.sites.is_empty()
+    }
+
+    /// Column and row of `p`'s bin, kept within one bin of the grid (the bins beyond hold
+    /// nobody, and a far point's block of loaded rings then need not contain it).
+    fn cell_of(&self, p: Point) -> (i64, i64) {
+        let index = |x: f64, count: usize| (x / self.side).floor().clamp(-1.0, count as f64) as i64;
+        (index(p.x - self.origin.x, self.columns), index(p.y - self.origin.y, self.rows))
+    }
+
+    /// The bin of a binned robot's position (in the grid by construction).
+    fn bin_of(&self, p: Point) -> usize {
+        let (c, r) = self.cell_of(p);
+        let c = c.clamp(0, self.columns as i64 - 1) as usize;
+        let r = r.clamp(0, self.rows as i64 - 1) as usize;
+        r * self.columns + c
+    }
+
+    fn bin(&self, column: i64, row: i64) -> &[Site] {
+        if column < 0 || row < 0 || column >= self.columns as i64 || row >= self.rows as i64 {
+            return &[];
+        }
+        let b = row as usize * self.columns + column as usize;
+        &self.sites[self.starts[b] as usize..self.starts[b + 1] as usize]
+    }
+
+    /// Every binned robot, nearest `p` first (equal distances by id), read lazily: what a
+    /// Voronoi cell reads, only as far as it needs. Empty for a point that is not finite.
+    #[must_use]
+    pub fn nearest(&self, p: Point) -> Nearest<'_, NearestScratch> {
+        self.nearest_with(p, NearestScratch::default())
+    }
+
+    /// [`SiteGrid::nearest`] in the buffers of `scratch` (`&mut` one a worker reuses, so
+    /// a query allocates nothing).
+    pub fn nearest_with<S: BorrowMut<NearestScratch>>(&self, p: Point, mut scratch: S) -> Nearest<'_, S> {
+        let finite = p.x.is_finite() && p.y.is_finite();
+        let (column, row) = if finite { self.cell_of(p) } else { (0, 0) };
+        let last_ring = if finite && !self.sites.is_empty() {
+            [column, self.columns as i64 - 1 - column, row, self.rows as i64 - 1 - row]
+                .into_iter()
+                .map(i64::abs)
+                .max()
+                .unwrap_or(0)
+        } else {
+            -1
+        };
+        let buffers = scratch.borrow_mut();
+        buffers.pending.clear();
+        buffers.ready.clear();
+        Nearest { grid: self, p, column, row, ring: 0, last_ring, scratch }
+    }
+
+    /// The binned robots within `radius` of `p` (distance `<= radius`), in no order.
+    pub fn within(&self, p: Point, radius: f64) -> impl Iterator<Item = Site> + '_ {
+        let (c0, r0) = self.cell_of(p - robot::geometry::Vector::new(radius, radius));
+        let (c1, r1) = self.cell_of(p + robot::geometry::Vector::new(radius, radius));
+        let (c0, c1) = (c0.max(0), c1.min(self.columns as i64 - 1));
+        let (r0, r1) = (r0.max(0), r1.min(self.rows as i64 - 1));
+        let reach = radius * radius;
+        (r0..=r1)
+            .flat_map(move |row| (c0..=c1).flat_map(move |column| self.bin(column, row).iter().copied()))
+            .filter(move |s| (s.position - p).norm_squared() <= reach)
+    }
+}
+
+/// The buffers of a nearest-first search ([`SiteGrid::nearest_with`]).
+#[derive(Debug, Default)]
+pub struct NearestScratch {
+    /// Loaded robots that a robot not yet loaded may be nearer than: (squared distance,
+    /// robot), in no order.
+    pending: Vec<(f64, Site)>,
+    /// Loaded robots nearer than any not yet loaded, farthest first (the next pops off
+    /// the end).
+    ready: Vec<(f64, Site)>,
+}
+
+/// [`SiteGrid::nearest`]'s iterator, its buffers in `S` (owned, or borrowed).
+#[derive(Debug)]
+pub struct Nearest<'a, S> {
+    grid: &'a SiteGrid,
+    p: Point,
+    column: i64,
+    row: i64,
+    /// The next ring of bins to load (Chebyshev distance from the query's bin).
+    ring: i64,
+    /// The last ring that holds a bin of the grid (-1: none).
+    last_ring: i64,
+    scratch: S,
+}
+
+impl SiteGrid {
+    /// Squared distance from `p` (in bin `(column, row)`) out of the block of rings
+    /// `0..=k` about that bin: no robot outside the block is nearer. Infinite once the
+    /// block covers the grid.
+    fn block_reach_squared(&self, p: Point, column: i64, row: i64, k: i64, last_ring: i64) -> f64 {
+        if k >= last_ring {
+            return f64::INFINITY;
+        }
+        let left = self.origin.x + (column - k) as f64 * self.side;
+        let right = self.origin.x + (column + k + 1) as f64 * self.side;
+        let bottom = self.origin.y + (row - k) as f64 * self.side;
+        let top = self.origin.y + (row + k + 1) as f64 * self.side;
+        let reach = (p.x - left).min(right - p.x).min(p.y - bottom).min(top - p.y).max(0.0);
+        reach * reach
+    }
+
+    /// Calls `f` with every robot in the ring of bins at Chebyshev distance `k` from bin
+    /// `(column, row)`.
+    fn for_each_in_ring(&self, column: i64, row: i64, k: i64, mut f: impl FnMut(&Site)) {
+        let (c, r) = (column, row);
+        let mut bin = |column: i64, row: i64| self.bin(column, row).iter().for_each(&mut f);
+        if k == 0 {
+            bin(c, r);
+            return;
+        }
+        for column in c - k..=c + k {
+            bin(column, r - k);
+            bin(column, r + k);
+        }
+        for row in r - k + 1..r + k {
+            bin(c - k, row);
+            bin(c + k, row);
+        }
+    }
+
+    /// The smallest distance between two binned robots (`None` for fewer than two).
+    ///
+    /// Two robots less than a bin's side apart sit in the same or adjacent bins, so the
+    /// pairs within a bin and with the next bins across and up are every pair that
+    /// close; only when no pair is that close is every robot's nearest searched.
+    #[must_use]
+    pub fn min_pair_distance(&self) -> Option<f64> {
+        use rayon::prelude::*;
+        let (columns, rows) = (self.columns as i64, self.rows as i64);
+        let best_squared = (0..rows)
+            .into_par_iter()
+            .map(|row| {
+                let mut best = f64::INFINITY;
+                for column in 0..columns {
+                    let here = self.bin(column, row);
+                    for (i, a) in here.iter().enumerate() {
+                        for b in &here[i + 1..] {
+                            best = best.min((a.position - b.position).norm_squared());
+                        }
+                        for (dc, dr) in [(1, 0), (-1, 1), (0, 1), (1, 1)] {
+                            for b in self.bin(column + dc, row + dr) {
+                                best = best.min((a.position - b.position).norm_squared());
+                            }
+                        }
+                    }
+                }
+                best
+            })
+            .reduce(|| f64::INFINITY, f64::min);
+        if best_squared < self.side * self.side {
+            return Some(best_squared.sqrt());
+        }
+        self.sites.par_iter().filter_map(|s| self.nearest_other_distance(s.id, s.position)).reduce_with(f64::min)
+    }
+
+    /// The distance from robot `id` at `p` to the nearest other binned robot (`None`
+    /// when there is none): the nearest-first search without the order.
+    #[must_use]
+    pub fn nearest_other_distance(&self, id: u32, p: Point) -> Option<f64> {
+        let nearest = self.nearest(p);
+        let mut best = f64::INFINITY;
+        for k in 0..=nearest.last_ring {
+            self.for_each_in_ring(nearest.column, nearest.row, k, |s| {
+                if s.id != id {
+                    best = best.min((s.position - p).norm_squared());
+                }
+            });
+            if best < self.block_reach_squared(p, nearest.column, nearest.row, k, nearest.last_ring) {
+                break;
+            }
+        }
+        best.is_finite().then(|| best.sqrt())
+    }
+}
+
+impl<S: BorrowMut<NearestScratch>> Nearest<'_, S> {
+    /// Loads the next ring of bins, and makes ready the robots nearer than any not yet
+    /// loaded, in order (equal distances by id).
+    fn load_ring(&mut self) {
+        let (grid, p, k) = (self.grid, self.p, self.ring);
+        let NearestScratch { pending, ready } = self.scratch.borrow_mut();
+        grid.for_each_in_ring(self.column, self.row, k, |s| pending.push(((s.position - p).norm_squared(), *s)));
+        self.ring += 1;
+        let reach = grid.block_reach_squared(p, self.column, self.row, k, self.last_ring);
+        let mut i = 0;
+        while i < pending.len() {
+            if pending[i].0 < reach {
+                ready.push(pending.swap_remove(i));
+            } else {
+                i += 1;
+            }
+        }
+        ready.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(b.1.id.cmp(&a.1.id)));
+    }
+}
+
+impl<S: BorrowMut<NearestScratch>> Iterator for Nearest<'_, S> {
+    type Item = Site;
+
+    fn next(&mut self) -> Option<Site> {
+        loop {
+            if let Some((_, s)) = self.scratch.borrow_mut().ready.pop() {
+                return Some(s);
+            }
+            if self.ring > self.last_ring {
+                return None;
+            }
+            self.load_ring();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn brute_force(positions: &[(u32, Point)], p: Point) -> Vec<u32> {
+        let mut all: Vec<(f64, u32)> = positions
+            .iter()
+            .filter(|(_, q)| q.x.is_finite() && q.y.is_finite())
+            .map(|&(id, q)| ((q - p).norm_squared(), id))
+            .collect();
+        all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        all.into_iter().map(|(_, id)| id).collect()
+    }
+
+    #[test]
+    fn nearest_first_is_every_robot_in_order_of_distance() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        // Uniform, clustered, and on a line (a box of zero area).
+        let uniform: Vec<(u32, Point)> =
+            (0..500).map(|i| (i, Point::new(rng.random::<f64>(), rng.random::<f64>()))).collect();
+        let clustered: Vec<(u32, Point)> = (0..300)
+            .map(|i| {
+                let c = if i % 3 == 0 { 0.1 } else { 0.9 };
+                (i, Point::new(c + 0.01 * rng.random::<f64>(), c + 0.01 * rng.random::<f64>()))
+            })
+            .collect();
+        let line: Vec<(u32, Point)> = (0..50).map(|i| (i, Point::new(0.5, f64::from(i) * 0.02))).collect();
+        for positions in [uniform, clustered, line] {
+            let grid = SiteGrid::new(&positions);
+            for _ in 0..60 {
+                // Queries inside and well outside the robots' box.
+                let p = Point::new(3.0 * rng.random::<f64>() - 1.0, 3.0 * rng.random::<f64>() - 1.0);
+                let got: Vec<u32> = grid.nearest(p).map(|s| s.id).collect();
+                let want = brute_force(&positions, p);
+                assert_eq!(got, want, "query {p:?}");
+                let nearest = positions.iter().find(|(id, _)| *id == want[0]).map(|(_, q)| (q - p).norm());
+                assert_eq!(grid.nearest_other_distance(u32::MAX, p), nearest);
+            }
+        }
+    }
+
+    #[test]
+    fn equal_distances_come_by_id_and_bad_positions_are_left_out() {
+        let positions = [
+            (5, Point::new(0.0, 1.0)),
+            (2, Point::new(1.0, 0.0)),
+            (9, Point::new(f64::NAN, 0.0)),
+            (7, Point::new(-1.0, 0.0)),
+            (3, Point::new(0.0, -1.0)),
+            (4, Point::new(f64::INFINITY, 2.0)),
+        ];
+        let grid = SiteGrid::new(&positions);
+        assert_eq!(grid.len(), 4);
+        let got: Vec<u32> = grid.nearest(Point::origin()).map(|s| s.id).collect();
+        assert_eq!(got, [2, 3, 5, 7]);
+        assert_eq!(grid.nearest_other_distance(2, Point::new(1.0, 0.0)), Some(2.0_f64.sqrt()));
+        assert_eq!(SiteGrid::new(&positions[..1]).nearest_other_distance(5, Point::new(0.0, 1.0)), None);
+        assert_eq!(grid.nearest(Point::new(f64::NAN, 0.0)).count(), 0);
+        assert_eq!(SiteGrid::new(&[]).nearest(Point::origin()).count(), 0);
+    }
+
+    #[test]
+    fn the_smallest_pair_distance_is_the_brute_force_one() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        // Random (a pair within a bin's side), and a 3 x 3 lattice of unit spacing, whose
+        // bins are 0.94 across: no pair within a bin's side.
+        let random: Vec<(u32, Point)> =
+            (0..300).map(|i| (i, Point::new(rng.random::<f64>(), rng.random::<f64>()))).collect();
+        let sparse: Vec<(u32, Point)> = (0..9).map(|i| (i, Point::new(f64::from(i % 3), f64::from(i / 3)))).collect();
+        for positions in [random, sparse] {
+            let mut want = f64::INFINITY;
+            for (i, (_, a)) in positions.iter().enumerate() {
+                for (_, b) in &positions[i + 1..] {
+                    want = want.min((a - b).norm());
+                }
+            }
+            assert_eq!(SiteGrid::new(&positions).min_pair_distance(), Some(want));
+        }
+        assert_eq!(SiteGrid::new(&[(0, Point::origin())]).min_pair_distance(), None);
+    }
+
+    #[test]
+    fn within_is_the_robots_at_most_that_far() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let positions: Vec<(u32, Point)> =
+            (0..400).map(|i| (i, Point::new(rng.random::<f64>(), rng.random::<f64>()))).collect();
+        let grid = SiteGrid::new(&positions);
+        for _ in 0..50 {
+            let p = Point::new(rng.random::<f64>(), rng.random::<f64>());
+            let radius = 0.2 * rng.random::<f64>();
+            let mut got: Vec<u32> = grid.within(p, radius).map(|s| s.id).collect();
+            got.sort_unstable();
+            let mut want: Vec<u32> =
+                positions.iter().filter(|(_, q)| (q - p).norm() <= radius).map(|(id, _)| *id).collect();
+            want.sort_unstable();
+            assert_eq!(got, want);
+        }
+    }
+}
