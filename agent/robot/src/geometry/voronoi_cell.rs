@@ -376,4 +376,37 @@ mod tests {
         }
         assert!((a.area() - brute.area()).abs() < 1e-15);
     }
+
+    /// A range-limited cell the range disk does not reach is the full Voronoi cell (what
+    /// lets the lockstep engine's H reuse a robot's own cell); one it reaches is not.
+    #[test]
+    fn a_range_limited_cell_inside_its_disk_is_the_full_voronoi_cell() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let sites: Vec<Site> =
+            (0..400).map(|id| site(id, rng.random_range(0.0..1.0), rng.random_range(0.0..1.0))).collect();
+        let (range, mut full_cells, mut cut_cells) = (0.2, 0, 0);
+        for me in &sites {
+            let mut nearest: Vec<Site> = sites.clone();
+            nearest.sort_by(|a, b| (a.position - me.position).norm().total_cmp(&(b.position - me.position).norm()));
+            let limited = range_limited_cell(me, nearest.iter().copied(), &unit(), range);
+            let full = voronoi_cell_from_nearest(me, nearest.iter().copied(), &unit());
+            if is_full_voronoi_cell(&limited, me, range) {
+                full_cells += 1;
+                assert!((limited.area() - full.area()).abs() <= 1e-15, "{limited:?} vs {full:?}");
+                let centroid = |c: &ConvexPolygon| {
+                    crate::density::Density::cell_moments(&crate::density::Uniform, c).centroid().unwrap()
+                };
+                assert!((centroid(&limited) - centroid(&full)).norm() <= 1e-15);
+            } else {
+                cut_cells += 1;
+                assert!(full.area() > limited.area(), "a cut cell is smaller than the full one");
+            }
+        }
+        // Robots 0.05 m apart on average, a 0.1 m disk: most cells are full, some are not.
+        assert!(full_cells > 300 && cut_cells > 0, "{full_cells} full, {cut_cells} cut");
+        // A robot alone: its cell is the disk's polygon, cut.
+        let alone = range_limited_cell(&sites[0], [], &unit(), range);
+        assert!(!is_full_voronoi_cell(&alone, &sites[0], range));
+    }
 }
