@@ -72,18 +72,23 @@ fn clip_into(vertices: &[Point], half_plane: &HalfPlane, out: &mut Vec<Point>) {
         let curr_excess = half_plane.signed_excess(curr);
         let prev_in = prev_excess <= 0.0;
         let curr_in = curr_excess <= 0.0;
+        // Vertices are kept once: a crossing can round onto a vertex.
+        let mut keep = |q: Point| {
+            if out.last() != Some(&q) {
+                out.push(q);
+            }
+        };
         if prev_in != curr_in {
             // The edge crosses the line strictly between its ends.
             let t = prev_excess / (prev_excess - curr_excess);
-            out.push(prev + (curr - prev) * t);
+            keep(prev + (curr - prev) * t);
         }
         if curr_in {
-            out.push(curr);
+            keep(curr);
         }
         prev = curr;
         prev_excess = curr_excess;
     }
-    out.dedup_by(|a, b| a == b);
     if out.len() > 1 && out.first() == out.last() {
         out.pop();
     }

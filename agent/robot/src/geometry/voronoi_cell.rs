@@ -95,12 +95,13 @@ where
     let max_margin = if max_margin.is_finite() { max_margin.max(0.0) } else { 0.0 };
     let scale = cell.diameter_bound().max((site.position.coords).norm()).max(f64::MIN_POSITIVE);
     let mut radius = cell.max_vertex_distance(site.position);
+    let mut degenerate = cell.is_degenerate();
     for (other, margin) in nearest {
         if other.id == site.id {
             continue;
         }
         let distance = (other.position - site.position).norm();
-        if cell.is_degenerate() || distance > 2.0 * (radius + max_margin) {
+        if degenerate || distance > 2.0 * (radius + max_margin) {
             break;
         }
         let mut half_plane = kept_half_plane(site, &other, scale);
@@ -110,6 +111,7 @@ where
             continue; // the cell is all on this robot's side: clipping would change nothing
         }
         clip_half_plane_in_place(&mut cell, &half_plane, scratch);
+        degenerate = cell.is_degenerate();
         radius = cell.max_vertex_distance(site.position);
     }
     cell

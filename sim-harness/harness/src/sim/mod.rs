@@ -577,7 +577,7 @@ impl Proximity {
     /// Takes in the robots' positions at one instant, by id. Positions that are not
     /// finite are left out (they are no robot's place).
     pub fn observe(&mut self, robots: &[(u32, Point)]) {
-        let grid = SiteGrid::new(robots);
+        let grid = SiteGrid::with_sites_per_bin(robots, 4.0);
         let nearest = grid.min_pair_distance().unwrap_or(f64::INFINITY);
         self.min_pair_distance = self.min_pair_distance.min(nearest);
         if let (Some(radius), Some(contacts)) = (self.radius_m, self.contacts.as_mut()) {

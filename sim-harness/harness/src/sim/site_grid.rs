@@ -10,8 +10,13 @@
 use robot::geometry::{Point, Site};
 use std::borrow::BorrowMut;
 
-/// Robots per bin the grid aims at (on average, over the robots' bounding box).
-const SITES_PER_BIN: f64 = 2.0;
+use rayon::prelude::*;
+
+/// Robots per bin a grid for nearest-first queries aims at (on average, over the robots'
+/// bounding box): a cell's dozen nearest come from the few rings about its bin, each
+/// ring's robots sorted apart (measured: one robot per bin takes 12 % fewer instructions
+/// a cell than two, and no more than a half).
+pub const SITES_PER_BIN: f64 = 1.0;
 
 /// Robots binned by position. Robots whose position is not finite are left out (they
 /// are no robot's place).
@@ -29,11 +34,17 @@ pub struct SiteGrid {
 }
 
 impl SiteGrid {
-    /// Bins `positions` (id, position).
+    /// Bins `positions` (id, position), [`SITES_PER_BIN`] to a bin.
     #[must_use]
     pub fn new(positions: &[(u32, Point)]) -> Self {
+        Self::with_sites_per_bin(positions, SITES_PER_BIN)
+    }
+
+    /// Bins `positions` (id, position), about `sites_per_bin` (> 0) to a bin.
+    #[must_use]
+    pub fn with_sites_per_bin(positions: &[(u32, Point)], sites_per_bin: f64) -> Self {
         let finite: Vec<Site> = positions
-            .iter()
+            .par_iter()
             .filter(|(_, p)| p.x.is_finite() && p.y.is_finite())
             .map(|&(id, position)| Site { id, position })
             .collect();
@@ -48,14 +59,14 @@ impl SiteGrid {
         }
         let (width, height) = (hi.x - lo.x, hi.y - lo.y);
         let n = finite.len() as f64;
-        // Bins of SITES_PER_BIN robots on average over the bounding box, and no more bins
+        // Bins of sites_per_bin robots on average over the bounding box, and no more bins
         // along a side than robots (a thin box, or a line); one bin for a point.
-        let side = (width * height * SITES_PER_BIN / n).sqrt().max(width.max(height) / n);
+        let side = (width * height * sites_per_bin / n).sqrt().max(width.max(height) / n);
         let side = if side > 0.0 && side.is_finite() { side } else { 1.0 };
         // The same expression as `cell_of`, so the robots at `hi` fall in the last bins.
         let (columns, rows) = ((width / side).floor() as usize + 1, (height / side).floor() as usize + 1);
         let mut grid = Self { origin: lo, side, columns, rows, starts: vec![0; columns * rows + 1], sites: Vec::new() };
-        let bins: Vec<usize> = finite.iter().map(|s| grid.bin_of(s.position)).collect();
+        let bins: Vec<usize> = finite.par_iter().map(|s| grid.bin_of(s.position)).collect();
         for &b in &bins {
             grid.starts[b + 1] += 1;
         }
@@ -188,22 +199,30 @@ impl SiteGrid {
         reach * reach
     }
 
+    /// The robots of bins `first..=last` of `row` (clamped to the grid): one slice, as a
+    /// row's bins are adjacent in `sites`.
+    fn row_span(&self, row: i64, first: i64, last: i64) -> &[Site] {
+        let (first, last) = (first.max(0), last.min(self.columns as i64 - 1));
+        if row < 0 || row >= self.rows as i64 || first > last {
+            return &[];
+        }
+        let b = row as usize * self.columns;
+        &self.sites[self.starts[b + first as usize] as usize..self.starts[b + last as usize + 1] as usize]
+    }
+
     /// Calls `f` with every robot in the ring of bins at Chebyshev distance `k` from bin
     /// `(column, row)`.
     fn for_each_in_ring(&self, column: i64, row: i64, k: i64, mut f: impl FnMut(&Site)) {
         let (c, r) = (column, row);
-        let mut bin = |column: i64, row: i64| self.bin(column, row).iter().for_each(&mut f);
         if k == 0 {
-            bin(c, r);
+            self.bin(c, r).iter().for_each(f);
             return;
         }
-        for column in c - k..=c + k {
-            bin(column, r - k);
-            bin(column, r + k);
-        }
-        for row in r - k + 1..r + k {
-            bin(c - k, row);
-            bin(c + k, row);
+        self.row_span(r - k, c - k, c + k).iter().for_each(&mut f);
+        self.row_span(r + k, c - k, c + k).iter().for_each(&mut f);
+        for row in (r - k + 1).max(0)..(r + k).min(self.rows as i64) {
+            self.bin(c - k, row).iter().for_each(&mut f);
+            self.bin(c + k, row).iter().for_each(&mut f);
         }
     }
 
@@ -211,10 +230,11 @@ impl SiteGrid {
     ///
     /// Two robots less than a bin's side apart sit in the same or adjacent bins, so the
     /// pairs within a bin and with the next bins across and up are every pair that
-    /// close; only when no pair is that close is every robot's nearest searched.
+    /// close; only when no pair is that close is every robot's nearest searched. Bins of
+    /// four robots are wider than an evenly spread swarm's spacing, so that search is
+    /// rare there.
     #[must_use]
     pub fn min_pair_distance(&self) -> Option<f64> {
-        use rayon::prelude::*;
         let (columns, rows) = (self.columns as i64, self.rows as i64);
         let best_squared = (0..rows)
             .into_par_iter()
@@ -268,9 +288,9 @@ impl<S: BorrowMut<NearestScratch>> Nearest<'_, S> {
     fn load_ring(&mut self) {
         let (grid, p, k) = (self.grid, self.p, self.ring);
         let NearestScratch { pending, ready } = self.scratch.borrow_mut();
-        grid.for_each_in_ring(self.column, self.row, k, |s| pending.push(((s.position - p).norm_squared(), *s)));
-        self.ring += 1;
         let reach = grid.block_reach_squared(p, self.column, self.row, k, self.last_ring);
+        // What an earlier ring left may be ready now; the ring's robots go straight to
+        // where they belong.
         let mut i = 0;
         while i < pending.len() {
             if pending[i].0 < reach {
@@ -279,7 +299,13 @@ impl<S: BorrowMut<NearestScratch>> Nearest<'_, S> {
                 i += 1;
             }
         }
-        ready.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(b.1.id.cmp(&a.1.id)));
+        grid.for_each_in_ring(self.column, self.row, k, |s| {
+            let d2 = (s.position - p).norm_squared();
+            if d2 < reach { ready.push((d2, *s)) } else { pending.push((d2, *s)) }
+        });
+        self.ring += 1;
+        // Squared distances are >= 0, so their bits order as they do.
+        ready.sort_unstable_by_key(|&(d2, s)| std::cmp::Reverse((d2.to_bits(), s.id)));
     }
 }
 
