@@ -181,10 +181,11 @@ impl TriangleRule {
     /// The smallest rule that integrates `exp(x(q))` times a polynomial of degree 2 over
     /// a triangle to about 1e-12 relative, where the exponent `x` is a quadratic in `q`
     /// whose values over the triangle span `span` (at most 2). The bounds were found by
-    /// comparing each rule with the 8 x 8 rule on subdivided triangles (random cells,
-    /// test `every_rule_is_as_accurate_as_its_span_bound_says`): the 4 x 4 rule's error
-    /// at a span of 0.01 is at most 6e-13, the 5 x 5's at 0.05 2e-14, the 6 x 6's at 0.3
-    /// 6e-14.
+    /// comparing each rule with the 8 x 8 rule on subdivided triangles over random cells
+    /// (the 4 x 4 rule's worst error at a span of 0.01 was 6e-13, the 5 x 5's at 0.05
+    /// 2e-14, the 6 x 6's at 0.3 6e-14); the test
+    /// `small_cells_match_reference_at_each_rules_span_bound` holds every rule to 2e-12
+    /// just below its bound.
     pub(crate) fn for_exponent_span(span: f64) -> &'static Self {
         if span <= 0.01 {
             &Self::GL4

@@ -78,14 +78,17 @@ pub fn buffered_voronoi_cell<I>(site: &Site, nearest: I, region: &ConvexPolygon,
 where
     I: IntoIterator<Item = (Site, f64)>,
 {
-    cut_by_neighbours(site, nearest, region.clone(), max_margin, &mut Vec::new())
+    cut_by_neighbours(site, nearest, region.clone(), region, max_margin, &mut Vec::new())
 }
 
-/// [`buffered_voronoi_cell`] within `cell`, with `scratch` as the clipping's buffer.
+/// [`buffered_voronoi_cell`] of `region` within `cell` (a part of it), with `scratch` as
+/// the clipping's buffer. Coincidence is judged against the region's scale, so a robot's
+/// cell and its full cell break a tie alike.
 fn cut_by_neighbours<I>(
     site: &Site,
     nearest: I,
     mut cell: ConvexPolygon,
+    region: &ConvexPolygon,
     max_margin: f64,
     scratch: &mut Vec<Point>,
 ) -> ConvexPolygon
@@ -93,7 +96,7 @@ where
     I: IntoIterator<Item = (Site, f64)>,
 {
     let max_margin = if max_margin.is_finite() { max_margin.max(0.0) } else { 0.0 };
-    let scale = cell.diameter_bound().max((site.position.coords).norm()).max(f64::MIN_POSITIVE);
+    let scale = region.diameter_bound().max((site.position.coords).norm()).max(f64::MIN_POSITIVE);
     let mut radius = cell.max_vertex_distance(site.position);
     let mut degenerate = cell.is_degenerate();
     for (other, margin) in nearest {
@@ -174,16 +177,18 @@ where
                 clip_half_plane_in_place(&mut square, &side, &mut scratch);
             }
             let heard = nearest.into_iter().take_while(|(o, _)| (o.position - site.position).norm() <= range);
-            let cell = cut_by_neighbours(site, heard, square, max_margin, &mut scratch);
+            let cell = cut_by_neighbours(site, heard, square, region, max_margin, &mut scratch);
             if is_full_voronoi_cell(&cell, site, range) { cell } else { within_range_disk(cell, site, range) }
         }
         None => buffered_voronoi_cell(site, nearest, region, max_margin),
     }
 }
 
-/// Whether `cell`, `site`'s cell against the neighbours within `range` (before or
-/// after the range disk's cut), lies in the circle inscribed in its range disk's
-/// polygon, so that the disk does not cut it and it is `site`'s full Voronoi cell.
+/// Whether `cell`, `site`'s unbuffered cell (every margin 0) against the neighbours
+/// within `range` (before or after the range disk's cut), lies in the circle inscribed
+/// in its range disk's polygon, so that the disk does not cut it and it is `site`'s full
+/// Voronoi cell. (A buffered cell's far bisectors move in by their margins and may reach
+/// into the disk, so this says nothing of it.)
 ///
 /// The full cell is the heard neighbours' cell cut by the bisectors of the robots
 /// farther than `range`, which lie farther than `range / 2` from `site`: they leave the

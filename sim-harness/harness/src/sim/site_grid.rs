@@ -60,11 +60,15 @@ impl SiteGrid {
         let (width, height) = (hi.x - lo.x, hi.y - lo.y);
         let n = finite.len() as f64;
         // Bins of sites_per_bin robots on average over the bounding box, and no more bins
-        // along a side than robots (a thin box, or a line); one bin for a point.
-        let side = (width * height * sites_per_bin / n).sqrt().max(width.max(height) / n);
-        let side = if side > 0.0 && side.is_finite() { side } else { 1.0 };
-        // The same expression as `cell_of`, so the robots at `hi` fall in the last bins.
-        let (columns, rows) = ((width / side).floor() as usize + 1, (height / side).floor() as usize + 1);
+        // along a side than robots (a thin box, or a line); one bin for a point, and for
+        // a box wider than a float can span.
+        let side = (width.sqrt() * height.sqrt() * (sites_per_bin / n).sqrt()).max(width.max(height) / n);
+        let (side, columns, rows) = if width.is_finite() && height.is_finite() && side > 0.0 && side.is_finite() {
+            // The same expression as `cell_of`, so the robots at `hi` fall in the last bins.
+            (side, (width / side).floor() as usize + 1, (height / side).floor() as usize + 1)
+        } else {
+            (f64::MAX, 1, 1)
+        };
         let mut grid = Self { origin: lo, side, columns, rows, starts: vec![0; columns * rows + 1], sites: Vec::new() };
         let bins: Vec<usize> = finite.par_iter().map(|s| grid.bin_of(s.position)).collect();
         for &b in &bins {
@@ -119,7 +123,9 @@ impl SiteGrid {
     }
 
     /// Every binned robot, nearest `p` first (equal distances by id), read lazily: what a
-    /// Voronoi cell reads, only as far as it needs. Empty for a point that is not finite.
+    /// Voronoi cell reads, only as far as it needs. Empty for a point that is not finite;
+    /// a point more than a bin outside the robots' box loads every bin before the first
+    /// robot comes (queries come from the robots themselves).
     #[must_use]
     pub fn nearest(&self, p: Point) -> Nearest<'_, NearestScratch> {
         self.nearest_with(p, NearestScratch::default())
@@ -151,7 +157,8 @@ impl SiteGrid {
         let (c1, r1) = self.cell_of(p + robot::geometry::Vector::new(radius, radius));
         let (c0, c1) = (c0.max(0), c1.min(self.columns as i64 - 1));
         let (r0, r1) = (r0.max(0), r1.min(self.rows as i64 - 1));
-        let reach = radius * radius;
+        // A negative radius holds nobody.
+        let reach = if radius >= 0.0 { radius * radius } else { -1.0 };
         (r0..=r1)
             .flat_map(move |row| (c0..=c1).flat_map(move |column| self.bin(column, row).iter().copied()))
             .filter(move |s| (s.position - p).norm_squared() <= reach)
@@ -267,18 +274,19 @@ impl SiteGrid {
     #[must_use]
     pub fn nearest_other_distance(&self, id: u32, p: Point) -> Option<f64> {
         let nearest = self.nearest(p);
-        let mut best = f64::INFINITY;
+        let (mut best, mut found) = (f64::INFINITY, false);
         for k in 0..=nearest.last_ring {
             self.for_each_in_ring(nearest.column, nearest.row, k, |s| {
                 if s.id != id {
                     best = best.min((s.position - p).norm_squared());
+                    found = true;
                 }
             });
             if best < self.block_reach_squared(p, nearest.column, nearest.row, k, nearest.last_ring) {
                 break;
             }
         }
-        best.is_finite().then(|| best.sqrt())
+        found.then(|| best.sqrt())
     }
 }
 
@@ -289,11 +297,14 @@ impl<S: BorrowMut<NearestScratch>> Nearest<'_, S> {
         let (grid, p, k) = (self.grid, self.p, self.ring);
         let NearestScratch { pending, ready } = self.scratch.borrow_mut();
         let reach = grid.block_reach_squared(p, self.column, self.row, k, self.last_ring);
+        // Once every bin is loaded, every robot is ready (a squared distance can
+        // overflow to infinity too).
+        let ready_at = |d2: f64| d2 < reach || reach == f64::INFINITY;
         // What an earlier ring left may be ready now; the ring's robots go straight to
         // where they belong.
         let mut i = 0;
         while i < pending.len() {
-            if pending[i].0 < reach {
+            if ready_at(pending[i].0) {
                 ready.push(pending.swap_remove(i));
             } else {
                 i += 1;
@@ -301,7 +312,7 @@ impl<S: BorrowMut<NearestScratch>> Nearest<'_, S> {
         }
         grid.for_each_in_ring(self.column, self.row, k, |s| {
             let d2 = (s.position - p).norm_squared();
-            if d2 < reach { ready.push((d2, *s)) } else { pending.push((d2, *s)) }
+            if ready_at(d2) { ready.push((d2, *s)) } else { pending.push((d2, *s)) }
         });
         self.ring += 1;
         // Squared distances are >= 0, so their bits order as they do.
@@ -405,6 +416,24 @@ mod tests {
             assert_eq!(SiteGrid::new(&positions).min_pair_distance(), Some(want));
         }
         assert_eq!(SiteGrid::new(&[(0, Point::origin())]).min_pair_distance(), None);
+    }
+
+    /// Review: robots far enough apart that a squared distance overflows were never
+    /// handed on, and a box wider than a float spans overflowed the bin count.
+    #[test]
+    fn robots_at_extreme_distances_are_all_handed_on() {
+        let far = [(0, Point::new(0.0, 0.0)), (1, Point::new(1.5e154, 0.0)), (2, Point::new(1.0, 0.0))];
+        let grid = SiteGrid::new(&far);
+        assert_eq!(grid.nearest(Point::origin()).map(|s| s.id).collect::<Vec<_>>(), [0, 2, 1]);
+        assert_eq!(grid.nearest_other_distance(1, Point::new(1.5e154, 0.0)), Some(f64::INFINITY));
+        assert_eq!(grid.min_pair_distance(), Some(1.0));
+        let wide = [(0, Point::new(-1e308, -1e308)), (1, Point::new(1e308, 1e308)), (2, Point::new(0.0, 0.0))];
+        let grid = SiteGrid::new(&wide);
+        assert_eq!(grid.nearest(Point::new(1.0, 1.0)).map(|s| s.id).collect::<Vec<_>>(), [2, 0, 1]);
+        // Beyond a float's reach the distances tie, and the ids order them.
+        assert_eq!(grid.nearest(Point::new(1e308, 1e308)).map(|s| s.id).collect::<Vec<_>>(), [1, 0, 2]);
+        assert_eq!(grid.within(Point::new(0.0, 0.0), 1.0).count(), 1);
+        assert_eq!(grid.within(Point::new(0.0, 0.0), -1.0).count(), 0, "a negative radius holds nobody");
     }
 
     #[test]
