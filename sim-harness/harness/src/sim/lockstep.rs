@@ -79,10 +79,10 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         let t = f64::from(step) * dt;
         let (light_position, _) = scenario.light_path.state_at(t);
         let light = LightSource { position: light_position, ..scenario.light };
-        let alive: Vec<bool> = scenario.lifetimes.par_iter().map(|l| l.alive_at(t)).collect();
-        let running: Vec<usize> = (0..robots.len()).into_par_iter().filter(|&i| alive[i]).collect();
+        let alive: Vec<bool> = scenario.lifetimes.iter().map(|l| l.alive_at(t)).collect();
+        let running: Vec<usize> = (0..robots.len()).filter(|&i| alive[i]).collect();
         let positions: Vec<(u32, Point)> =
-            running.par_iter().map(|&i| (robots[i].id(), robots[i].body().position)).collect();
+            running.iter().map(|&i| (robots[i].id(), robots[i].body().position)).collect();
         proximity.observe(&positions);
         if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
             let mut readings = Vec::with_capacity(scenario.sensors.len());

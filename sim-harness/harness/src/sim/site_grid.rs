@@ -18,6 +18,11 @@ use rayon::prelude::*;
 /// a cell than two, and no more than a half).
 pub const SITES_PER_BIN: f64 = 1.0;
 
+/// From this many robots the grid is built and searched on every core; below, handing the
+/// work to rayon's pool costs more than it saves (a 4-robot lockstep run took 2.7 times
+/// as long).
+const PARALLEL_FROM: usize = 10_000;
+
 /// Robots binned by position. Robots whose position is not finite are left out (they
 /// are no robot's place).
 #[derive(Debug, Clone)]
@@ -43,11 +48,14 @@ impl SiteGrid {
     /// Bins `positions` (id, position), about `sites_per_bin` (> 0) to a bin.
     #[must_use]
     pub fn with_sites_per_bin(positions: &[(u32, Point)], sites_per_bin: f64) -> Self {
-        let finite: Vec<Site> = positions
-            .par_iter()
-            .filter(|(_, p)| p.x.is_finite() && p.y.is_finite())
-            .map(|&(id, position)| Site { id, position })
-            .collect();
+        let site = |&(id, position): &(u32, Point)| {
+            (position.x.is_finite() && position.y.is_finite()).then_some(Site { id, position })
+        };
+        let finite: Vec<Site> = if positions.len() >= PARALLEL_FROM {
+            positions.par_iter().filter_map(site).collect()
+        } else {
+            positions.iter().filter_map(site).collect()
+        };
         let (mut lo, mut hi) =
             (Point::new(f64::INFINITY, f64::INFINITY), Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
         for s in &finite {
@@ -70,7 +78,12 @@ impl SiteGrid {
             (f64::MAX, 1, 1)
         };
         let mut grid = Self { origin: lo, side, columns, rows, starts: vec![0; columns * rows + 1], sites: Vec::new() };
-        let bins: Vec<usize> = finite.par_iter().map(|s| grid.bin_of(s.position)).collect();
+        let bin = |s: &Site| grid.bin_of(s.position);
+        let bins: Vec<usize> = if finite.len() >= PARALLEL_FROM {
+            finite.par_iter().map(bin).collect()
+        } else {
+            finite.iter().map(bin).collect()
+        };
         for &b in &bins {
             grid.starts[b + 1] += 1;
         }
@@ -243,30 +256,38 @@ impl SiteGrid {
     #[must_use]
     pub fn min_pair_distance(&self) -> Option<f64> {
         let (columns, rows) = (self.columns as i64, self.rows as i64);
-        let best_squared = (0..rows)
-            .into_par_iter()
-            .map(|row| {
-                let mut best = f64::INFINITY;
-                for column in 0..columns {
-                    let here = self.bin(column, row);
-                    for (i, a) in here.iter().enumerate() {
-                        for b in &here[i + 1..] {
+        let row_best = |row: i64| {
+            let mut best = f64::INFINITY;
+            for column in 0..columns {
+                let here = self.bin(column, row);
+                for (i, a) in here.iter().enumerate() {
+                    for b in &here[i + 1..] {
+                        best = best.min((a.position - b.position).norm_squared());
+                    }
+                    for (dc, dr) in [(1, 0), (-1, 1), (0, 1), (1, 1)] {
+                        for b in self.bin(column + dc, row + dr) {
                             best = best.min((a.position - b.position).norm_squared());
-                        }
-                        for (dc, dr) in [(1, 0), (-1, 1), (0, 1), (1, 1)] {
-                            for b in self.bin(column + dc, row + dr) {
-                                best = best.min((a.position - b.position).norm_squared());
-                            }
                         }
                     }
                 }
-                best
-            })
-            .reduce(|| f64::INFINITY, f64::min);
+            }
+            best
+        };
+        let parallel = self.sites.len() >= PARALLEL_FROM;
+        let best_squared = if parallel {
+            (0..rows).into_par_iter().map(row_best).reduce(|| f64::INFINITY, f64::min)
+        } else {
+            (0..rows).map(row_best).fold(f64::INFINITY, f64::min)
+        };
         if best_squared < self.side * self.side {
             return Some(best_squared.sqrt());
         }
-        self.sites.par_iter().filter_map(|s| self.nearest_other_distance(s.id, s.position)).reduce_with(f64::min)
+        let nearest = |s: &Site| self.nearest_other_distance(s.id, s.position);
+        if parallel {
+            self.sites.par_iter().filter_map(nearest).reduce_with(f64::min)
+        } else {
+            self.sites.iter().filter_map(nearest).reduce(f64::min)
+        }
     }
 
     /// The distance from robot `id` at `p` to the nearest other binned robot (`None`
