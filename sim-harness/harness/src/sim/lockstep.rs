@@ -25,7 +25,7 @@ use crate::scenario::Scenario;
 use crate::sim::{
     Proximity, ResidualMax, RoundRecord, SimulateError, Simulation, StepRecord, TracePlan, full_cell_cost,
     mean_position,
-    site_grid::{NearestScratch, SiteGrid},
+    site_grid::{NearestScratch, PARALLEL_FROM, SiteGrid},
 };
 
 /// Onboard readings a robot keeps: its readings at its last this many retargets.
@@ -81,8 +81,13 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         let light = LightSource { position: light_position, ..scenario.light };
         let alive: Vec<bool> = scenario.lifetimes.iter().map(|l| l.alive_at(t)).collect();
         let running: Vec<usize> = (0..robots.len()).filter(|&i| alive[i]).collect();
-        let positions: Vec<(u32, Point)> =
-            running.iter().map(|&i| (robots[i].id(), robots[i].body().position)).collect();
+        // Reading every robot's body misses the cache: a large swarm's on every core.
+        let position = |&i: &usize| (robots[i].id(), robots[i].body().position);
+        let positions: Vec<(u32, Point)> = if running.len() >= PARALLEL_FROM {
+            running.par_iter().map(position).collect()
+        } else {
+            running.iter().map(position).collect()
+        };
         proximity.observe(&positions);
         if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
             let mut readings = Vec::with_capacity(scenario.sensors.len());

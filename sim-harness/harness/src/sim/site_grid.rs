@@ -18,10 +18,9 @@ use rayon::prelude::*;
 /// a cell than two, and no more than a half).
 pub const SITES_PER_BIN: f64 = 1.0;
 
-/// From this many robots the grid is built and searched on every core; below, handing the
-/// work to rayon's pool costs more than it saves (a 4-robot lockstep run took 2.7 times
-/// as long).
-const PARALLEL_FROM: usize = 10_000;
+/// From this many robots a pass over them runs on every core; below, handing the work to
+/// rayon's pool costs more than it saves (a 4-robot lockstep run took 2.7 times as long).
+pub const PARALLEL_FROM: usize = 10_000;
 
 /// Robots binned by position. Robots whose position is not finite are left out (they
 /// are no robot's place).
