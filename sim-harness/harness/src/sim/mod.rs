@@ -582,12 +582,8 @@ impl Proximity {
         self.min_pair_distance = self.min_pair_distance.min(nearest);
         if let (Some(radius), Some(contacts)) = (self.radius_m, self.contacts.as_mut()) {
             let reach = 2.0 * radius;
-            let finite: Vec<Site> = robots
-                .iter()
-                .filter(|(_, p)| p.x.is_finite() && p.y.is_finite())
-                .map(|&(id, position)| Site { id, position })
-                .collect();
-            let pairs: Vec<Vec<(u32, u32)>> = finite
+            let pairs: Vec<Vec<(u32, u32)>> = grid
+                .sites()
                 .par_iter()
                 .map(|s| {
                     grid.within(s.position, reach)

@@ -105,6 +105,12 @@ impl SiteGrid {
         self.sites.len()
     }
 
+    /// The robots binned (those with a finite position), bin by bin.
+    #[must_use]
+    pub fn sites(&self) -> &[Site] {
+        &self.sites
+    }
+
     /// No robot binned.
     #[must_use]
     pub fn is_empty(&self) -> bool {
