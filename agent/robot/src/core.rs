@@ -15,6 +15,7 @@
 //! `core/tests.rs`).
 
 use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
 
 use crate::control::{BodyState, ControlGains, control_input_following, integrate_double_integrator};
 use crate::density::{CellMoments, CellTarget, CentroidMethod, Density, Gaussian, SampleGrid, Uniform, cell_target};
@@ -476,32 +477,30 @@ impl AgentCore {
     /// sequence older than the one held.
     pub fn on_reading(&mut self, reading: SensorReading) -> Result<(), ReadingRejectError> {
         let id = reading.sensor_id;
-        let result =
-            if !(reading.position.x.is_finite() && reading.position.y.is_finite() && reading.intensity.is_finite()) {
-                Err(ReadingRejectError::NonFinite(id))
-            } else if reading.intensity <= 0.0 {
-                Err(ReadingRejectError::NonPositive { id, intensity: reading.intensity })
-            } else if let Some(held) = self.readings.get(&id)
-                && reading.sequence < held.sequence
-            {
-                Err(ReadingRejectError::Stale { id, sequence: reading.sequence, held: held.sequence })
-            } else {
-                Ok(())
-            };
-        match result {
-            Ok(()) => {
-                let changed = self
-                    .readings
-                    .get(&id)
-                    .is_none_or(|h| h.intensity != reading.intensity || h.position != reading.position);
-                self.readings_changed |= changed;
-                self.readings.insert(id, reading);
-            }
-            Err(ReadingRejectError::NonFinite(_)) => self.rejections.reading_non_finite += 1,
-            Err(ReadingRejectError::NonPositive { .. }) => self.rejections.reading_non_positive += 1,
-            Err(ReadingRejectError::Stale { .. }) => self.rejections.reading_stale += 1,
+        if !(reading.position.x.is_finite() && reading.position.y.is_finite() && reading.intensity.is_finite()) {
+            self.rejections.reading_non_finite += 1;
+            return Err(ReadingRejectError::NonFinite(id));
         }
-        result
+        if reading.intensity <= 0.0 {
+            self.rejections.reading_non_positive += 1;
+            return Err(ReadingRejectError::NonPositive { id, intensity: reading.intensity });
+        }
+        match self.readings.entry(id) {
+            Entry::Occupied(mut held) => {
+                let held = held.get_mut();
+                if reading.sequence < held.sequence {
+                    self.rejections.reading_stale += 1;
+                    return Err(ReadingRejectError::Stale { id, sequence: reading.sequence, held: held.sequence });
+                }
+                self.readings_changed |= held.intensity != reading.intensity || held.position != reading.position;
+                *held = reading;
+            }
+            Entry::Vacant(slot) => {
+                self.readings_changed = true;
+                slot.insert(reading);
+            }
+        }
+        Ok(())
     }
 
     /// This robot's light estimate with what it was computed from, when it is up to date

@@ -49,3 +49,30 @@ fn lockstep_gives_the_same_run_on_one_core_and_on_several() {
     assert_eq!((one.min_pair_distance, one.bytes_sent), (several.min_pair_distance, several.bytes_sent));
     assert!(one.rounds.iter().any(|r| r.cost_h > 0.0), "the run did something");
 }
+
+/// The lockstep engine keeps its robots in the order of their starts' bins, not by id
+/// (robot 4 of `robot-dies`, in the middle, is kept third): a robot's death or joining
+/// still happens to that robot, and the records are by id.
+#[test]
+fn lockstep_events_happen_to_their_robots() {
+    let run = |name: &str, duration: &str| {
+        let overrides = [format!("duration-s={duration}")];
+        let scenario = Scenario::from_file(Scenario::load_file_with(name, &overrides).unwrap()).unwrap();
+        simulate_with_progress(&scenario, Mode::Sync, Engine::Lockstep, |_, _| {}).unwrap()
+    };
+    let rows = |sim: &harness::sim::Simulation, id: u32| sim.steps.iter().filter(|s| s.robot == id).count();
+    // Robot 4 dies at 4 s: it stands still from then on while the others re-converge.
+    let (short, long) = (run("robot-dies", "6.0"), run("robot-dies", "12.0"));
+    assert_eq!(short.final_positions[4], long.final_positions[4], "robot 4 stands where it died");
+    assert!(rows(&short, 4) == rows(&long, 4) && rows(&long, 4) > 0, "and is traced only while it runs");
+    for id in 0..4 {
+        let moved = (short.final_positions[id] - long.final_positions[id]).norm();
+        assert!(moved > 1e-4, "robot {id} moves on after the death ({moved} m)");
+    }
+    // Robot 4 joins at 4 s at (0.9, 0.9).
+    let joins = run("robot-joins", "6.0");
+    let joiner: Vec<_> = joins.steps.iter().filter(|s| s.robot == 4).collect();
+    assert!(joiner[0].t_s >= 4.0 - 1e-9, "the joiner is not traced before it joins: {:?}", joiner[0]);
+    assert_eq!((joiner[0].x, joiner[0].y), (0.9, 0.9), "the joiner starts where it joins");
+    assert_eq!(joins.final_positions.len(), 5);
+}

@@ -21,8 +21,8 @@
 //! accurate than either form and is used instead: 8 x 8 points, down to 4 x 4 for the
 //! small cells of a dense swarm, whose exponent spans little (`TriangleRule::for_exponent_span`).
 
-use super::quadrature::{COMPONENTS, TriangleRule, integrate_adaptive, integrate_triangle_with};
-use super::special::{SQRT_PI, erfcx};
+use super::quadrature::{COMPONENTS, TriangleRule, Values, integrate_adaptive, integrate_triangle_with};
+use super::special::{EXP_NEAR_ZERO_REACH, SQRT_PI, erfcx, exp_near_zero};
 use super::uniform::polygon_moments;
 use super::{CellMoments, Density};
 use crate::geometry::{ConvexPolygon, Point, Vector, cross};
@@ -224,21 +224,23 @@ impl Gaussian {
     fn smooth_moments(&self, cell: &ConvexPolygon, d0_sq: f64, span: f64) -> CellMoments {
         let c = self.center;
         let s = self.sigma;
-        let mut f = |q: Point| {
-            let d = q - c;
-            let r2 = d.norm_squared();
-            let w = (-s * (r2 - d0_sq)).exp();
-            [w, w * d.x, w * d.y, w * r2]
-        };
         let rule = TriangleRule::for_exponent_span(span);
-        let v = cell.vertices();
-        let mut total = [0.0; COMPONENTS];
-        for i in 1..v.len() - 1 {
-            let part = integrate_triangle_with(rule, &mut f, v[0], v[i], v[i + 1]);
-            for k in 0..COMPONENTS {
-                total[k] += part[k];
-            }
-        }
+        // The exponent -s (r^2 - d0^2) lies in [-span, 0] over the cell (to rounding).
+        let total = if span <= EXP_NEAR_ZERO_REACH {
+            fan_integral(rule, cell, |q: Point| {
+                let d = q - c;
+                let r2 = d.norm_squared();
+                let w = exp_near_zero((-s * (r2 - d0_sq)).clamp(-EXP_NEAR_ZERO_REACH, 0.0));
+                [w, w * d.x, w * d.y, w * r2]
+            })
+        } else {
+            fan_integral(rule, cell, |q: Point| {
+                let d = q - c;
+                let r2 = d.norm_squared();
+                let w = (-s * (r2 - d0_sq)).exp();
+                [w, w * d.x, w * d.y, w * r2]
+            })
+        };
         CellMoments {
             log_scale: -s * d0_sq,
             scaled_mass: total[0].max(0.0),
@@ -247,6 +249,20 @@ impl Gaussian {
             origin: c,
         }
     }
+}
+
+/// The integral of `f` over a convex `cell` (not degenerate) with `rule` on the fan of
+/// triangles from its first vertex.
+fn fan_integral(rule: &TriangleRule, cell: &ConvexPolygon, mut f: impl FnMut(Point) -> Values) -> Values {
+    let v = cell.vertices();
+    let mut total = [0.0; COMPONENTS];
+    for i in 1..v.len() - 1 {
+        let part = integrate_triangle_with(rule, &mut f, v[0], v[i], v[i + 1]);
+        for k in 0..COMPONENTS {
+            total[k] += part[k];
+        }
+    }
+    total
 }
 
 /// `integral_{t0}^{t1} exp(-s (h^2 + t^2)) dt / exp(-s d0^2)`: the Gaussian along a line

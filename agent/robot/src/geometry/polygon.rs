@@ -206,6 +206,19 @@ impl ConvexPolygon {
     pub fn max_vertex_distance(&self, q: Point) -> f64 {
         self.vertices.iter().map(|v| (v - q).norm_squared()).fold(0.0, f64::max).sqrt()
     }
+
+    /// [`ConvexPolygon::is_degenerate`] and [`ConvexPolygon::max_vertex_distance`] from
+    /// `q`, in one pass over the vertices (what a cell being cut asks after every cut).
+    pub(crate) fn degeneracy_and_reach(&self, q: Point) -> (bool, f64) {
+        let Some(&o) = self.vertices.first() else { return (true, 0.0) };
+        let (mut twice_area, mut reach_squared) = (0.0, 0.0_f64.max((o - q).norm_squared()));
+        for w in self.vertices.windows(2) {
+            twice_area += cross(w[0] - o, w[1] - o);
+            reach_squared = reach_squared.max((w[1] - q).norm_squared());
+        }
+        // As `area` does: a NaN area is no area.
+        (self.vertices.len() < 3 || (0.5 * twice_area).max(0.0) <= 0.0, reach_squared.sqrt())
+    }
 }
 
 #[cfg(test)]

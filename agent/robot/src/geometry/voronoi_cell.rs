@@ -24,7 +24,8 @@ const COINCIDENT_RELATIVE: f64 = 1e-12;
 /// cells still tile the region (a third coincident robot gets a cell of zero area).
 fn kept_half_plane(site: &Site, other: &Site, scale: f64) -> HalfPlane {
     let d = other.position - site.position;
-    if d.norm() > COINCIDENT_RELATIVE * scale {
+    let apart = COINCIDENT_RELATIVE * scale;
+    if d.norm_squared() > apart * apart {
         return HalfPlane::closer_to(site.position, other.position);
     }
     let sign = if site.id < other.id { 1.0 } else { -1.0 };
@@ -97,8 +98,7 @@ where
 {
     let max_margin = if max_margin.is_finite() { max_margin.max(0.0) } else { 0.0 };
     let scale = region.diameter_bound().max((site.position.coords).norm()).max(f64::MIN_POSITIVE);
-    let mut radius = cell.max_vertex_distance(site.position);
-    let mut degenerate = cell.is_degenerate();
+    let (mut degenerate, mut radius) = cell.degeneracy_and_reach(site.position);
     for (other, margin) in nearest {
         if other.id == site.id {
             continue;
@@ -114,8 +114,7 @@ where
             continue; // the cell is all on this robot's side: clipping would change nothing
         }
         clip_half_plane_in_place(&mut cell, &half_plane, scratch);
-        degenerate = cell.is_degenerate();
-        radius = cell.max_vertex_distance(site.position);
+        (degenerate, radius) = cell.degeneracy_and_reach(site.position);
     }
     cell
 }

@@ -10,8 +10,10 @@
 //!
 //! The robots' work within an instant is independent (each reads the instant's positions
 //! and changes only itself), so it runs on every core ([`rayon`]); whatever is summed
-//! over robots is gathered in robot order first, so a run is the same on any number of
-//! cores. The trace keeps what [`TracePlan`] says.
+//! over robots is gathered in a fixed order first (the round's sums by robot id, the mean
+//! position in the order the robots are kept), so a run is the same on any number of
+//! cores. The robots are kept in the order of their starts' bins, so that neighbours are
+//! read from nearby memory ([`Swarm`]). The trace keeps what [`TracePlan`] says.
 
 use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
 use rand::SeedableRng;
@@ -25,7 +27,7 @@ use crate::scenario::Scenario;
 use crate::sim::{
     Proximity, ResidualMax, RoundRecord, SimulateError, Simulation, StepRecord, TracePlan, full_cell_cost,
     mean_position,
-    site_grid::{NearestScratch, PARALLEL_FROM, SiteGrid},
+    site_grid::{NearestScratch, PARALLEL_FROM, SITES_PER_BIN, SiteGrid},
 };
 
 /// Onboard readings a robot keeps: its readings at its last this many retargets.
@@ -43,17 +45,8 @@ pub const ONBOARD_SENSOR_BASE: u32 = 1 << 30;
 /// # Errors
 /// [`SimulateError::Robot`] if a robot's core cannot be built.
 pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Simulation, SimulateError> {
-    let mut robots: Vec<AgentCore> = (0..scenario.robots.len())
-        .into_par_iter()
-        .map(|i| {
-            let id = i as u32;
-            let params = scenario
-                .agent_config(id, robot::config::Mode::Sync, robot::config::Pacing::AsFastAsPossible, 1)
-                .validate()
-                .map_err(|e| SimulateError::Robot { id, reason: e.to_string() })?;
-            AgentCore::new(params.core, params.start).map_err(|e| SimulateError::Robot { id, reason: e.to_string() })
-        })
-        .collect::<Result<_, _>>()?;
+    let swarm = Swarm::new(scenario)?;
+    let Swarm { mut robots, slot_of, id_of } = swarm;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(scenario.file.seed);
     let model = ReadingModel { noise_std: scenario.file.sensors.noise_std, ambient: scenario.file.sensors.ambient };
     let dt = scenario.file.parameters.dt_s;
@@ -75,19 +68,20 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
     let (mut tracking_sum, mut tracking_samples) = (0.0, 0_u64);
     let mut round = 0_u64;
     let mut proximity = Proximity::new(scenario.file.parameters.robot_radius_m);
+    let mut grid = SiteGrid::empty();
+    // Which robots run at `t`, by slot (where each robot is kept).
+    let alive_at =
+        |t: f64| -> Vec<bool> { id_of.iter().map(|&id| scenario.lifetimes[id as usize].alive_at(t)).collect() };
+    let mut alive_in_slot = alive_at(0.0);
+    // The running robots' positions, by slot: gathered as the bodies step (reading every
+    // robot's body misses the cache, so once a step, not twice).
+    let mut positions: Vec<(u32, Point)> =
+        robots.iter().zip(&alive_in_slot).filter(|(_, a)| **a).map(|(r, _)| (r.id(), r.body().position)).collect();
     for step in 0..=scenario.steps {
         let t = f64::from(step) * dt;
         let (light_position, _) = scenario.light_path.state_at(t);
         let light = LightSource { position: light_position, ..scenario.light };
-        let alive: Vec<bool> = scenario.lifetimes.iter().map(|l| l.alive_at(t)).collect();
-        let running: Vec<usize> = (0..robots.len()).filter(|&i| alive[i]).collect();
-        // Reading every robot's body misses the cache: a large swarm's on every core.
-        let position = |&i: &usize| (robots[i].id(), robots[i].body().position);
-        let positions: Vec<(u32, Point)> = if running.len() >= PARALLEL_FROM {
-            running.par_iter().map(position).collect()
-        } else {
-            running.iter().map(position).collect()
-        };
+        let running: Vec<usize> = (0..robots.len()).filter(|&i| scenario.lifetimes[i].alive_at(t)).collect();
         proximity.observe(&positions);
         if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
             let mut readings = Vec::with_capacity(scenario.sensors.len());
@@ -103,7 +97,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
                 }));
                 readings.push(SensorReading { sensor_id, position: q, intensity, sequence: round });
             }
-            robots.par_iter_mut().zip(&alive).filter(|(_, a)| **a).for_each(|(r, _)| {
+            robots.par_iter_mut().zip(&alive_in_slot).filter(|(_, a)| **a).for_each(|(r, _)| {
                 for &reading in &readings {
                     // Refusals (a glitching sensor) are counted by the core.
                     let _ = r.on_reading(reading);
@@ -111,10 +105,12 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
             });
             if scenario.file.onboard_sensors {
                 for &i in &running {
-                    read_onboard(&model, &light, &mut robots[i], round, &mut rng);
+                    read_onboard(&model, &light, &mut robots[slot_of[i] as usize], round, &mut rng);
                 }
             }
-            let record = retarget_all(scenario, &mut robots, &alive, &positions, t, light_position, round, &mut out);
+            let first = running.first().map(|&id| slot_of[id] as usize);
+            let swarm = Slots { robots: &mut robots, alive: &alive_in_slot, first, slot_of: &slot_of, grid: &mut grid };
+            let record = retarget_all(scenario, swarm, &positions, t, light_position, round, &mut out);
             out.rounds.push(record);
             round += 1;
         }
@@ -124,7 +120,7 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         }
         if trace.keeps_step(step, scenario.steps, scenario.steps_per_retarget) {
             for &i in &running {
-                let r = &robots[i];
+                let r = &robots[slot_of[i] as usize];
                 if trace.keeps_robot(r.id()) {
                     out.steps.push(StepRecord::of(t, r.id(), &r.body(), r.target()));
                 }
@@ -132,9 +128,19 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         }
         out.light_true_final = light_position;
         if step < scenario.steps {
-            robots.par_iter_mut().zip(&alive).filter(|(_, a)| **a).for_each(|(r, _)| {
-                r.step(dt);
-            });
+            let alive_next = alive_at(f64::from(step + 1) * dt);
+            let step_body = |((r, &now), &next): ((&mut AgentCore, &bool), &bool)| {
+                if now {
+                    r.step(dt);
+                }
+                next.then(|| (r.id(), r.body().position))
+            };
+            positions = if running.len() >= PARALLEL_FROM {
+                robots.par_iter_mut().zip(&alive_in_slot).zip(&alive_next).filter_map(step_body).collect()
+            } else {
+                robots.iter_mut().zip(&alive_in_slot).zip(&alive_next).filter_map(step_body).collect()
+            };
+            alive_in_slot = alive_next;
         }
         progress(step, scenario.steps);
     }
@@ -142,14 +148,72 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
     out.mean_tracking_error = tracking_sum / tracking_samples.max(1) as f64;
     out.min_pair_distance = proximity.min_pair_distance;
     out.contacts = proximity.contacts;
-    out.final_positions = robots.iter().map(|r| r.body().position).collect();
+    out.final_positions = slot_of.iter().map(|&s| robots[s as usize].body().position).collect();
     let last_t = f64::from(scenario.steps) * dt;
-    let reporter = robots.iter().zip(&scenario.lifetimes).find(|(_, l)| l.alive_at(last_t)).map(|(r, _)| r);
+    let reporter = scenario.lifetimes.iter().position(|l| l.alive_at(last_t)).map(|i| &robots[slot_of[i] as usize]);
     out.light_estimate_final = reporter.and_then(|r| r.light_estimate()).map(|e| e.position);
     for r in &robots {
         out.rejections = out.rejections + r.rejections();
     }
     Ok(out)
+}
+
+/// The robots' cores, kept in the order of their start positions' bins
+/// ([`SiteGrid::sites`]) rather than by id: robots that are neighbours are kept close
+/// together (their cores, and what each core allocates as it is built), so a worker
+/// going through a stretch of robots reads a few bins of the grid and a stretch of
+/// memory, not the whole swarm's at random. (Robots move, so the order is their start's;
+/// a swarm that travels far reads more of memory at random again.)
+struct Swarm {
+    robots: Vec<AgentCore>,
+    /// Robot `id` is kept in `robots[slot_of[id]]`.
+    slot_of: Vec<u32>,
+    /// `robots[s]` is robot `id_of[s]`.
+    id_of: Vec<u32>,
+}
+
+impl Swarm {
+    fn new(scenario: &Scenario) -> Result<Self, SimulateError> {
+        let starts: Vec<(u32, Point)> = scenario.robots.iter().enumerate().map(|(i, &p)| (i as u32, p)).collect();
+        // Non-finite starts are not binned: they go last (and fail to build).
+        let grid = SiteGrid::new(&starts);
+        let mut binned = vec![false; starts.len()];
+        let mut id_of: Vec<u32> = Vec::with_capacity(starts.len());
+        for s in grid.sites() {
+            binned[s.id as usize] = true;
+            id_of.push(s.id);
+        }
+        id_of.extend((0..starts.len() as u32).filter(|&id| !binned[id as usize]));
+        let mut slot_of = vec![0_u32; id_of.len()];
+        for (slot, &id) in id_of.iter().enumerate() {
+            slot_of[id as usize] = slot as u32;
+        }
+        let robots = id_of
+            .par_iter()
+            .map(|&id| {
+                let params = scenario
+                    .agent_config(id, robot::config::Mode::Sync, robot::config::Pacing::AsFastAsPossible, 1)
+                    .validate()
+                    .map_err(|e| SimulateError::Robot { id, reason: e.to_string() })?;
+                AgentCore::new(params.core, params.start)
+                    .map_err(|e| SimulateError::Robot { id, reason: e.to_string() })
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Self { robots, slot_of, id_of })
+    }
+}
+
+/// The robots' cores in their slots ([`Swarm`]), with which are running.
+struct Slots<'a> {
+    robots: &'a mut [AgentCore],
+    /// By slot.
+    alive: &'a [bool],
+    /// The slot of the running robot of the smallest id: it estimates first.
+    first: Option<usize>,
+    /// By id.
+    slot_of: &'a [u32],
+    /// The grid the round bins the robots on (its buffers kept from round to round).
+    grid: &'a mut SiteGrid,
 }
 
 /// Robot `robot` reads the light where it stands (the static sensors' noise and ambient)
@@ -173,18 +237,18 @@ fn read_onboard<R: rand::Rng>(model: &ReadingModel, light: &LightSource, robot: 
 /// buffered, a robot's term is its own cell's cost only when that cell is its full cell
 /// under that density ([`is_full_voronoi_cell`]: a dense swarm's cells, inside their
 /// range disks), and is computed over its full cell otherwise.
-#[allow(clippy::too_many_arguments)]
 fn retarget_all(
     scenario: &Scenario,
-    robots: &mut [AgentCore],
-    alive: &[bool],
+    swarm: Slots<'_>,
     positions: &[(u32, Point)],
     t: f64,
     light: Point,
     round: u64,
     out: &mut Simulation,
 ) -> RoundRecord {
-    let grid = SiteGrid::new(positions);
+    let Slots { robots, alive, first, slot_of, grid } = swarm;
+    grid.rebin(positions, SITES_PER_BIN);
+    let grid = &*grid;
     let parameters = &scenario.file.parameters;
     let own_cells_are_full = parameters.communication_range_m.is_none() && !parameters.buffered_cells;
     let own_cost_may_be_h = scenario.cell_buffer().is_none()
@@ -213,18 +277,16 @@ fn retarget_all(
                 && parameters
                     .communication_range_m
                     .is_some_and(|range| is_full_voronoi_cell(&result.cell, &site, range));
-        if full { result.cost } else { full_cell_cost(scenario, &grid, site, estimate, scratch) }
+        if full { result.cost } else { full_cell_cost(scenario, grid, site, estimate, scratch) }
     };
-    let first = alive.iter().position(|a| *a);
-    let mut per_robot = Vec::with_capacity(positions.len());
-    let (mut shared, mut estimate) = (None, None);
+    let (mut shared, mut estimate, mut first_measured) = (None, None, None);
     if let Some(i) = first {
         let site = Site { id: robots[i].id(), position: robots[i].body().position };
         let mut scratch = NearestScratch::default();
         let (result, measured) = retarget(&mut robots[i], &mut scratch);
         shared = robots[i].shared_estimate();
         estimate = robots[i].light_estimate().map(|e| e.position);
-        per_robot.push((cost_h(site, &result, estimate, &mut scratch), measured));
+        first_measured = Some((cost_h(site, &result, estimate, &mut scratch), measured));
     }
     let others: Vec<_> = robots
         .par_iter_mut()
@@ -237,12 +299,19 @@ fn retarget_all(
             }
             let site = Site { id: r.id(), position: r.body().position };
             let (result, measured) = retarget(r, scratch);
-            (cost_h(site, &result, estimate, scratch), measured)
+            (site.id, (cost_h(site, &result, estimate, scratch), measured))
         })
         .collect();
-    per_robot.extend(others);
+    // Summed in robot order, whatever the slots' order.
+    let mut per_robot = vec![None; slot_of.len()];
+    if let (Some(i), Some(m)) = (first, first_measured) {
+        per_robot[robots[i].id() as usize] = Some(m);
+    }
+    for (id, m) in others {
+        per_robot[id as usize] = Some(m);
+    }
     let (mut cost_h, mut residual, mut fallbacks) = (0.0, ResidualMax::default(), 0_u32);
-    for (cost, (r, tolerance, fallback, bytes)) in per_robot {
+    for (cost, (r, tolerance, fallback, bytes)) in per_robot.into_iter().flatten() {
         cost_h += cost;
         residual.add(r, tolerance);
         fallbacks += u32::from(fallback);

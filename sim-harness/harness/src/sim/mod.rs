@@ -561,6 +561,8 @@ pub struct Proximity {
     pub min_pair_distance: f64,
     /// Contacts so far (`Some` for robots of a radius).
     pub contacts: Option<u64>,
+    /// The last instant's robots, binned (its buffers serve the next).
+    grid: SiteGrid,
 }
 
 impl Proximity {
@@ -571,13 +573,15 @@ impl Proximity {
             in_contact: std::collections::BTreeSet::new(),
             min_pair_distance: f64::INFINITY,
             contacts: radius_m.map(|_| 0),
+            grid: SiteGrid::empty(),
         }
     }
 
     /// Takes in the robots' positions at one instant, by id. Positions that are not
     /// finite are left out (they are no robot's place).
     pub fn observe(&mut self, robots: &[(u32, Point)]) {
-        let grid = SiteGrid::with_sites_per_bin(robots, 4.0);
+        self.grid.rebin(robots, 4.0);
+        let grid = &self.grid;
         let nearest = grid.min_pair_distance().unwrap_or(f64::INFINITY);
         self.min_pair_distance = self.min_pair_distance.min(nearest);
         if let (Some(radius), Some(contacts)) = (self.radius_m, self.contacts.as_mut()) {

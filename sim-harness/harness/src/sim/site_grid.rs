@@ -35,6 +35,9 @@ pub struct SiteGrid {
     /// Bin `b`'s robots are `sites[starts[b]..starts[b + 1]]`; bins in row-major order.
     starts: Vec<u32>,
     sites: Vec<Site>,
+    /// Buffers for [`SiteGrid::rebin`]: each position's bin, each bin's next free place.
+    bins: Vec<u32>,
+    next: Vec<u32>,
 }
 
 impl SiteGrid {
@@ -47,56 +50,87 @@ impl SiteGrid {
     /// Bins `positions` (id, position), about `sites_per_bin` (> 0) to a bin.
     #[must_use]
     pub fn with_sites_per_bin(positions: &[(u32, Point)], sites_per_bin: f64) -> Self {
-        let site = |&(id, position): &(u32, Point)| {
-            (position.x.is_finite() && position.y.is_finite()).then_some(Site { id, position })
-        };
-        let finite: Vec<Site> = if positions.len() >= PARALLEL_FROM {
-            positions.par_iter().filter_map(site).collect()
-        } else {
-            positions.iter().filter_map(site).collect()
-        };
-        let (mut lo, mut hi) =
-            (Point::new(f64::INFINITY, f64::INFINITY), Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
-        for s in &finite {
-            lo = Point::new(lo.x.min(s.position.x), lo.y.min(s.position.y));
-            hi = Point::new(hi.x.max(s.position.x), hi.y.max(s.position.y));
+        let mut grid = Self::empty();
+        grid.rebin(positions, sites_per_bin);
+        grid
+    }
+
+    /// A grid that holds nobody.
+    #[must_use]
+    pub fn empty() -> Self {
+        Self {
+            origin: Point::origin(),
+            side: 1.0,
+            columns: 1,
+            rows: 1,
+            starts: vec![0, 0],
+            sites: Vec::new(),
+            bins: Vec::new(),
+            next: Vec::new(),
         }
-        if finite.is_empty() {
-            return Self { origin: Point::origin(), side: 1.0, columns: 1, rows: 1, starts: vec![0, 0], sites: finite };
-        }
+    }
+
+    /// Bins `positions` (id, position) afresh, about `sites_per_bin` (> 0) to a bin, in
+    /// this grid's buffers: a grid rebuilt every step allocates nothing once it has
+    /// held as many robots.
+    pub fn rebin(&mut self, positions: &[(u32, Point)], sites_per_bin: f64) {
+        let finite = |p: &Point| p.x.is_finite() && p.y.is_finite();
+        let corners = |(lo, hi): (Point, Point), &(_, p): &(u32, Point)| {
+            if finite(&p) {
+                (Point::new(lo.x.min(p.x), lo.y.min(p.y)), Point::new(hi.x.max(p.x), hi.y.max(p.y)))
+            } else {
+                (lo, hi)
+            }
+        };
+        let none = (Point::new(f64::INFINITY, f64::INFINITY), Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        let (lo, hi) = positions.iter().fold(none, corners);
+        let count = positions.iter().filter(|(_, p)| finite(p)).count();
         let (width, height) = (hi.x - lo.x, hi.y - lo.y);
-        let n = finite.len() as f64;
+        let n = count as f64;
         // Bins of sites_per_bin robots on average over the bounding box, and no more bins
-        // along a side than robots (a thin box, or a line); one bin for a point, and for
-        // a box wider than a float can span.
+        // along a side than robots (a thin box, or a line); one bin for a point, for a box
+        // wider than a float can span, and for nobody.
         let side = (width.sqrt() * height.sqrt() * (sites_per_bin / n).sqrt()).max(width.max(height) / n);
-        let (side, columns, rows) = if width.is_finite() && height.is_finite() && side > 0.0 && side.is_finite() {
-            // The same expression as `cell_of`, so the robots at `hi` fall in the last bins.
-            (side, (width / side).floor() as usize + 1, (height / side).floor() as usize + 1)
+        let (side, columns, rows) =
+            if count > 0 && width.is_finite() && height.is_finite() && side > 0.0 && side.is_finite() {
+                // The same expression as `cell_of`, so the robots at `hi` fall in the last bins.
+                (side, (width / side).floor() as usize + 1, (height / side).floor() as usize + 1)
+            } else {
+                (f64::MAX, 1, 1)
+            };
+        (self.origin, self.side, self.columns, self.rows) =
+            (if count > 0 { lo } else { Point::origin() }, side, columns, rows);
+        // A robot's bin, or none for a position that is not finite (it is no robot's place).
+        let mut bins = std::mem::take(&mut self.bins);
+        let bin = |&(_, p): &(u32, Point)| if finite(&p) { self.bin_of(p) as u32 } else { u32::MAX };
+        bins.clear();
+        if positions.len() >= PARALLEL_FROM {
+            positions.par_iter().map(bin).collect_into_vec(&mut bins);
         } else {
-            (f64::MAX, 1, 1)
-        };
-        let mut grid = Self { origin: lo, side, columns, rows, starts: vec![0; columns * rows + 1], sites: Vec::new() };
-        let bin = |s: &Site| grid.bin_of(s.position);
-        let bins: Vec<usize> = if finite.len() >= PARALLEL_FROM {
-            finite.par_iter().map(bin).collect()
-        } else {
-            finite.iter().map(bin).collect()
-        };
-        for &b in &bins {
-            grid.starts[b + 1] += 1;
+            bins.extend(positions.iter().map(bin));
+        }
+        self.starts.clear();
+        self.starts.resize(columns * rows + 1, 0);
+        for &b in bins.iter().filter(|&&b| b != u32::MAX) {
+            self.starts[b as usize + 1] += 1;
         }
         for b in 0..columns * rows {
-            grid.starts[b + 1] += grid.starts[b];
+            self.starts[b + 1] += self.starts[b];
         }
-        let mut next: Vec<u32> = grid.starts[..columns * rows].to_vec();
-        let mut sites = vec![Site { id: 0, position: Point::origin() }; finite.len()];
-        for (s, &b) in finite.iter().zip(&bins) {
-            sites[next[b] as usize] = *s;
-            next[b] += 1;
+        self.sites.clear();
+        self.sites.resize(count, Site { id: 0, position: Point::origin() });
+        // Each bin's next free place.
+        let mut next = std::mem::take(&mut self.next);
+        next.clear();
+        next.extend_from_slice(&self.starts);
+        for (&(id, position), &b) in positions.iter().zip(&bins) {
+            if b != u32::MAX {
+                let place = &mut next[b as usize];
+                self.sites[*place as usize] = Site { id, position };
+                *place += 1;
+            }
         }
-        grid.sites = sites;
-        grid
+        (self.bins, self.next) = (bins, next);
     }
 
     /// The robots binned (those with a finite position).
@@ -187,11 +221,18 @@ impl SiteGrid {
 #[derive(Debug, Default)]
 pub struct NearestScratch {
     /// Loaded robots that a robot not yet loaded may be nearer than: (squared distance,
-    /// robot), in no order.
-    pending: Vec<(f64, Site)>,
+    /// place in the grid's robots), in no order.
+    pending: Vec<(f64, u32)>,
     /// Loaded robots nearer than any not yet loaded, farthest first (the next pops off
-    /// the end).
-    ready: Vec<(f64, Site)>,
+    /// the end), each as one key that sorts as (distance, id) do: the squared distance's
+    /// bits (a distance is >= 0, so its bits order as it does), the id, and the robot's
+    /// place in the grid's robots.
+    ready: Vec<u128>,
+}
+
+/// [`NearestScratch::ready`]'s key of the robot at `place` in `sites`, `d2` from the query.
+fn ready_key(d2: f64, sites: &[Site], place: u32) -> u128 {
+    (u128::from(d2.to_bits()) << 64) | (u128::from(sites[place as usize].id) << 32) | u128::from(place)
 }
 
 /// [`SiteGrid::nearest`]'s iterator, its buffers in `S` (owned, or borrowed).
@@ -224,30 +265,30 @@ impl SiteGrid {
         reach * reach
     }
 
-    /// The robots of bins `first..=last` of `row` (clamped to the grid): one slice, as a
-    /// row's bins are adjacent in `sites`.
-    fn row_span(&self, row: i64, first: i64, last: i64) -> &[Site] {
+    /// Where the robots of bins `first..=last` of `row` (clamped to the grid) sit in
+    /// `sites`: one range, as a row's bins are adjacent there.
+    fn row_range(&self, row: i64, first: i64, last: i64) -> std::ops::Range<usize> {
         let (first, last) = (first.max(0), last.min(self.columns as i64 - 1));
         if row < 0 || row >= self.rows as i64 || first > last {
-            return &[];
+            return 0..0;
         }
         let b = row as usize * self.columns;
-        &self.sites[self.starts[b + first as usize] as usize..self.starts[b + last as usize + 1] as usize]
+        self.starts[b + first as usize] as usize..self.starts[b + last as usize + 1] as usize
     }
 
-    /// Calls `f` with every robot in the ring of bins at Chebyshev distance `k` from bin
-    /// `(column, row)`.
-    fn for_each_in_ring(&self, column: i64, row: i64, k: i64, mut f: impl FnMut(&Site)) {
+    /// Calls `f` with the place in `sites` of every robot in the ring of bins at
+    /// Chebyshev distance `k` from bin `(column, row)`.
+    fn for_each_in_ring(&self, column: i64, row: i64, k: i64, mut f: impl FnMut(usize)) {
         let (c, r) = (column, row);
         if k == 0 {
-            self.bin(c, r).iter().for_each(f);
+            self.row_range(r, c, c).for_each(f);
             return;
         }
-        self.row_span(r - k, c - k, c + k).iter().for_each(&mut f);
-        self.row_span(r + k, c - k, c + k).iter().for_each(&mut f);
+        self.row_range(r - k, c - k, c + k).for_each(&mut f);
+        self.row_range(r + k, c - k, c + k).for_each(&mut f);
         for row in (r - k + 1).max(0)..(r + k).min(self.rows as i64) {
-            self.bin(c - k, row).iter().for_each(&mut f);
-            self.bin(c + k, row).iter().for_each(&mut f);
+            self.row_range(row, c - k, c - k).for_each(&mut f);
+            self.row_range(row, c + k, c + k).for_each(&mut f);
         }
     }
 
@@ -302,7 +343,8 @@ impl SiteGrid {
         let nearest = self.nearest(p);
         let (mut best, mut found) = (f64::INFINITY, false);
         for k in 0..=nearest.last_ring {
-            self.for_each_in_ring(nearest.column, nearest.row, k, |s| {
+            self.for_each_in_ring(nearest.column, nearest.row, k, |i| {
+                let s = &self.sites[i];
                 if s.id != id {
                     best = best.min((s.position - p).norm_squared());
                     found = true;
@@ -331,18 +373,22 @@ impl<S: BorrowMut<NearestScratch>> Nearest<'_, S> {
         let mut i = 0;
         while i < pending.len() {
             if ready_at(pending[i].0) {
-                ready.push(pending.swap_remove(i));
+                let (d2, place) = pending.swap_remove(i);
+                ready.push(ready_key(d2, &grid.sites, place));
             } else {
                 i += 1;
             }
         }
-        grid.for_each_in_ring(self.column, self.row, k, |s| {
-            let d2 = (s.position - p).norm_squared();
-            if ready_at(d2) { ready.push((d2, *s)) } else { pending.push((d2, *s)) }
+        grid.for_each_in_ring(self.column, self.row, k, |place| {
+            let d2 = (grid.sites[place].position - p).norm_squared();
+            if ready_at(d2) {
+                ready.push(ready_key(d2, &grid.sites, place as u32));
+            } else {
+                pending.push((d2, place as u32));
+            }
         });
         self.ring += 1;
-        // Squared distances are >= 0, so their bits order as they do.
-        ready.sort_unstable_by_key(|&(d2, s)| std::cmp::Reverse((d2.to_bits(), s.id)));
+        ready.sort_unstable_by(|a, b| b.cmp(a));
     }
 }
 
@@ -351,8 +397,9 @@ impl<S: BorrowMut<NearestScratch>> Iterator for Nearest<'_, S> {
 
     fn next(&mut self) -> Option<Site> {
         loop {
-            if let Some((_, s)) = self.scratch.borrow_mut().ready.pop() {
-                return Some(s);
+            if let Some(key) = self.scratch.borrow_mut().ready.pop() {
+                // The low 32 bits: the robot's place.
+                return Some(self.grid.sites[(key as u32) as usize]);
             }
             if self.ring > self.last_ring {
                 return None;
@@ -460,6 +507,32 @@ mod tests {
         assert_eq!(grid.nearest(Point::new(1e308, 1e308)).map(|s| s.id).collect::<Vec<_>>(), [1, 0, 2]);
         assert_eq!(grid.within(Point::new(0.0, 0.0), 1.0).count(), 1);
         assert_eq!(grid.within(Point::new(0.0, 0.0), -1.0).count(), 0, "a negative radius holds nobody");
+    }
+
+    /// A grid binned again in its own buffers holds the new robots and nothing of the old.
+    #[test]
+    fn a_grid_binned_again_holds_only_the_new_robots() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(10);
+        let many: Vec<(u32, Point)> =
+            (0..500).map(|i| (i, Point::new(rng.random::<f64>(), rng.random::<f64>()))).collect();
+        let few: Vec<(u32, Point)> = (0..40)
+            .map(|i| (1000 + i, Point::new(5.0 + 0.1 * rng.random::<f64>(), -3.0 + 0.3 * rng.random::<f64>())))
+            .chain([(7, Point::new(f64::NAN, 1.0))])
+            .collect();
+        let mut grid = SiteGrid::new(&many);
+        for (positions, sites_per_bin) in [(&few, 1.0), (&Vec::new(), 1.0), (&many, 4.0), (&few, 4.0)] {
+            grid.rebin(positions, sites_per_bin);
+            let finite = positions.iter().filter(|(_, q)| q.x.is_finite()).count();
+            assert_eq!(grid.len(), finite);
+            for _ in 0..20 {
+                let p = Point::new(8.0 * rng.random::<f64>() - 1.0, 6.0 * rng.random::<f64>() - 4.0);
+                let got: Vec<u32> = grid.nearest(p).map(|s| s.id).collect();
+                assert_eq!(got, brute_force(positions, p), "query {p:?}");
+            }
+            let fresh = SiteGrid::with_sites_per_bin(positions, sites_per_bin);
+            assert_eq!(grid.min_pair_distance(), fresh.min_pair_distance());
+            assert_eq!(grid.sites(), fresh.sites());
+        }
     }
 
     #[test]
