@@ -32,8 +32,8 @@ fn lockstep_ends_where_the_nodes_end_on_the_paper_scenario_and_a_32_robot_swarm(
     }
 }
 
-/// The lockstep engine runs on every core; whatever it sums over robots it gathers in
-/// robot order, so one core and several give the same run to the bit.
+/// The lockstep engine runs on every core; whatever it sums over robots it gathers in a
+/// fixed order, so one core and several give the same run to the bit.
 #[test]
 fn lockstep_gives_the_same_run_on_one_core_and_on_several() {
     let overrides = ["robots.random=600", "duration-s=1.0"].map(str::to_owned);

@@ -29,15 +29,17 @@ pub(crate) const EXP_NEAR_ZERO_REACH: f64 = 0.02;
 
 /// `exp(x)` for `|x| <= EXP_NEAR_ZERO_REACH`, by its Taylor polynomial of degree 7 in
 /// Estrin's scheme (pairs of terms, then pairs of pairs: a short chain of dependent
-/// operations): the first term left out is below `0.02^8 / 8! = 6.3e-19`, far under half
-/// an ulp of a value near 1, so it agrees with `exp` to rounding, at a fraction of the
-/// cost. A small cell's quadrature evaluates the density at every point this way.
+/// operations), the 1 added last: the first term left out is below `0.02^8 / 8! =
+/// 6.3e-19`, far under half an ulp of a value near 1, so it agrees with `exp` to within
+/// an ulp (test `exp_near_zero_agrees_with_exp_to_rounding_over_its_reach`), at a
+/// fraction of the cost. A small cell's quadrature evaluates the density at every point this way.
 pub(crate) fn exp_near_zero(x: f64) -> f64 {
     debug_assert!(x.abs() <= EXP_NEAR_ZERO_REACH, "{x}");
     let (x2, x4) = (x * x, x * x * (x * x));
-    let low = (1.0 + x) + x2 * (0.5 + x * (1.0 / 6.0));
+    let low = x + x2 * (0.5 + x * (1.0 / 6.0));
     let high = (1.0 / 24.0 + x * (1.0 / 120.0)) + x2 * (1.0 / 720.0 + x * (1.0 / 5040.0));
-    low + x4 * high
+    // The 1 last: the small terms are summed before they meet it, and round once.
+    1.0 + (low + x4 * high)
 }
 
 #[cfg(test)]
@@ -46,11 +48,12 @@ mod tests {
 
     #[test]
     fn exp_near_zero_agrees_with_exp_to_rounding_over_its_reach() {
+        // In units in the last place of exp's value; libm's exp is itself within an ulp.
         let mut worst_ulps = 0.0_f64;
-        for i in -20_000..=20_000 {
-            let x = EXP_NEAR_ZERO_REACH * f64::from(i) / 20_000.0;
+        for i in -200_000..=200_000 {
+            let x = EXP_NEAR_ZERO_REACH * f64::from(i) / 200_000.0;
             let (got, want) = (exp_near_zero(x), x.exp());
-            worst_ulps = worst_ulps.max((got - want).abs() / (want * f64::EPSILON));
+            worst_ulps = worst_ulps.max((got - want).abs() / (want.next_up() - want));
         }
         assert!(worst_ulps <= 1.0, "{worst_ulps} ulps");
         assert_eq!(exp_near_zero(0.0), 1.0);

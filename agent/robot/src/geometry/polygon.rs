@@ -212,9 +212,13 @@ impl ConvexPolygon {
     pub(crate) fn degeneracy_and_reach(&self, q: Point) -> (bool, f64) {
         let Some(&o) = self.vertices.first() else { return (true, 0.0) };
         let (mut twice_area, mut reach_squared) = (0.0, 0.0_f64.max((o - q).norm_squared()));
-        for w in self.vertices.windows(2) {
+        // The area's terms as `area` sums them.
+        for w in self.vertices[1..].windows(2) {
             twice_area += cross(w[0] - o, w[1] - o);
-            reach_squared = reach_squared.max((w[1] - q).norm_squared());
+            reach_squared = reach_squared.max((w[0] - q).norm_squared());
+        }
+        if let [_, .., last] = self.vertices[..] {
+            reach_squared = reach_squared.max((last - q).norm_squared());
         }
         // As `area` does: a NaN area is no area.
         (self.vertices.len() < 3 || (0.5 * twice_area).max(0.0) <= 0.0, reach_squared.sqrt())
@@ -224,6 +228,26 @@ impl ConvexPolygon {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn degeneracy_and_reach_are_is_degenerate_and_max_vertex_distance() {
+        let q = Point::new(0.3, -0.2);
+        let shapes = [
+            vec![],
+            vec![Point::new(1.0, 1.0)],
+            vec![Point::new(0.0, 0.0), Point::new(2.0, 1.0)],
+            vec![Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(2.0, 0.0)],
+            vec![Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(1.0, 1.0), Point::new(0.0, 1.0)],
+            vec![Point::new(0.0, 0.0), Point::new(f64::NAN, 0.0), Point::new(0.0, 1.0)],
+            vec![Point::new(0.0, 0.0), Point::new(1e308, 0.0), Point::new(1e308, 1e308), Point::new(-1e308, 1e308)],
+        ];
+        for vertices in shapes {
+            let p = ConvexPolygon::from_clipped(vertices);
+            let (degenerate, reach) = p.degeneracy_and_reach(q);
+            assert_eq!(degenerate, p.is_degenerate(), "{p:?}");
+            assert_eq!(reach.to_bits(), p.max_vertex_distance(q).to_bits(), "{p:?}");
+        }
+    }
 
     #[test]
     fn clockwise_square_is_rejected() {

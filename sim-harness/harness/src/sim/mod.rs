@@ -577,8 +577,8 @@ impl Proximity {
         }
     }
 
-    /// Takes in the robots' positions at one instant, by id. Positions that are not
-    /// finite are left out (they are no robot's place).
+    /// Takes in the robots' positions at one instant, (id, position) in any order.
+    /// Positions that are not finite are left out (they are no robot's place).
     pub fn observe(&mut self, robots: &[(u32, Point)]) {
         self.grid.rebin(robots, 4.0);
         let grid = &self.grid;

@@ -89,14 +89,16 @@ impl SiteGrid {
         let n = count as f64;
         // Bins of sites_per_bin robots on average over the bounding box, and no more bins
         // along a side than robots (a thin box, or a line); one bin for a point, for a box
-        // wider than a float can span, and for nobody.
+        // wider than a float can span, and for nobody (as `empty`).
         let side = (width.sqrt() * height.sqrt() * (sites_per_bin / n).sqrt()).max(width.max(height) / n);
         let (side, columns, rows) =
             if count > 0 && width.is_finite() && height.is_finite() && side > 0.0 && side.is_finite() {
                 // The same expression as `cell_of`, so the robots at `hi` fall in the last bins.
                 (side, (width / side).floor() as usize + 1, (height / side).floor() as usize + 1)
-            } else {
+            } else if count > 0 {
                 (f64::MAX, 1, 1)
+            } else {
+                (1.0, 1, 1)
             };
         (self.origin, self.side, self.columns, self.rows) =
             (if count > 0 { lo } else { Point::origin() }, side, columns, rows);
@@ -216,6 +218,11 @@ impl SiteGrid {
             .filter(move |s| (s.position - p).norm_squared() <= reach)
     }
 }
+
+/// The rings of bins a nearest-first search loads at once to begin with: a 5 x 5 block
+/// of bins of about one robot holds a cell's neighbours among evenly spread robots
+/// (they reach about twice the cell's radius, some 1.6 spacings; the block, 2 to 2.5).
+const FIRST_BLOCK: i64 = 2;
 
 /// The buffers of a nearest-first search ([`SiteGrid::nearest_with`]).
 #[derive(Debug, Default)]
@@ -362,7 +369,10 @@ impl<S: BorrowMut<NearestScratch>> Nearest<'_, S> {
     /// Loads the next ring of bins, and makes ready the robots nearer than any not yet
     /// loaded, in order (equal distances by id).
     fn load_ring(&mut self) {
-        let (grid, p, k) = (self.grid, self.p, self.ring);
+        let (grid, p) = (self.grid, self.p);
+        // The first load is the block of rings 0..=FIRST_BLOCK at once, row by row: what
+        // a cell among evenly spread robots reads.
+        let k = if self.ring == 0 { FIRST_BLOCK.min(self.last_ring.max(0)) } else { self.ring };
         let NearestScratch { pending, ready } = self.scratch.borrow_mut();
         let reach = grid.block_reach_squared(p, self.column, self.row, k, self.last_ring);
         // Once every bin is loaded, every robot is ready (a squared distance can
@@ -379,15 +389,22 @@ impl<S: BorrowMut<NearestScratch>> Nearest<'_, S> {
                 i += 1;
             }
         }
-        grid.for_each_in_ring(self.column, self.row, k, |place| {
+        let mut take = |place: usize| {
             let d2 = (grid.sites[place].position - p).norm_squared();
             if ready_at(d2) {
                 ready.push(ready_key(d2, &grid.sites, place as u32));
             } else {
                 pending.push((d2, place as u32));
             }
-        });
-        self.ring += 1;
+        };
+        if self.ring == 0 {
+            for row in self.row - k..=self.row + k {
+                grid.row_range(row, self.column - k, self.column + k).for_each(&mut take);
+            }
+        } else {
+            grid.for_each_in_ring(self.column, self.row, k, take);
+        }
+        self.ring = k + 1;
         ready.sort_unstable_by(|a, b| b.cmp(a));
     }
 }
