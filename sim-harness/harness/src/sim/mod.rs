@@ -563,6 +563,19 @@ pub struct Proximity {
     pub contacts: Option<u64>,
     /// The last instant's robots, binned (its buffers serve the next).
     grid: SiteGrid,
+    /// The last instant's smallest pair distance, and the side of a bin of one robot
+    /// then (about the robots' spacing), metres.
+    last_pair: f64,
+    last_spacing: f64,
+}
+
+/// Robots a bin the proximity check bins by: four, wider than an evenly spread swarm's
+/// spacing, so its smallest pair comes from adjacent bins; one when the last instant's
+/// smallest pair was well within a robot's spacing (robots move little in a step), which
+/// compares each robot with a quarter of the robots. A guess that misses costs time, not
+/// the answer ([`SiteGrid::min_pair_distance`] falls back to a full search).
+fn proximity_sites_per_bin(last_pair: f64, last_spacing: f64) -> f64 {
+    if last_pair < 0.5 * last_spacing { 1.0 } else { 4.0 }
 }
 
 impl Proximity {
@@ -574,16 +587,20 @@ impl Proximity {
             min_pair_distance: f64::INFINITY,
             contacts: radius_m.map(|_| 0),
             grid: SiteGrid::empty(),
+            last_pair: f64::INFINITY,
+            last_spacing: 0.0,
         }
     }
 
     /// Takes in the robots' positions at one instant, (id, position) in any order.
     /// Positions that are not finite are left out (they are no robot's place).
     pub fn observe(&mut self, robots: &[(u32, Point)]) {
-        self.grid.rebin(robots, 4.0);
+        let sites_per_bin = proximity_sites_per_bin(self.last_pair, self.last_spacing);
+        self.grid.rebin(robots, sites_per_bin);
         let grid = &self.grid;
         let nearest = grid.min_pair_distance().unwrap_or(f64::INFINITY);
         self.min_pair_distance = self.min_pair_distance.min(nearest);
+        (self.last_pair, self.last_spacing) = (nearest, grid.side() / sites_per_bin.sqrt());
         if let (Some(radius), Some(contacts)) = (self.radius_m, self.contacts.as_mut()) {
             let reach = 2.0 * radius;
             let pairs: Vec<Vec<(u32, u32)>> = grid
@@ -606,6 +623,35 @@ impl Proximity {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each instant's smallest pair is found whatever bins the last instant chose: a
+    /// random swarm (a pair well within the spacing: bins of one robot next), then a
+    /// lattice whose closest pair is a whole spacing apart (the guess misses), then the
+    /// random swarm again.
+    #[test]
+    fn the_proximity_check_finds_each_instants_smallest_pair() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let random: Vec<(u32, Point)> =
+            (0..400).map(|i| (i, Point::new(rng.random::<f64>(), rng.random::<f64>()))).collect();
+        let lattice: Vec<(u32, Point)> =
+            (0..400).map(|i| (i, Point::new(f64::from(i % 20) * 0.05, f64::from(i / 20) * 0.05))).collect();
+        let brute = |robots: &[(u32, Point)]| {
+            let mut best = f64::INFINITY;
+            for (i, (_, a)) in robots.iter().enumerate() {
+                for (_, b) in &robots[i + 1..] {
+                    best = best.min((a - b).norm());
+                }
+            }
+            best
+        };
+        let mut p = Proximity::new(None);
+        for robots in [&random, &random, &lattice, &lattice, &random] {
+            p.observe(robots);
+            assert_eq!(p.last_pair, brute(robots));
+        }
+        assert_eq!(p.min_pair_distance, brute(&random));
+    }
 
     #[test]
     fn a_nan_position_does_not_break_the_proximity_count() {

@@ -141,6 +141,12 @@ impl SiteGrid {
         self.sites.len()
     }
 
+    /// A bin's side, metres.
+    #[must_use]
+    pub fn side(&self) -> f64 {
+        self.side
+    }
+
     /// The robots binned (those with a finite position), bin by bin.
     #[must_use]
     pub fn sites(&self) -> &[Site] {
