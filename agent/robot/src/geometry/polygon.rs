@@ -157,8 +157,14 @@ impl ConvexPolygon {
         if self.vertices.len() < 3 {
             return false;
         }
-        let scale = self.diameter_bound().max(1e-300);
-        self.edges().all(|(a, b)| cross(b - a, q - a) >= -1e-12 * scale * (b - a).norm())
+        // The tolerance only for a point outside an edge's line (its square roots are
+        // most of the cost, and a point on the inner side needs none).
+        let mut scale = None;
+        self.edges().all(|(a, b)| {
+            let side = cross(b - a, q - a);
+            side >= 0.0
+                || side >= -1e-12 * *scale.get_or_insert_with(|| self.diameter_bound().max(1e-300)) * (b - a).norm()
+        })
     }
 
     /// The point of the polygon (inside or boundary) nearest to `q`.
@@ -277,6 +283,10 @@ mod tests {
         assert!(unit.contains(Point::new(0.0, 0.5)));
         assert!(unit.contains(Point::new(1.0, 1.0)));
         assert!(!unit.contains(Point::new(1.0 + 1e-9, 0.5)));
+        // Outside an edge's line by less than the tolerance (1e-12 of the diameter) is in.
+        assert!(unit.contains(Point::new(1.0 + 1e-13, 0.5)));
+        assert!(unit.contains(Point::new(0.5, -1e-13)));
+        assert!(!unit.contains(Point::new(0.5, f64::NAN)));
     }
 
     #[test]
