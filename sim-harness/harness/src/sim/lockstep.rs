@@ -13,7 +13,7 @@
 //! over robots is gathered in a fixed order first (the round's sums by robot id, the mean
 //! position in the order the robots are kept), so a run is the same on any number of
 //! cores. The robots are kept in the order of their starts' bins, so that neighbours are
-//! read from nearby memory ([`Swarm`]). The trace keeps what [`TracePlan`] says.
+//! read from nearby memory (`Swarm`). The trace keeps what [`TracePlan`] says.
 
 use bus_schema::message::{Message, PoseMsg, ReadingMsg, Stamp};
 use rand::SeedableRng;
