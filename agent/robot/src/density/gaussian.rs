@@ -18,8 +18,9 @@
 //!
 //! Where the density varies little over the cell (`sigma (R_max^2 - d0^2) <= 2`, which
 //! covers `sigma -> 0`), a Gauss-Legendre product rule on a fan of triangles is more
-//! accurate than either form and is used instead: 8 x 8 points, down to 4 x 4 for the
-//! small cells of a dense swarm, whose exponent spans little (`TriangleRule::for_exponent_span`).
+//! accurate than either form and is used instead: 8 x 8 points, down to a symmetric
+//! 12-point rule for the small cells of a dense swarm, whose exponent spans little
+//! (`TriangleRule::for_exponent_span`).
 
 use super::quadrature::{COMPONENTS, TriangleRule, Values, integrate_adaptive, integrate_triangle_with};
 use super::special::{EXP_NEAR_ZERO_REACH, SQRT_PI, erfcx, exp_near_zero};

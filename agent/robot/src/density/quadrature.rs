@@ -109,17 +109,41 @@ pub(crate) fn integrate_adaptive<const N: usize, F: FnMut(f64) -> [f64; N]>(
     sum
 }
 
-/// A Gauss-Legendre rule on `[0, 1]`, used in both directions of a triangle's collapsed
-/// square: with `n` points it integrates polynomials of degree `2n - 2` over a triangle
-/// exactly.
+/// A quadrature rule on a triangle.
 #[derive(Debug)]
-pub(crate) struct TriangleRule {
-    nodes: &'static [f64],
-    weights: &'static [f64],
+pub(crate) enum TriangleRule {
+    /// A Gauss-Legendre rule on `[0, 1]`, used in both directions of the triangle's
+    /// collapsed square: with `n` points it integrates polynomials of degree `2n - 2` over
+    /// a triangle exactly.
+    Collapsed { nodes: &'static [f64], weights: &'static [f64] },
+    /// Points `[x, y, weight]` on the triangle `(0, 0), (1, 0), (0, 1)`, in the affine
+    /// coordinates along its two edges from the first vertex; the weights sum to 1.
+    Points(&'static [[f64; 3]]),
 }
 
+/// The symmetric 12-point rule of degree 6 (Dunavant, 1985): two orbits of three points
+/// and one of six, every weight positive, every point inside. Solved afresh from the
+/// moment equations of the 28 monomials of degree <= 6 by Gauss-Newton in 50 digits
+/// from Dunavant's 15-digit values (largest residual 1e-51), then rounded.
+const SYMMETRIC12: [[f64; 3]; 12] = [
+    [0.249_286_745_170_910_43, 0.501_426_509_658_179_1, 0.116_786_275_726_379_37],
+    [0.501_426_509_658_179_1, 0.249_286_745_170_910_43, 0.116_786_275_726_379_37],
+    [0.249_286_745_170_910_43, 0.249_286_745_170_910_43, 0.116_786_275_726_379_37],
+    [0.063_089_014_491_502_23, 0.873_821_971_016_995_5, 0.050_844_906_370_206_82],
+    [0.873_821_971_016_995_5, 0.063_089_014_491_502_23, 0.050_844_906_370_206_82],
+    [0.063_089_014_491_502_23, 0.063_089_014_491_502_23, 0.050_844_906_370_206_82],
+    [0.310_352_451_033_784_4, 0.636_502_499_121_398_7, 0.082_851_075_618_373_57],
+    [0.636_502_499_121_398_7, 0.310_352_451_033_784_4, 0.082_851_075_618_373_57],
+    [0.053_145_049_844_816_945, 0.636_502_499_121_398_7, 0.082_851_075_618_373_57],
+    [0.636_502_499_121_398_7, 0.053_145_049_844_816_945, 0.082_851_075_618_373_57],
+    [0.053_145_049_844_816_945, 0.310_352_451_033_784_4, 0.082_851_075_618_373_57],
+    [0.310_352_451_033_784_4, 0.053_145_049_844_816_945, 0.082_851_075_618_373_57],
+];
+
+#[cfg(test)]
 const GL4_X: [f64; 4] =
     [0.069_431_844_202_973_71, 0.330_009_478_207_571_87, 0.669_990_521_792_428_1, 0.930_568_155_797_026_3];
+#[cfg(test)]
 const GL4_W: [f64; 4] =
     [0.173_927_422_568_726_92, 0.326_072_577_431_273_05, 0.326_072_577_431_273_05, 0.173_927_422_568_726_92];
 const GL5_X: [f64; 5] =
@@ -169,26 +193,30 @@ const GL8_W: [f64; 8] = [
 ];
 
 impl TriangleRule {
+    /// 12 points: exact to degree 6.
+    pub(crate) const S12: Self = Self::Points(&SYMMETRIC12);
     /// 4 x 4 points: exact to degree 6.
-    pub(crate) const GL4: Self = Self { nodes: &GL4_X, weights: &GL4_W };
+    #[cfg(test)]
+    pub(crate) const GL4: Self = Self::Collapsed { nodes: &GL4_X, weights: &GL4_W };
     /// 5 x 5 points: exact to degree 8.
-    pub(crate) const GL5: Self = Self { nodes: &GL5_X, weights: &GL5_W };
+    pub(crate) const GL5: Self = Self::Collapsed { nodes: &GL5_X, weights: &GL5_W };
     /// 6 x 6 points: exact to degree 10.
-    pub(crate) const GL6: Self = Self { nodes: &GL6_X, weights: &GL6_W };
+    pub(crate) const GL6: Self = Self::Collapsed { nodes: &GL6_X, weights: &GL6_W };
     /// 8 x 8 points: exact to degree 14.
-    pub(crate) const GL8: Self = Self { nodes: &GL8_X, weights: &GL8_W };
+    pub(crate) const GL8: Self = Self::Collapsed { nodes: &GL8_X, weights: &GL8_W };
 
     /// The smallest rule that integrates `exp(x(q))` times a polynomial of degree 2 over
     /// a triangle to about 1e-12 relative, where the exponent `x` is a quadratic in `q`
     /// whose values over the triangle span `span` (at most 2). The bounds were found by
     /// comparing each rule with the 8 x 8 rule on subdivided triangles over random cells
     /// (the 4 x 4 rule's worst error at a span of 0.01 was 6e-13, the 5 x 5's at 0.05
-    /// 2e-14, the 6 x 6's at 0.3 6e-14); the test
+    /// 2e-14, the 6 x 6's at 0.3 6e-14); the 12-point rule, of the 4 x 4's degree with
+    /// three quarters of its points, takes the 4 x 4's bound; the test
     /// `small_cells_match_reference_at_each_rules_span_bound` holds every rule to 2e-12
     /// just below its bound.
     pub(crate) fn for_exponent_span(span: f64) -> &'static Self {
         if span <= 0.01 {
-            &Self::GL4
+            &Self::S12
         } else if span <= 0.05 {
             &Self::GL5
         } else if span <= 0.3 {
@@ -222,14 +250,28 @@ pub(crate) fn integrate_triangle_with<F: FnMut(Point) -> Values + ?Sized>(
 ) -> Values {
     let twice_area = crate::geometry::cross(b - a, c - a);
     let mut sum = [0.0; COMPONENTS];
-    for (&u, &wu) in rule.nodes.iter().zip(rule.weights) {
-        for (&v, &wv) in rule.nodes.iter().zip(rule.weights) {
-            // (u, v) in the unit square -> a + u (b - a) + u v (c - b); Jacobian 2|T| u.
-            let q = a + (b - a) * u + (c - b) * (u * v);
-            let w = wu * wv * u * twice_area;
-            let val = f(q);
-            for k in 0..COMPONENTS {
-                sum[k] += w * val[k];
+    match rule {
+        TriangleRule::Collapsed { nodes, weights } => {
+            for (&u, &wu) in nodes.iter().zip(*weights) {
+                for (&v, &wv) in nodes.iter().zip(*weights) {
+                    // (u, v) in the unit square -> a + u (b - a) + u v (c - b); Jacobian 2|T| u.
+                    let q = a + (b - a) * u + (c - b) * (u * v);
+                    let w = wu * wv * u * twice_area;
+                    let val = f(q);
+                    for k in 0..COMPONENTS {
+                        sum[k] += w * val[k];
+                    }
+                }
+            }
+        }
+        TriangleRule::Points(points) => {
+            let (e, g) = (b - a, c - a);
+            for &[x, y, weight] in *points {
+                let val = f(a + e * x + g * y);
+                let w = 0.5 * weight * twice_area;
+                for k in 0..COMPONENTS {
+                    sum[k] += w * val[k];
+                }
             }
         }
     }
@@ -246,6 +288,30 @@ mod tests {
         let exact = 1.772_453_850_905_516 / 100.0;
         let got = integrate_adaptive(|x| [(-1e4 * x * x).exp()], -1.0, 1.0, 1e-12, [exact]);
         assert!((got[0] / exact - 1.0).abs() < 1e-12, "{}", got[0]);
+    }
+
+    /// The 12-point rule integrates every monomial of degree <= 6 over a triangle to
+    /// rounding, and the 4 x 4 rule it stands in for agrees with it there.
+    #[test]
+    fn the_symmetric_rule_is_exact_to_degree_six() {
+        let factorial = |n: u32| (1..=n).map(f64::from).product::<f64>();
+        let (a, b, c) = (Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(0.0, 1.0));
+        for i in 0..=6_u32 {
+            for j in 0..=6 - i {
+                let exact = factorial(i) * factorial(j) / factorial(i + j + 2);
+                let mut f = |q: Point| [q.x.powi(i as i32) * q.y.powi(j as i32), 0.0, 0.0, 0.0];
+                let s12 = integrate_triangle_with(&TriangleRule::S12, &mut f, a, b, c)[0];
+                let gl4 = integrate_triangle_with(&TriangleRule::GL4, &mut f, a, b, c)[0];
+                assert!((s12 / exact - 1.0).abs() < 1e-14, "x^{i} y^{j}: {s12} vs {exact}");
+                assert!((gl4 / exact - 1.0).abs() < 1e-14, "x^{i} y^{j}: {gl4} vs {exact}");
+            }
+        }
+        let weights: f64 = SYMMETRIC12.iter().map(|p| p[2]).sum();
+        assert!((weights - 1.0).abs() < 1e-15);
+        // Degree 7 is beyond it.
+        let mut f = |q: Point| [q.x.powi(7), 0.0, 0.0, 0.0];
+        let s12 = integrate_triangle_with(&TriangleRule::S12, &mut f, a, b, c)[0];
+        assert!((s12 / (factorial(7) / factorial(9)) - 1.0).abs() > 1e-6);
     }
 
     #[test]

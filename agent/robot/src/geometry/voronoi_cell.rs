@@ -1,7 +1,7 @@
 //! The Voronoi cell of one generator (eq. 1), exact, clipped to a convex region.
 
 use super::clip_half_plane::clip_half_plane_in_place;
-use super::{ConvexPolygon, HalfPlane, Point, Vector, clip_half_plane};
+use super::{ConvexPolygon, HalfPlane, Point, Vector, clip_half_plane, cross};
 
 /// A generator of the tessellation: a robot's id and position.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -169,12 +169,28 @@ where
             // not at every robot within range. The disk cuts last, and only a cell that
             // reaches out of the circle inscribed in it (a sparse swarm's).
             let radius = 0.5 * range;
-            let (mut square, mut scratch) = (region.clone(), Vec::with_capacity(region.vertices().len() + 8));
-            for (x, y) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
-                let normal = Vector::new(x, y);
-                let side = HalfPlane { normal, offset: normal.dot(&site.position.coords) + radius };
-                clip_half_plane_in_place(&mut square, &side, &mut scratch);
-            }
+            let p = site.position;
+            let corners = [
+                Point::new(p.x - radius, p.y - radius),
+                Point::new(p.x + radius, p.y - radius),
+                Point::new(p.x + radius, p.y + radius),
+                Point::new(p.x - radius, p.y + radius),
+            ];
+            let mut scratch = Vec::with_capacity(region.vertices().len() + 8);
+            // A square on the inner side of every edge of the region is the region within
+            // it (the region is convex): no clipping.
+            let inside = |q: &Point| region.edges().all(|(a, b)| cross(b - a, q - a) >= 0.0);
+            let square = if region.vertices().len() >= 3 && corners.iter().all(inside) {
+                ConvexPolygon::from_clipped(corners.to_vec())
+            } else {
+                let mut square = region.clone();
+                for (x, y) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+                    let normal = Vector::new(x, y);
+                    let side = HalfPlane { normal, offset: normal.dot(&p.coords) + radius };
+                    clip_half_plane_in_place(&mut square, &side, &mut scratch);
+                }
+                square
+            };
             let heard = nearest.into_iter().take_while(|(o, _)| (o.position - site.position).norm() <= range);
             let cell = cut_by_neighbours(site, heard, square, region, max_margin, &mut scratch);
             if is_full_voronoi_cell(&cell, site, range) { cell } else { within_range_disk(cell, site, range) }
