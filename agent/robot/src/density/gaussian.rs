@@ -504,7 +504,7 @@ mod tests {
         total
     }
 
-    /// Small cells far from the peak (a dense swarm's) take the smallest product rule
+    /// Small cells far from the peak (a dense swarm's) take the smallest triangle rule
     /// their exponent's span allows (`TriangleRule::for_exponent_span`): at and just
     /// below each rule's bound they still match the subdivision reference to 2e-12.
     #[test]

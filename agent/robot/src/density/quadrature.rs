@@ -240,7 +240,8 @@ pub(crate) fn integrate_triangle<F: FnMut(Point) -> Values + ?Sized>(
     integrate_triangle_with(&TriangleRule::GL8, f, a, b, c)
 }
 
-/// Integral of `f` over the triangle `(a, b, c)` with the collapsed `rule` x `rule`.
+/// Integral of `f` over the triangle `(a, b, c)` with `rule` (any orientation; the result
+/// carries the sign of its orientation).
 pub(crate) fn integrate_triangle_with<F: FnMut(Point) -> Values + ?Sized>(
     rule: &TriangleRule,
     f: &mut F,

@@ -180,7 +180,8 @@ where
             // A square on the inner side of every edge of the region is the region within
             // it (the region is convex): no clipping.
             let inside = |q: &Point| region.edges().all(|(a, b)| cross(b - a, q - a) >= 0.0);
-            let square = if region.vertices().len() >= 3 && corners.iter().all(inside) {
+            // (A range that is not positive leaves no square: the clips below empty it.)
+            let square = if radius > 0.0 && region.vertices().len() >= 3 && corners.iter().all(inside) {
                 ConvexPolygon::from_clipped(corners.to_vec())
             } else {
                 let mut square = region.clone();
@@ -279,6 +280,23 @@ pub fn voronoi_cell(site: &Site, neighbours: &[Site], region: &ConvexPolygon) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Review: a range square inside the region is taken as it is, but a range that is
+    /// not positive has no square (its corners came out counter-clockwise for a
+    /// negative range, and a disk of the range's size was returned).
+    #[test]
+    fn a_range_that_is_not_positive_leaves_no_cell() {
+        let unit = ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap();
+        let me = Site { id: 0, position: Point::new(0.5, 0.5) };
+        for range in [-0.2, -0.0, 0.0] {
+            let cell = robot_cell(&me, std::iter::empty(), &unit, Some(range), 0.0);
+            assert!(cell.is_degenerate(), "range {range}: {cell:?}");
+        }
+        // Alone with a range of 0.2: the range disk's 32-gon of radius 0.1.
+        let disk = std::f64::consts::PI * 0.1 * 0.1;
+        let area = robot_cell(&me, std::iter::empty(), &unit, Some(0.2), 0.0).area();
+        assert!(area < disk && area > 0.99 * disk, "{area}");
+    }
 
     fn unit() -> ConvexPolygon {
         ConvexPolygon::rectangle(0.0, 0.0, 1.0, 1.0).unwrap()
