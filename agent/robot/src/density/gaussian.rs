@@ -228,19 +228,10 @@ impl Gaussian {
         let rule = TriangleRule::for_exponent_span(span);
         // The exponent -s (r^2 - d0^2) lies in [-span, 0] over the cell (to rounding).
         let total = if span <= EXP_NEAR_ZERO_REACH {
-            fan_integral(rule, cell, |q: Point| {
-                let d = q - c;
-                let r2 = d.norm_squared();
-                let w = exp_near_zero((-s * (r2 - d0_sq)).clamp(-EXP_NEAR_ZERO_REACH, 0.0));
-                [w, w * d.x, w * d.y, w * r2]
-            })
+            let exp = |x: f64| exp_near_zero(x.clamp(-EXP_NEAR_ZERO_REACH, 0.0));
+            fan_integral(rule, cell, smooth_integrand(c, s, d0_sq, exp))
         } else {
-            fan_integral(rule, cell, |q: Point| {
-                let d = q - c;
-                let r2 = d.norm_squared();
-                let w = (-s * (r2 - d0_sq)).exp();
-                [w, w * d.x, w * d.y, w * r2]
-            })
+            fan_integral(rule, cell, smooth_integrand(c, s, d0_sq, f64::exp))
         };
         CellMoments {
             log_scale: -s * d0_sq,
@@ -249,6 +240,17 @@ impl Gaussian {
             scaled_second: total[3].max(0.0),
             origin: c,
         }
+    }
+}
+
+/// The Gaussian about `c` of rate `s` at `q`, scaled by `exp(s d0_sq)`, and its moments'
+/// weights `(1, q - c, |q - c|^2)` times it, with `exp` for the exponential.
+fn smooth_integrand(c: Point, s: f64, d0_sq: f64, exp: impl Fn(f64) -> f64) -> impl FnMut(Point) -> Values {
+    move |q: Point| {
+        let d = q - c;
+        let r2 = d.norm_squared();
+        let w = exp(-s * (r2 - d0_sq));
+        [w, w * d.x, w * d.y, w * r2]
     }
 }
 

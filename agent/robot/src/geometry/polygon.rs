@@ -167,6 +167,12 @@ impl ConvexPolygon {
         })
     }
 
+    /// Whether `q` is on the inner side of every edge's line (or on it), with no
+    /// tolerance: [`ConvexPolygon::contains`] without its allowance for rounding.
+    pub(crate) fn holds_strictly(&self, q: Point) -> bool {
+        self.vertices.len() >= 3 && self.edges().all(|(a, b)| cross(b - a, q - a) >= 0.0)
+    }
+
     /// The point of the polygon (inside or boundary) nearest to `q`.
     pub fn closest_point(&self, q: Point) -> Point {
         match self.vertices.len() {

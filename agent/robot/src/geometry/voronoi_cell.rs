@@ -1,7 +1,7 @@
 //! The Voronoi cell of one generator (eq. 1), exact, clipped to a convex region.
 
 use super::clip_half_plane::clip_half_plane_in_place;
-use super::{ConvexPolygon, HalfPlane, Point, Vector, clip_half_plane, cross};
+use super::{ConvexPolygon, HalfPlane, Point, Vector, clip_half_plane};
 
 /// A generator of the tessellation: a robot's id and position.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -177,11 +177,10 @@ where
                 Point::new(p.x - radius, p.y + radius),
             ];
             let mut scratch = Vec::with_capacity(region.vertices().len() + 8);
-            // A square on the inner side of every edge of the region is the region within
-            // it (the region is convex): no clipping.
-            let inside = |q: &Point| region.edges().all(|(a, b)| cross(b - a, q - a) >= 0.0);
-            // (A range that is not positive leaves no square: the clips below empty it.)
-            let square = if radius > 0.0 && region.vertices().len() >= 3 && corners.iter().all(inside) {
+            // A square whose corners the region holds is the region within it (the region
+            // is convex): no clipping. (A range that is not positive leaves no square: the
+            // clips below empty it.)
+            let square = if radius > 0.0 && corners.iter().all(|&q| region.holds_strictly(q)) {
                 ConvexPolygon::from_clipped(corners.to_vec())
             } else {
                 let mut square = region.clone();

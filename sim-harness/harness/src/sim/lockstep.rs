@@ -81,7 +81,8 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         let t = f64::from(step) * dt;
         let (light_position, _) = scenario.light_path.state_at(t);
         let light = LightSource { position: light_position, ..scenario.light };
-        let running: Vec<usize> = (0..robots.len()).filter(|&i| scenario.lifetimes[i].alive_at(t)).collect();
+        // The running robots' ids, in order.
+        let running: Vec<usize> = (0..robots.len()).filter(|&id| alive_in_slot[slot_of[id] as usize]).collect();
         proximity.observe(&positions);
         if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
             let mut readings = Vec::with_capacity(scenario.sensors.len());
