@@ -1,7 +1,9 @@
 //! [`McapRecorder`]: writes typed ROS 2 messages to an MCAP file (profile `ros2`, schemas
 //! `ros2msg`, messages `cdr`), the format of rosbag2 and of Foxglove, Lichtblick and Rerun.
 //!
-//! Files are chunked, each chunk compressed with zstd.
+//! Files are chunked (4 MiB before compression), each chunk compressed with zstd on the
+//! writing thread: zstd's worker threads take a lock for every write, and a recording's
+//! writes are single messages of tens of bytes.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -29,6 +31,9 @@ pub const TYPE_HASH_KEY: &str = "topic_type_hash";
 pub const RECORDED_QOS: QosProfile = QosProfile { depth: 10, ..QosProfile::RMW_ZENOH_DEFAULT };
 /// The `library` field of the MCAP header.
 const LIBRARY: &str = concat!("ros2-wire ", env!("CARGO_PKG_VERSION"));
+
+/// A chunk's size before compression.
+const CHUNK_SIZE: u64 = 4 << 20;
 
 /// Gives each recorder an id so a channel handle from another recorder is refused.
 static NEXT_RECORDER_ID: AtomicU64 = AtomicU64::new(0);
@@ -96,7 +101,7 @@ impl<T> McapChannel<T> {
 /// recorder.write(&channel, 1_000_000_000, &Float64 { data: 0.5 }).unwrap();
 /// recorder.finish().unwrap();
 /// ```
-pub struct McapRecorder<W: Write + Seek = BufWriter<File>> {
+pub struct McapRecorder<W: Write + Seek = PositionedFile> {
     writer: mcap::Writer<W>,
     recorder_id: u64,
     /// Schema id and type hash text per ROS type name: each schema is written, and each
@@ -108,14 +113,59 @@ pub struct McapRecorder<W: Write + Seek = BufWriter<File>> {
     payload: Vec<u8>,
 }
 
-impl McapRecorder<BufWriter<File>> {
+impl McapRecorder<PositionedFile> {
     /// Creates (or truncates) the file at `path` and writes the header and `metadata`.
     ///
     /// # Errors
     /// [`McapRecordError::Io`] if the file cannot be created, [`McapRecordError::Mcap`] if a
     /// record cannot be written.
     pub fn create(path: impl AsRef<Path>, metadata: &FileMetadata) -> Result<Self, McapRecordError> {
-        Self::new(BufWriter::new(File::create(path)?), metadata)
+        Self::new(PositionedFile::new(File::create(path)?), metadata)
+    }
+}
+
+/// A buffered file that keeps its own position, so asking for it costs nothing.
+///
+/// The MCAP writer asks for the stream's position before each message index it writes
+/// at the end of a chunk (one per channel in the chunk); on a `BufWriter<File>` every
+/// such question is a flush and an `lseek`. A run recording 10,000 robots' poses on a
+/// topic each made two system calls per recorded pose that way.
+#[derive(Debug)]
+pub struct PositionedFile {
+    file: BufWriter<File>,
+    position: u64,
+}
+
+impl PositionedFile {
+    /// Buffers writes to `file`, which is at its start (as [`File::create`] leaves it).
+    pub fn new(file: File) -> Self {
+        Self { file: BufWriter::with_capacity(1 << 20, file), position: 0 }
+    }
+}
+
+impl Write for PositionedFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.file.write(buf)?;
+        self.position += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl Seek for PositionedFile {
+    fn seek(&mut self, to: io::SeekFrom) -> io::Result<u64> {
+        if to == io::SeekFrom::Current(0) {
+            return Ok(self.position);
+        }
+        self.position = self.file.seek(to)?;
+        Ok(self.position)
+    }
+
+    fn stream_position(&mut self) -> io::Result<u64> {
+        Ok(self.position)
     }
 }
 
@@ -130,6 +180,8 @@ impl<W: Write + Seek> McapRecorder<W> {
             .profile(PROFILE)
             .library(LIBRARY)
             .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(CHUNK_SIZE))
+            .compression_threads(0)
             .create(writer)?;
         writer.write_metadata(&mcap::records::Metadata {
             name: metadata.name.clone(),
@@ -278,6 +330,44 @@ mod tests {
         assert_eq!(a.metadata[OFFERED_QOS_KEY], RECORDED_QOS.rosbag2_yaml());
         // Transient local is durability 1.
         assert!(b.metadata[OFFERED_QOS_KEY].contains("\n  durability: 1\n"), "{}", b.metadata[OFFERED_QOS_KEY]);
+    }
+
+    /// Records `channels` topics of `per_channel` points each, round-robin (as a run's
+    /// robots' poses are).
+    fn record_points<W: Write + Seek>(recorder: &mut McapRecorder<W>, channels: u32, per_channel: u32) {
+        let topics: Vec<_> =
+            (0..channels).map(|c| recorder.channel::<PointStamped>(&format!("/robot_{c}/point")).unwrap()).collect();
+        for k in 0..per_channel {
+            for (c, topic) in topics.iter().enumerate() {
+                let point = Point { x: f64::from(k), y: c as f64, z: f64::from(k) * 0.5 };
+                recorder.write(topic, u64::from(k) * 1_000, &PointStamped { point, ..Default::default() }).unwrap();
+            }
+        }
+    }
+
+    /// The file recorder knows its position without asking the file: what it writes must
+    /// be byte for byte what a recorder into memory writes, over several chunks each
+    /// ending in a message index per channel.
+    #[test]
+    fn a_file_recording_is_byte_for_byte_the_recording_in_memory() {
+        // About 80 bytes a point: three chunks.
+        let (channels, per_channel) = (300, (3 * CHUNK_SIZE / 80 / 300) as u32);
+        let mut in_memory = McapRecorder::new(Cursor::new(Vec::new()), &metadata()).unwrap();
+        record_points(&mut in_memory, channels, per_channel);
+        let expected = in_memory.finish().unwrap().into_inner();
+
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("points.mcap");
+        let mut on_file = McapRecorder::create(&path, &metadata()).unwrap();
+        record_points(&mut on_file, channels, per_channel);
+        drop(on_file.finish().unwrap());
+        let written = std::fs::read(&path).unwrap();
+        assert!(written == expected, "{} bytes on file, {} in memory", written.len(), expected.len());
+
+        let summary = mcap::Summary::read(&written).unwrap().unwrap();
+        assert!(summary.chunk_indexes.len() > 1, "{} chunks", summary.chunk_indexes.len());
+        let messages = mcap::MessageStream::new(&written).unwrap().map(Result::unwrap).count();
+        assert_eq!(messages, (channels * per_channel) as usize);
     }
 
     #[test]

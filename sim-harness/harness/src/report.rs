@@ -267,9 +267,16 @@ pub fn write_run(dir: &Path, summary: &Summary, sim: &Simulation) -> anyhow::Res
 /// # Errors
 /// I/O, serialisation and drawing errors, with the path.
 pub fn write_report(dir: &Path, scenario: &Scenario, summary: &Summary, sim: &Simulation) -> anyhow::Result<()> {
-    write_run(dir, summary, sim)?;
-    crate::recording::write_run_mcap(dir, scenario, summary, sim)?;
-    let figures = crate::plot::write_plots(dir, scenario, sim)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    // The files are independent: written side by side (a large run's recording takes as
+    // long as the rest together).
+    let (recorded, (written, figures)) = rayon::join(
+        || crate::recording::write_run_mcap(dir, scenario, summary, sim),
+        || rayon::join(|| write_run(dir, summary, sim), || crate::plot::write_plots(dir, scenario, sim)),
+    );
+    recorded?;
+    written?;
+    let figures = figures?;
     let mode = summary.mode.as_str();
     let title = format!("{} ({mode}, {})", summary.scenario, summary.transport);
     let run = crate::page::player_run(mode, scenario, sim);
