@@ -176,12 +176,17 @@ where
                 Point::new(p.x + radius, p.y + radius),
                 Point::new(p.x - radius, p.y + radius),
             ];
-            let mut scratch = Vec::with_capacity(region.vertices().len() + 8);
+            // The cell and the clips' scratch swap buffers at every clip: both hold as many
+            // vertices as a cell is likely to have, so neither grows.
+            let capacity = region.vertices().len() + 8;
+            let mut scratch = Vec::with_capacity(capacity);
             // A square whose corners the region holds is the region within it (the region
             // is convex): no clipping. (A range that is not positive leaves no square: the
             // clips below empty it.)
             let square = if radius > 0.0 && corners.iter().all(|&q| region.holds_strictly(q)) {
-                ConvexPolygon::from_clipped(corners.to_vec())
+                let mut vertices = Vec::with_capacity(capacity);
+                vertices.extend_from_slice(&corners);
+                ConvexPolygon::from_clipped(vertices)
             } else {
                 let mut square = region.clone();
                 for (x, y) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {

@@ -72,7 +72,18 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
     // Which robots run at `t`, by slot (where each robot is kept).
     let alive_at =
         |t: f64| -> Vec<bool> { id_of.iter().map(|&id| scenario.lifetimes[id as usize].alive_at(t)).collect() };
+    // The slots of the robots that join or die: only theirs change from step to step.
+    let eventful: Vec<usize> = (0..robots.len())
+        .filter(|&s| {
+            let lifetime = &scenario.lifetimes[id_of[s] as usize];
+            lifetime.joins_mid_run() || lifetime.dies_at_s.is_some()
+        })
+        .collect();
+    // The running robots' ids, in order.
+    let running_of =
+        |alive: &[bool]| -> Vec<usize> { (0..slot_of.len()).filter(|&id| alive[slot_of[id] as usize]).collect() };
     let mut alive_in_slot = alive_at(0.0);
+    let mut running = running_of(&alive_in_slot);
     // The running robots' positions, by slot: gathered as the bodies step (reading every
     // robot's body misses the cache, so once a step, not twice).
     let mut positions: Vec<(u32, Point)> =
@@ -81,8 +92,6 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         let t = f64::from(step) * dt;
         let (light_position, _) = scenario.light_path.state_at(t);
         let light = LightSource { position: light_position, ..scenario.light };
-        // The running robots' ids, in order.
-        let running: Vec<usize> = (0..robots.len()).filter(|&id| alive_in_slot[slot_of[id] as usize]).collect();
         proximity.observe(&positions);
         if step % scenario.steps_per_retarget == 0 && step < scenario.steps {
             let mut readings = Vec::with_capacity(scenario.sensors.len());
@@ -129,19 +138,36 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
         }
         out.light_true_final = light_position;
         if step < scenario.steps {
-            let alive_next = alive_at(f64::from(step + 1) * dt);
+            let t_next = f64::from(step + 1) * dt;
+            let changes =
+                eventful.iter().any(|&s| alive_in_slot[s] != scenario.lifetimes[id_of[s] as usize].alive_at(t_next));
+            let alive_next = changes.then(|| alive_at(t_next));
+            let next = alive_next.as_deref().unwrap_or(&alive_in_slot);
             let step_body = |((r, &now), &next): ((&mut AgentCore, &bool), &bool)| {
                 if now {
                     r.step(dt);
                 }
                 next.then(|| (r.id(), r.body().position))
             };
-            positions = if running.len() >= PARALLEL_FROM {
-                robots.par_iter_mut().zip(&alive_in_slot).zip(&alive_next).filter_map(step_body).collect()
+            if running.len() < PARALLEL_FROM {
+                positions = robots.iter_mut().zip(&alive_in_slot).zip(next).filter_map(step_body).collect();
+            } else if running.len() == robots.len() && !changes {
+                // Everyone runs on: the positions in place (collecting filtered items
+                // would join the workers' pieces on this thread).
+                robots
+                    .par_iter_mut()
+                    .map(|r| {
+                        r.step(dt);
+                        (r.id(), r.body().position)
+                    })
+                    .collect_into_vec(&mut positions);
             } else {
-                robots.iter_mut().zip(&alive_in_slot).zip(&alive_next).filter_map(step_body).collect()
-            };
-            alive_in_slot = alive_next;
+                positions = robots.par_iter_mut().zip(&alive_in_slot).zip(next).filter_map(step_body).collect();
+            }
+            if let Some(next) = alive_next {
+                running = running_of(&next);
+                alive_in_slot = next;
+            }
         }
         progress(step, scenario.steps);
     }

@@ -75,16 +75,24 @@ impl SiteGrid {
     /// held as many robots.
     pub fn rebin(&mut self, positions: &[(u32, Point)], sites_per_bin: f64) {
         let finite = |p: &Point| p.x.is_finite() && p.y.is_finite();
-        let corners = |(lo, hi): (Point, Point), &(_, p): &(u32, Point)| {
+        // The finite positions' bounding box and count (minima and maxima are exact, so
+        // the answer does not depend on how the work is split).
+        let take = |(lo, hi, n): (Point, Point, usize), &(_, p): &(u32, Point)| {
             if finite(&p) {
-                (Point::new(lo.x.min(p.x), lo.y.min(p.y)), Point::new(hi.x.max(p.x), hi.y.max(p.y)))
+                (Point::new(lo.x.min(p.x), lo.y.min(p.y)), Point::new(hi.x.max(p.x), hi.y.max(p.y)), n + 1)
             } else {
-                (lo, hi)
+                (lo, hi, n)
             }
         };
-        let none = (Point::new(f64::INFINITY, f64::INFINITY), Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
-        let (lo, hi) = positions.iter().fold(none, corners);
-        let count = positions.iter().filter(|(_, p)| finite(p)).count();
+        let none = || (Point::new(f64::INFINITY, f64::INFINITY), Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY), 0);
+        let (lo, hi, count) = if positions.len() >= PARALLEL_FROM {
+            let join = |(a, b, m): (Point, Point, usize), (c, d, n): (Point, Point, usize)| {
+                (Point::new(a.x.min(c.x), a.y.min(c.y)), Point::new(b.x.max(d.x), b.y.max(d.y)), m + n)
+            };
+            positions.par_iter().fold(none, take).reduce(none, join)
+        } else {
+            positions.iter().fold(none(), take)
+        };
         let (width, height) = (hi.x - lo.x, hi.y - lo.y);
         let n = count as f64;
         // Bins of sites_per_bin robots on average over the bounding box, and no more bins
