@@ -72,17 +72,16 @@ impl Density for Gaussian {
     /// ```
     fn cell_moments(&self, cell: &ConvexPolygon) -> CellMoments {
         let c = self.center;
-        if cell.is_degenerate() {
+        let (degenerate, rmax) = cell.degeneracy_and_reach(c);
+        if degenerate {
             return CellMoments::zero(c);
         }
         if self.sigma <= 0.0 {
             return polygon_moments(cell, c);
         }
-        let nearest = cell.closest_point(c);
-        let d0_sq = (nearest - c).norm_squared();
-        let rmax = cell.max_vertex_distance(c);
         let inside = cell.contains(c);
-        let span = self.sigma * (rmax * rmax - if inside { 0.0 } else { d0_sq });
+        let d0_sq = if inside { 0.0 } else { (cell.closest_boundary_point(c) - c).norm_squared() };
+        let span = self.sigma * (rmax * rmax - d0_sq);
         if span <= SMOOTH_EXPONENT_SPAN {
             return self.smooth_moments(cell, d0_sq, span);
         }

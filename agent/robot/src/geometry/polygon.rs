@@ -176,11 +176,16 @@ impl ConvexPolygon {
     /// The point of the polygon (inside or boundary) nearest to `q`.
     pub fn closest_point(&self, q: Point) -> Point {
         match self.vertices.len() {
-            0 => return q,
-            1 => return self.vertices[0],
-            _ if self.contains(q) => return q,
-            _ => {}
+            0 => q,
+            1 => self.vertices[0],
+            _ if self.contains(q) => q,
+            _ => self.closest_boundary_point(q),
         }
+    }
+
+    /// The point of the boundary nearest to `q` ([`ConvexPolygon::closest_point`] for a
+    /// `q` outside; at least one vertex).
+    pub(crate) fn closest_boundary_point(&self, q: Point) -> Point {
         let mut best = self.vertices[0];
         let mut best_d2 = f64::INFINITY;
         for (a, b) in self.edges() {

@@ -218,7 +218,8 @@ where
 #[must_use]
 pub fn is_full_voronoi_cell(cell: &ConvexPolygon, site: &Site, range: f64) -> bool {
     let inscribed = 0.5 * range * (std::f64::consts::PI / f64::from(RANGE_DISK_SIDES)).cos();
-    !cell.is_degenerate() && cell.max_vertex_distance(site.position) < inscribed
+    let (degenerate, reach) = cell.degeneracy_and_reach(site.position);
+    !degenerate && reach < inscribed
 }
 
 /// The unit vectors to the vertices of the range disk's [`RANGE_DISK_SIDES`]-gon: its

@@ -129,11 +129,9 @@ pub fn run(scenario: &Scenario, mut progress: impl FnMut(u32, u32)) -> Result<Si
             tracking_samples += 1;
         }
         if trace.keeps_step(step, scenario.steps, scenario.steps_per_retarget) {
-            for &i in &running {
+            for &i in running.iter().filter(|&&i| trace.keeps_robot(i as u32)) {
                 let r = &robots[slot_of[i] as usize];
-                if trace.keeps_robot(r.id()) {
-                    out.steps.push(StepRecord::of(t, r.id(), &r.body(), r.target()));
-                }
+                out.steps.push(StepRecord::of(t, r.id(), &r.body(), r.target()));
             }
         }
         out.light_true_final = light_position;
