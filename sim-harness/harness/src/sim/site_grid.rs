@@ -170,7 +170,7 @@ impl SiteGrid {
     /// Column and row of `p`'s bin, kept within one bin of the grid (the bins beyond hold
     /// nobody, and a far point's block of loaded rings then need not contain it).
     fn cell_of(&self, p: Point) -> (i64, i64) {
-        let index = |x: f64, count: usize| (x / self.side).floor().clamp(-1.0, count as f64) as i64;
+        let index = |x: f64, count: usize| floor_between(x / self.side, -1.0, count as f64);
         (index(p.x - self.origin.x, self.columns), index(p.y - self.origin.y, self.rows))
     }
 
@@ -231,6 +231,15 @@ impl SiteGrid {
             .flat_map(move |row| (c0..=c1).flat_map(move |column| self.bin(column, row).iter().copied()))
             .filter(move |s| (s.position - p).norm_squared() <= reach)
     }
+}
+
+/// `t.floor().clamp(lo, hi) as i64` for integers `lo <= hi` (NaN gives 0, as `as` does),
+/// without a call to libm's `floor` (the baseline x86-64 target has no instruction for
+/// it): a conversion truncates towards zero, one less below zero where `t` has a fraction.
+fn floor_between(t: f64, lo: f64, hi: f64) -> i64 {
+    let t = t.clamp(lo, hi);
+    let i = t as i64;
+    if (i as f64) > t { i - 1 } else { i }
 }
 
 /// The rings of bins a nearest-first search loads at once to begin with: a 5 x 5 block
@@ -453,6 +462,33 @@ mod tests {
             .collect();
         all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         all.into_iter().map(|(_, id)| id).collect()
+    }
+
+    #[test]
+    fn floor_between_is_floor_then_clamp() {
+        let values = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            0.0,
+            -0.5,
+            -1.0,
+            -1.5,
+            -1e300,
+            0.999_999_999_999_999_9,
+            1.0,
+            2.5,
+            7.0,
+            7.000_000_000_000_001,
+            8.0,
+            1e300,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ];
+        for t in values {
+            assert_eq!(floor_between(t, -1.0, 7.0), t.floor().clamp(-1.0, 7.0) as i64, "{t}");
+        }
     }
 
     #[test]
