@@ -20,7 +20,7 @@ pub struct RunArgs {
     /// Output folder for summary.json, trace.csv, rounds.csv, the plots and index.html.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// In-process runs: the engine (default: robot nodes up to 2,000 robots and in async,
+    /// In-process runs: the engine (default: robot nodes up to 300 robots and in async,
     /// lockstep above and for onboard sensors in sync).
     #[arg(long, value_parser = parse_from_str::<Engine>, value_name = "nodes|lockstep")]
     engine: Option<Engine>,

@@ -71,7 +71,7 @@
 //! While no robot joins, leaves, stalls or is dropped, every robot computes round `k+1`
 //! from the round-`k` poses of all the others: the result equals a global barrier's.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use crate::core::NeighbourPose;
 
@@ -174,6 +174,24 @@ pub struct SyncBarrier {
     dropped_before: BTreeMap<u32, u64>,
     dropped: Vec<Dropped>,
     substitutions: u64,
+    /// Kept as the members change, so that a poll (at every pose heard) reads only the
+    /// members it waits on, not every member: see [`Tally`].
+    tally: Tally,
+}
+
+/// What [`SyncBarrier::poll`] would otherwise count over every member.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct Tally {
+    /// The required members without a usable pose, the ones the barrier waits on, each
+    /// with when it is dropped if nothing changes (silent, or stalled once the barrier
+    /// has started): the earlier of `last_heard + timeout` and the stall deadline.
+    waiting_on: BTreeMap<u32, f64>,
+    /// The same deadlines, earliest first (as [`time_key`]s).
+    deadlines: BTreeSet<(u64, u32)>,
+    /// Members by the highest round heard from them (members heard of no round aside).
+    latest_rounds: BTreeMap<u64, usize>,
+    /// No member falls silent before this (a lower bound: last heard plus the timeout).
+    silent_from_s: f64,
 }
 
 impl SyncBarrier {
@@ -191,6 +209,7 @@ impl SyncBarrier {
             dropped_before: BTreeMap::new(),
             dropped: Vec::new(),
             substitutions: 0,
+            tally: Tally { silent_from_s: f64::INFINITY, ..Tally::default() },
         }
     }
 
@@ -234,7 +253,8 @@ impl SyncBarrier {
     /// the round after (a substitution). A pose two or more rounds ahead is no stand-in
     /// for either: the round would be computed with where the member is rounds later.
     fn usable(m: &Member, own: u64) -> Option<&NeighbourPose> {
-        m.poses.range(own..=own.saturating_add(1)).next().map(|(_, p)| p)
+        // Two lookups, not a range: the barrier asks this of every member at every poll.
+        m.poses.get(&own).or_else(|| own.checked_add(1).and_then(|next| m.poses.get(&next)))
     }
 
     /// How long a required member may be heard but not ready before it is dropped as
@@ -254,6 +274,9 @@ impl SyncBarrier {
     }
 
     fn member(&mut self, id: u32, now_s: f64) -> &mut Member {
+        if !self.members.contains_key(&id) {
+            self.tally.silent_from_s = self.tally.silent_from_s.min(now_s + self.params.peer_timeout_s);
+        }
         let m = self.members.entry(id).or_insert_with(|| Member {
             last_heard_s: now_s,
             latest_round: None,
@@ -291,12 +314,81 @@ impl SyncBarrier {
             self.departed.remove(&id);
         }
         self.member(id, now_s);
+        // Heard: a member waited on is dropped later.
+        self.recount(id);
     }
 
     /// Robot `id` is no longer heard (it left this robot's neighbourhood): it stops
     /// being a member at once. Not a drop: it may come back as a member never dropped.
     pub fn release(&mut self, id: u32) {
-        self.members.remove(&id);
+        self.remove_member(id);
+    }
+
+    /// Takes member `id` out, and out of the tally.
+    fn remove_member(&mut self, id: u32) {
+        if let Some(m) = self.members.remove(&id) {
+            if let Some(d) = self.tally.waiting_on.remove(&id) {
+                self.tally.deadlines.remove(&(time_key(d), id));
+            }
+            if let Some(l) = m.latest_round {
+                Self::uncount_round(&mut self.tally.latest_rounds, l);
+            }
+        }
+    }
+
+    fn uncount_round(latest_rounds: &mut BTreeMap<u64, usize>, round: u64) {
+        if let std::collections::btree_map::Entry::Occupied(mut e) = latest_rounds.entry(round) {
+            *e.get_mut() -= 1;
+            if *e.get() == 0 {
+                e.remove();
+            }
+        }
+    }
+
+    /// Whether the barrier waits on member `id` (required, no usable pose), as the
+    /// tally has it after the member changed.
+    fn recount(&mut self, id: u32) {
+        let deadline = self.members.get(&id).and_then(|m| self.waiting_deadline_s(m));
+        let Tally { waiting_on, deadlines, .. } = &mut self.tally;
+        if let Some(old) = waiting_on.remove(&id) {
+            deadlines.remove(&(time_key(old), id));
+        }
+        if let Some(d) = deadline {
+            waiting_on.insert(id, d);
+            deadlines.insert((time_key(d), id));
+        }
+    }
+
+    /// When member `m` is dropped if nothing changes, if the barrier waits on it.
+    fn waiting_deadline_s(&self, m: &Member) -> Option<f64> {
+        (self.is_required(m) && Self::usable(m, self.round).is_none()).then(|| {
+            let stall_s = self.round_started_s + self.stall_timeout_s(m);
+            (m.last_heard_s + self.params.peer_timeout_s).min(stall_s)
+        })
+    }
+
+    /// The members the barrier waits on and their deadlines, counted from every member.
+    fn counted_waiting(&self) -> (BTreeMap<u32, f64>, BTreeSet<(u64, u32)>) {
+        let waiting_on: BTreeMap<u32, f64> =
+            self.members.iter().filter_map(|(id, m)| Some((*id, self.waiting_deadline_s(m)?))).collect();
+        let deadlines = waiting_on.iter().map(|(&id, &d)| (time_key(d), id)).collect();
+        (waiting_on, deadlines)
+    }
+
+    /// The members the barrier waits on, counted afresh (the own round changed).
+    fn recount_all(&mut self) {
+        (self.tally.waiting_on, self.tally.deadlines) = self.counted_waiting();
+    }
+
+    /// The tally counted from every member (what it must equal).
+    #[cfg(debug_assertions)]
+    fn counted_tally(&self) -> Tally {
+        let mut latest_rounds = BTreeMap::new();
+        for r in self.members.values().filter_map(|m| m.latest_round) {
+            *latest_rounds.entry(r).or_insert(0) += 1;
+        }
+        let (waiting_on, deadlines) = self.counted_waiting();
+        Tally { waiting_on, deadlines, latest_rounds, silent_from_s: self.tally.silent_from_s }
     }
 
     /// A Leave of robot `id` after its round `last_round`.
@@ -321,7 +413,7 @@ impl SyncBarrier {
     }
 
     fn drop_member(&mut self, id: u32, reason: DropReason) {
-        self.members.remove(&id);
+        self.remove_member(id);
         self.dropped_before.insert(id, self.round);
         self.dropped.push(Dropped { id, reason });
     }
@@ -342,9 +434,18 @@ impl SyncBarrier {
             self.departed.remove(&id);
         }
         let m = self.member(id, now_s);
-        m.latest_round = Some(m.latest_round.map_or(round, |l| l.max(round)));
+        let before = m.latest_round;
+        m.latest_round = Some(before.map_or(round, |l| l.max(round)));
+        let after = m.latest_round;
+        if before != after {
+            if let Some(l) = before {
+                Self::uncount_round(&mut self.tally.latest_rounds, l);
+            }
+            *self.tally.latest_rounds.entry(round).or_insert(0) += 1;
+        }
         self.enter_if_in_step(id, round, now_s);
         if round < self.round {
+            self.recount(id);
             return PoseVerdict::Stale;
         }
         let own = self.round;
@@ -355,20 +456,27 @@ impl SyncBarrier {
         {
             m.poses.entry(prev.stamp).or_insert(prev);
         }
+        self.recount(id);
         PoseVerdict::Held
     }
 
     /// The round to jump to, if at least half the members (rounding up) are two or more
     /// rounds ahead: the least advanced of them.
     fn jump_target(&self) -> Option<u64> {
-        let mut ahead: Vec<u64> = self.members.values().filter_map(|m| m.latest_round).collect();
-        if ahead.is_empty() {
-            return None;
-        }
         let half = self.members.len().div_ceil(2);
-        ahead.sort_unstable_by(|a, b| b.cmp(a));
-        let r = *ahead.get(half - 1)?;
-        self.round.checked_add(2).is_some_and(|two_ahead| r >= two_ahead).then_some(r)
+        let two_ahead = self.round.checked_add(2)?;
+        // The half-th highest latest round, from the members counted by latest round.
+        let mut seen = 0;
+        for (&r, &n) in self.tally.latest_rounds.iter().rev() {
+            if r < two_ahead {
+                return None;
+            }
+            seen += n;
+            if seen >= half {
+                return (half > 0).then_some(r);
+            }
+        }
+        None
     }
 
     fn jump(&mut self, to: u64, now_s: f64) {
@@ -378,6 +486,7 @@ impl SyncBarrier {
         for m in self.members.values_mut() {
             m.poses.retain(|&r, _| r >= to);
         }
+        self.recount_all();
     }
 
     /// Whether a member holds a pose of a round after the own one: the swarm is ahead,
@@ -387,24 +496,51 @@ impl SyncBarrier {
     /// behind it and the one behind never hurrying.
     pub fn behind(&self) -> bool {
         let own = self.round;
-        self.members.values().any(|m| m.poses.range(own.saturating_add(1)..).next().is_some())
+        let later = own.saturating_add(1);
+        self.members.values().any(|m| m.poses.last_key_value().is_some_and(|(&round, _)| round >= later))
     }
 
     /// Drops silent and stalled members and tells whether round `round() + 1` can start.
     pub fn poll(&mut self, now_s: f64) -> BarrierDecision {
+        #[cfg(debug_assertions)]
+        {
+            let counted = self.counted_tally();
+            assert_eq!(self.tally, counted, "the barrier's tally differs from its members'");
+            let silent_from = self.members.values().map(|m| m.last_heard_s + self.params.peer_timeout_s);
+            assert!(silent_from.fold(f64::INFINITY, f64::min) >= self.tally.silent_from_s);
+        }
         let timeout = self.params.peer_timeout_s;
         let own = self.round;
         let stalled_since = self.round_started_s;
         let mut gone: Vec<(u32, DropReason)> = Vec::new();
-        for (id, m) in &self.members {
-            if now_s >= m.last_heard_s + timeout {
-                gone.push((*id, DropReason::Silent));
-            } else if self.started
+        let stalled = |m: &Member| {
+            self.started
                 && self.is_required(m)
                 && Self::usable(m, own).is_none()
                 && now_s >= stalled_since + self.stall_timeout_s(m)
-            {
-                gone.push((*id, DropReason::Stalled));
+        };
+        if now_s >= self.tally.silent_from_s {
+            // Someone may have fallen silent: every member is looked at (in id order, as
+            // the drops are reported).
+            let mut silent_from_s = f64::INFINITY;
+            for (id, m) in &self.members {
+                if now_s >= m.last_heard_s + timeout {
+                    gone.push((*id, DropReason::Silent));
+                } else {
+                    silent_from_s = silent_from_s.min(m.last_heard_s + timeout);
+                    if stalled(m) {
+                        gone.push((*id, DropReason::Stalled));
+                    }
+                }
+            }
+            self.tally.silent_from_s = silent_from_s;
+        } else if self.started && now_s >= stalled_since + timeout {
+            // Nobody is silent yet: only a member waited on can have stalled, and none
+            // before the shortest stall timeout (the peer timeout) has passed.
+            for id in self.tally.waiting_on.keys() {
+                if self.members.get(id).is_some_and(stalled) {
+                    gone.push((*id, DropReason::Stalled));
+                }
             }
         }
         for (id, reason) in gone {
@@ -421,6 +557,8 @@ impl SyncBarrier {
             if known + 1 >= self.params.start_quorum || now_s >= self.start_deadline_s {
                 self.started = true;
                 self.round_started_s = now_s;
+                // The stall deadlines count from here.
+                self.recount_all();
             } else {
                 until_s = self.start_deadline_s;
                 for m in self.members.values() {
@@ -429,11 +567,8 @@ impl SyncBarrier {
                 return BarrierDecision::Wait { until_s };
             }
         }
-        for m in self.members.values() {
-            if self.is_required(m) && Self::usable(m, own).is_none() {
-                let stall_s = self.round_started_s + self.stall_timeout_s(m);
-                until_s = until_s.min((m.last_heard_s + timeout).min(stall_s));
-            }
+        if let Some(&d) = self.tally.deadlines.first().and_then(|(_, id)| self.tally.waiting_on.get(id)) {
+            until_s = until_s.min(d);
         }
         if until_s.is_finite() {
             BarrierDecision::Wait { until_s }
@@ -467,9 +602,16 @@ impl SyncBarrier {
         for m in self.members.values_mut() {
             m.poses.retain(|&r, _| r >= own);
         }
+        self.recount_all();
         self.drop_left();
         own
     }
+}
+
+/// A key that orders times (any `f64` but NaN) as they compare.
+fn time_key(t: f64) -> u64 {
+    let bits = t.to_bits();
+    if bits >> 63 == 1 { !bits } else { bits | (1 << 63) }
 }
 
 #[cfg(test)]

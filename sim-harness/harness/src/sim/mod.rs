@@ -409,8 +409,11 @@ pub fn simulate(scenario: &Scenario, mode: Mode) -> Result<Simulation, SimulateE
     simulate_with_progress(scenario, mode, default_engine(scenario, mode), |_, _| {})
 }
 
-/// Robots up to which in-process runs use the node engine by default.
-pub const NODES_UP_TO: usize = 2_000;
+/// Robots up to which in-process sync runs use the node engine by default. The nodes
+/// deliver every pose to every robot that hears it, each through its screen and barrier:
+/// without a range a round is N squared deliveries (10 rounds of 300 robots take about
+/// 3.4 s, of 500 about 14 s; docs/performance.md).
+pub const NODES_UP_TO: usize = 300;
 
 /// The engine [`simulate`] picks.
 #[must_use]

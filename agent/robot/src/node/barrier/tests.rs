@@ -340,3 +340,50 @@ fn first_round_waits_for_the_quorum_or_its_timeout() {
     let mut c = SyncBarrier::new(0, p, 0.0);
     assert_eq!(c.poll(2.0), BarrierDecision::Proceed { round: 1 });
 }
+
+/// The barrier keeps count, as members come, go, fall behind and jump ahead, of the
+/// members it waits on (with their deadlines) and of the members by latest round, so a
+/// poll reads only those: driven at random through poses, joins, leaves, releases,
+/// silences, stalls, jumps and rounds, its tally must equal one counted afresh from the
+/// members at every poll (checked there in builds with debug assertions, as tests are),
+/// and its decisions must follow the rules (a Proceed only with no required member
+/// waited on).
+#[test]
+fn a_barrier_driven_at_random_keeps_its_tally() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+    let params = BarrierParams { peer_timeout_s: 1.0, start_quorum: 3, start_timeout_s: 2.0 };
+    for _ in 0..40 {
+        let mut b = SyncBarrier::new(0, params, 0.0);
+        let mut now = 0.0;
+        for _ in 0..400 {
+            now += rng.random_range(0.0..0.2);
+            let id = rng.random_range(1..8);
+            let round = b.round().saturating_sub(1) + rng.random_range(0..4);
+            match rng.random_range(0..10) {
+                0 => b.on_join(id, round, now),
+                1 => b.on_leave(id, round),
+                2 => b.release(id),
+                3 => {
+                    b.on_pose(pose(id, round + 1), Some(pose(id, round)), now);
+                }
+                _ => {
+                    b.on_pose(pose(id, round), None, now);
+                }
+            }
+            match b.poll(now) {
+                BarrierDecision::Proceed { round } => {
+                    assert!(b.tally.waiting_on.is_empty());
+                    assert_eq!(round, b.round() + 1);
+                    if rng.random_bool(0.7) {
+                        b.poses_for_next_round();
+                        b.advance(now);
+                    }
+                }
+                BarrierDecision::Wait { until_s } => assert!(until_s > now || !b.started, "{until_s} at {now}"),
+                BarrierDecision::Jump { round } => assert_eq!(round, b.round()),
+            }
+            b.take_dropped();
+        }
+    }
+}

@@ -441,9 +441,12 @@ impl<'a> World<'a> {
     /// Whether every robot that will ever run has run and stopped (a sync swarm ends
     /// with its rounds, however long a stall made them take).
     fn all_done(&self, t_s: f64) -> bool {
-        let pending = self.robots.iter().any(|r| !r.ran);
-        let restarts = self.plan.faults.iter().any(|f| matches!(f, Fault::Crash { .. }) && f.window_s().1 > t_s);
-        !pending && !restarts && self.robots.iter().all(|r| r.node.as_ref().is_none_or(Node::is_stopped))
+        // Asked at every event: the running robot that makes it false is found first (the
+        // scan for robots yet to start reads every robot once all have).
+        let stopped = || self.robots.iter().all(|r| r.node.as_ref().is_none_or(Node::is_stopped));
+        let pending = || self.robots.iter().any(|r| !r.ran);
+        let restarts = || self.plan.faults.iter().any(|f| matches!(f, Fault::Crash { .. }) && f.window_s().1 > t_s);
+        stopped() && !restarts() && !pending()
     }
 
     /// The scenario time of the light at virtual time `t_s`: sync, the body time of the
