@@ -510,14 +510,11 @@ impl SyncBarrier {
             assert!(silent_from.fold(f64::INFINITY, f64::min) >= self.tally.silent_from_s);
         }
         let timeout = self.params.peer_timeout_s;
-        let own = self.round;
         let stalled_since = self.round_started_s;
         let mut gone: Vec<(u32, DropReason)> = Vec::new();
-        let stalled = |m: &Member| {
-            self.started
-                && self.is_required(m)
-                && Self::usable(m, own).is_none()
-                && now_s >= stalled_since + self.stall_timeout_s(m)
+        // Waited on (required, no usable pose) for longer than its stall timeout.
+        let stalled = |id: &u32, m: &Member| {
+            self.started && self.tally.waiting_on.contains_key(id) && now_s >= stalled_since + self.stall_timeout_s(m)
         };
         if now_s >= self.tally.silent_from_s {
             // Someone may have fallen silent: every member is looked at (in id order, as
@@ -528,7 +525,7 @@ impl SyncBarrier {
                     gone.push((*id, DropReason::Silent));
                 } else {
                     silent_from_s = silent_from_s.min(m.last_heard_s + timeout);
-                    if stalled(m) {
+                    if stalled(id, m) {
                         gone.push((*id, DropReason::Stalled));
                     }
                 }
@@ -538,7 +535,7 @@ impl SyncBarrier {
             // Nobody is silent yet: only a member waited on can have stalled, and none
             // before the shortest stall timeout (the peer timeout) has passed.
             for id in self.tally.waiting_on.keys() {
-                if self.members.get(id).is_some_and(stalled) {
+                if self.members.get(id).is_some_and(|m| stalled(id, m)) {
                     gone.push((*id, DropReason::Stalled));
                 }
             }

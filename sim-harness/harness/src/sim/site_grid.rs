@@ -77,18 +77,12 @@ impl SiteGrid {
         let finite = |p: &Point| p.x.is_finite() && p.y.is_finite();
         // The finite positions' bounding box and count (minima and maxima are exact, so
         // the answer does not depend on how the work is split).
-        let take = |(lo, hi, n): (Point, Point, usize), &(_, p): &(u32, Point)| {
-            if finite(&p) {
-                (Point::new(lo.x.min(p.x), lo.y.min(p.y)), Point::new(hi.x.max(p.x), hi.y.max(p.y)), n + 1)
-            } else {
-                (lo, hi, n)
-            }
+        let join = |(a, b, m): (Point, Point, usize), (c, d, n): (Point, Point, usize)| {
+            (Point::new(a.x.min(c.x), a.y.min(c.y)), Point::new(b.x.max(d.x), b.y.max(d.y)), m + n)
         };
+        let take = |acc, &(_, p): &(u32, Point)| if finite(&p) { join(acc, (p, p, 1)) } else { acc };
         let none = || (Point::new(f64::INFINITY, f64::INFINITY), Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY), 0);
         let (lo, hi, count) = if positions.len() >= PARALLEL_FROM {
-            let join = |(a, b, m): (Point, Point, usize), (c, d, n): (Point, Point, usize)| {
-                (Point::new(a.x.min(c.x), a.y.min(c.y)), Point::new(b.x.max(d.x), b.y.max(d.y)), m + n)
-            };
             positions.par_iter().fold(none, take).reduce(none, join)
         } else {
             positions.iter().fold(none(), take)
