@@ -392,7 +392,7 @@ pub fn run_plan(
     World::new(&scenario, mode, plan.clone())?.record_cells(false).with_checks(&mut checks).run();
     // Liveness: after the last fault, every robot still running computes again soon.
     let period = scenario.file.parameters.retarget_period_s;
-    let bound = quiet_from_s + scenario.file.sync.peer_timeout_s + 2.0 * period;
+    let bound = quiet_from_s + scenario.peer_timeout_s() + 2.0 * period;
     if bound < end_s - period {
         let running: Vec<usize> = (0..scenario.robots.len())
             .filter(|&i| robot_runs_at_end(&plan, i) && scenario.lifetimes[i].alive_at(end_s))

@@ -49,7 +49,7 @@ use bus_transport::transport::{Bus, Received, Transport};
 use robot::node::screen::RoundCeiling;
 
 use crate::report::{Summary, write_atomically};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, default_peer_timeout_s};
 use crate::sim::{Mode, Simulation};
 use children::{
     ChildGuard, Prepared, cpu_s, ensure_ipc_file_limit, exit_text, locate_binaries, remove_dead_runs, run_swarm_name,
@@ -87,6 +87,35 @@ pub struct Options {
 
 /// Longest wait for children to stop after SIGTERM before they are killed.
 const STOP_GRACE_S: f64 = 3.0;
+
+/// Agent processes a core up to which a run keeps the scenario's default peer timeout;
+/// above, the timeout grows in proportion ([`shared_host_peer_timeout_s`]).
+pub const AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT: f64 = 25.0;
+
+/// The peer timeout of `agents` agent processes sharing `cores` cores, for a scenario that
+/// gives none, seconds: [`default_peer_timeout_s`] times the agents a core over
+/// [`AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT`], and never less than the default. A frame waits
+/// for the processes ahead of it on the cores, its sender's, the router's and its
+/// receiver's, so the longest gap between a robot's heartbeats as its neighbours hear
+/// them grows with the processes a core; a timeout shorter than that drops live robots
+/// as silent. On 2 cores over Zenoh, 300 agents with 2 s dropped 9,066 live members and
+/// ended up to 2.3 mm from the in-process run, with 6 s 104 and none off, with 8 s none
+/// (docs/performance.md). Heartbeats come every quarter timeout, so a crowded host also
+/// carries fewer of them.
+#[must_use]
+pub fn shared_host_peer_timeout_s(agents: usize, cores: usize) -> f64 {
+    let per_core = agents as f64 / cores.max(1) as f64;
+    default_peer_timeout_s() * (per_core / AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT).max(1.0)
+}
+
+/// `scenario` as run by `cores` cores, every robot its own process: a scenario without
+/// `[sync] peer-timeout-s` gets [`shared_host_peer_timeout_s`].
+#[must_use]
+pub fn on_shared_host(scenario: &Scenario, cores: usize) -> Scenario {
+    let mut s = scenario.clone();
+    s.file.sync.peer_timeout_s.get_or_insert_with(|| shared_host_peer_timeout_s(scenario.robots.len(), cores));
+    s
+}
 
 /// A run's sensor rate unless told, readings per second: over iceoryx2 five times a
 /// deployed sensor's default (polled readings wake nobody, and rounds run as fast as
@@ -277,6 +306,9 @@ pub fn run(
     stop: &AtomicBool,
 ) -> anyhow::Result<(Summary, RunFacts, Simulation)> {
     let (agent_bin, sensor_bin) = locate_binaries(opts.bin_dir.as_deref())?;
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    let scenario = &on_shared_host(scenario, cores);
+    tracing::info!(peer_timeout_s = scenario.peer_timeout_s(), cores, "agents' sync peer timeout");
     let mut stale_files_removed = 0;
     if opts.backend == TransportKind::Ipc {
         ensure_ipc_file_limit(scenario.robots.len(), scenario.sensors.len())?;
@@ -624,4 +656,42 @@ pub fn run(
         tracing::warn!("a child exited unsuccessfully; see {}", children_dir.display());
     }
     Ok((summary, facts, sim))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robot::config::Mode;
+
+    fn scenario(overrides: &[&str]) -> Scenario {
+        let overrides: Vec<String> = overrides.iter().map(|s| (*s).to_owned()).collect();
+        Scenario::from_file(Scenario::load_file_with("swarm-local", &overrides).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn a_crowded_host_lengthens_the_peer_timeout_in_proportion() {
+        let default = default_peer_timeout_s();
+        assert_eq!(shared_host_peer_timeout_s(32, 2), default);
+        assert_eq!(shared_host_peer_timeout_s(50, 2), default);
+        assert_eq!(shared_host_peer_timeout_s(100, 2), 2.0 * default);
+        assert_eq!(shared_host_peer_timeout_s(300, 2), 6.0 * default);
+        assert_eq!(shared_host_peer_timeout_s(300, 12), default);
+        // No core count: one core.
+        assert_eq!(shared_host_peer_timeout_s(100, 0), 4.0 * default);
+    }
+
+    #[test]
+    fn agents_on_a_shared_host_get_its_peer_timeout_unless_the_scenario_sets_one() {
+        let crowded = on_shared_host(&scenario(&["robots.random=300"]), 2);
+        let cfg = crowded.agent_config(7, Mode::Sync, Pacing::AsFastAsPossible, 1);
+        assert_eq!(cfg.sync.peer_timeout_s, 6.0 * default_peer_timeout_s());
+        // An async robot forgets poses as late as a sync one drops its members.
+        assert_eq!(cfg.async_.max_pose_age_s, Some(cfg.sync.peer_timeout_s));
+
+        let own = on_shared_host(&scenario(&["robots.random=300", "sync.peer-timeout-s=0.5"]), 2);
+        assert_eq!(own.agent_config(7, Mode::Sync, Pacing::AsFastAsPossible, 1).sync.peer_timeout_s, 0.5);
+        // In-process runs keep the scenario's default.
+        let cfg = scenario(&["robots.random=300"]).agent_config(7, Mode::Sync, Pacing::AsFastAsPossible, 1);
+        assert_eq!(cfg.sync.peer_timeout_s, default_peer_timeout_s());
+    }
 }

@@ -61,26 +61,29 @@ pub use placement::{MAX_PLACED, Placement};
 /// ([`robot::node::barrier::BarrierParams`]'s default) unless `[sync] peer-timeout-s` says
 /// otherwise: a scenario's processes share one host, often a loaded CI machine or a
 /// debug build, where a robot's round can take longer than on its own computer.
+/// Multi-process runs of many agents a core lengthen it further
+/// (`crate::process::shared_host_peer_timeout_s`).
 pub const PEER_TIMEOUT_FACTOR: f64 = 2.0;
+
+/// The peer timeout of a scenario that gives none, seconds: [`PEER_TIMEOUT_FACTOR`] times
+/// the agent's default.
+#[must_use]
+pub fn default_peer_timeout_s() -> f64 {
+    PEER_TIMEOUT_FACTOR * robot::node::barrier::BarrierParams::default().peer_timeout_s
+}
 
 /// A robot is converged once its centroid is within this share of its cell's size (or
 /// `convergence-tolerance`, whichever is smaller): see [`Scenario::tolerance_in`].
 pub const CONVERGENCE_SHARE_OF_CELL: f64 = 0.2;
 
 /// The scenario's `[sync]` table.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct SyncSpec {
     /// A sync member silent this long is dropped, and by default an async neighbour's
-    /// pose this old is forgotten, seconds (default: [`PEER_TIMEOUT_FACTOR`] times the
-    /// agent's default).
-    pub peer_timeout_s: f64,
-}
-
-impl Default for SyncSpec {
-    fn default() -> Self {
-        Self { peer_timeout_s: PEER_TIMEOUT_FACTOR * robot::node::barrier::BarrierParams::default().peer_timeout_s }
-    }
+    /// pose this old is forgotten, seconds (default: [`Scenario::peer_timeout_s`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peer_timeout_s: Option<f64>,
 }
 
 /// Shipped presets: name and TOML text.
@@ -365,7 +368,9 @@ impl Scenario {
         // sigma = 0 would put all the light at one point and none at the sensors: every
         // reading underflows and the estimate is hollow.
         positive("light.sigma", file.light.sigma)?;
-        positive("sync.peer-timeout-s", file.sync.peer_timeout_s)?;
+        if let Some(t) = file.sync.peer_timeout_s {
+            positive("sync.peer-timeout-s", t)?;
+        }
         let steps_per_retarget = f64::from(shared.steps_per_retarget);
         let steps = (file.duration_s / shared.dt_s).round();
         if steps > 1e8 {
@@ -503,7 +508,14 @@ impl Scenario {
     /// How old an async neighbour's latest pose may be before it is forgotten, seconds.
     #[must_use]
     pub fn max_pose_age_s(&self) -> f64 {
-        self.file.async_clock.max_pose_age_s.unwrap_or(self.file.sync.peer_timeout_s)
+        self.file.async_clock.max_pose_age_s.unwrap_or_else(|| self.peer_timeout_s())
+    }
+
+    /// A sync member silent this long is dropped, seconds: `[sync] peer-timeout-s`, or
+    /// [`default_peer_timeout_s`].
+    #[must_use]
+    pub fn peer_timeout_s(&self) -> f64 {
+        self.file.sync.peer_timeout_s.unwrap_or_else(default_peer_timeout_s)
     }
 
     /// The configuration robot `id` runs with: the one place a scenario becomes a robot's
@@ -539,7 +551,7 @@ impl Scenario {
             sensor_positions: Some(self.sensors.iter().map(|q| [q.x, q.y]).collect()),
             // 32 debug agents on 2 cores take ~25 s to all come up.
             start_timeout_s: 120.0,
-            sync: RawSync { peer_timeout_s: f.sync.peer_timeout_s, start_quorum: self.local_quorum(i, start_quorum) },
+            sync: RawSync { peer_timeout_s: self.peer_timeout_s(), start_quorum: self.local_quorum(i, start_quorum) },
             async_: RawAsync {
                 period_s: Some(period * slowdown),
                 jitter_s: clock.jitter_s,
