@@ -61,7 +61,10 @@
 //! - **Start quorum.** Before its first round a robot waits until it holds a pose of
 //!   [`BarrierParams::start_quorum`] robots (itself included) or until
 //!   [`BarrierParams::start_timeout_s`] has passed since it was created, so the first
-//!   robot up does not run the swarm's rounds alone.
+//!   robot up does not run the swarm's rounds alone. Until then it judges no silence
+//!   (there is no round a member could hold up): a member heard once counts for the
+//!   quorum however late its next frame comes, and one silent by then is dropped after
+//!   the first round, which uses its start pose.
 //!
 //! # What the barrier guarantees
 //!
@@ -516,7 +519,7 @@ impl SyncBarrier {
         let stalled = |id: &u32, m: &Member| {
             self.started && self.tally.waiting_on.contains_key(id) && now_s >= stalled_since + self.stall_timeout_s(m)
         };
-        if now_s >= self.tally.silent_from_s {
+        if self.started && now_s >= self.tally.silent_from_s {
             // Someone may have fallen silent: every member is looked at (in id order, as
             // the drops are reported).
             let mut silent_from_s = f64::INFINITY;
@@ -557,11 +560,7 @@ impl SyncBarrier {
                 // The stall deadlines count from here.
                 self.recount_all();
             } else {
-                until_s = self.start_deadline_s;
-                for m in self.members.values() {
-                    until_s = until_s.min(m.last_heard_s + timeout);
-                }
-                return BarrierDecision::Wait { until_s };
+                return BarrierDecision::Wait { until_s: self.start_deadline_s };
             }
         }
         if let Some(&d) = self.tally.deadlines.first().and_then(|(_, id)| self.tally.waiting_on.get(id)) {

@@ -332,13 +332,35 @@ fn first_round_waits_for_the_quorum_or_its_timeout() {
     assert_eq!(b.poll(0.0), BarrierDecision::Wait { until_s: 2.0 });
     b.on_join(1, 0, 0.5);
     b.on_pose(pose(1, 0), None, 0.5);
-    assert_eq!(b.poll(0.5), BarrierDecision::Wait { until_s: 1.5 }, "robot 1 may go silent first");
+    assert_eq!(b.poll(0.5), BarrierDecision::Wait { until_s: 2.0 });
     b.on_join(2, 0, 0.6);
     b.on_pose(pose(2, 0), None, 0.6);
     assert_eq!(b.poll(0.6), BarrierDecision::Proceed { round: 1 });
     // Alone, the start timeout opens the first round.
     let mut c = SyncBarrier::new(0, p, 0.0);
     assert_eq!(c.poll(2.0), BarrierDecision::Proceed { round: 1 });
+}
+
+/// Before its first round a robot has no round for a member to hold up, so it does not
+/// judge silence: a member heard once counts for the quorum however long its next frame
+/// takes (on a crowded host every member of every robot fell silent for longer than
+/// the timeout a few times before the start, and no quorum was met), and is judged once
+/// the barrier has started, with the first round computed from its start pose.
+#[test]
+fn a_member_silent_before_the_start_counts_for_the_quorum_and_is_judged_after() {
+    let p = BarrierParams { start_quorum: 3, start_timeout_s: 10.0, ..params() };
+    let mut b = SyncBarrier::new(0, p, 0.0);
+    b.on_pose(pose(1, 0), None, 0.0);
+    assert_eq!(b.poll(1.5), BarrierDecision::Wait { until_s: 10.0 });
+    assert!(b.take_dropped().is_empty(), "dropped before the start");
+    b.on_pose(pose(2, 0), None, 3.0);
+    assert_eq!(b.poll(3.0), BarrierDecision::Proceed { round: 1 });
+    let ids: Vec<u32> = b.poses_for_next_round().iter().map(|q| q.id).collect();
+    assert_eq!(ids, [1, 2]);
+    b.advance(3.0);
+    b.on_pose(pose(2, 1), Some(pose(2, 0)), 3.1);
+    assert_eq!(b.poll(3.1), BarrierDecision::Proceed { round: 2 });
+    assert_eq!(b.take_dropped(), [Dropped { id: 1, reason: DropReason::Silent }]);
 }
 
 /// The barrier keeps count, as members come, go, fall behind and jump ahead, of the
