@@ -104,8 +104,17 @@ pub const AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT: f64 = 25.0;
 /// carries fewer of them.
 #[must_use]
 pub fn shared_host_peer_timeout_s(agents: usize, cores: usize) -> f64 {
+    default_peer_timeout_s() * crowding(agents, cores)
+}
+
+/// How many times longer than on a host of its own a frame or a round may take with
+/// `agents` agent processes on `cores` cores: the agents a core over
+/// [`AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT`], at least 1. It stretches the peer timeout and
+/// the run's watchdog.
+#[must_use]
+pub fn crowding(agents: usize, cores: usize) -> f64 {
     let per_core = agents as f64 / cores.max(1) as f64;
-    default_peer_timeout_s() * (per_core / AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT).max(1.0)
+    (per_core / AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT).max(1.0)
 }
 
 /// `scenario` as run by `cores` cores, every robot its own process: a scenario without
@@ -340,8 +349,9 @@ pub fn run(
     }
     bus.advertise(TopicKind::Light)?;
 
-    // Generous: start-up plus the run (real time) plus slack for a loaded host.
-    let watchdog_s = 60.0 + 4.0 * scenario.file.duration_s;
+    // Generous: start-up plus the run (real time) plus slack for a loaded host, longer on a
+    // crowded one (500 agents on 2 cores run a round of the swarm in seconds).
+    let watchdog_s = 60.0 + 4.0 * scenario.file.duration_s * crowding(n, cores);
     let mut light = LightPlayer::start(&mut bus, scenario, opts.mode)?;
 
     // Sensors first (they need the light), then the agents (they wait for readings).
@@ -678,6 +688,9 @@ mod tests {
         assert_eq!(shared_host_peer_timeout_s(300, 12), default);
         // No core count: one core.
         assert_eq!(shared_host_peer_timeout_s(100, 0), 4.0 * default);
+        // The watchdog stretches as much.
+        assert_eq!(crowding(500, 2), 10.0);
+        assert_eq!(crowding(8, 2), 1.0);
     }
 
     #[test]
