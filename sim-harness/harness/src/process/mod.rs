@@ -93,15 +93,14 @@ const STOP_GRACE_S: f64 = 3.0;
 pub const AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT: f64 = 25.0;
 
 /// The peer timeout of `agents` agent processes sharing `cores` cores, for a scenario that
-/// gives none, seconds: [`default_peer_timeout_s`] times the agents a core over
-/// [`AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT`], and never less than the default. A frame waits
-/// for the processes ahead of it on the cores, its sender's, the router's and its
-/// receiver's, so the longest gap between a robot's heartbeats as its neighbours hear
-/// them grows with the processes a core; a timeout shorter than that drops live robots
-/// as silent. On 2 cores over Zenoh, 300 agents with 2 s dropped 9,066 live members and
-/// ended up to 2.3 mm from the in-process run, with 6 s 104 and none off, with 8 s none
-/// (docs/performance.md). Heartbeats come every quarter timeout, so a crowded host also
-/// carries fewer of them.
+/// gives none, seconds: [`default_peer_timeout_s`] times the host's [`crowding`]. A frame
+/// waits for the processes ahead of it on the cores (its sender's, the router's and its
+/// receiver's), so the longest gap between a robot's heartbeats as its neighbours hear
+/// them grows with the processes a core, and a shorter timeout drops live robots as
+/// silent. On 2 cores over Zenoh, 300 agents with 2 s dropped 9,066 live members and
+/// ended up to 2.3 mm from the in-process run; with 6 s they dropped 104 and ended where
+/// it ends, with 8 s they dropped none (docs/performance.md). Heartbeats come every
+/// quarter timeout, so a crowded host also carries fewer of them.
 #[must_use]
 pub fn shared_host_peer_timeout_s(agents: usize, cores: usize) -> f64 {
     default_peer_timeout_s() * crowding(agents, cores)
