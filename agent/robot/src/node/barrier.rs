@@ -90,6 +90,16 @@ pub struct BarrierParams {
     pub start_timeout_s: f64,
 }
 
+impl BarrierParams {
+    /// How often a robot says it is alive while it waits, seconds: it re-publishes its
+    /// pose (a heartbeat) every quarter of the peer timeout, so a member is dropped only
+    /// after four of its heartbeats in a row did not come.
+    #[must_use]
+    pub fn heartbeat_s(&self) -> f64 {
+        self.peer_timeout_s / 4.0
+    }
+}
+
 impl Default for BarrierParams {
     /// Timeout 1 s, no quorum, 10 s start timeout.
     fn default() -> Self {

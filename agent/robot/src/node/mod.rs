@@ -383,8 +383,8 @@ impl Node {
         };
         let id = shared.id();
         if let Some(range_m) = shared.params.core.range_m {
-            let (n, outputs) =
-                neighbourhood::Neighbourhood::new(range_m, &shared.params.core.region, shared.core.body().position);
+            let (region, at) = (&shared.params.core.region, shared.core.body().position);
+            let (n, outputs) = neighbourhood::Neighbourhood::new(range_m, region, at, shared.params.sync.heartbeat_s());
             shared.outputs.extend(outputs);
             shared.neighbourhood = Some(n);
             shared.neighbourhood_stamp = Some(0);

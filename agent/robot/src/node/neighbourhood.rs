@@ -8,7 +8,8 @@
 //!   [`Neighbourhood::tile_m`] = `R + 2 m`, where the margin `m` = [`MARGIN_OF_RANGE`] `* R`.
 //!   A robot publishes a [`BeaconMsg`] on its tile's topic when it starts, whenever it
 //!   has moved [`BEACON_STEP_OF_RANGE`] `* R` since its last, and at least every
-//!   [`BEACON_REFRESH_S`] with a pose (a tile's late subscriber also gets every robot's
+//!   heartbeat period (a quarter of the peer timeout, [`super::barrier::BarrierParams::heartbeat_s`])
+//!   with a pose (a tile's late subscriber also gets every robot's
 //!   last beacon as the topic's history), and it hears the beacons of
 //!   the 3 x 3 tiles around its own: every robot within `1.75 R` of it (a robot keeps
 //!   its tile until it is [`TILE_SLACK_OF_RANGE`] `* R` beyond it, so one at rest on an
@@ -61,10 +62,6 @@ pub const BEACON_STEP_OF_RANGE: f64 = 0.125;
 /// robot within `2R - R/4 = 1.75 R` has its beacon heard, more than the listen radius
 /// plus a beacon's staleness (`1.5 R + R/8`).
 pub const TILE_SLACK_OF_RANGE: f64 = 0.125;
-
-/// Longest time between two beacons of a robot, seconds: a beacon lost, or a late
-/// subscriber that missed a tile's history, costs discovery at most this long.
-pub const BEACON_REFRESH_S: f64 = 0.5;
 
 /// The radius within which a robot with communication range `range_m` hears the others,
 /// metres: the robots a robot waits for at the start are the ones within it.
@@ -142,13 +139,18 @@ pub struct Neighbourhood {
     seen: BTreeMap<u32, (Point, [u32; 2])>,
     /// Where this robot's last beacon put it, and when (monotonic seconds).
     beaconed_at: Option<(Point, f64)>,
+    /// Longest time between two beacons of this robot, seconds: a beacon lost, or a late
+    /// subscriber that missed a tile's history, costs discovery at most this long, as a
+    /// lost pose costs at most a heartbeat.
+    refresh_s: f64,
 }
 
 impl Neighbourhood {
     /// The neighbourhood of a robot at `at` in `region` with communication range
-    /// `range_m` (positive), and the subscriptions to its tiles.
+    /// `range_m` (positive), beaconing at least every `refresh_s`, and the subscriptions
+    /// to its tiles.
     #[must_use]
-    pub fn new(range_m: f64, region: &ConvexPolygon, at: Point) -> (Self, Vec<Output>) {
+    pub fn new(range_m: f64, region: &ConvexPolygon, at: Point, refresh_s: f64) -> (Self, Vec<Output>) {
         let grid = TileGrid::new(region, forget_radius_m(range_m));
         let mut n = Self {
             range_m,
@@ -158,6 +160,7 @@ impl Neighbourhood {
             heard: BTreeMap::new(),
             seen: BTreeMap::new(),
             beaconed_at: None,
+            refresh_s,
         };
         let outputs = n.retile(at);
         (n, outputs)
@@ -210,13 +213,11 @@ impl Neighbourhood {
 
     /// The beacon of robot `id` at `position` with `stamp`, if one is due: the first, then
     /// whenever the robot has moved [`BEACON_STEP_OF_RANGE`] of the range since its last,
-    /// and at least every [`BEACON_REFRESH_S`] (a robot that subscribes to its tile later
+    /// and at least every refresh period (a robot that subscribes to its tile later
     /// also gets its last beacon as the topic's history, where the transport keeps one).
     pub fn beacon_due(&mut self, id: u32, stamp: Stamp, position: Point, now: Now) -> Option<Message> {
         let step = BEACON_STEP_OF_RANGE * self.range_m;
-        if self
-            .beaconed_at
-            .is_some_and(|(b, at_s)| (position - b).norm() < step && now.mono_s < at_s + BEACON_REFRESH_S)
+        if self.beaconed_at.is_some_and(|(b, at_s)| (position - b).norm() < step && now.mono_s < at_s + self.refresh_s)
         {
             return None;
         }
@@ -313,19 +314,19 @@ mod tests {
     #[test]
     fn a_robot_hears_the_three_by_three_tiles_around_its_own() {
         // Range 0.1: tiles of 0.2 m, a 5 x 5 grid.
-        let (n, out) = Neighbourhood::new(0.1, &unit(), Point::new(0.5, 0.5));
+        let (n, out) = Neighbourhood::new(0.1, &unit(), Point::new(0.5, 0.5), 0.5);
         assert!((n.tile_m() - 0.2).abs() < 1e-12);
         let tiles = subscribed_tiles(&out);
         assert_eq!(tiles.len(), 9);
         assert!(tiles.contains(&[1, 1]) && tiles.contains(&[3, 3]) && !tiles.contains(&[4, 4]));
         // In a corner: four tiles; on the far edge the last tile holds the point.
-        let (_, out) = Neighbourhood::new(0.1, &unit(), Point::new(1.0, 1.0));
+        let (_, out) = Neighbourhood::new(0.1, &unit(), Point::new(1.0, 1.0), 0.5);
         assert_eq!(subscribed_tiles(&out), vec![[3, 3], [3, 4], [4, 3], [4, 4]]);
     }
 
     #[test]
     fn every_robot_within_a_tile_side_has_its_beacon_in_a_heard_tile() {
-        let (me, _) = Neighbourhood::new(0.13, &unit(), Point::new(0.41, 0.37));
+        let (me, _) = Neighbourhood::new(0.13, &unit(), Point::new(0.41, 0.37), 0.5);
         let side = me.tile_m();
         for k in 0..64 {
             let a = f64::from(k) * std::f64::consts::TAU / 64.0;
@@ -333,7 +334,7 @@ mod tests {
             if !unit().contains(p) {
                 continue;
             }
-            let (other, _) = Neighbourhood::new(0.13, &unit(), p);
+            let (other, _) = Neighbourhood::new(0.13, &unit(), p, 0.5);
             let Message::Beacon(b) = other.beacon(1, Stamp::Round(0), p, 0) else { unreachable!() };
             assert!(me.tiles().any(|t| t == b.tile), "beacon of {p:?} on {:?}", b.tile);
         }
@@ -342,7 +343,7 @@ mod tests {
     #[test]
     fn robots_are_heard_inside_the_listen_radius_and_forgotten_beyond_the_forget_radius() {
         let me = Point::new(0.5, 0.5);
-        let (mut n, _) = Neighbourhood::new(0.2, &unit(), me);
+        let (mut n, _) = Neighbourhood::new(0.2, &unit(), me, 0.5);
         // Listen radius 0.3, forget radius 0.4.
         assert_eq!(n.saw(1, Point::new(0.85, 0.5), me), None);
         assert!(matches!(n.saw(1, Point::new(0.79, 0.5), me), Some(Output::Subscribe { .. })));
@@ -362,7 +363,7 @@ mod tests {
 
     #[test]
     fn moving_to_another_tile_swaps_the_tiles_heard() {
-        let (mut n, _) = Neighbourhood::new(0.1, &unit(), Point::new(0.1, 0.1));
+        let (mut n, _) = Neighbourhood::new(0.1, &unit(), Point::new(0.1, 0.1), 0.5);
         let (out, _) = n.moved(Point::new(0.5, 0.1));
         assert_eq!(subscribed_tiles(&out), vec![[2, 0], [2, 1], [3, 0], [3, 1]]);
         assert!(out.contains(&Output::Unsubscribe(TopicKind::Tile { column: 0, row: 0 })));
@@ -372,9 +373,22 @@ mod tests {
     }
 
     #[test]
+    fn a_robot_at_rest_beacons_again_once_its_refresh_period_has_passed() {
+        let (t, at) = (Now::at, Point::new(0.3, 0.3));
+        for refresh_s in [0.5, 5.0] {
+            let (mut n, _) = Neighbourhood::new(0.1, &unit(), at, refresh_s);
+            assert!(n.beacon_due(0, Stamp::Round(1), at, t(10.0)).is_some());
+            assert!(n.beacon_due(0, Stamp::Round(2), at, t(10.0 + 0.9 * refresh_s)).is_none());
+            assert!(n.beacon_due(0, Stamp::Round(3), at, t(10.0 + refresh_s)).is_some(), "{refresh_s}");
+            // Counted from the last beacon, not from the first.
+            assert!(n.beacon_due(0, Stamp::Round(4), at, t(10.0 + 1.5 * refresh_s)).is_none());
+        }
+    }
+
+    #[test]
     fn a_robot_leaving_a_tile_drops_its_beacons_there_and_beacons_on_the_new_one() {
         let t = Now::at;
-        let (mut n, _) = Neighbourhood::new(0.1, &unit(), Point::new(0.1, 0.1));
+        let (mut n, _) = Neighbourhood::new(0.1, &unit(), Point::new(0.1, 0.1), 0.5);
         // Before its first beacon a robot has nothing on its tile to take back.
         let (out, _) = n.moved(Point::new(0.3, 0.1));
         assert!(!out.iter().any(|o| matches!(o, Output::Unadvertise(_))), "{out:?}");
@@ -401,7 +415,7 @@ mod tests {
     #[test]
     fn a_robot_seen_far_is_heard_once_this_robot_comes_near_it() {
         // Range 0.2: listen 0.3. Robot 1 at rest 0.35 away beaconed once.
-        let (mut n, _) = Neighbourhood::new(0.2, &unit(), Point::new(0.2, 0.5));
+        let (mut n, _) = Neighbourhood::new(0.2, &unit(), Point::new(0.2, 0.5), 0.5);
         assert_eq!(n.saw(1, Point::new(0.55, 0.5), Point::new(0.2, 0.5)), None);
         assert!(!n.hears(1));
         let (out, _) = n.moved(Point::new(0.3, 0.5));
@@ -411,7 +425,7 @@ mod tests {
 
     #[test]
     fn a_beacon_is_due_at_the_start_and_after_an_eighth_of_the_range() {
-        let (mut n, _) = Neighbourhood::new(0.2, &unit(), Point::new(0.5, 0.5));
+        let (mut n, _) = Neighbourhood::new(0.2, &unit(), Point::new(0.5, 0.5), 0.5);
         let at = |x: f64| Point::new(x, 0.5);
         let t = Now::at;
         assert!(n.beacon_due(0, Stamp::Round(0), at(0.5), t(0.0)).is_some());
@@ -425,7 +439,7 @@ mod tests {
     #[test]
     fn a_robot_rocking_on_a_tile_edge_keeps_its_tiles() {
         // Range 0.1: tiles of 0.2 m, slack 0.0125 m. The edge x = 0.4.
-        let (mut n, _) = Neighbourhood::new(0.1, &unit(), Point::new(0.39, 0.5));
+        let (mut n, _) = Neighbourhood::new(0.1, &unit(), Point::new(0.39, 0.5), 0.5);
         for k in 0..10 {
             let x = if k % 2 == 0 { 0.41 } else { 0.39 };
             let (out, _) = n.moved(Point::new(x, 0.5));

@@ -56,7 +56,7 @@ pub(super) struct SyncDriver {
 
 impl SyncDriver {
     pub(super) fn new(params: &AgentParams, now: Now) -> Self {
-        let heartbeat_s = params.sync.peer_timeout_s / 4.0;
+        let heartbeat_s = params.sync.heartbeat_s();
         // Round 1 is due on the first period boundary after the start, so round k+1 comes
         // one period after round k's poses from the first round on.
         let first_due_wall_s = next_boundary_s(now.wall_s, params.retarget_period_s);
