@@ -80,6 +80,8 @@ fn run(cli: &Cli, params: robot::config::AgentParams) -> Result<()> {
     if let BackendConfig::Zenoh(z) = &mut backend {
         let swarm = SwarmName::new(&params.swarm)?;
         z.liveliness_token = Some(Topic::alive(&swarm, &node)?);
+        // A robot hears every sensor: one subscription for the router.
+        z.aggregated_subscriptions.push(Topic::every_sensor(&swarm));
     }
     // With a communication range the robot hears only its neighbours: woken by them only.
     if let BackendConfig::Ipc(c) = &mut backend {

@@ -221,6 +221,12 @@ impl Topic {
         Topic::new(swarm, TopicKind::Sensor { sensor_id })
     }
 
+    /// `cvt/<swarm>/sensor/*`: every sensor's topic (a key expression, not a topic).
+    #[must_use]
+    pub fn every_sensor(swarm: &SwarmName) -> String {
+        format!("{TOPIC_ROOT}/{swarm}/sensor/*")
+    }
+
     /// `cvt/<swarm>/light`.
     #[must_use]
     pub fn light(swarm: &SwarmName) -> Self {
@@ -301,6 +307,7 @@ mod tests {
         assert_eq!(Topic::for_message(&s, &j).as_str(), "cvt/s/robot/1");
         assert_eq!(Topic::for_message(&s, &l), Topic::robot(&s, 1));
         assert_eq!(Topic::sensor(&s, 4).as_str(), "cvt/s/sensor/4");
+        assert_eq!(Topic::every_sensor(&s), "cvt/s/sensor/*");
         assert_eq!(Topic::light(&s).as_str(), "cvt/s/light");
     }
 }

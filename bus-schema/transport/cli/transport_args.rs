@@ -82,6 +82,10 @@ pub struct TransportArgs {
     /// Enable zenoh multicast scouting (off by default).
     #[arg(long)]
     pub zenoh_multicast: bool,
+    /// zenoh link lease, seconds: the other end of a link silent this long is cut off
+    /// (zenoh's default 10 s; longer on a host crowded with processes).
+    #[arg(long, value_name = "S")]
+    pub zenoh_lease_s: Option<f64>,
 }
 
 impl TransportArgs {
@@ -117,6 +121,7 @@ impl TransportArgs {
                     connect: self.connect.clone(),
                     config_file: self.zenoh_config.clone(),
                     scouting: if self.zenoh_multicast { Scouting::Multicast } else { Scouting::Off },
+                    lease_s: self.zenoh_lease_s,
                     ..ZenohConfig::default()
                 }))
             }

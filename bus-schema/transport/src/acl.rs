@@ -35,7 +35,7 @@ pub fn speaks_on(swarm: &SwarmName, common_name: &str) -> Option<Vec<String>> {
     } else if let Some(s) = id("sensor-") {
         keys.push(Topic::sensor(swarm, s).as_str().to_owned());
     } else if common_name == "sensors" {
-        keys.push(format!("cvt/{swarm}/sensor/*"));
+        keys.push(Topic::every_sensor(swarm));
     } else if common_name == "observer" {
         keys.push(Topic::light(swarm).as_str().to_owned());
     } else {

@@ -99,7 +99,7 @@ pub enum Scouting {
 ///
 /// Deserialises from TOML/JSON with kebab-case keys (`mode = "client"`,
 /// `connect = ["tcp/10.0.0.1:7447"]`, `config-file`, `scouting = "off"`,
-/// `inbox-capacity`, `accept-pending`); missing keys take the defaults. The liveliness token is set in code.
+/// `inbox-capacity`, `accept-pending`, `lease-s`); missing keys take the defaults. The liveliness token is set in code.
 #[derive(Debug, Clone, PartialEq, Default, serde::Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct ZenohConfig {
@@ -128,7 +128,25 @@ pub struct ZenohConfig {
     /// as 40 of 200 agents spawned within a second were. `None` keeps zenoh's (or the
     /// file's).
     pub accept_pending: Option<usize>,
+    /// Link lease, seconds (`transport/link/tx/lease`, zenoh's default [`DEFAULT_LEASE_S`]):
+    /// a session that hears nothing from the other end of a link this long closes it, and
+    /// it sends a keep-alive every quarter of its own lease. Each end judges the other by
+    /// the lease the other announced. `None` keeps zenoh's (or the file's).
+    pub lease_s: Option<f64>,
+    /// Key expressions the session declares to the router as one subscription each, for
+    /// all its subscriptions they include (zenoh's `aggregation/subscribers`; set in code):
+    /// a robot's to every sensor. A router's work for a subscription grows with the
+    /// sessions and the subscribers of its key, so N robots' subscriptions to each of
+    /// the same sensors cost it N^3 a sensor at the start.
+    #[serde(skip)]
+    pub aggregated_subscriptions: Vec<String>,
 }
+
+/// zenoh 1.10's link lease, seconds: a peer silent this long is cut off. On a crowded
+/// host keep-alives queue behind hundreds of processes; 500 agents on 2 cores with this
+/// lease had 28-106 of their sessions closed by the router and reopened during a run
+/// (docs/performance.md).
+pub const DEFAULT_LEASE_S: f64 = 10.0;
 
 /// Readings per sensor and round period a router sends each robot: two, so a round holds
 /// a reading at most half a period old however its phase falls.
@@ -212,6 +230,18 @@ impl ZenohConfig {
         cfg.insert_json5("scouting/multicast/enabled", if multicast { "true" } else { "false" }).map_err(start_err)?;
         if let Some(n) = self.accept_pending {
             cfg.insert_json5("transport/unicast/accept_pending", &n.to_string()).map_err(start_err)?;
+        }
+        if !self.aggregated_subscriptions.is_empty() {
+            cfg.insert_json5("aggregation/subscribers", &json_list(&self.aggregated_subscriptions))
+                .map_err(start_err)?;
+        }
+        if let Some(lease_s) = self.lease_s {
+            // zenoh takes whole milliseconds, and refuses 0.
+            let ms = lease_s * 1e3;
+            if !(ms.is_finite() && (1.0..=u32::MAX as f64).contains(&ms)) {
+                return Err(start_err(format!("lease-s must be 0.001 to {} s, got {lease_s}", u32::MAX / 1000)));
+            }
+            cfg.insert_json5("transport/link/tx/lease", &format!("{}", ms.round() as u64)).map_err(start_err)?;
         }
         if !self.rate_limits.is_empty() {
             let rules: Vec<String> = self
@@ -350,6 +380,8 @@ pub struct ZenohTransport {
     subscribers: HashMap<Topic, Subscriber<()>>,
     _token: Option<LivelinessToken>,
     stats: TransportStats,
+    /// How long a subscription's latest-value query waits for its replies.
+    reply_timeout: Duration,
 }
 
 static PUBLISHER_COUNTER: AtomicU64 = AtomicU64::new(0);
@@ -374,6 +406,9 @@ impl ZenohTransport {
             subscribers: HashMap::new(),
             _token: token,
             stats: TransportStats::default(),
+            // A reply may come as late as a keep-alive: on a crowded host 500 agents'
+            // replies came seconds after a 2 s timeout, and were thrown away.
+            reply_timeout: Duration::from_secs_f64(config.lease_s.unwrap_or(DEFAULT_LEASE_S)),
         })
     }
 
@@ -398,7 +433,8 @@ impl ZenohTransport {
         Ok(())
     }
 
-    /// Declares the subscriber, then queries every publisher's latest frame; `wake` says
+    /// Declares the subscriber, then queries every publisher's latest frame (replies are taken
+    /// for up to the link lease); `wake` says
     /// whether the frames end a blocking `receive`.
     fn subscribe_with(&mut self, topic: &Topic, wake: Wake) -> Result<(), TransportError> {
         if self.subscribers.contains_key(topic) {
@@ -427,7 +463,7 @@ impl ZenohTransport {
             // Every publisher's latest, not zenoh's default of one reply per key.
             .target(QueryTarget::All)
             .consolidation(ConsolidationMode::None)
-            .timeout(Duration::from_secs(2))
+            .timeout(self.reply_timeout)
             .wait()
             .map_err(|e| open_err(topic, e))?;
         self.subscribers.insert(topic.clone(), subscriber);
@@ -540,6 +576,18 @@ mod tests {
     fn a_router_lets_as_many_sessions_open_at_once_as_it_is_told() {
         let c = ZenohConfig { mode: ZenohMode::Router, accept_pending: Some(604), ..ZenohConfig::default() };
         assert_eq!(c.to_zenoh().unwrap().get_json("transport/unicast/accept_pending").unwrap(), "604");
+    }
+
+    #[test]
+    fn a_lease_is_set_in_milliseconds_and_a_bad_one_refused() {
+        let lease = |s| ZenohConfig { lease_s: Some(s), ..ZenohConfig::default() }.to_zenoh();
+        assert_eq!(lease(100.0).unwrap().get_json("transport/link/tx/lease").unwrap(), "100000");
+        assert_eq!(lease(0.0015).unwrap().get_json("transport/link/tx/lease").unwrap(), "2");
+        for bad in [0.0, -1.0, 0.0004, f64::NAN, f64::INFINITY, 1e10] {
+            assert!(matches!(lease(bad), Err(TransportError::Start { .. })), "{bad}");
+        }
+        let default = ZenohConfig::default().to_zenoh().unwrap().get_json("transport/link/tx/lease").unwrap();
+        assert_eq!(default, format!("{}", DEFAULT_LEASE_S * 1e3));
     }
 
     #[test]

@@ -88,6 +88,9 @@ pub struct Options {
 /// Longest wait for children to stop after SIGTERM before they are killed.
 const STOP_GRACE_S: f64 = 3.0;
 
+/// How often the observing harness looks whether its children still run, seconds.
+const CHILD_POLL_S: f64 = 0.05;
+
 /// Agent processes a core up to which a run keeps the scenario's default peer timeout;
 /// above, the timeout grows in proportion ([`shared_host_peer_timeout_s`]).
 pub const AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT: f64 = 25.0;
@@ -114,6 +117,17 @@ pub fn shared_host_peer_timeout_s(agents: usize, cores: usize) -> f64 {
 pub fn crowding(agents: usize, cores: usize) -> f64 {
     let per_core = agents as f64 / cores.max(1) as f64;
     (per_core / AGENTS_PER_CORE_AT_DEFAULT_TIMEOUT).max(1.0)
+}
+
+/// The zenoh link lease of `agents` agent processes sharing `cores` cores, seconds:
+/// zenoh's default ([`bus_transport::zenoh::DEFAULT_LEASE_S`]) times the host's
+/// [`crowding`]. Keep-alives wait on the cores as heartbeats do, and the router cuts off a
+/// session it has not heard from within the lease: 500 agents over Zenoh on 2 cores had
+/// 28-106 sessions closed and reopened a run (each one's subscriptions declared again,
+/// its frames in flight lost), none with 100 s.
+#[must_use]
+pub fn shared_host_lease_s(agents: usize, cores: usize) -> f64 {
+    bus_transport::zenoh::DEFAULT_LEASE_S * crowding(agents, cores)
 }
 
 /// `scenario` as run by `cores` cores, every robot its own process: a scenario without
@@ -209,6 +223,7 @@ fn open_run_bus(
     members: &[String],
     swarm_size: usize,
     (sensors, sensor_rate_hz, retarget_period_s): (usize, f64, f64),
+    lease_s: f64,
 ) -> anyhow::Result<RunBus> {
     let swarm_text = swarm.as_str().to_owned();
     let prefix = format!("{swarm_text}_");
@@ -281,14 +296,16 @@ fn open_run_bus(
                 rate_limits,
                 // Every member may be opening its session at once.
                 accept_pending: Some(swarm_size),
+                lease_s: Some(lease_s),
                 ..ZenohConfig::default()
             })
             .context("starting the zenoh router")?;
-            let child_args =
-                ["--transport", "zenoh", "--swarm", &swarm_text, "--zenoh-mode", "client", "--connect", &endpoint]
-                    .into_iter()
-                    .map(str::to_owned)
-                    .collect();
+            let lease = lease_s.to_string();
+            let child_args = ["--transport", "zenoh", "--swarm", &swarm_text, "--zenoh-mode", "client"]
+                .into_iter()
+                .chain(["--connect", &endpoint, "--zenoh-lease-s", &lease])
+                .map(str::to_owned)
+                .collect();
             Ok(RunBus {
                 bus: Bus::new(swarm.clone(), Box::new(router)),
                 router_endpoint: Some(endpoint),
@@ -336,7 +353,8 @@ pub fn run(
     let period = scenario.file.parameters.retarget_period_s;
     let sensor_rate_hz = opts.sensor_rate_hz.unwrap_or_else(|| default_sensor_rate_hz(opts.backend, period));
     let readings = (m, sensor_rate_hz, period);
-    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &members, swarm_size, readings)?;
+    let lease_s = shared_host_lease_s(n, cores);
+    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &members, swarm_size, readings, lease_s)?;
     // In `members`' order: robots 0..n, then sensors.
     let member_args: Vec<Vec<std::ffi::OsString>> = members.iter().map(|name| run_bus.args_of(name)).collect();
     let RunBus { mut bus, router_endpoint, prefix, credentials, .. } = run_bus;
@@ -418,6 +436,7 @@ pub fn run(
     let mut obs = Observations::new(scenario, opts.mode);
     let mut heard: Vec<Received> = Vec::new();
     let mut rounds = CompleteRounds::new(scenario);
+    let mut next_child_poll_s = 0.0;
     let stop_reason = loop {
         if stop.load(Ordering::SeqCst) {
             break "signal".to_owned();
@@ -469,6 +488,12 @@ pub fn run(
         let before = obs.poses.len();
         obs.record(&heard, started.now_s(), ceiling);
         rounds.add(&obs.poses[before..]);
+        // A look at every child is a `waitpid` each: at most every CHILD_POLL_S, not at
+        // every frame (500 children, thousands of frames a second: a tenth of a core).
+        if started.now_s() < next_child_poll_s {
+            continue;
+        }
+        next_child_poll_s = started.now_s() + CHILD_POLL_S;
         let (mut running, mut initial_running) = (0, 0);
         for (a, &i) in agents.iter_mut().zip(&agent_ids) {
             if a.poll()?.is_none() {
@@ -678,7 +703,7 @@ mod tests {
     }
 
     #[test]
-    fn a_crowded_host_lengthens_the_peer_timeout_in_proportion() {
+    fn a_crowded_host_lengthens_the_peer_timeout_and_the_lease_in_proportion() {
         let default = default_peer_timeout_s();
         assert_eq!(shared_host_peer_timeout_s(32, 2), default);
         assert_eq!(shared_host_peer_timeout_s(50, 2), default);
@@ -687,9 +712,11 @@ mod tests {
         assert_eq!(shared_host_peer_timeout_s(300, 12), default);
         // No core count: one core.
         assert_eq!(shared_host_peer_timeout_s(100, 0), 4.0 * default);
-        // The watchdog stretches as much.
+        // The watchdog and zenoh's link lease stretch as much.
         assert_eq!(crowding(500, 2), 10.0);
         assert_eq!(crowding(8, 2), 1.0);
+        assert_eq!(shared_host_lease_s(32, 2), bus_transport::zenoh::DEFAULT_LEASE_S);
+        assert_eq!(shared_host_lease_s(500, 2), 10.0 * bus_transport::zenoh::DEFAULT_LEASE_S);
     }
 
     #[test]
