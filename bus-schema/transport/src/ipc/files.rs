@@ -2,7 +2,7 @@
 //! carries it, and removing what dead nodes and finished prefixes leave behind in
 //! `/dev/shm` and iceoryx2's own directory.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use iceoryx2::prelude::*;
 
@@ -126,6 +126,38 @@ pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
     Ok(removed)
 }
 
+/// iceoryx2's own directory (default `/tmp/iceoryx2`), or its nearest existing parent
+/// before a first run has made it.
+#[must_use]
+pub fn root_dir() -> PathBuf {
+    let mut dir = PathBuf::from(iceoryx2::config::Config::default().global.root_path().to_string());
+    while !dir.exists() && dir.pop() {}
+    dir
+}
+
+/// Whether [`root_dir`] is on a tmpfs, as iceoryx2 recommends: every port, service tag and
+/// event socket is a file there, so on a disk file system every subscription costs file
+/// creations (200 agents on 2 cores start in 13.5-17.8 s on ext4, 9.8-10.4 s on tmpfs).
+/// `None` if the file system cannot be asked.
+#[must_use]
+pub fn root_dir_on_tmpfs() -> Option<bool> {
+    on_tmpfs(&root_dir())
+}
+
+/// Whether `path` is on a tmpfs; `None` if `statfs` cannot tell (no such path).
+fn on_tmpfs(path: &Path) -> Option<bool> {
+    use std::os::unix::ffi::OsStrExt;
+    let path = std::ffi::CString::new(path.as_os_str().as_bytes()).ok()?;
+    // SAFETY: statfs is plain data; all zeroes is a valid value.
+    let mut fs: libc::statfs = unsafe { std::mem::zeroed() };
+    // SAFETY: a NUL-terminated path and a struct we own.
+    if unsafe { libc::statfs(path.as_ptr(), &mut fs) } != 0 {
+        return None;
+    }
+    #[allow(clippy::unnecessary_cast)] // f_type's and the constant's types differ by target.
+    Some(fs.f_type as i64 == libc::TMPFS_MAGIC as i64)
+}
+
 /// The names of the files in `/dev/shm`, at the top of iceoryx2's own directory and in
 /// its `services/` and `nodes/`: where a caller finds the prefixes of dead runs (it knows how its
 /// prefixes are made) to hand to [`remove_prefix_leftovers`].
@@ -144,4 +176,18 @@ pub fn leftover_file_names() -> Vec<String> {
         }
     }
     names
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tmpfs_is_told_from_other_file_systems() {
+        assert_eq!(on_tmpfs(Path::new("/dev/shm")), Some(true));
+        assert_eq!(on_tmpfs(Path::new("/proc")), Some(false));
+        assert_eq!(on_tmpfs(Path::new("/no/such/directory")), None);
+        assert!(root_dir().is_dir(), "{}", root_dir().display());
+        assert!(root_dir_on_tmpfs().is_some());
+    }
 }

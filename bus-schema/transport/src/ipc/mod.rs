@@ -59,7 +59,7 @@ mod files;
 
 pub use files::{
     IpcPrefixError, MAX_PREFIX_LEN, iceoryx2_config, leftover_file_names, remove_dead_nodes, remove_prefix_leftovers,
-    validate_prefix,
+    root_dir, root_dir_on_tmpfs, validate_prefix,
 };
 
 use crate::transport::POLLED_EVERY;

@@ -96,6 +96,10 @@ pub struct RunFacts {
     pub exits: Vec<(String, String)>,
     /// iceoryx2 files of crashed runs (harness no longer alive) removed before the start.
     pub stale_files_removed: usize,
+    /// iceoryx2 runs: whether its own directory (`/tmp/iceoryx2`) is on a tmpfs, which
+    /// start-up depends on (`None`: not an iceoryx2 run, or it cannot be told).
+    #[serde(default)]
+    pub ipc_dir_on_tmpfs: Option<bool>,
     /// Why the observation stopped.
     pub stop: String,
 }

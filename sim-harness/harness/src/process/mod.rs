@@ -335,7 +335,16 @@ pub fn run(
     let scenario = &on_shared_host(scenario, cores);
     tracing::info!(peer_timeout_s = scenario.peer_timeout_s(), cores, "agents' sync peer timeout");
     let mut stale_files_removed = 0;
+    let mut ipc_dir_on_tmpfs = None;
     if opts.backend == TransportKind::Ipc {
+        ipc_dir_on_tmpfs = bus_transport::ipc::root_dir_on_tmpfs();
+        if ipc_dir_on_tmpfs == Some(false) && crowding(scenario.robots.len(), cores) > 1.0 {
+            tracing::warn!(
+                dir = %bus_transport::ipc::root_dir().display(),
+                "iceoryx2's directory is not on a tmpfs: each subscription creates files there, and hundreds of \
+                 agents start up to twice as slowly; mount one (docs/deploying.md, iceoryx2 host requirements)"
+            );
+        }
         ensure_ipc_file_limit(scenario.robots.len(), scenario.sensors.len())?;
         stale_files_removed = remove_dead_runs();
         if stale_files_removed > 0 {
@@ -682,6 +691,7 @@ pub fn run(
         children_cores_used: children_cpu_s / wall_s,
         exits,
         stale_files_removed,
+        ipc_dir_on_tmpfs,
         stop: stop_reason,
     };
     write_atomically(&out.join("multiprocess.json"), &serde_json::to_vec_pretty(&facts)?)?;
