@@ -63,8 +63,9 @@
 //!   [`BarrierParams::start_timeout_s`] has passed since it was created, so the first
 //!   robot up does not run the swarm's rounds alone. Until then it judges no silence
 //!   (there is no round a member could hold up): a member heard once counts for the
-//!   quorum however late its next frame comes, and one silent by then is dropped after
-//!   the first round, which uses its start pose.
+//!   quorum however late its next frame comes, and its silence counts from the start, so
+//!   it has a peer timeout from there to send its round-1 pose (round 1 uses its start
+//!   pose).
 //!
 //! # What the barrier guarantees
 //!
@@ -165,6 +166,7 @@ pub struct Dropped {
 
 #[derive(Debug, Clone)]
 struct Member {
+    /// When it was last heard, or the start if later: its silence counts from here.
     last_heard_s: f64,
     /// The highest round heard from it (held or not).
     latest_round: Option<u64>,
@@ -567,7 +569,12 @@ impl SyncBarrier {
             if known + 1 >= self.params.start_quorum || now_s >= self.start_deadline_s {
                 self.started = true;
                 self.round_started_s = now_s;
-                // The stall deadlines count from here.
+                // Silence counts from here, as the stall deadlines do: before, none was
+                // judged, and on a host busy starting hundreds of processes a member's
+                // frames came tens of seconds apart (its round-1 pose gets a timeout).
+                for m in self.members.values_mut() {
+                    m.last_heard_s = m.last_heard_s.max(now_s);
+                }
                 self.recount_all();
             } else {
                 return BarrierDecision::Wait { until_s: self.start_deadline_s };

@@ -347,7 +347,8 @@ fn first_round_waits_for_the_quorum_or_its_timeout() {
 /// the timeout a few times before the start, and no quorum was met), and is judged once
 /// the barrier has started, with the first round computed from its start pose.
 #[test]
-fn a_member_silent_before_the_start_counts_for_the_quorum_and_is_judged_after() {
+fn a_member_silent_before_the_start_counts_for_the_quorum_and_is_judged_from_the_start() {
+    // Peer timeout 1 s: member 1, heard at 0 s, is silent for 3 s before the start.
     let p = BarrierParams { start_quorum: 3, start_timeout_s: 10.0, ..params() };
     let mut b = SyncBarrier::new(0, p, 0.0);
     b.on_pose(pose(1, 0), None, 0.0);
@@ -358,9 +359,30 @@ fn a_member_silent_before_the_start_counts_for_the_quorum_and_is_judged_after() 
     let ids: Vec<u32> = b.poses_for_next_round().iter().map(|q| q.id).collect();
     assert_eq!(ids, [1, 2]);
     b.advance(3.0);
+    // Its silence counts from the start: it has a timeout to send its round-1 pose, as
+    // a member heard at the start would.
     b.on_pose(pose(2, 1), Some(pose(2, 0)), 3.1);
-    assert_eq!(b.poll(3.1), BarrierDecision::Proceed { round: 2 });
+    assert_eq!(b.poll(3.1), BarrierDecision::Wait { until_s: 4.0 });
+    assert!(b.take_dropped().is_empty(), "dropped for a silence before the start");
+    assert_eq!(b.poll(4.0), BarrierDecision::Proceed { round: 2 });
     assert_eq!(b.take_dropped(), [Dropped { id: 1, reason: DropReason::Silent }]);
+}
+
+#[test]
+fn a_member_heard_before_the_start_and_again_after_it_is_kept() {
+    let p = BarrierParams { start_quorum: 3, start_timeout_s: 10.0, ..params() };
+    let mut b = SyncBarrier::new(0, p, 0.0);
+    b.on_pose(pose(1, 0), None, 0.0);
+    b.on_pose(pose(2, 0), None, 3.0);
+    assert_eq!(b.poll(3.0), BarrierDecision::Proceed { round: 1 });
+    b.poses_for_next_round();
+    b.advance(3.0);
+    b.on_pose(pose(2, 1), Some(pose(2, 0)), 3.1);
+    // Member 1's round-1 pose comes 3.5 s after the one before it, within a timeout of
+    // the start.
+    b.on_pose(pose(1, 1), Some(pose(1, 0)), 3.5);
+    assert_eq!(b.poll(3.5), BarrierDecision::Proceed { round: 2 });
+    assert!(b.take_dropped().is_empty());
 }
 
 /// The barrier keeps count, as members come, go, fall behind and jump ahead, of the
