@@ -137,7 +137,7 @@ pub fn root_dir() -> PathBuf {
 
 /// Whether [`root_dir`] is on a tmpfs, as iceoryx2 recommends: every port, service tag and
 /// event socket is a file there, so on a disk file system every subscription costs file
-/// creations (200 agents on 2 cores start in 13.5-17.8 s on ext4, 9.8-10.4 s on tmpfs).
+/// creations (hundreds of agents start up to twice as slowly on ext4: docs/performance.md).
 /// `None` if the file system cannot be asked.
 #[must_use]
 pub fn root_dir_on_tmpfs() -> Option<bool> {
