@@ -142,10 +142,9 @@ pub struct ZenohConfig {
     pub aggregated_subscriptions: Vec<String>,
 }
 
-/// zenoh 1.10's link lease, seconds: a peer silent this long is cut off. On a crowded
-/// host keep-alives queue behind hundreds of processes; 500 agents on 2 cores with this
-/// lease had 28-106 of their sessions closed by the router and reopened during a run
-/// (docs/performance.md).
+/// zenoh 1.10's link lease, seconds: a peer silent this long is cut off. On a host crowded
+/// with processes keep-alives queue behind them, and the harness lengthens it
+/// (`harness::process::shared_host_lease_s`).
 pub const DEFAULT_LEASE_S: f64 = 10.0;
 
 /// Readings per sensor and round period a router sends each robot: two, so a round holds
@@ -406,8 +405,8 @@ impl ZenohTransport {
             subscribers: HashMap::new(),
             _token: token,
             stats: TransportStats::default(),
-            // A reply may come as late as a keep-alive: on a crowded host 500 agents'
-            // replies came seconds after a 2 s timeout, and were thrown away.
+            // A reply may come as late as a keep-alive (on a crowded host replies came
+            // seconds after the 2 s they were once given, and were thrown away).
             reply_timeout: Duration::from_secs_f64(config.lease_s.unwrap_or(DEFAULT_LEASE_S)),
         })
     }
