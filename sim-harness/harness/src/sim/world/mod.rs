@@ -114,10 +114,20 @@ impl Checks for NoChecks {}
 
 #[derive(Debug, Clone, PartialEq)]
 enum Event {
-    Fault { index: usize, start: bool },
+    Fault {
+        index: usize,
+        start: bool,
+    },
     SensorTick(usize),
-    Deliver(Delivery),
-    Wake { robot: usize, generation: u64 },
+    /// Boxed: a message is hundreds of bytes, and the queue moves its entries on every
+    /// push and pop.
+    Deliver(Box<Delivery>),
+    /// Robot `robot`'s wake-up, live while it is the robot's [`Robot::wake`] (`seq` is
+    /// the queue's sequence number of both).
+    Wake {
+        robot: usize,
+        seq: u64,
+    },
     Hostile(usize),
     Start(usize),
     Sample,
@@ -132,9 +142,26 @@ impl Event {
             Event::SensorTick(_) => 2,
             Event::Deliver(_) => 3,
             Event::Hostile(_) => 4,
-            Event::Wake { .. } => 5,
+            Event::Wake { .. } => WAKE_RANK,
             Event::Sample => 6,
         }
+    }
+}
+
+/// [`Event::rank`] of a wake-up.
+const WAKE_RANK: u8 = 5;
+
+/// Where a robot's wake-up stands in the queue among the robot's others (all of one rank).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct WakeKey {
+    t_s: f64,
+    seq: u64,
+}
+
+impl WakeKey {
+    /// Whether the queue pops `self` no later than `other`.
+    fn precedes(self, other: WakeKey) -> bool {
+        self.t_s.total_cmp(&other.t_s).then(self.seq.cmp(&other.seq)).is_le()
     }
 }
 
@@ -175,7 +202,15 @@ struct Robot {
     started_s: f64,
     /// Whether a process of it has started.
     ran: bool,
-    generation: u64,
+    /// The node's next wake-up, as the queue orders it; `None` once it fired or was
+    /// called off (the node stopped, crashed, froze or restarted).
+    wake: Option<WakeKey>,
+    /// The keys of this robot's wake-ups in the queue (one or two). A new wake-up that
+    /// comes after one of them is not queued: the earlier one, when it comes up, queues
+    /// it (with its own key, so the order of events is the same). Otherwise every frame,
+    /// which moves a node's wake-up, left one more stale entry in the queue: at 32
+    /// robots, thousands of them, and a quarter of a run in the queue's pops.
+    queued_wakes: Vec<WakeKey>,
     frozen_until_s: Option<f64>,
     held: Vec<Delivery>,
     /// Body states over time for the trace: (virtual time, state, target).
@@ -268,7 +303,8 @@ impl<'a> World<'a> {
                 compute_s: plan.compute_s(i),
                 started_s: life.joins_at_s,
                 ran: false,
-                generation: 0,
+                wake: None,
+                queued_wakes: Vec::new(),
                 frozen_until_s: None,
                 held: Vec::new(),
                 timeline: Vec::new(),
@@ -385,6 +421,49 @@ impl<'a> World<'a> {
         self.queue.push(Reverse(Scheduled { t_s, rank, seq: self.seq, event }));
     }
 
+    /// Makes robot `i`'s next wake-up `t_s`, in place of the one it had; it is queued
+    /// unless one of the robot's queued wake-ups comes before it.
+    fn schedule_wake(&mut self, i: usize, t_s: f64) {
+        self.seq += 1;
+        let key = WakeKey { t_s, seq: self.seq };
+        let r = &mut self.robots[i];
+        r.wake = Some(key);
+        if !r.queued_wakes.iter().any(|q| q.precedes(key)) {
+            r.queued_wakes.push(key);
+            self.queue.push(Reverse(Scheduled {
+                t_s,
+                rank: WAKE_RANK,
+                seq: key.seq,
+                event: Event::Wake { robot: i, seq: key.seq },
+            }));
+        }
+    }
+
+    /// Robot `i`'s queued wake-up `key` came up: whether it is the robot's wake-up (then
+    /// it is used up). If the robot's wake-up is a later one that nothing queued comes
+    /// before, that one is queued now.
+    fn wake_came_up(&mut self, i: usize, key: WakeKey) -> bool {
+        let r = &mut self.robots[i];
+        r.queued_wakes.retain(|q| *q != key);
+        match r.wake {
+            Some(w) if w == key => {
+                r.wake = None;
+                r.frozen_until_s.is_none()
+            }
+            Some(w) if !r.queued_wakes.iter().any(|q| q.precedes(w)) => {
+                r.queued_wakes.push(w);
+                self.queue.push(Reverse(Scheduled {
+                    t_s: w.t_s,
+                    rank: WAKE_RANK,
+                    seq: w.seq,
+                    event: Event::Wake { robot: i, seq: w.seq },
+                }));
+                false
+            }
+            _ => false,
+        }
+    }
+
     /// Runs to the scenario's end and builds the records.
     pub fn run(mut self) -> WorldRun {
         let dt = self.scenario.file.parameters.dt_s;
@@ -407,9 +486,9 @@ impl<'a> World<'a> {
                 Event::Fault { index, start } => self.fault(s.t_s, index, start),
                 Event::Start(i) => self.start_robot(s.t_s, i),
                 Event::SensorTick(j) => self.sensor_tick(s.t_s, j),
-                Event::Deliver(d) => self.deliver(s.t_s, d),
-                Event::Wake { robot, generation } => {
-                    if self.robots[robot].generation == generation && self.robots[robot].frozen_until_s.is_none() {
+                Event::Deliver(d) => self.deliver(s.t_s, *d),
+                Event::Wake { robot, seq } => {
+                    if self.wake_came_up(robot, WakeKey { t_s: s.t_s, seq }) {
                         if (repeated_wake.0, repeated_wake.1) == (robot, s.t_s) {
                             repeated_wake.2 += 1;
                             if repeated_wake.2 >= LIVELOCK_WAKES {
@@ -466,7 +545,7 @@ impl<'a> World<'a> {
         let r = &mut self.robots[i];
         r.started_s = t_s;
         r.ran = true;
-        r.generation += 1;
+        r.wake = None;
         let now = r.now(t_s);
         let mut node = match Node::new(r.params.clone(), now) {
             Ok(n) => n,
@@ -510,7 +589,7 @@ impl<'a> World<'a> {
                     let link = self.plan.link;
                     let deliveries = self.net.publish(Endpoint::Robot(i), source, &m, out_at, &link, &mut self.rng);
                     for d in deliveries {
-                        self.schedule(d.at_s, Event::Deliver(d));
+                        self.schedule(d.at_s, Event::Deliver(Box::new(d)));
                     }
                 }
                 Output::Subscribe { topic, .. } => {
@@ -519,7 +598,7 @@ impl<'a> World<'a> {
                         let mut out = Vec::new();
                         self.net.route(from, Endpoint::Robot(i), &m, src, out_at, &link, &mut self.rng, &mut out);
                         for d in out {
-                            self.schedule(d.at_s, Event::Deliver(d));
+                            self.schedule(d.at_s, Event::Deliver(Box::new(d)));
                         }
                     }
                 }
@@ -543,9 +622,7 @@ impl<'a> World<'a> {
         self.checks.after_step(t_s, i, node);
         if let Some(local) = node.poll_timeout() {
             let at = r.clock.virtual_s(local).max(t_s);
-            let generation = r.generation + 1;
-            self.robots[i].generation = generation;
-            self.schedule(at, Event::Wake { robot: i, generation });
+            self.schedule_wake(i, at);
         }
     }
 
@@ -561,9 +638,7 @@ impl<'a> World<'a> {
         }
         self.step(t_s, i, Some((&d.message, d.source)));
         // The node acts once the frames of this instant are in (a tick after them).
-        let generation = self.robots[i].generation + 1;
-        self.robots[i].generation = generation;
-        self.schedule(t_s, Event::Wake { robot: i, generation });
+        self.schedule_wake(i, t_s);
     }
 
     fn sensor_tick(&mut self, t_s: f64, j: usize) {
@@ -588,7 +663,7 @@ impl<'a> World<'a> {
                 self.sim.count_frame(&m);
                 let link = self.plan.link;
                 for d in self.net.publish(Endpoint::Sensor(j), sensor_source(j), &m, t_s, &link, &mut self.rng) {
-                    self.schedule(d.at_s, Event::Deliver(d));
+                    self.schedule(d.at_s, Event::Deliver(Box::new(d)));
                 }
             }
         }
@@ -604,7 +679,7 @@ impl<'a> World<'a> {
         }
         self.net.remove(Endpoint::Robot(i));
         let r = &mut self.robots[i];
-        r.generation += 1;
+        r.wake = None;
         r.frozen_until_s = None;
         r.held.clear();
     }
@@ -645,7 +720,7 @@ impl<'a> World<'a> {
                 }
                 if start {
                     self.robots[i].frozen_until_s = Some(t_s + for_s);
-                    self.robots[i].generation += 1;
+                    self.robots[i].wake = None;
                 } else if self.robots[i].frozen_until_s.take().is_some() {
                     let held = std::mem::take(&mut self.robots[i].held);
                     for d in held {
@@ -686,7 +761,7 @@ impl<'a> World<'a> {
         let source = stranger_source(k % 16);
         let link = self.plan.link;
         for d in self.net.publish(Endpoint::Stranger, source, &message, t_s, &link, &mut self.rng) {
-            self.schedule(d.at_s, Event::Deliver(d));
+            self.schedule(d.at_s, Event::Deliver(Box::new(d)));
         }
         self.schedule(t_s + 1.0 / rate_hz, Event::Hostile(index));
     }
@@ -695,4 +770,61 @@ impl<'a> World<'a> {
 /// Virtual seconds as the wire's nanoseconds.
 fn wall_ns(t_s: f64) -> u64 {
     (t_s * 1e9).round().max(0.0) as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    /// Pops the queue to its end: the times robot 0's wake-ups came up as its own, and
+    /// the most entries of robot 0's wake-ups the queue held at once.
+    fn robot0_wake_ups(w: &mut World<'_>) -> (Vec<f64>, usize) {
+        let (mut fired, mut most) = (Vec::new(), 0);
+        while let Some(Reverse(s)) = w.queue.pop() {
+            most = most.max(w.robots[0].queued_wakes.len());
+            if let Event::Wake { robot: 0, seq } = s.event
+                && w.wake_came_up(0, WakeKey { t_s: s.t_s, seq })
+            {
+                fired.push(s.t_s);
+            }
+        }
+        (fired, most)
+    }
+
+    #[test]
+    fn a_wake_up_moved_later_a_hundred_times_is_one_entry_and_comes_up_at_its_last_time() {
+        let scenario = Scenario::load("paper").expect("preset");
+        let mut w = World::new(&scenario, Mode::Sync, FaultPlan::none(scenario.link_model())).expect("valid");
+        let before = w.queue.len();
+        for k in 1..=100 {
+            w.schedule_wake(0, f64::from(k));
+        }
+        assert_eq!(w.queue.len(), before + 1, "the later wake-ups are not queued");
+        let (fired, most) = robot0_wake_ups(&mut w);
+        assert_eq!(fired, vec![100.0]);
+        assert_eq!(most, 1);
+    }
+
+    #[test]
+    fn an_earlier_wake_up_is_queued_at_once_and_the_later_one_it_replaces_never_comes_up() {
+        let scenario = Scenario::load("paper").expect("preset");
+        let mut w = World::new(&scenario, Mode::Sync, FaultPlan::none(scenario.link_model())).expect("valid");
+        w.schedule_wake(0, 5.0);
+        w.schedule_wake(0, 1.0);
+        let (fired, most) = robot0_wake_ups(&mut w);
+        assert_eq!(fired, vec![1.0]);
+        assert_eq!(most, 2);
+    }
+
+    #[test]
+    fn a_called_off_wake_up_never_comes_up() {
+        let scenario = Scenario::load("paper").expect("preset");
+        let mut w = World::new(&scenario, Mode::Sync, FaultPlan::none(scenario.link_model())).expect("valid");
+        w.schedule_wake(0, 1.0);
+        w.schedule_wake(0, 2.0);
+        w.robots[0].wake = None;
+        let (fired, _) = robot0_wake_ups(&mut w);
+        assert!(fired.is_empty(), "{fired:?}");
+    }
 }
