@@ -221,6 +221,33 @@ fn paper_over_iceoryx2_in_sync_matches_the_in_process_run() {
         let report: ProcessReport = serde_json::from_str(&text).expect("a JSON report");
         assert_eq!(report.node.rounds, 50, "agent {id}: {report:?}");
     }
+    // iceoryx2's files were on a tmpfs: iceoryx2's own directory if it is on one, else
+    // the host's /dev/shm (on a disk, creating them was most of a crowded start).
+    assert_eq!(bus_transport::ipc::root_dir_on_tmpfs(Some(Path::new("/dev/shm"))), Some(true), "this host's /dev/shm");
+    let facts = run_facts(out.path());
+    assert_eq!(facts.ipc_dir_on_tmpfs, Some(true), "{:?}", facts.ipc_dir);
+}
+
+#[test]
+fn an_iceoryx2_run_keeps_its_files_in_the_directory_it_is_given_and_removes_them() {
+    let root = Path::new("/dev/shm").join(test_support::unique("cvt-root"));
+    let (summary, out) =
+        finish(start("paper", &["--transport", "ipc", "--mode", "sync", "--ipc-root", root.to_str().expect("utf-8")]));
+    assert_matches_in_process(&summary, &Scenario::load("paper").expect("paper"), "ipc");
+    let facts = run_facts(out.path());
+    assert_eq!(facts.ipc_dir.as_deref(), Some(root.as_path()));
+    assert_eq!(facts.ipc_dir_on_tmpfs, Some(true));
+    // iceoryx2 made its directories there, and the run's files are gone from them.
+    assert!(root.join("services").is_dir() && root.join("nodes").is_dir(), "{}", root.display());
+    let mut left = Vec::new();
+    let mut stack = vec![root.clone()];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            if e.path().is_dir() { stack.push(e.path()) } else { left.push(e.path()) }
+        }
+    }
+    assert!(left.is_empty(), "left in {}: {left:?}", root.display());
+    std::fs::remove_dir_all(&root).expect("remove the test's directory");
 }
 
 /// Neighbour-only traffic and the local barrier over iceoryx2 (issue 15): 16 robots on a
@@ -342,8 +369,9 @@ fn shm_files(prefix: &str) -> Vec<String> {
         .collect()
 }
 
-/// Files under iceoryx2's own directory (`/tmp/iceoryx2`, every level) whose names start
-/// with `prefix`.
+/// Files under iceoryx2's directories (its own, `/tmp/iceoryx2`, and the one a run gets
+/// when that is on a disk, `/dev/shm/iceoryx2`; every level) whose names start with
+/// `prefix`.
 fn iceoryx2_dir_files(prefix: &str) -> Vec<String> {
     fn walk(dir: &Path, prefix: &str, found: &mut Vec<String>) {
         for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
@@ -357,6 +385,7 @@ fn iceoryx2_dir_files(prefix: &str) -> Vec<String> {
     }
     let mut found = Vec::new();
     walk(Path::new("/tmp/iceoryx2"), prefix, &mut found);
+    walk(Path::new(bus_transport::ipc::TMPFS_ROOT), prefix, &mut found);
     found
 }
 
@@ -402,7 +431,7 @@ fn a_killed_harness_takes_its_children_along_and_the_next_run_removes_its_shared
     wait_until_no_process_left(&swarm);
     let stale = shm_files(&format!("{swarm}_")).len();
     assert!(stale > 0, "a SIGKILLed harness leaves its shared memory behind");
-    assert!(!iceoryx2_dir_files(&format!("{swarm}_")).is_empty(), "and files in iceoryx2's own directory");
+    assert!(!iceoryx2_dir_files(&format!("{swarm}_")).is_empty(), "and files in iceoryx2's directory");
     // The next run removes it before it starts, says so, and runs as usual.
     let (summary, out) = finish(start("paper", &["--transport", "ipc", "--mode", "sync"]));
     let facts = run_facts(out.path());
@@ -412,7 +441,7 @@ fn a_killed_harness_takes_its_children_along_and_the_next_run_removes_its_shared
     let left = iceoryx2_dir_files(&format!("{swarm}_"));
     assert!(
         left.is_empty(),
-        "{} files of the dead run left in /tmp/iceoryx2: {:?}",
+        "{} files of the dead run left in iceoryx2's directories: {:?}",
         left.len(),
         &left[..left.len().min(5)]
     );

@@ -300,10 +300,14 @@ fn over_iceoryx2_a_python_stranger_on_the_host_gets_no_members_topic() {
     let mut run = start_run_over("ipc", &out, &[]);
     let agent = child_args(&mut run, &out, "agent-3.toml");
     let (swarm, prefix) = (flag(&agent, "--swarm"), flag(&agent, "--ipc-prefix"));
+    // iceoryx2's directory: the run's own when iceoryx2's is on a disk (as a stranger
+    // reads it off the agent's command line).
+    let root =
+        agent.iter().position(|a| a == "--ipc-root").map_or("/tmp/iceoryx2".to_owned(), |_| flag(&agent, "--ipc-root"));
     // The services' files: readable by their user only.
-    let services = Path::new("/tmp/iceoryx2/services");
+    let services = Path::new(&root).join("services");
     let mut checked = 0;
-    for entry in std::fs::read_dir(services).expect("iceoryx2 services").flatten() {
+    for entry in std::fs::read_dir(&services).expect("iceoryx2 services").flatten() {
         if entry.file_name().to_string_lossy().starts_with(&prefix) {
             let mode = entry.metadata().expect("metadata").permissions().mode() & 0o777;
             assert_eq!(mode & 0o077, 0, "{:?} is open to others: {mode:o}", entry.path());
@@ -317,7 +321,7 @@ fn over_iceoryx2_a_python_stranger_on_the_host_gets_no_members_topic() {
     let mut p = Proc::spawn(
         Command::new(py)
             .arg(script)
-            .args(["--prefix", &prefix, "--swarm", &swarm, "--robots", "6", "--sensors", "9"])
+            .args(["--prefix", &prefix, "--root", &root, "--swarm", &swarm, "--robots", "6", "--sensors", "9"])
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit()),

@@ -2,7 +2,7 @@
 """A stranger process on the host of a running CVT swarm over iceoryx2 (PyPI ``iceoryx2``
 0.10.x), knowing only the documented wire format.
 
-It opens the swarm's services under the run's iceoryx2 prefix (payload a slice of bytes,
+It opens the swarm's services under the run's iceoryx2 prefix and directory (payload a slice of bytes,
 user header a u64 sequence: ``bus-transport``'s ``ipc`` module) and tries to become a
 publisher on every member's topic: each robot's ``cvt/<swarm>/robot/<id>``, each
 sensor's ``cvt/<swarm>/sensor/<id>`` and the light ``cvt/<swarm>/light``. While the
@@ -39,6 +39,7 @@ def forged(kind, ident):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--prefix", required=True, help="the run's iceoryx2 prefix (global.prefix)")
+    ap.add_argument("--root", default="/tmp/iceoryx2", help="the run's iceoryx2 directory (global.root-path)")
     ap.add_argument("--swarm", required=True)
     ap.add_argument("--robots", type=int, required=True)
     ap.add_argument("--sensors", type=int, required=True)
@@ -48,6 +49,7 @@ def main():
     iox2.set_log_level_from_env_or(iox2.LogLevel.Fatal)
     config = iox2.config.default()
     config.global_cfg.prefix = iox2.FileName.new(args.prefix)
+    config.global_cfg.root_path = iox2.Path.new(args.root.rstrip("/") + "/")
     node = iox2.NodeBuilder.new().config(config).create(iox2.ServiceType.Ipc)
 
     topics = [("robot", i) for i in range(args.robots)] + [("sensor", j) for j in range(args.sensors)] + [("light", 0)]

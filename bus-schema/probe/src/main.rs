@@ -363,6 +363,9 @@ fn child_args(args: &TransportArgs) -> Vec<String> {
     if let Some(p) = &args.ipc_prefix {
         v.extend(["--ipc-prefix".into(), p.clone()]);
     }
+    if let Some(r) = &args.ipc_root {
+        v.extend(["--ipc-root".into(), r.to_string_lossy().into_owned()]);
+    }
     for c in &args.connect {
         v.extend(["--connect".into(), c.clone()]);
     }
@@ -529,7 +532,7 @@ fn bench(args: &TransportArgs, opts: BenchOpts) -> Result<()> {
     drop(children);
     drop(bus);
     if let (TransportKind::Ipc, Some(p)) = (args.transport, &parent.ipc_prefix) {
-        let _ = bus_transport::ipc::remove_prefix_leftovers(p);
+        let _ = bus_transport::ipc::remove_prefix_leftovers_with(p, parent.ipc_root.as_deref());
     }
     latencies_ns.sort_unstable();
     let span = first.map_or(0.0, |f| (last - f).as_secs_f64());
@@ -673,7 +676,7 @@ fn measure_layout(args: &TransportArgs, robots: u32, k: u32, layout: Layout) -> 
     }
     let setup = t0.elapsed();
     let (shm_files, shm_bytes) = dir_usage("/dev/shm", &prefix);
-    let (tmp_files, _) = dir_usage("/tmp/iceoryx2", &prefix);
+    let (tmp_files, _) = dir_usage(&bus_transport::ipc::root_dir(child.ipc_root.as_deref()).to_string_lossy(), &prefix);
     let fds: Vec<usize> =
         children.0.iter().map(|c| std::fs::read_dir(format!("/proc/{}/fd", c.id())).map_or(0, |d| d.count())).collect();
     let maps: Vec<usize> = children
@@ -700,6 +703,6 @@ fn measure_layout(args: &TransportArgs, robots: u32, k: u32, layout: Layout) -> 
     }
     let (left, _) = dir_usage("/dev/shm", &prefix);
     println!("shm_files_after_clean_exit={left}");
-    let _ = bus_transport::ipc::remove_prefix_leftovers(&prefix);
+    let _ = bus_transport::ipc::remove_prefix_leftovers_with(&prefix, child.ipc_root.as_deref());
     Ok(())
 }

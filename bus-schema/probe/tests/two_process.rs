@@ -107,7 +107,7 @@ fn a_killed_iceoryx2_process_is_cleaned_up_by_the_next_one() {
     let _out = expect_ready(&mut echo);
     echo.0.kill().expect("SIGKILL"); // no chance to clean up
     echo.0.wait().expect("reap"); // a zombie would still hold its lock and look alive
-    let cfg = iceoryx2_config(Some(&prefix)).unwrap();
+    let cfg = iceoryx2_config(Some(&prefix), None).unwrap();
     assert_eq!(remove_dead_nodes(&cfg).unwrap(), 1, "the killed node is found dead and removed");
     assert_eq!(remove_dead_nodes(&cfg).unwrap(), 0, "nothing is left to remove");
     // The same topic works again for a new pair of endpoints.

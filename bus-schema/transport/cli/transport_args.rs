@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use bus_schema::topic::{SwarmName, SwarmNameParseError};
 use bus_transport::backend::{BackendConfig, TransportKind};
-use bus_transport::ipc::IpcPrefixError;
+use bus_transport::ipc::{IpcPrefixError, IpcRootError};
 use bus_transport::memory::MemoryHub;
 use bus_transport::zenoh::ZenohMode;
 
@@ -22,6 +22,9 @@ pub enum TransportArgsParseError {
     /// Bad `--ipc-prefix`.
     #[error("--ipc-prefix: {0}")]
     IpcPrefix(#[from] IpcPrefixError),
+    /// Bad `--ipc-root`.
+    #[error("--ipc-root: {0}")]
+    IpcRoot(#[from] IpcRootError),
 }
 
 /// Parses a flag's value with the type's `FromStr`, its error as the message.
@@ -67,6 +70,10 @@ pub struct TransportArgs {
     /// iceoryx2 file prefix isolating this run (default iceoryx2's `iox2_`).
     #[arg(long)]
     pub ipc_prefix: Option<String>,
+    /// iceoryx2's directory for its files (default iceoryx2's config: `/tmp/iceoryx2`),
+    /// e.g. /dev/shm/iceoryx2 when /tmp is on a disk; the same in every process of a swarm.
+    #[arg(long, value_name = "DIR")]
+    pub ipc_root: Option<PathBuf>,
     /// zenoh mode.
     #[arg(long, default_value = "peer", value_parser = parse_from_str::<ZenohMode>, value_name = "peer|client|router")]
     pub zenoh_mode: ZenohMode,
@@ -100,7 +107,7 @@ impl TransportArgs {
     /// The backend these arguments describe; `node_name` names the iceoryx2 node.
     ///
     /// # Errors
-    /// [`TransportArgsParseError`] for a bad prefix.
+    /// [`TransportArgsParseError`] for a bad prefix or directory.
     pub fn backend(&self, node_name: &str) -> Result<BackendConfig, TransportArgsParseError> {
         match self.transport {
             TransportKind::Mem => Ok(BackendConfig::Mem(MemoryHub::new())),
@@ -110,6 +117,10 @@ impl TransportArgs {
                     bus_transport::ipc::validate_prefix(p)?;
                 }
                 c.prefix = self.ipc_prefix.clone();
+                if let Some(r) = &self.ipc_root {
+                    bus_transport::ipc::validate_root(r)?;
+                }
+                c.root = self.ipc_root.clone();
                 node_name.clone_into(&mut c.node_name);
                 Ok(BackendConfig::Ipc(c))
             }

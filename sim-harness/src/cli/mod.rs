@@ -155,6 +155,10 @@ pub struct MultiArgs {
     /// process on the host can publish as any member).
     #[arg(long, default_value = "tls", value_parser = parse_from_str::<ZenohSecurity>, value_name = "tls|none")]
     pub zenoh_security: ZenohSecurity,
+    /// iceoryx2 runs: iceoryx2's directory for the run's files (default: iceoryx2's own,
+    /// /tmp/iceoryx2, when it is on a tmpfs, else /dev/shm/iceoryx2).
+    #[arg(long, value_name = "DIR")]
+    pub ipc_root: Option<PathBuf>,
 }
 
 impl MultiArgs {
@@ -168,6 +172,9 @@ impl MultiArgs {
         {
             bail!("--sensor-rate-hz must be a positive number, got {hz}");
         }
+        if let Some(root) = &self.ipc_root {
+            bus_transport::ipc::validate_root(root).context("--ipc-root")?;
+        }
         Ok(Some(Options {
             backend: self.transport,
             mode,
@@ -175,6 +182,7 @@ impl MultiArgs {
             bin_dir: self.bin_dir.clone(),
             sensor_rate_hz: self.sensor_rate_hz,
             zenoh_security: self.zenoh_security,
+            ipc_root: self.ipc_root.clone(),
         }))
     }
 }

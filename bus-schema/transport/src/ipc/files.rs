@@ -1,6 +1,6 @@
-//! The iceoryx2 backend's files: the prefix that isolates a run's files, the config that
-//! carries it, and removing what dead nodes and finished prefixes leave behind in
-//! `/dev/shm` and iceoryx2's own directory.
+//! The iceoryx2 backend's files: the prefix that isolates a run's files, the directory
+//! that holds them, the config that carries both, and removing what dead nodes and
+//! finished prefixes leave behind in `/dev/shm` and iceoryx2's directories.
 
 use std::path::{Path, PathBuf};
 
@@ -43,15 +43,60 @@ pub fn validate_prefix(prefix: &str) -> Result<(), IpcPrefixError> {
     Ok(())
 }
 
-/// The iceoryx2 config for `prefix`: the global config, prefix replaced, without
-/// iceoryx2's implicit dead-node cleanups (see the body).
+/// iceoryx2's directory on the host's tmpfs, for a process whose iceoryx2 directory
+/// (`/tmp/iceoryx2` unless iceoryx2's config file says otherwise) is on a disk: iceoryx2
+/// keeps a file there for every port, service tag and event socket, and on a disk file
+/// system creating them is most of a crowded host's start (docs/performance.md).
+pub const TMPFS_ROOT: &str = "/dev/shm/iceoryx2/";
+
+/// Longest iceoryx2 directory, bytes (iceoryx2 builds file paths of at most 255 under it).
+pub const MAX_ROOT_LEN: usize = 128;
+
+/// Why an iceoryx2 directory was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum IpcRootError {
+    /// Not an absolute path of UTF-8 without NUL, or longer than [`MAX_ROOT_LEN`] bytes.
+    #[error("{0:?}: iceoryx2's directory is an absolute UTF-8 path of at most {MAX_ROOT_LEN} bytes")]
+    Invalid(PathBuf),
+}
+
+/// Checks an iceoryx2 directory: an absolute UTF-8 path, without NUL, of at most
+/// [`MAX_ROOT_LEN`] bytes.
 ///
 /// # Errors
-/// [`TransportError::Start`] if the prefix is not a valid file name.
-pub fn iceoryx2_config(prefix: Option<&str>) -> Result<iceoryx2::config::Config, TransportError> {
+/// [`IpcRootError::Invalid`].
+pub fn validate_root(root: &Path) -> Result<(), IpcRootError> {
+    match root.to_str() {
+        Some(s) if root.is_absolute() && !s.contains('\0') && s.len() <= MAX_ROOT_LEN => Ok(()),
+        _ => Err(IpcRootError::Invalid(root.to_owned())),
+    }
+}
+
+/// `cfg` with its files under `root` (iceoryx2's `global.root-path`).
+fn with_root(mut cfg: iceoryx2::config::Config, root: &Path) -> Result<iceoryx2::config::Config, TransportError> {
+    validate_root(root).map_err(start_err)?;
+    let mut dir = root.to_string_lossy().into_owned();
+    if !dir.ends_with('/') {
+        dir.push('/');
+    }
+    cfg.global.set_root_path(&iceoryx2::prelude::Path::new(dir.as_bytes()).map_err(start_err)?);
+    Ok(cfg)
+}
+
+/// The iceoryx2 config for `prefix` and `root`: the global config (iceoryx2's config file
+/// or its defaults), prefix and directory replaced where given, without iceoryx2's
+/// implicit dead-node cleanups (see the body).
+///
+/// # Errors
+/// [`TransportError::Start`] if the prefix is not a valid file name or the directory not
+/// a valid one ([`validate_root`]).
+pub fn iceoryx2_config(prefix: Option<&str>, root: Option<&Path>) -> Result<iceoryx2::config::Config, TransportError> {
     let mut cfg = iceoryx2::config::Config::global_config().clone();
     if let Some(p) = prefix {
         cfg.global.prefix = FileName::new(p.as_bytes()).map_err(start_err)?;
+    }
+    if let Some(r) = root {
+        cfg = with_root(cfg, r)?;
     }
     // iceoryx2 lists every node of the host (reading each one's TOML details) when a
     // service is opened and when a node or port goes away, to clean up after dead ones:
@@ -84,10 +129,30 @@ pub fn remove_dead_nodes(cfg: &iceoryx2::config::Config) -> Result<usize, Transp
     Ok(removed)
 }
 
+/// The directories iceoryx2 keeps files in for the processes of this host that use
+/// iceoryx2's own directory, [`TMPFS_ROOT`] or `root`: each one, its `services/` and its
+/// `nodes/`.
+fn known_dirs(root: Option<&Path>) -> Vec<[PathBuf; 3]> {
+    let global = iceoryx2::config::Config::global_config().clone();
+    let dirs = |g: &iceoryx2::config::Global| {
+        [g.root_path(), &g.service_dir(), &g.node_dir()].map(|p| PathBuf::from(p.to_string()))
+    };
+    let mut known = vec![dirs(&global.global)];
+    for r in std::iter::once(Path::new(TMPFS_ROOT)).chain(root) {
+        if let Ok(cfg) = with_root(global.clone(), r) {
+            let d = dirs(&cfg.global);
+            if !known.contains(&d) {
+                known.push(d);
+            }
+        }
+    }
+    known
+}
+
 /// Deletes the files iceoryx2 leaves for `prefix` after every process of it has ended:
 /// in `/dev/shm` (one 16-byte `global_mgmt` object per prefix survives a clean run; a
-/// killed run leaves all its segments) and in iceoryx2's own directory (default
-/// `/tmp/iceoryx2`: event sockets at the top, static service files in `services/`, node
+/// killed run leaves all its segments) and in iceoryx2's own directory and
+/// [`TMPFS_ROOT`] (event sockets at the top, static service files in `services/`, node
 /// monitors in `nodes/`, port and service tags in `nodes/<node>/`, the node directory
 /// itself once empty). Returns
 /// how many files it removed. Call it only when no process uses `prefix`, e.g. at the end
@@ -97,6 +162,15 @@ pub fn remove_dead_nodes(cfg: &iceoryx2::config::Config) -> Result<usize, Transp
 /// The I/O error if `/dev/shm` cannot be listed; files that vanish meanwhile, and an
 /// iceoryx2 directory that does not exist, are ignored.
 pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
+    remove_prefix_leftovers_with(prefix, None)
+}
+
+/// [`remove_prefix_leftovers`], and in iceoryx2's directory `root` too (a process's
+/// [`IpcConfig::root`](super::IpcConfig::root)).
+///
+/// # Errors
+/// As [`remove_prefix_leftovers`].
+pub fn remove_prefix_leftovers_with(prefix: &str, root: Option<&Path>) -> std::io::Result<usize> {
     if prefix.is_empty() {
         return Ok(0);
     }
@@ -109,39 +183,41 @@ pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
     };
     std::fs::read_dir("/dev/shm")?;
     let mut removed = remove_in(Path::new("/dev/shm"));
-    let global = &iceoryx2::config::Config::default().global;
-    removed += remove_in(Path::new(&global.root_path().to_string()));
-    removed += remove_in(Path::new(&global.service_dir().to_string()));
-    removed += remove_in(Path::new(&global.node_dir().to_string()));
-    if let Ok(nodes) = std::fs::read_dir(global.node_dir().to_string()) {
-        for node in nodes.flatten() {
-            let n = remove_in(&node.path());
-            if n > 0 {
-                removed += n;
-                // Empty now: the node was this prefix's alone (fails harmlessly if not).
-                let _ = std::fs::remove_dir(node.path());
+    for [root, services, nodes] in known_dirs(root) {
+        removed += remove_in(&root) + remove_in(&services) + remove_in(&nodes);
+        if let Ok(entries) = std::fs::read_dir(&nodes) {
+            for node in entries.flatten() {
+                let n = remove_in(&node.path());
+                if n > 0 {
+                    removed += n;
+                    // Empty now: the node was this prefix's alone (fails harmlessly if not).
+                    let _ = std::fs::remove_dir(node.path());
+                }
             }
         }
     }
     Ok(removed)
 }
 
-/// iceoryx2's own directory (default `/tmp/iceoryx2`), or its nearest existing parent
-/// before a first run has made it.
+/// The iceoryx2 directory of a process given `root` (`None`: iceoryx2's own, default
+/// `/tmp/iceoryx2`), or its nearest existing parent before a first run has made it.
 #[must_use]
-pub fn root_dir() -> PathBuf {
-    let mut dir = PathBuf::from(iceoryx2::config::Config::default().global.root_path().to_string());
+pub fn root_dir(root: Option<&Path>) -> PathBuf {
+    let mut dir = match root {
+        Some(r) => r.to_owned(),
+        None => PathBuf::from(iceoryx2::config::Config::global_config().global.root_path().to_string()),
+    };
     while !dir.exists() && dir.pop() {}
     dir
 }
 
-/// Whether [`root_dir`] is on a tmpfs, as iceoryx2 recommends: every port, service tag and
-/// event socket is a file there, so on a disk file system every subscription costs file
-/// creations (hundreds of agents start up to twice as slowly on ext4: docs/performance.md).
-/// `None` if the file system cannot be asked.
+/// Whether [`root_dir`] of `root` is on a tmpfs, as iceoryx2 recommends: every port,
+/// service tag and event socket is a file there, so on a disk file system every
+/// subscription costs file creations (docs/performance.md). `None` if the file system
+/// cannot be asked.
 #[must_use]
-pub fn root_dir_on_tmpfs() -> Option<bool> {
-    on_tmpfs(&root_dir())
+pub fn root_dir_on_tmpfs(root: Option<&Path>) -> Option<bool> {
+    on_tmpfs(&root_dir(root))
 }
 
 /// Whether `path` is on a tmpfs; `None` if `statfs` cannot tell (no such path).
@@ -158,19 +234,13 @@ fn on_tmpfs(path: &Path) -> Option<bool> {
     Some(fs.f_type as i64 == libc::TMPFS_MAGIC as i64)
 }
 
-/// The names of the files in `/dev/shm`, at the top of iceoryx2's own directory and in
-/// its `services/` and `nodes/`: where a caller finds the prefixes of dead runs (it knows how its
-/// prefixes are made) to hand to [`remove_prefix_leftovers`].
+/// The names of the files in `/dev/shm`, at the top of iceoryx2's own directory and of
+/// [`TMPFS_ROOT`] and in their `services/` and `nodes/`: where a caller finds the prefixes
+/// of dead runs (it knows how its prefixes are made) to hand to [`remove_prefix_leftovers`].
 #[must_use]
 pub fn leftover_file_names() -> Vec<String> {
-    let global = &iceoryx2::config::Config::default().global;
     let mut names = Vec::new();
-    for dir in [
-        "/dev/shm".to_owned(),
-        global.root_path().to_string(),
-        global.service_dir().to_string(),
-        global.node_dir().to_string(),
-    ] {
+    for dir in std::iter::once(PathBuf::from("/dev/shm")).chain(known_dirs(None).into_iter().flatten()) {
         if let Ok(entries) = std::fs::read_dir(dir) {
             names.extend(entries.flatten().map(|e| e.file_name().to_string_lossy().into_owned()));
         }
@@ -187,7 +257,28 @@ mod tests {
         assert_eq!(on_tmpfs(Path::new("/dev/shm")), Some(true));
         assert_eq!(on_tmpfs(Path::new("/proc")), Some(false));
         assert_eq!(on_tmpfs(Path::new("/no/such/directory")), None);
-        assert!(root_dir().is_dir(), "{}", root_dir().display());
-        assert!(root_dir_on_tmpfs().is_some());
+        assert!(root_dir(None).is_dir(), "{}", root_dir(None).display());
+        assert!(root_dir_on_tmpfs(None).is_some());
+        assert_eq!(root_dir_on_tmpfs(Some(Path::new(TMPFS_ROOT))), Some(true), "/dev/shm or below it");
+    }
+
+    #[test]
+    fn a_directory_is_absolute_utf8_and_short() {
+        assert!(validate_root(Path::new(TMPFS_ROOT)).is_ok());
+        assert!(validate_root(Path::new("/run/cvt")).is_ok());
+        for bad in ["relative/dir", "", &format!("/{}", "d".repeat(MAX_ROOT_LEN))] {
+            assert_eq!(validate_root(Path::new(bad)), Err(IpcRootError::Invalid(bad.into())), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn the_config_puts_every_directory_under_the_root_given() {
+        let cfg = iceoryx2_config(Some("t_"), Some(Path::new("/dev/shm/cvt-test"))).expect("valid");
+        assert_eq!(cfg.global.root_path().to_string(), "/dev/shm/cvt-test/");
+        assert_eq!(cfg.global.service_dir().to_string(), "/dev/shm/cvt-test/services");
+        assert_eq!(cfg.global.prefix.to_string(), "t_");
+        assert!(iceoryx2_config(None, Some(Path::new("no/root"))).is_err());
+        let default = iceoryx2_config(None, None).expect("valid");
+        assert_eq!(default.global.root_path(), iceoryx2::config::Config::global_config().global.root_path());
     }
 }

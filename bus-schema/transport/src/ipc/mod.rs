@@ -58,8 +58,9 @@ use bus_schema::topic::{Speakers, Topic, TopicKind};
 mod files;
 
 pub use files::{
-    IpcPrefixError, MAX_PREFIX_LEN, iceoryx2_config, leftover_file_names, remove_dead_nodes, remove_prefix_leftovers,
-    root_dir, root_dir_on_tmpfs, validate_prefix,
+    IpcPrefixError, IpcRootError, MAX_PREFIX_LEN, MAX_ROOT_LEN, TMPFS_ROOT, iceoryx2_config, leftover_file_names,
+    remove_dead_nodes, remove_prefix_leftovers, remove_prefix_leftovers_with, root_dir, root_dir_on_tmpfs,
+    validate_prefix, validate_root,
 };
 
 use crate::transport::POLLED_EVERY;
@@ -108,6 +109,11 @@ pub struct IpcConfig {
     /// different prefixes never see each other (isolates tests and runs). `None` keeps
     /// iceoryx2's default (`iox2_`). At most ~40 bytes of `[A-Za-z0-9_.-]`.
     pub prefix: Option<String>,
+    /// iceoryx2's directory for this process's files (`global.root-path`: port and
+    /// service tags, node monitors, event sockets), e.g. [`TMPFS_ROOT`]. `None` keeps
+    /// iceoryx2's config (default `/tmp/iceoryx2`). Processes with different directories
+    /// never see each other.
+    pub root: Option<std::path::PathBuf>,
     /// Node name shown by iceoryx2 tools, e.g. `robot-7`.
     pub node_name: String,
     /// Listen for robot and tile topics on their own event services ([`own_wake`])
@@ -126,6 +132,7 @@ impl IpcConfig {
             buffer_depth: 32,
             max_frame_len: MAX_FRAME_LEN,
             prefix: None,
+            root: None,
             node_name: "cvt".to_owned(),
             wake_per_topic: false,
         }
@@ -320,7 +327,7 @@ impl IpcTransport {
     /// [`TransportError::Start`] for a bad prefix or node name, or if iceoryx2 cannot
     /// create its node (permissions on `/tmp/iceoryx2`, `/dev/shm` full).
     pub fn new(config: IpcConfig) -> Result<Self, TransportError> {
-        let iox_config = iceoryx2_config(config.prefix.as_deref())?;
+        let iox_config = iceoryx2_config(config.prefix.as_deref(), config.root.as_deref())?;
         let removed = remove_dead_nodes(&iox_config)?;
         if removed > 0 {
             tracing::info!(removed, "removed stale iceoryx2 nodes");

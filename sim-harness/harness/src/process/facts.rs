@@ -1,6 +1,8 @@
 //! Facts of a multi-process run that the records do not hold, written to
 //! `multiprocess.json`.
 
+use std::path::PathBuf;
+
 use serde::Serialize;
 
 use crate::process::observer::SensorHeard;
@@ -96,8 +98,13 @@ pub struct RunFacts {
     pub exits: Vec<(String, String)>,
     /// iceoryx2 files of crashed runs (harness no longer alive) removed before the start.
     pub stale_files_removed: usize,
-    /// iceoryx2 runs: whether its own directory (`/tmp/iceoryx2`) is on a tmpfs, which
-    /// start-up depends on (`None`: not an iceoryx2 run, or it cannot be told).
+    /// iceoryx2 runs: iceoryx2's directory for the run's files (`--ipc-root`, or
+    /// iceoryx2's own when that is on a tmpfs, else `/dev/shm/iceoryx2/`); a third-party
+    /// iceoryx2 client sets it as `global.root-path`, with the run's prefix.
+    #[serde(default)]
+    pub ipc_dir: Option<PathBuf>,
+    /// iceoryx2 runs: whether that directory is on a tmpfs, which start-up depends on
+    /// (`None`: not an iceoryx2 run, or it cannot be told).
     #[serde(default)]
     pub ipc_dir_on_tmpfs: Option<bool>,
     /// Why the observation stopped.

@@ -83,6 +83,21 @@ pub struct Options {
     pub sensor_rate_hz: Option<f64>,
     /// Zenoh runs: mutual TLS with the ACL (default), or plain TCP.
     pub zenoh_security: ZenohSecurity,
+    /// iceoryx2 runs: iceoryx2's directory for the run's files (default [`ipc_run_root`]).
+    pub ipc_root: Option<PathBuf>,
+}
+
+/// iceoryx2's directory for a run's files when none is given: iceoryx2's own (`None`)
+/// when it is on a tmpfs, else [`bus_transport::ipc::TMPFS_ROOT`] when `/dev/shm` is a
+/// tmpfs. iceoryx2 keeps a file there for every port, service tag and event socket (about
+/// a hundred an agent), and on a disk creating them is most of a crowded start (200
+/// agents on this machine's ext4 took about twice as long as on a tmpfs:
+/// docs/performance.md). Its children get it as `--ipc-root`, so they share it.
+#[must_use]
+pub fn ipc_run_root() -> Option<PathBuf> {
+    use bus_transport::ipc::{TMPFS_ROOT, root_dir_on_tmpfs};
+    let tmpfs = Path::new(TMPFS_ROOT);
+    (root_dir_on_tmpfs(None) == Some(false) && root_dir_on_tmpfs(Some(tmpfs)) == Some(true)).then(|| tmpfs.to_owned())
 }
 
 /// Longest wait for children to stop after SIGTERM before they are killed.
@@ -216,15 +231,24 @@ fn run_members(robots: usize, sensors: usize) -> Vec<String> {
     (0..robots).map(|i| format!("robot-{i}")).chain((0..sensors).map(|j| format!("sensor-{j}"))).collect()
 }
 
-fn open_run_bus(
+/// How a run's bus is set up: the backend and, for it, the settings the run chose.
+struct BusPlan<'a> {
     backend: TransportKind,
     security: ZenohSecurity,
+    /// The zenoh link lease, seconds.
+    lease_s: f64,
+    /// iceoryx2's directory (`None`: iceoryx2's own).
+    ipc_root: Option<&'a Path>,
+}
+
+fn open_run_bus(
+    plan: &BusPlan<'_>,
     swarm: &SwarmName,
     members: &[String],
     swarm_size: usize,
     (sensors, sensor_rate_hz, retarget_period_s): (usize, f64, f64),
-    lease_s: f64,
 ) -> anyhow::Result<RunBus> {
+    let BusPlan { backend, security, lease_s, ipc_root } = *plan;
     let swarm_text = swarm.as_str().to_owned();
     let prefix = format!("{swarm_text}_");
     match backend {
@@ -232,11 +256,14 @@ fn open_run_bus(
             bus_transport::ipc::quiet_logs();
             let mut c = bus_transport::ipc::IpcConfig::new(swarm_size);
             c.prefix = Some(prefix.clone());
+            c.root = ipc_root.map(Path::to_owned);
             c.node_name = "harness".into();
+            let root_args = ipc_root.map(|r| ["--ipc-root".to_owned(), r.to_string_lossy().into_owned()]);
             let child_args = ["--transport", "ipc", "--swarm", &swarm_text, "--swarm-size", &swarm_size.to_string()]
                 .into_iter()
                 .map(str::to_owned)
                 .chain(["--ipc-prefix".to_owned(), prefix.clone()])
+                .chain(root_args.into_iter().flatten())
                 .collect();
             let transport = open_transport(&BackendConfig::Ipc(c)).context("opening the observer's transport")?;
             Ok(RunBus {
@@ -336,11 +363,16 @@ pub fn run(
     tracing::info!(peer_timeout_s = scenario.peer_timeout_s(), cores, "agents' sync peer timeout");
     let mut stale_files_removed = 0;
     let mut ipc_dir_on_tmpfs = None;
+    let ipc_root = opts.ipc_root.clone().or_else(ipc_run_root);
+    let mut ipc_dir = None;
     if opts.backend == TransportKind::Ipc {
-        ipc_dir_on_tmpfs = bus_transport::ipc::root_dir_on_tmpfs();
+        let dir = bus_transport::ipc::root_dir(ipc_root.as_deref());
+        tracing::info!(dir = %dir.display(), "iceoryx2's directory");
+        ipc_dir_on_tmpfs = bus_transport::ipc::root_dir_on_tmpfs(ipc_root.as_deref());
+        ipc_dir = Some(ipc_root.clone().unwrap_or(dir));
         if ipc_dir_on_tmpfs == Some(false) && crowding(scenario.robots.len(), cores) > 1.0 {
             tracing::warn!(
-                dir = %bus_transport::ipc::root_dir().display(),
+                dir = %bus_transport::ipc::root_dir(ipc_root.as_deref()).display(),
                 "iceoryx2's directory is not on a tmpfs: each subscription creates files there, and hundreds of \
                  agents start up to twice as slowly; mount one (docs/deploying.md, iceoryx2 host requirements)"
             );
@@ -363,7 +395,8 @@ pub fn run(
     let sensor_rate_hz = opts.sensor_rate_hz.unwrap_or_else(|| default_sensor_rate_hz(opts.backend, period));
     let readings = (m, sensor_rate_hz, period);
     let lease_s = shared_host_lease_s(n, cores);
-    let run_bus = open_run_bus(opts.backend, opts.zenoh_security, &swarm, &members, swarm_size, readings, lease_s)?;
+    let plan = BusPlan { backend: opts.backend, security: opts.zenoh_security, lease_s, ipc_root: ipc_root.as_deref() };
+    let run_bus = open_run_bus(&plan, &swarm, &members, swarm_size, readings)?;
     // In `members`' order: robots 0..n, then sensors.
     let member_args: Vec<Vec<std::ffi::OsString>> = members.iter().map(|name| run_bus.args_of(name)).collect();
     let RunBus { mut bus, router_endpoint, prefix, credentials, .. } = run_bus;
@@ -611,7 +644,7 @@ pub fn run(
     drop(bus);
     drop(credentials);
     if opts.backend == TransportKind::Ipc {
-        let _ = bus_transport::ipc::remove_prefix_leftovers(&prefix);
+        let _ = bus_transport::ipc::remove_prefix_leftovers_with(&prefix, ipc_root.as_deref());
     }
 
     let sim = reconstruct(scenario, opts.mode, &obs)?;
@@ -691,6 +724,7 @@ pub fn run(
         children_cores_used: children_cpu_s / wall_s,
         exits,
         stale_files_removed,
+        ipc_dir,
         ipc_dir_on_tmpfs,
         stop: stop_reason,
     };
