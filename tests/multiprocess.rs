@@ -230,24 +230,34 @@ fn paper_over_iceoryx2_in_sync_matches_the_in_process_run() {
 
 #[test]
 fn an_iceoryx2_run_keeps_its_files_in_the_directory_it_is_given_and_removes_them() {
-    let root = Path::new("/dev/shm").join(test_support::unique("cvt-root"));
-    let (summary, out) =
-        finish(start("paper", &["--transport", "ipc", "--mode", "sync", "--ipc-root", root.to_str().expect("utf-8")]));
+    let root = OwnIpcRoot::new();
+    let (summary, out) = finish(start("paper", &["--transport", "ipc", "--mode", "sync", "--ipc-root", root.arg()]));
     assert_matches_in_process(&summary, &Scenario::load("paper").expect("paper"), "ipc");
     let facts = run_facts(out.path());
-    assert_eq!(facts.ipc_dir.as_deref(), Some(root.as_path()));
+    assert_eq!(facts.ipc_dir.as_deref(), Some(root.0.as_path()));
     assert_eq!(facts.ipc_dir_on_tmpfs, Some(true));
     // iceoryx2 made its directories there, and the run's files are gone from them.
-    assert!(root.join("services").is_dir() && root.join("nodes").is_dir(), "{}", root.display());
-    let mut left = Vec::new();
-    let mut stack = vec![root.clone()];
-    while let Some(dir) = stack.pop() {
-        for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
-            if e.path().is_dir() { stack.push(e.path()) } else { left.push(e.path()) }
-        }
-    }
-    assert!(left.is_empty(), "left in {}: {left:?}", root.display());
-    std::fs::remove_dir_all(&root).expect("remove the test's directory");
+    assert!(root.0.join("services").is_dir() && root.0.join("nodes").is_dir(), "{}", root.0.display());
+    let left = files_under(&root.0, "");
+    assert!(left.is_empty(), "left in {}: {left:?}", root.0.display());
+}
+
+#[test]
+fn a_killed_harness_leaves_files_in_its_own_directory_that_the_next_run_given_it_removes() {
+    let root = OwnIpcRoot::new();
+    let mut doomed =
+        start("paper", &["--transport", "ipc", "--mode", "sync", "--pacing", "real-time", "--ipc-root", root.arg()]);
+    let swarm = wait_until_running(&doomed, 4);
+    signal(doomed.pid(), "KILL");
+    let _ = doomed.wait();
+    wait_until_no_process_left(&swarm);
+    let prefix = format!("{swarm}_");
+    let stale = files_under(&root.0, &prefix).len();
+    assert!(stale > 0, "a SIGKILLed harness leaves its files in {}", root.0.display());
+    let (_, out) = finish(start("paper", &["--transport", "ipc", "--mode", "sync", "--ipc-root", root.arg()]));
+    assert!(run_facts(out.path()).stale_files_removed >= stale);
+    let left = files_under(&root.0, &prefix);
+    assert!(left.is_empty(), "{} files of the dead run left in {}: {:?}", left.len(), root.0.display(), left);
 }
 
 /// Neighbour-only traffic and the local barrier over iceoryx2 (issue 15): 16 robots on a
@@ -373,6 +383,13 @@ fn shm_files(prefix: &str) -> Vec<String> {
 /// when that is on a disk, `/dev/shm/iceoryx2`; every level) whose names start with
 /// `prefix`.
 fn iceoryx2_dir_files(prefix: &str) -> Vec<String> {
+    let mut found = files_under(Path::new("/tmp/iceoryx2"), prefix);
+    found.extend(files_under(Path::new(bus_transport::ipc::TMPFS_ROOT), prefix));
+    found
+}
+
+/// Files under `dir` (every level) whose names start with `prefix`.
+fn files_under(dir: &Path, prefix: &str) -> Vec<String> {
     fn walk(dir: &Path, prefix: &str, found: &mut Vec<String>) {
         for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
@@ -384,9 +401,27 @@ fn iceoryx2_dir_files(prefix: &str) -> Vec<String> {
         }
     }
     let mut found = Vec::new();
-    walk(Path::new("/tmp/iceoryx2"), prefix, &mut found);
-    walk(Path::new(bus_transport::ipc::TMPFS_ROOT), prefix, &mut found);
+    walk(dir, prefix, &mut found);
     found
+}
+
+/// A test's own iceoryx2 directory under `/dev/shm`, removed however the test ends.
+struct OwnIpcRoot(PathBuf);
+
+impl OwnIpcRoot {
+    fn new() -> Self {
+        OwnIpcRoot(Path::new("/dev/shm").join(test_support::unique("cvt-root")))
+    }
+
+    fn arg(&self) -> &str {
+        self.0.to_str().expect("a UTF-8 path")
+    }
+}
+
+impl Drop for OwnIpcRoot {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 /// Waits (deadline: the watchdog) until every one of the run's `robots` agents has

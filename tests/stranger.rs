@@ -302,10 +302,9 @@ fn over_iceoryx2_a_python_stranger_on_the_host_gets_no_members_topic() {
     let (swarm, prefix) = (flag(&agent, "--swarm"), flag(&agent, "--ipc-prefix"));
     // iceoryx2's directory: the run's own when iceoryx2's is on a disk (as a stranger
     // reads it off the agent's command line).
-    let root =
-        agent.iter().position(|a| a == "--ipc-root").map_or("/tmp/iceoryx2".to_owned(), |_| flag(&agent, "--ipc-root"));
+    let root = agent.iter().position(|a| a == "--ipc-root").map(|_| flag(&agent, "--ipc-root"));
     // The services' files: readable by their user only.
-    let services = Path::new(&root).join("services");
+    let services = bus_transport::ipc::configured_root(root.as_deref().map(Path::new)).join("services");
     let mut checked = 0;
     for entry in std::fs::read_dir(&services).expect("iceoryx2 services").flatten() {
         if entry.file_name().to_string_lossy().starts_with(&prefix) {
@@ -321,7 +320,8 @@ fn over_iceoryx2_a_python_stranger_on_the_host_gets_no_members_topic() {
     let mut p = Proc::spawn(
         Command::new(py)
             .arg(script)
-            .args(["--prefix", &prefix, "--root", &root, "--swarm", &swarm, "--robots", "6", "--sensors", "9"])
+            .args(["--prefix", &prefix, "--swarm", &swarm, "--robots", "6", "--sensors", "9"])
+            .args(root.iter().flat_map(|r| ["--root", r.as_str()]))
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit()),

@@ -39,7 +39,7 @@ def forged(kind, ident):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--prefix", required=True, help="the run's iceoryx2 prefix (global.prefix)")
-    ap.add_argument("--root", default="/tmp/iceoryx2", help="the run's iceoryx2 directory (global.root-path)")
+    ap.add_argument("--root", help="the run's iceoryx2 directory (global.root-path), if not iceoryx2's own")
     ap.add_argument("--swarm", required=True)
     ap.add_argument("--robots", type=int, required=True)
     ap.add_argument("--sensors", type=int, required=True)
@@ -49,7 +49,8 @@ def main():
     iox2.set_log_level_from_env_or(iox2.LogLevel.Fatal)
     config = iox2.config.default()
     config.global_cfg.prefix = iox2.FileName.new(args.prefix)
-    config.global_cfg.root_path = iox2.Path.new(args.root.rstrip("/") + "/")
+    if args.root:
+        config.global_cfg.root_path = iox2.Path.new(args.root.rstrip("/") + "/")
     node = iox2.NodeBuilder.new().config(config).create(iox2.ServiceType.Ipc)
 
     topics = [("robot", i) for i in range(args.robots)] + [("sensor", j) for j in range(args.sensors)] + [("light", 0)]

@@ -156,7 +156,7 @@ pub struct MultiArgs {
     #[arg(long, default_value = "tls", value_parser = parse_from_str::<ZenohSecurity>, value_name = "tls|none")]
     pub zenoh_security: ZenohSecurity,
     /// iceoryx2 runs: iceoryx2's directory for the run's files (default: iceoryx2's own,
-    /// /tmp/iceoryx2, when it is on a tmpfs, else /dev/shm/iceoryx2).
+    /// /tmp/iceoryx2, or /dev/shm/iceoryx2 when that is not on a tmpfs and /dev/shm is).
     #[arg(long, value_name = "DIR")]
     pub ipc_root: Option<PathBuf>,
 }

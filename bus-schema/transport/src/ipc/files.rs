@@ -46,7 +46,7 @@ pub fn validate_prefix(prefix: &str) -> Result<(), IpcPrefixError> {
 /// iceoryx2's directory on the host's tmpfs, for a process whose iceoryx2 directory
 /// (`/tmp/iceoryx2` unless iceoryx2's config file says otherwise) is on a disk: iceoryx2
 /// keeps a file there for every port, service tag and event socket, and on a disk file
-/// system creating them is most of a crowded host's start (docs/performance.md).
+/// system creating them slows a crowded host's start (docs/performance.md has how much).
 pub const TMPFS_ROOT: &str = "/dev/shm/iceoryx2/";
 
 /// Longest iceoryx2 directory, bytes (iceoryx2 builds file paths of at most 255 under it).
@@ -55,19 +55,26 @@ pub const MAX_ROOT_LEN: usize = 128;
 /// Why an iceoryx2 directory was refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum IpcRootError {
-    /// Not an absolute path of UTF-8 without NUL, or longer than [`MAX_ROOT_LEN`] bytes.
-    #[error("{0:?}: iceoryx2's directory is an absolute UTF-8 path of at most {MAX_ROOT_LEN} bytes")]
+    /// Not an absolute UTF-8 path iceoryx2 takes (no control characters, none of
+    /// `< > " | ? *`), or longer than [`MAX_ROOT_LEN`] bytes.
+    #[error(
+        "{0:?}: iceoryx2's directory is an absolute UTF-8 path of at most {MAX_ROOT_LEN} bytes, without control characters or any of < > \" | ? *"
+    )]
     Invalid(PathBuf),
 }
 
-/// Checks an iceoryx2 directory: an absolute UTF-8 path, without NUL, of at most
-/// [`MAX_ROOT_LEN`] bytes.
+/// Checks an iceoryx2 directory: an absolute UTF-8 path of at most [`MAX_ROOT_LEN`]
+/// bytes that iceoryx2's own path type takes.
 ///
 /// # Errors
 /// [`IpcRootError::Invalid`].
 pub fn validate_root(root: &Path) -> Result<(), IpcRootError> {
     match root.to_str() {
-        Some(s) if root.is_absolute() && !s.contains('\0') && s.len() <= MAX_ROOT_LEN => Ok(()),
+        Some(s)
+            if root.is_absolute() && s.len() <= MAX_ROOT_LEN && iceoryx2::prelude::Path::new(s.as_bytes()).is_ok() =>
+        {
+            Ok(())
+        }
         _ => Err(IpcRootError::Invalid(root.to_owned())),
     }
 }
@@ -199,14 +206,21 @@ pub fn remove_prefix_leftovers_with(prefix: &str, root: Option<&Path>) -> std::i
     Ok(removed)
 }
 
-/// The iceoryx2 directory of a process given `root` (`None`: iceoryx2's own, default
-/// `/tmp/iceoryx2`), or its nearest existing parent before a first run has made it.
+/// The iceoryx2 directory of a process given `root`: `root`, or iceoryx2's own
+/// (`global.root-path` of its config, default `/tmp/iceoryx2/`).
 #[must_use]
-pub fn root_dir(root: Option<&Path>) -> PathBuf {
-    let mut dir = match root {
+pub fn configured_root(root: Option<&Path>) -> PathBuf {
+    match root {
         Some(r) => r.to_owned(),
         None => PathBuf::from(iceoryx2::config::Config::global_config().global.root_path().to_string()),
-    };
+    }
+}
+
+/// [`configured_root`], or its nearest existing parent before a first run has made it:
+/// the file system it is on.
+#[must_use]
+pub fn root_dir(root: Option<&Path>) -> PathBuf {
+    let mut dir = configured_root(root);
     while !dir.exists() && dir.pop() {}
     dir
 }
@@ -234,13 +248,14 @@ fn on_tmpfs(path: &Path) -> Option<bool> {
     Some(fs.f_type as i64 == libc::TMPFS_MAGIC as i64)
 }
 
-/// The names of the files in `/dev/shm`, at the top of iceoryx2's own directory and of
-/// [`TMPFS_ROOT`] and in their `services/` and `nodes/`: where a caller finds the prefixes
-/// of dead runs (it knows how its prefixes are made) to hand to [`remove_prefix_leftovers`].
+/// The names of the files in `/dev/shm`, at the top of iceoryx2's own directory, of
+/// [`TMPFS_ROOT`] and of `root`, and in their `services/` and `nodes/`: where a caller
+/// finds the prefixes of dead runs (it knows how its prefixes are made) to hand to
+/// [`remove_prefix_leftovers_with`].
 #[must_use]
-pub fn leftover_file_names() -> Vec<String> {
+pub fn leftover_file_names(root: Option<&Path>) -> Vec<String> {
     let mut names = Vec::new();
-    for dir in std::iter::once(PathBuf::from("/dev/shm")).chain(known_dirs(None).into_iter().flatten()) {
+    for dir in std::iter::once(PathBuf::from("/dev/shm")).chain(known_dirs(root).into_iter().flatten()) {
         if let Ok(entries) = std::fs::read_dir(dir) {
             names.extend(entries.flatten().map(|e| e.file_name().to_string_lossy().into_owned()));
         }
@@ -266,7 +281,7 @@ mod tests {
     fn a_directory_is_absolute_utf8_and_short() {
         assert!(validate_root(Path::new(TMPFS_ROOT)).is_ok());
         assert!(validate_root(Path::new("/run/cvt")).is_ok());
-        for bad in ["relative/dir", "", &format!("/{}", "d".repeat(MAX_ROOT_LEN))] {
+        for bad in ["relative/dir", "", "/run/a|b", "/run/a\nb", &format!("/{}", "d".repeat(MAX_ROOT_LEN))] {
             assert_eq!(validate_root(Path::new(bad)), Err(IpcRootError::Invalid(bad.into())), "{bad:?}");
         }
     }

@@ -189,16 +189,16 @@ pub fn run_pid(file_name: &str) -> Option<(u32, &str)> {
 /// Removes the iceoryx2 shared memory (`/dev/shm`) that runs of harnesses no longer alive
 /// left behind (a harness killed with SIGKILL cannot clean up; its children die with it).
 /// Returns how many files it removed.
-pub fn remove_dead_runs() -> usize {
+pub fn remove_dead_runs(ipc_root: Option<&Path>) -> usize {
     let mut dead_prefixes = std::collections::BTreeSet::new();
-    for name in bus_transport::ipc::leftover_file_names() {
+    for name in bus_transport::ipc::leftover_file_names(ipc_root) {
         if let Some((pid, prefix)) = run_pid(&name)
             && !Path::new(&format!("/proc/{pid}")).exists()
         {
             dead_prefixes.insert(prefix.to_owned());
         }
     }
-    dead_prefixes.iter().map(|p| bus_transport::ipc::remove_prefix_leftovers(p).unwrap_or(0)).sum()
+    dead_prefixes.iter().map(|p| bus_transport::ipc::remove_prefix_leftovers_with(p, ipc_root).unwrap_or(0)).sum()
 }
 
 /// Open files an iceoryx2 agent holds per topic it hears, an upper bound (measured with

@@ -99,8 +99,8 @@ pub struct RunFacts {
     /// iceoryx2 files of crashed runs (harness no longer alive) removed before the start.
     pub stale_files_removed: usize,
     /// iceoryx2 runs: iceoryx2's directory for the run's files (`--ipc-root`, or
-    /// iceoryx2's own when that is on a tmpfs, else `/dev/shm/iceoryx2/`); a third-party
-    /// iceoryx2 client sets it as `global.root-path`, with the run's prefix.
+    /// [`ipc_run_root`](crate::process::ipc_run_root)'s choice); a third-party iceoryx2
+    /// client sets it as `global.root-path`, with the run's prefix.
     #[serde(default)]
     pub ipc_dir: Option<PathBuf>,
     /// iceoryx2 runs: whether that directory is on a tmpfs, which start-up depends on

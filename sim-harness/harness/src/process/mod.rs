@@ -90,8 +90,7 @@ pub struct Options {
 /// iceoryx2's directory for a run's files when none is given: iceoryx2's own (`None`)
 /// when it is on a tmpfs, else [`bus_transport::ipc::TMPFS_ROOT`] when `/dev/shm` is a
 /// tmpfs. iceoryx2 keeps a file there for every port, service tag and event socket (about
-/// a hundred an agent), and on a disk creating them is most of a crowded start (200
-/// agents on this machine's ext4 took about twice as long as on a tmpfs:
+/// a hundred an agent), and on a disk creating them slows a crowded start (how much:
 /// docs/performance.md). Its children get it as `--ipc-root`, so they share it.
 #[must_use]
 pub fn ipc_run_root() -> Option<PathBuf> {
@@ -366,19 +365,20 @@ pub fn run(
     let ipc_root = opts.ipc_root.clone().or_else(ipc_run_root);
     let mut ipc_dir = None;
     if opts.backend == TransportKind::Ipc {
-        let dir = bus_transport::ipc::root_dir(ipc_root.as_deref());
+        let dir = bus_transport::ipc::configured_root(ipc_root.as_deref());
         tracing::info!(dir = %dir.display(), "iceoryx2's directory");
         ipc_dir_on_tmpfs = bus_transport::ipc::root_dir_on_tmpfs(ipc_root.as_deref());
-        ipc_dir = Some(ipc_root.clone().unwrap_or(dir));
         if ipc_dir_on_tmpfs == Some(false) && crowding(scenario.robots.len(), cores) > 1.0 {
             tracing::warn!(
-                dir = %bus_transport::ipc::root_dir(ipc_root.as_deref()).display(),
+                dir = %dir.display(),
                 "iceoryx2's directory is not on a tmpfs: each subscription creates files there, and hundreds of \
-                 agents start up to twice as slowly; mount one (docs/deploying.md, iceoryx2 host requirements)"
+                 agents start up to twice as slowly; give one with --ipc-root (docs/deploying.md, iceoryx2 host \
+                 requirements)"
             );
         }
+        ipc_dir = Some(dir);
         ensure_ipc_file_limit(scenario.robots.len(), scenario.sensors.len())?;
-        stale_files_removed = remove_dead_runs();
+        stale_files_removed = remove_dead_runs(ipc_root.as_deref());
         if stale_files_removed > 0 {
             tracing::info!(files = stale_files_removed, "removed the shared memory of crashed runs");
         }

@@ -205,11 +205,13 @@ struct Robot {
     /// The node's next wake-up, as the queue orders it; `None` once it fired or was
     /// called off (the node stopped, crashed, froze or restarted).
     wake: Option<WakeKey>,
-    /// The keys of this robot's wake-ups in the queue (one or two). A new wake-up that
-    /// comes after one of them is not queued: the earlier one, when it comes up, queues
-    /// it (with its own key, so the order of events is the same). Otherwise every frame,
-    /// which moves a node's wake-up, left one more stale entry in the queue: at 32
-    /// robots, thousands of them, and a quarter of a run in the queue's pops.
+    /// The keys of this robot's wake-ups in the queue (a few: each one queued came before
+    /// all those already there). A new wake-up that comes after one of them is not
+    /// queued: the earlier one, when it comes up, queues it (with its own key, so the
+    /// order of the events that act is the same; only stale entries, which never acted,
+    /// are no longer popped). Otherwise every frame, which moves a node's wake-up, left
+    /// one more stale entry in the queue: at 32 robots, thousands of them, and a quarter
+    /// of a run in the queue's pops.
     queued_wakes: Vec<WakeKey>,
     frozen_until_s: Option<f64>,
     held: Vec<Delivery>,
