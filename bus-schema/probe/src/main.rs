@@ -617,6 +617,16 @@ fn member(args: &TransportArgs, id: u32, robots: u32, k: u32, layout: Layout) ->
     Ok(())
 }
 
+/// A `kB` field of `/proc/<pid>/status` (0 if it cannot be read).
+fn status_kb(pid: u32, field: &str) -> usize {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix(field))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .unwrap_or(0)
+}
+
 fn dir_usage(dir: &str, needle: &str) -> (usize, u64) {
     use std::os::unix::fs::MetadataExt;
     let mut files = 0;
@@ -684,16 +694,20 @@ fn measure_layout(args: &TransportArgs, robots: u32, k: u32, layout: Layout) -> 
         .iter()
         .map(|c| std::fs::read_to_string(format!("/proc/{}/maps", c.id())).map_or(0, |m| m.lines().count()))
         .collect();
+    // Resident private memory (heap and the like, not the shared segments), kB.
+    let private_kb: Vec<usize> = children.0.iter().map(|c| status_kb(c.id(), "RssAnon:")).collect();
     let mean = |v: &[usize]| v.iter().sum::<usize>() as f64 / v.len().max(1) as f64;
     println!(
         "layout={layout:?} robots={robots} neighbours={} setup_s={:.2} shm_files={shm_files} shm_resident_mb={:.2} \
-         tmp_iceoryx2_files={tmp_files} fds_per_proc mean={:.0} max={} maps_per_proc mean={:.0}",
+         tmp_iceoryx2_files={tmp_files} fds_per_proc mean={:.0} max={} maps_per_proc mean={:.0} \
+         private_mb_per_proc mean={:.1}",
         if layout == Layout::Shared { robots - 1 } else { k.min(robots - 1) },
         setup.as_secs_f64(),
         shm_bytes as f64 / 1e6,
         mean(&fds),
         fds.iter().max().copied().unwrap_or(0),
         mean(&maps),
+        mean(&private_kb) / 1e3,
     );
     for c in &mut children.0 {
         drop(c.stdin.take());

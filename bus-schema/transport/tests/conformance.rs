@@ -645,3 +645,34 @@ fn frames_overwritten_before_they_were_read_are_counted_over_iceoryx2() {
     assert!(got.len() < sent as usize, "nothing was overwritten: the test shows nothing");
     assert_eq!(stats.frames_overflowed + got.len() as u64, sent, "every frame sent is received or counted: {stats:?}");
 }
+
+/// A subscriber reads the last frames of publishers that left before it read them, as
+/// many as it keeps departed publishers' connections for (`EXPIRED_CONNECTIONS`): robots
+/// leaving a tile between two of its receives, or a robot's process replaced.
+#[cfg(feature = "ipc")]
+#[test]
+fn last_frames_of_publishers_gone_before_they_were_read_are_delivered_over_iceoryx2() {
+    let mut b = IpcBackend::new();
+    let tile = Topic::tile(b.swarm(), 1, 2);
+    let mut subscriber = b.endpoint();
+    subscriber.subscribe(&tile).unwrap();
+    let speakers = bus_transport::ipc::EXPIRED_CONNECTIONS as u32;
+    let mut publishers: Vec<_> = (0..speakers).map(|_| b.endpoint()).collect();
+    // Every publisher connected and heard once, as a tile's robots are.
+    for (r, p) in (0..).zip(&mut publishers) {
+        p.advertise(&tile).unwrap();
+        wait_for_subscriber(p, &tile);
+        p.publish(&tile, &frame(r, 1)).unwrap();
+    }
+    let heard = collect_until(&mut subscriber, |got| got.len() == speakers as usize);
+    assert_eq!(heard.len(), speakers as usize);
+    // Each sends its last frame and leaves before the subscriber reads again.
+    for (r, mut p) in (0..).zip(publishers) {
+        p.publish(&tile, &frame(r, 2)).unwrap();
+        drop(p);
+    }
+    let last = collect_until(&mut subscriber, |got| got.len() == speakers as usize);
+    let mut who: Vec<(u32, u64)> = last.iter().map(parse).collect();
+    who.sort_unstable();
+    assert_eq!(who, (0..speakers).map(|r| (r, 2)).collect::<Vec<_>>());
+}

@@ -114,8 +114,23 @@ pub fn iceoryx2_config(prefix: Option<&str>, root: Option<&Path>) -> Result<iceo
     cfg.global.service.cleanup_dead_nodes_on_open = false;
     cfg.global.node.cleanup_dead_nodes_on_creation = false;
     cfg.global.node.cleanup_dead_nodes_on_destruction = false;
+    // A subscriber keeps the connections of publishers that went away with frames it has
+    // not read, up to this many; iceoryx2 allocates and clears room for them in every
+    // subscriber, and its default of 128 made each subscription cost about half a
+    // megabyte of private memory (docs/performance.md, iceoryx2 footprint).
+    cfg.defaults.publish_subscribe.subscriber_expired_connection_buffer = EXPIRED_CONNECTIONS;
     Ok(cfg)
 }
+
+/// Connections of departed publishers a subscriber keeps until it has read their frames
+/// (iceoryx2's `subscriber-expired-connection-buffer`). This backend takes every sample
+/// off shared memory and drops it within one `receive`, so a departed publisher's
+/// connection holds unread frames only until the next `receive`: one for a robot's or a
+/// sensor's topic (one publisher, restarted), a few for a tile's (robots leaving it
+/// between two receives). Past it iceoryx2 first removes a kept connection without
+/// unread frames, then drops the new one's frames (a beacon of a robot that left the
+/// tile, superseded by its next).
+pub const EXPIRED_CONNECTIONS: usize = 4;
 
 /// Removes the resources of every dead node under `cfg`; returns how many it removed.
 ///

@@ -58,9 +58,9 @@ use bus_schema::topic::{Speakers, Topic, TopicKind};
 mod files;
 
 pub use files::{
-    IpcPrefixError, IpcRootError, MAX_PREFIX_LEN, MAX_ROOT_LEN, TMPFS_ROOT, configured_root, iceoryx2_config,
-    leftover_file_names, remove_dead_nodes, remove_prefix_leftovers, remove_prefix_leftovers_with, root_dir,
-    root_dir_on_tmpfs, validate_prefix, validate_root,
+    EXPIRED_CONNECTIONS, IpcPrefixError, IpcRootError, MAX_PREFIX_LEN, MAX_ROOT_LEN, TMPFS_ROOT, configured_root,
+    iceoryx2_config, leftover_file_names, remove_dead_nodes, remove_prefix_leftovers, remove_prefix_leftovers_with,
+    root_dir, root_dir_on_tmpfs, validate_prefix, validate_root,
 };
 
 use crate::transport::POLLED_EVERY;
