@@ -202,7 +202,7 @@ pub fn remove_dead_runs(ipc_root: Option<&Path>) -> usize {
 }
 
 /// Open files an iceoryx2 agent holds per topic it hears, an upper bound (measured with
-/// `bus-probe --transport ipc layout --robots 50 --neighbours 49`: 415 descriptors per
+/// `bus-probe --transport ipc layout --robots 50 --neighbours 49`: 418 descriptors per
 /// process, about 8 per topic).
 pub const IPC_FILES_PER_TOPIC: u64 = 9;
 /// Open files of an iceoryx2 process besides its topics.
