@@ -707,7 +707,7 @@ fn measure_layout(args: &TransportArgs, robots: u32, k: u32, layout: Layout) -> 
         mean(&fds),
         fds.iter().max().copied().unwrap_or(0),
         mean(&maps),
-        mean(&private_kb) / 1e3,
+        mean(&private_kb) * 1024.0 / 1e6,
     );
     for c in &mut children.0 {
         drop(c.stdin.take());

@@ -648,7 +648,7 @@ fn frames_overwritten_before_they_were_read_are_counted_over_iceoryx2() {
 
 /// A subscriber reads the last frames of publishers that left before it read them, as
 /// many as it keeps departed publishers' connections for (`EXPIRED_CONNECTIONS`): robots
-/// leaving a tile between two of its receives, or a robot's process replaced.
+/// leaving a tile between two of its receives.
 #[cfg(feature = "ipc")]
 #[test]
 fn last_frames_of_publishers_gone_before_they_were_read_are_delivered_over_iceoryx2() {

@@ -92,7 +92,8 @@ fn with_root(mut cfg: iceoryx2::config::Config, root: &Path) -> Result<iceoryx2:
 
 /// The iceoryx2 config for `prefix` and `root`: the global config (iceoryx2's config file
 /// or its defaults), prefix and directory replaced where given, without iceoryx2's
-/// implicit dead-node cleanups (see the body).
+/// implicit dead-node cleanups, and with [`EXPIRED_CONNECTIONS`] in place of the config's
+/// expired-connection buffer (see the body).
 ///
 /// # Errors
 /// [`TransportError::Start`] if the prefix is not a valid file name or the directory not
@@ -124,12 +125,14 @@ pub fn iceoryx2_config(prefix: Option<&str>, root: Option<&Path>) -> Result<iceo
 
 /// Connections of departed publishers a subscriber keeps until it has read their frames
 /// (iceoryx2's `subscriber-expired-connection-buffer`). This backend takes every sample
-/// off shared memory and drops it within one `receive`, so a departed publisher's
-/// connection holds unread frames only until the next `receive`: one for a robot's or a
-/// sensor's topic (one publisher, restarted), a few for a tile's (robots leaving it
-/// between two receives). Past it iceoryx2 first removes a kept connection without
-/// unread frames, then drops the new one's frames (a beacon of a robot that left the
-/// tile, superseded by its next).
+/// of a topic off shared memory and drops it when it drains the topic, so a departed
+/// publisher's connection holds unread frames only until the topic is next drained (its
+/// wake-up, or the polled topics' look): one for a robot's or a sensor's topic (one
+/// publisher, restarted), a few for a tile's (robots leaving it between two drains).
+/// Past it iceoryx2 first removes a kept connection without unread frames, then drops
+/// the new one's frames (a beacon of a robot that left the tile, superseded by its
+/// next). Such a drop is not counted: iceoryx2 only logs it, and its logs are quietened
+/// to errors ([`super::quiet_logs`]); the sequence gaps count frames per publisher.
 pub const EXPIRED_CONNECTIONS: usize = 4;
 
 /// Removes the resources of every dead node under `cfg`; returns how many it removed.
@@ -307,6 +310,7 @@ mod tests {
         assert_eq!(cfg.global.root_path().to_string(), "/dev/shm/cvt-test/");
         assert_eq!(cfg.global.service_dir().to_string(), "/dev/shm/cvt-test/services");
         assert_eq!(cfg.global.prefix.to_string(), "t_");
+        assert_eq!(cfg.defaults.publish_subscribe.subscriber_expired_connection_buffer, EXPIRED_CONNECTIONS);
         assert!(iceoryx2_config(None, Some(Path::new("no/root"))).is_err());
         let default = iceoryx2_config(None, None).expect("valid");
         assert_eq!(default.global.root_path(), iceoryx2::config::Config::global_config().global.root_path());
