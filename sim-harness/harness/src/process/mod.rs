@@ -362,7 +362,7 @@ pub fn run(
     tracing::info!(peer_timeout_s = scenario.peer_timeout_s(), cores, "agents' sync peer timeout");
     let mut stale_files_removed = 0;
     let mut ipc_dir_on_tmpfs = None;
-    let ipc_root = opts.ipc_root.clone().or_else(ipc_run_root);
+    let ipc_root = (opts.backend == TransportKind::Ipc).then(|| opts.ipc_root.clone().or_else(ipc_run_root)).flatten();
     let mut ipc_dir = None;
     if opts.backend == TransportKind::Ipc {
         let dir = bus_transport::ipc::configured_root(ipc_root.as_deref());

@@ -428,17 +428,8 @@ impl<'a> World<'a> {
     fn schedule_wake(&mut self, i: usize, t_s: f64) {
         self.seq += 1;
         let key = WakeKey { t_s, seq: self.seq };
-        let r = &mut self.robots[i];
-        r.wake = Some(key);
-        if !r.queued_wakes.iter().any(|q| q.precedes(key)) {
-            r.queued_wakes.push(key);
-            self.queue.push(Reverse(Scheduled {
-                t_s,
-                rank: WAKE_RANK,
-                seq: key.seq,
-                event: Event::Wake { robot: i, seq: key.seq },
-            }));
-        }
+        self.robots[i].wake = Some(key);
+        self.queue_wake_unless_preceded(i, key);
     }
 
     /// Robot `i`'s queued wake-up `key` came up: whether it is the robot's wake-up (then
@@ -452,18 +443,24 @@ impl<'a> World<'a> {
                 r.wake = None;
                 r.frozen_until_s.is_none()
             }
-            Some(w) if !r.queued_wakes.iter().any(|q| q.precedes(w)) => {
-                r.queued_wakes.push(w);
-                self.queue.push(Reverse(Scheduled {
-                    t_s: w.t_s,
-                    rank: WAKE_RANK,
-                    seq: w.seq,
-                    event: Event::Wake { robot: i, seq: w.seq },
-                }));
+            Some(w) => {
+                self.queue_wake_unless_preceded(i, w);
                 false
             }
-            _ => false,
+            None => false,
         }
+    }
+
+    /// Queues robot `i`'s wake-up `key` (with its own key) unless one of the robot's
+    /// queued wake-ups comes no later: that one queues it when it comes up.
+    fn queue_wake_unless_preceded(&mut self, i: usize, key: WakeKey) {
+        let r = &mut self.robots[i];
+        if r.queued_wakes.iter().any(|q| q.precedes(key)) {
+            return;
+        }
+        r.queued_wakes.push(key);
+        let event = Event::Wake { robot: i, seq: key.seq };
+        self.queue.push(Reverse(Scheduled { t_s: key.t_s, rank: WAKE_RANK, seq: key.seq, event }));
     }
 
     /// Runs to the scenario's end and builds the records.
@@ -775,58 +772,4 @@ fn wall_ns(t_s: f64) -> u64 {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scenario::Scenario;
-
-    /// Pops the queue to its end: the times robot 0's wake-ups came up as its own, and
-    /// the most entries of robot 0's wake-ups the queue held at once.
-    fn robot0_wake_ups(w: &mut World<'_>) -> (Vec<f64>, usize) {
-        let (mut fired, mut most) = (Vec::new(), 0);
-        while let Some(Reverse(s)) = w.queue.pop() {
-            most = most.max(w.robots[0].queued_wakes.len());
-            if let Event::Wake { robot: 0, seq } = s.event
-                && w.wake_came_up(0, WakeKey { t_s: s.t_s, seq })
-            {
-                fired.push(s.t_s);
-            }
-        }
-        (fired, most)
-    }
-
-    #[test]
-    fn a_wake_up_moved_later_a_hundred_times_is_one_entry_and_comes_up_at_its_last_time() {
-        let scenario = Scenario::load("paper").expect("preset");
-        let mut w = World::new(&scenario, Mode::Sync, FaultPlan::none(scenario.link_model())).expect("valid");
-        let before = w.queue.len();
-        for k in 1..=100 {
-            w.schedule_wake(0, f64::from(k));
-        }
-        assert_eq!(w.queue.len(), before + 1, "the later wake-ups are not queued");
-        let (fired, most) = robot0_wake_ups(&mut w);
-        assert_eq!(fired, vec![100.0]);
-        assert_eq!(most, 1);
-    }
-
-    #[test]
-    fn an_earlier_wake_up_is_queued_at_once_and_the_later_one_it_replaces_never_comes_up() {
-        let scenario = Scenario::load("paper").expect("preset");
-        let mut w = World::new(&scenario, Mode::Sync, FaultPlan::none(scenario.link_model())).expect("valid");
-        w.schedule_wake(0, 5.0);
-        w.schedule_wake(0, 1.0);
-        let (fired, most) = robot0_wake_ups(&mut w);
-        assert_eq!(fired, vec![1.0]);
-        assert_eq!(most, 2);
-    }
-
-    #[test]
-    fn a_called_off_wake_up_never_comes_up() {
-        let scenario = Scenario::load("paper").expect("preset");
-        let mut w = World::new(&scenario, Mode::Sync, FaultPlan::none(scenario.link_model())).expect("valid");
-        w.schedule_wake(0, 1.0);
-        w.schedule_wake(0, 2.0);
-        w.robots[0].wake = None;
-        let (fired, _) = robot0_wake_ups(&mut w);
-        assert!(fired.is_empty(), "{fired:?}");
-    }
-}
+mod tests;
