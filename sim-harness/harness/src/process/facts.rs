@@ -58,7 +58,8 @@ pub struct RunFacts {
     /// LightTruth frames the harness published.
     pub light_frames_sent: u64,
     /// Sync round latency from the agents' reports (first round-k pose published to
-    /// the last robot's barrier opening for round k+1, [`crate::process::reconstruct::barrier_latencies`]), ms.
+    /// the last robot's barrier opening for round k+1, from round 2,
+    /// [`crate::process::reconstruct::barrier_latencies`]), ms.
     pub round_latency_ms_p50: Option<f64>,
     /// 99th percentile.
     pub round_latency_ms_p99: Option<f64>,
@@ -66,9 +67,10 @@ pub struct RunFacts {
     pub round_latency_ms_max: Option<f64>,
     /// Rounds measured.
     pub round_latency_samples: usize,
-    /// Every sync round latency, milliseconds, by round from 1.
+    /// Every sync round latency, milliseconds, by round from 2
+    /// ([`crate::process::reconstruct::FIRST_MEASURED_ROUND`]).
     pub round_latencies_ms: Vec<f64>,
-    /// Each robot's own round time (its round-k pose to its round-k+1 pose, k >= 1,
+    /// Each robot's own round time (its round-k pose to its round-k+1 pose, k >= 2,
     /// [`crate::process::reconstruct::robot_round_times`]) over every robot-round, ms, p50.
     #[serde(default)]
     pub robot_round_ms_p50: Option<f64>,

@@ -168,9 +168,17 @@ pub fn reported_rounds(report: &NodeReport) -> Vec<ReportedRound> {
         .collect()
 }
 
-/// Sync round latency as the agents measured it: for round `k >= 1`, from the first
-/// robot publishing its round-`k` pose to the last robot's barrier opening for round
-/// `k + 1`, seconds, over rounds that all robots reported (`robots(k)` in round `k`). This is the cost of the
+/// The first round whose rounds after it the measures of a round's time count
+/// ([`barrier_latencies`], [`robot_round_times`]). A robot publishes round 1 as soon as
+/// it has started and round 2 only once the robots it waits on have published their
+/// round 1, so the time from a robot's round 1 to its round 2 is the start-up of the
+/// robots it waits on (the run's start-up, measured apart), not a round.
+pub const FIRST_MEASURED_ROUND: u64 = 2;
+
+/// Sync round latency as the agents measured it: for round `k >=`
+/// [`FIRST_MEASURED_ROUND`], from the first robot publishing its round-`k` pose to the
+/// last robot's barrier opening for round `k + 1`, seconds, over rounds that all robots
+/// reported (`robots(k)` in round `k`). This is the cost of the
 /// barrier itself: it leaves out the computing of round `k + 1` and, with `real-time`
 /// pacing, the deliberate wait between rounds. One host's clock (`CLOCK_REALTIME`) stamps
 /// both ends.
@@ -187,7 +195,7 @@ pub fn barrier_latencies(robots: impl Fn(u64) -> usize, rounds: &[ReportedRound]
     }
     first_published
         .iter()
-        .filter(|(k, (n, _))| **k >= 1 && *n >= robots(**k))
+        .filter(|(k, (n, _))| **k >= FIRST_MEASURED_ROUND && *n >= robots(**k))
         .filter_map(|(k, &(_, t0))| {
             let &(n, t1) = last_ready.get(&(k + 1))?;
             (n >= robots(k + 1)).then(|| t1.saturating_sub(t0) as f64 * 1e-9)
@@ -196,8 +204,8 @@ pub fn barrier_latencies(robots: impl Fn(u64) -> usize, rounds: &[ReportedRound]
 }
 
 /// Each robot's own round time: from its publishing round `k`'s pose to its publishing
-/// round `k + 1`'s, seconds, for every robot and `k >= 1` (round 1 follows the start-up)
-/// with both rounds reported. With a local barrier robots far apart may be rounds
+/// round `k + 1`'s, seconds, for every robot and `k >=` [`FIRST_MEASURED_ROUND`] with
+/// both rounds reported. With a local barrier robots far apart may be rounds
 /// apart, so this, not [`barrier_latencies`] (a swarm-wide span), is the pace a robot
 /// keeps: its neighbourhood's barrier plus its own computing.
 pub fn robot_round_times(rounds: &[ReportedRound]) -> Vec<f64> {
@@ -208,7 +216,7 @@ pub fn robot_round_times(rounds: &[ReportedRound]) -> Vec<f64> {
     by_robot
         .values()
         .flat_map(|published| {
-            published.iter().filter(|(k, _)| **k >= 1).filter_map(|(k, &t0)| {
+            published.iter().filter(|(k, _)| **k >= FIRST_MEASURED_ROUND).filter_map(|(k, &t0)| {
                 let &t1 = published.get(&(k + 1))?;
                 Some(t1.saturating_sub(t0) as f64 * 1e-9)
             })

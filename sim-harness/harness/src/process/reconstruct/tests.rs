@@ -218,7 +218,7 @@ fn async_snapshots_leave_out_a_robot_the_agents_have_forgotten() {
 }
 
 #[test]
-fn barrier_latency_runs_from_the_first_pose_of_a_round_to_the_last_barrier_opening() {
+fn round_times_run_from_round_2_and_the_barrier_latency_from_a_rounds_first_pose_to_the_last_opening() {
     let round = |robot, round, ready_ms: u64, published_ms: u64| ReportedRound {
         robot,
         round,
@@ -226,18 +226,23 @@ fn barrier_latency_runs_from_the_first_pose_of_a_round_to_the_last_barrier_openi
         published_unix_ns: published_ms * 1_000_000,
     };
     let rounds = vec![
+        // Robot 1 started 40 ms after robot 0: robot 0's round 2 waited for it.
         round(0, 1, 10, 11),
-        round(1, 1, 10, 13),
-        round(0, 2, 15, 16),
-        round(1, 2, 17, 18),
-        // Round 3 is incomplete: robot 1 never reported it.
-        round(0, 3, 20, 21),
+        round(1, 1, 50, 53),
+        round(0, 2, 55, 56),
+        round(1, 2, 57, 58),
+        round(0, 3, 60, 61),
+        round(1, 3, 62, 63),
+        // Round 4 is incomplete: robot 1 never reported it.
+        round(0, 4, 65, 66),
     ];
-    // Round 1: first published at 11 ms, last ready for round 2 at 17 ms.
+    // Round 2: first published at 56 ms, last ready for round 3 at 62 ms. Round 1 (11
+    // to 57 ms) is the start-up, not a round.
     assert_eq!(barrier_latencies(|_| 2, &rounds), vec![0.006]);
     assert!(barrier_latencies(|_| 3, &rounds).is_empty(), "a third robot never reported");
-    // Each robot's own pace: robot 0 published rounds 1, 2, 3 at 11, 16, 21 ms;
-    // robot 1 rounds 1, 2 at 13, 18 ms.
+    // Each robot's own pace from round 2: robot 0 published rounds 2, 3, 4 at 56, 61,
+    // 66 ms; robot 1 rounds 2, 3 at 58, 63 ms. Robot 0's 45 ms from round 1 to 2 is
+    // robot 1's start.
     let paces: Vec<f64> = robot_round_times(&rounds).iter().map(|s| (s * 1e3).round()).collect();
     assert_eq!(paces, vec![5.0, 5.0, 5.0]);
     let mut report = NodeReport::new(4, Mode::Sync);
