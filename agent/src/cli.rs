@@ -241,6 +241,19 @@ mod tests {
     }
 
     #[test]
+    fn an_iceoryx2_receive_yields_before_it_sleeps_unless_told_not_to() {
+        let yields = |args: &[&str]| {
+            let line = CommandLine::parse_from(std::iter::once("agent").chain(args.iter().copied())).unwrap();
+            match line.cli.transport.backend("robot-1").unwrap() {
+                bus_transport::backend::BackendConfig::Ipc(c) => c.yield_before_blocking,
+                _ => panic!("not iceoryx2"),
+            }
+        };
+        assert!(yields(&["--transport", "ipc"]));
+        assert!(!yields(&["--transport", "ipc", "--ipc-no-yield"]));
+    }
+
+    #[test]
     fn every_setting_can_be_given_inline() {
         let line = CommandLine::parse_from([
             "agent",

@@ -74,6 +74,11 @@ pub struct TransportArgs {
     /// e.g. /dev/shm/iceoryx2 when /tmp is on a disk; the same in every process of a swarm.
     #[arg(long, value_name = "DIR")]
     pub ipc_root: Option<PathBuf>,
+    /// iceoryx2: a receive with nothing to take sleeps at once, without first giving up
+    /// the CPU once to the processes runnable on it (the default yield saves wake-ups on a
+    /// host with more agents than cores).
+    #[arg(long)]
+    pub ipc_no_yield: bool,
     /// zenoh mode.
     #[arg(long, default_value = "peer", value_parser = parse_from_str::<ZenohMode>, value_name = "peer|client|router")]
     pub zenoh_mode: ZenohMode,
@@ -121,6 +126,7 @@ impl TransportArgs {
                     bus_transport::ipc::validate_root(r)?;
                 }
                 c.root = self.ipc_root.clone();
+                c.yield_before_blocking = !self.ipc_no_yield;
                 node_name.clone_into(&mut c.node_name);
                 Ok(BackendConfig::Ipc(c))
             }

@@ -54,6 +54,12 @@ pub struct TransportStats {
     /// Frames dropped because they named no publisher (a zenoh sample without the
     /// attachment every endpoint of this bus sends).
     pub frames_unattributed: u64,
+    /// Blocking receives that gave up the CPU once before sleeping (iceoryx2, see
+    /// `IpcConfig::yield_before_blocking`).
+    pub yields: u64,
+    /// Of those, the receives that found frames after the yield, so returned without
+    /// sleeping and being woken.
+    pub found_after_yield: u64,
 }
 
 impl TransportStats {

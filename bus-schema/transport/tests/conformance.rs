@@ -456,13 +456,27 @@ pub struct IpcBackend {
     prefix: String,
     swarm: SwarmName,
     count: usize,
+    /// `IpcConfig::yield_before_blocking` of its endpoints.
+    yield_before_blocking: bool,
 }
 
 #[cfg(feature = "ipc")]
 impl IpcBackend {
     fn new() -> Self {
         let name = unique("bt");
-        IpcBackend { prefix: format!("{name}_"), swarm: SwarmName::new(&name).unwrap(), count: 0 }
+        IpcBackend {
+            prefix: format!("{name}_"),
+            swarm: SwarmName::new(&name).unwrap(),
+            count: 0,
+            yield_before_blocking: true,
+        }
+    }
+
+    /// Endpoints whose receive sleeps at once (`--ipc-no-yield`).
+    fn without_yield() -> Self {
+        let mut b = Self::new();
+        b.yield_before_blocking = false;
+        b
     }
 }
 
@@ -474,6 +488,7 @@ impl Backend for IpcBackend {
         let mut cfg = bus_transport::ipc::IpcConfig::new(16);
         cfg.prefix = Some(self.prefix.clone());
         cfg.node_name = format!("ep{}", self.count);
+        cfg.yield_before_blocking = self.yield_before_blocking;
         bus_transport::ipc::IpcTransport::new(cfg).expect("iceoryx2 endpoint")
     }
     fn swarm(&self) -> &SwarmName {
@@ -492,6 +507,38 @@ impl Drop for IpcBackend {
 
 #[cfg(feature = "ipc")]
 conformance!(ipc, IpcBackend::new());
+
+#[cfg(feature = "ipc")]
+conformance!(ipc_no_yield, IpcBackend::without_yield());
+
+/// A blocking receive with nothing to take gives up the CPU once before it sleeps (and
+/// counts it); one whose frame is already there takes it without yielding; with the
+/// yield off it never yields. Whether a yield finds frames depends on what the scheduler
+/// runs meanwhile, so that count is only checked to stay within the yields.
+#[cfg(feature = "ipc")]
+#[test]
+fn a_blocking_receive_yields_the_cpu_once_before_it_sleeps_over_iceoryx2() {
+    for (mut b, yields) in [(IpcBackend::new(), 1), (IpcBackend::without_yield(), 0)] {
+        let topic = Topic::robot(b.swarm(), 1);
+        let mut publisher = b.endpoint();
+        let mut subscriber = b.endpoint();
+        publisher.advertise(&topic).unwrap();
+        subscriber.subscribe(&topic).unwrap();
+        wait_for_subscriber(&mut publisher, &topic);
+        let mut got = Vec::new();
+        // Nobody publishes: the receive looks, yields, looks, sleeps until its timeout.
+        assert_eq!(subscriber.receive(Duration::from_millis(20), &mut got).unwrap(), 0);
+        let stats = subscriber.stats();
+        assert_eq!((stats.yields, stats.found_after_yield), (yields, 0), "{stats:?}");
+        // The frame is there before the receive: its first look takes it.
+        publisher.publish(&topic, &frame(1, 1)).unwrap();
+        let got = collect_until(&mut subscriber, |g| !g.is_empty());
+        assert_eq!(parse(&got[0]), (1, 1));
+        let stats = subscriber.stats();
+        assert_eq!(stats.yields, yields, "a receive that found its frame at once yielded: {stats:?}");
+        assert!(stats.found_after_yield <= stats.yields);
+    }
+}
 
 /// Over iceoryx2 a robot's topic admits one publisher: while its owner lives, no other
 /// process on the host can speak on it (a stranger's advertise fails); once the owner is

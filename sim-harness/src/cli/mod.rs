@@ -159,6 +159,10 @@ pub struct MultiArgs {
     /// /tmp/iceoryx2, or /dev/shm/iceoryx2 when that is not on a tmpfs and /dev/shm is).
     #[arg(long, value_name = "DIR")]
     pub ipc_root: Option<PathBuf>,
+    /// iceoryx2 runs: every process's receive sleeps at once when it has nothing to take,
+    /// without first yielding the CPU once (passed to the children as --ipc-no-yield).
+    #[arg(long)]
+    pub ipc_no_yield: bool,
 }
 
 impl MultiArgs {
@@ -183,6 +187,7 @@ impl MultiArgs {
             sensor_rate_hz: self.sensor_rate_hz,
             zenoh_security: self.zenoh_security,
             ipc_root: self.ipc_root.clone(),
+            ipc_yield: !self.ipc_no_yield,
         }))
     }
 }

@@ -14,6 +14,13 @@
 //! only (no system call unless samples arrived since the last poll), which is what a
 //! busy-waiting latency benchmark needs.
 //!
+//! Before it sleeps, a blocking `receive` gives up the CPU once (`sched_yield(2)`,
+//! [`IpcConfig::yield_before_blocking`]) and looks again. On a host with more agents than
+//! cores the frames an agent waits for are mostly published by the processes runnable at
+//! that moment: after the yield it finds them without having slept, so their publishers'
+//! notifications find it awake and wake nobody. Waking a sleeping process is most of
+//! what a notification costs. With nothing else runnable the yield returns at once.
+//!
 //! Sizing: the **creator of a service fixes its QoS**, and an opener that explicitly asks
 //! for more fails. Every process of a swarm must therefore use the same [`IpcConfig`]
 //! (same `swarm_size`, `buffer_depth`, `max_frame_len`). Ports per service are
@@ -121,6 +128,9 @@ pub struct IpcConfig {
     /// with a communication range), which a family would wake on every robot's pose.
     /// Default false. Publishers notify both, so endpoints of a swarm may differ.
     pub wake_per_topic: bool,
+    /// Give up the CPU once before a blocking `receive` sleeps, and look again (see the
+    /// module docs). Default true; off, a receive with nothing to take sleeps at once.
+    pub yield_before_blocking: bool,
 }
 
 impl IpcConfig {
@@ -135,6 +145,7 @@ impl IpcConfig {
             root: None,
             node_name: "cvt".to_owned(),
             wake_per_topic: false,
+            yield_before_blocking: true,
         }
     }
 
@@ -282,6 +293,15 @@ pub fn wake_event_id(topic: &Topic, max: usize) -> usize {
 fn take_notifications(listener: &Listener<ipc::Service>, mut fired: impl FnMut(usize)) -> Result<(), TransportError> {
     while listener.try_wait(|a| fired(a.id.as_value())).map_err(|e| io_err("receive", e))? > 0 {}
     Ok(())
+}
+
+/// Gives up the CPU to the processes runnable on it (`sched_yield(2)`); returns at once
+/// when there are none.
+fn yield_cpu() {
+    // SAFETY: sched_yield takes no arguments and touches no memory of this process.
+    let rc = unsafe { libc::sched_yield() };
+    // It fails on no Linux; a failed yield only means the next look comes sooner.
+    debug_assert_eq!(rc, 0);
 }
 
 /// iceoryx2 endpoint: one node, publishers and subscribers per topic, one event service
@@ -757,17 +777,29 @@ impl Transport for IpcTransport {
             std::thread::sleep(timeout);
             return self.drain_ready(&[], true, out);
         }
-        // First look without blocking (what is already there), then block until a
-        // listener fires or the deadline passes.
+        // First look without blocking (what is already there), then, once, yield the CPU
+        // and look again, then block until a listener fires or the deadline passes.
         let mut left = Duration::ZERO;
+        let mut may_yield = self.config.yield_before_blocking;
+        let mut after_yield = false;
         let mut ready = Vec::with_capacity(self.families.len());
         loop {
             self.wait_for_events(left, &mut ready)?;
             let polled = self.polled_due();
             let n = self.drain_ready(&ready, polled, out)?;
             if n > 0 {
+                if after_yield {
+                    self.stats.found_after_yield += 1;
+                }
                 return Ok(n);
             }
+            if std::mem::take(&mut may_yield) {
+                yield_cpu();
+                self.stats.yields += 1;
+                after_yield = true;
+                continue;
+            }
+            after_yield = false;
             let now = Instant::now();
             left = match deadline {
                 Some(d) if d > now => d - now,

@@ -85,6 +85,9 @@ pub struct Options {
     pub zenoh_security: ZenohSecurity,
     /// iceoryx2 runs: iceoryx2's directory for the run's files (default [`ipc_run_root`]).
     pub ipc_root: Option<PathBuf>,
+    /// iceoryx2 runs: every process yields the CPU once before a receive sleeps
+    /// (`IpcConfig::yield_before_blocking`, on unless `--ipc-no-yield`).
+    pub ipc_yield: bool,
 }
 
 /// iceoryx2's directory for a run's files when none is given: iceoryx2's own (`None`)
@@ -238,6 +241,8 @@ struct BusPlan<'a> {
     lease_s: f64,
     /// iceoryx2's directory (`None`: iceoryx2's own).
     ipc_root: Option<&'a Path>,
+    /// iceoryx2: yield before a receive sleeps.
+    ipc_yield: bool,
 }
 
 fn open_run_bus(
@@ -247,7 +252,7 @@ fn open_run_bus(
     swarm_size: usize,
     (sensors, sensor_rate_hz, retarget_period_s): (usize, f64, f64),
 ) -> anyhow::Result<RunBus> {
-    let BusPlan { backend, security, lease_s, ipc_root } = *plan;
+    let BusPlan { backend, security, lease_s, ipc_root, ipc_yield } = *plan;
     let swarm_text = swarm.as_str().to_owned();
     let prefix = format!("{swarm_text}_");
     match backend {
@@ -257,12 +262,14 @@ fn open_run_bus(
             c.prefix = Some(prefix.clone());
             c.root = ipc_root.map(Path::to_owned);
             c.node_name = "harness".into();
+            c.yield_before_blocking = ipc_yield;
             let root_args = ipc_root.map(|r| ["--ipc-root".to_owned(), r.to_string_lossy().into_owned()]);
             let child_args = ["--transport", "ipc", "--swarm", &swarm_text, "--swarm-size", &swarm_size.to_string()]
                 .into_iter()
                 .map(str::to_owned)
                 .chain(["--ipc-prefix".to_owned(), prefix.clone()])
                 .chain(root_args.into_iter().flatten())
+                .chain((!ipc_yield).then(|| "--ipc-no-yield".to_owned()))
                 .collect();
             let transport = open_transport(&BackendConfig::Ipc(c)).context("opening the observer's transport")?;
             Ok(RunBus {
@@ -395,7 +402,13 @@ pub fn run(
     let sensor_rate_hz = opts.sensor_rate_hz.unwrap_or_else(|| default_sensor_rate_hz(opts.backend, period));
     let readings = (m, sensor_rate_hz, period);
     let lease_s = shared_host_lease_s(n, cores);
-    let plan = BusPlan { backend: opts.backend, security: opts.zenoh_security, lease_s, ipc_root: ipc_root.as_deref() };
+    let plan = BusPlan {
+        backend: opts.backend,
+        security: opts.zenoh_security,
+        lease_s,
+        ipc_root: ipc_root.as_deref(),
+        ipc_yield: opts.ipc_yield,
+    };
     let run_bus = open_run_bus(&plan, &swarm, &members, swarm_size, readings)?;
     // In `members`' order: robots 0..n, then sensors.
     let member_args: Vec<Vec<std::ffi::OsString>> = members.iter().map(|name| run_bus.args_of(name)).collect();
