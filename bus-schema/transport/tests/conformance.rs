@@ -561,7 +561,7 @@ fn a_robots_topic_admits_only_its_owner_over_iceoryx2() {
 /// Four publisher threads notify one pose family while the subscriber drains it, and
 /// each publisher's last frame has to arrive woken by the bus, not by a timeout. This
 /// covers concurrent notifiers on one listener. The iceoryx2 0.10 race that can swallow a
-/// wake-up for good (see `take_notifications` in `ipc/mod.rs`) needs the subscriber to be
+/// wake-up for good (see `take_notifications` in `ipc/wake.rs`) needs the subscriber to be
 /// preempted inside a window of a few instructions: it showed in a 32-process run on two
 /// cores, not here, so this test does not reproduce it.
 #[cfg(feature = "ipc")]

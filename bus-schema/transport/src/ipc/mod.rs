@@ -42,16 +42,16 @@
 //! process handles SIGINT/SIGTERM itself.
 //!
 //! Its files on disk (the prefix rule, the config, dead nodes' and a prefix's leftovers)
-//! are in `ipc/files.rs`, re-exported here.
+//! are in `ipc/files.rs`, the wake-up rules (which event service and id a topic wakes,
+//! reading a listener, yielding) in `ipc/wake.rs`, both re-exported here.
 //!
 //! Why one long file: one backend, whose services, listeners and wake-up sweep share its
-//! private state (about 770 lines, a fifth of them docs; the tests are in `ipc/tests.rs`).
+//! private state (about 750 lines, a fifth of them docs; the tests are in `ipc/tests.rs`).
 
 use std::collections::{BTreeMap, HashMap};
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -60,15 +60,18 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 
 use crate::transport::{ReceivedFrame, Transport, TransportError, TransportStats};
 use bus_schema::codec::MAX_FRAME_LEN;
-use bus_schema::topic::{Speakers, Topic, TopicKind};
+use bus_schema::topic::Topic;
 
 mod files;
+mod wake;
 
 pub use files::{
     EXPIRED_CONNECTIONS, IpcPrefixError, IpcRootError, MAX_PREFIX_LEN, MAX_ROOT_LEN, TMPFS_ROOT, configured_root,
     iceoryx2_config, leftover_file_names, remove_dead_nodes, remove_prefix_leftovers, remove_prefix_leftovers_with,
     root_dir, root_dir_on_tmpfs, validate_prefix, validate_root,
 };
+use wake::{WakeFamily, take_notifications, yield_cpu};
+pub use wake::{own_wake, owned_by_one, wake_event_id, wake_family};
 
 use crate::transport::POLLED_EVERY;
 
@@ -224,84 +227,6 @@ impl IpcSubscriber {
         }
         Ok(())
     }
-}
-
-/// One topic family's event service: the notifier this process wakes it with (when it
-/// publishes a topic of the family) and the listener it wakes on (when it subscribes).
-struct WakeFamily {
-    name: String,
-    notifier: Option<Notifier<ipc::Service>>,
-    listener: Option<Listener<ipc::Service>>,
-}
-
-/// The family event service of `topic`: its parent path (`cvt/lab/robot/7` ->
-/// `cvt/lab/robot`). Every publisher notifies it; an endpoint that hears most of a
-/// family (an observer, an agent without a communication range) listens to it: one
-/// socket for every robot.
-#[must_use]
-pub fn wake_family(topic: &Topic) -> &str {
-    let name = topic.as_str();
-    name.rsplit_once('/').map_or(name, |(parent, _)| parent)
-}
-
-/// The topic's own event service, for the topics an endpoint may hear only a few of: a
-/// robot's (`cvt/lab/robot/7`) and a tile's (`cvt/lab/tile/1/2`). Their publishers
-/// notify it too; an endpoint with [`IpcConfig::wake_per_topic`] listens to it, so it
-/// is woken only by the robots and tiles it hears.
-#[must_use]
-pub fn own_wake(topic: &Topic) -> Option<&str> {
-    matches!(topic.kind(), Some(TopicKind::Robot { .. } | TopicKind::Tile { .. })).then_some(topic.as_str())
-}
-
-/// Whether `topic` has one speaker (a robot's, a sensor's, the light's, see
-/// `Topic::speakers`): its service allows exactly one publisher, the owner's port, so no
-/// other process on the host can speak on it while the owner lives (a restarted owner
-/// gets the port back: dead nodes are cleaned up before a node is created). It also keeps
-/// a subscriber's look at a topic short: every receive walks all publisher slots.
-#[must_use]
-pub fn owned_by_one(topic: &Topic) -> bool {
-    topic.speakers() == Speakers::One
-}
-
-/// The event id `topic` is notified with in its family, in `0..=max`: the last path
-/// segment when it is a number (robot and sensor ids, so ids below `max + 1` never share
-/// one), else an FNV-1a hash of the name. Two topics on one id only cost the listener a
-/// look at both.
-#[must_use]
-pub fn wake_event_id(topic: &Topic, max: usize) -> usize {
-    let name = topic.as_str();
-    let modulus = max as u64 + 1;
-    let last = name.rsplit_once('/').map_or(name, |(_, last)| last);
-    let v = last.parse::<u64>().unwrap_or_else(|_| {
-        name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
-    });
-    // `v % modulus <= max`, which is a usize.
-    (v % modulus) as usize
-}
-
-/// Reads every notification off `listener`, calling `fired` with each event id, until a
-/// `try_wait` finds none.
-///
-/// One `try_wait` is not enough. iceoryx2 0.10's listener resets its "notified" flag,
-/// then empties the socket, then drains the id bits; a notifier that sets its bit and the
-/// flag between the first two steps has its datagram swallowed, and every later notifier
-/// sees the flag set and sends no datagram, so the socket stays silent while ids pile up:
-/// the process goes deaf to that family (seen: an agent of a 32-robot swarm heard no pose
-/// for two seconds and dropped every peer). The bit of such a notifier is drained in the
-/// same call, so a call that drains nothing proves no notifier slipped in, and the next
-/// notification comes with a datagram.
-fn take_notifications(listener: &Listener<ipc::Service>, mut fired: impl FnMut(usize)) -> Result<(), TransportError> {
-    while listener.try_wait(|a| fired(a.id.as_value())).map_err(|e| io_err("receive", e))? > 0 {}
-    Ok(())
-}
-
-/// Gives up the CPU to the processes runnable on it (`sched_yield(2)`); returns at once
-/// when there are none.
-fn yield_cpu() {
-    // SAFETY: sched_yield takes no arguments and touches no memory of this process.
-    let rc = unsafe { libc::sched_yield() };
-    // It fails on no Linux; a failed yield only means the next look comes sooner.
-    debug_assert_eq!(rc, 0);
 }
 
 /// iceoryx2 endpoint: one node, publishers and subscribers per topic, one event service
