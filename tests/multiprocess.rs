@@ -220,12 +220,28 @@ fn paper_over_iceoryx2_in_sync_matches_the_in_process_run() {
         let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let report: ProcessReport = serde_json::from_str(&text).expect("a JSON report");
         assert_eq!(report.node.rounds, 50, "agent {id}: {report:?}");
+        // A receive with nothing to take gave up the CPU before it slept.
+        assert!(report.bus.transport.yields > 0, "agent {id}: {:?}", report.bus.transport);
     }
     // iceoryx2's files were on a tmpfs: iceoryx2's own directory if it is on one, else
     // the host's /dev/shm (on a disk, creating them was most of a crowded start).
     assert_eq!(bus_transport::ipc::root_dir_on_tmpfs(Some(Path::new("/dev/shm"))), Some(true), "this host's /dev/shm");
     let facts = run_facts(out.path());
     assert_eq!(facts.ipc_dir_on_tmpfs, Some(true), "{:?}", facts.ipc_dir);
+    assert_eq!(facts.ipc_yield_before_blocking, Some(true));
+}
+
+#[test]
+fn an_iceoryx2_run_told_not_to_yield_passes_it_to_every_agent_and_ends_the_same() {
+    let (summary, out) = finish(start("paper", &["--transport", "ipc", "--mode", "sync", "--ipc-no-yield"]));
+    assert_matches_in_process(&summary, &Scenario::load("paper").expect("paper"), "ipc");
+    assert_eq!(run_facts(out.path()).ipc_yield_before_blocking, Some(false));
+    for id in 0..4 {
+        let path = out.path().join(format!("children/agent-{id}.report.json"));
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let report: ProcessReport = serde_json::from_str(&text).expect("a JSON report");
+        assert_eq!(report.bus.transport.yields, 0, "agent {id} yielded: {:?}", report.bus.transport);
+    }
 }
 
 #[test]
@@ -609,8 +625,8 @@ fn a_robot_that_dies_is_killed_and_the_four_left_reconverge_over_iceoryx2() {
     let exit = exit_of(&facts, "agent-4");
     assert!(exit.contains("signal: 9"), "robot 4 was not killed: {exit}");
     // Issue 12, item 12: a run with a killed agent reported no barrier latency at all.
-    // The four survivors report every round they waited for (75 rounds, the first is
-    // start-up), the wait for the dead one included.
+    // The four survivors report every round they waited for (75 rounds, the first two
+    // are the start-up), the wait for the dead one included.
     let samples = facts.round_latency_samples;
     assert!(samples >= 70, "barrier latency of {samples} rounds: {facts:?}");
     // Killed once round 19 (3.8 s), its last before the death at 4 s, was complete (a

@@ -160,13 +160,14 @@ fn four_agents_reach_the_corner_light<T: Transport>(mut bus: Bus<T>, transport: 
     report_round_latency(&reports, rounds);
 }
 
-/// Prints the sync round latency: for round k, from the first robot publishing its
-/// round-k pose to the last robot starting round k + 1 (informational, not asserted).
+/// Prints the sync round latency: for round k from 2 (round 1 to 2 is the start-up, as
+/// the harness measures it), from the first robot publishing its round-k pose to the
+/// last robot starting round k + 1 (informational, not asserted).
 fn report_round_latency(reports: &[NodeReport], rounds: u64) {
     let at = |r: &NodeReport, round: u64, field: fn(&RoundTiming) -> u64| -> Option<u64> {
         r.timings.iter().find(|t| t.round == round).map(field)
     };
-    let mut latencies_us: Vec<f64> = (1..rounds)
+    let mut latencies_us: Vec<f64> = (2..rounds)
         .filter_map(|k| {
             let first = reports
                 .iter()

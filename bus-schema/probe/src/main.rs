@@ -366,6 +366,9 @@ fn child_args(args: &TransportArgs) -> Vec<String> {
     if let Some(r) = &args.ipc_root {
         v.extend(["--ipc-root".into(), r.to_string_lossy().into_owned()]);
     }
+    if args.ipc_no_yield {
+        v.push("--ipc-no-yield".into());
+    }
     for c in &args.connect {
         v.extend(["--connect".into(), c.clone()]);
     }

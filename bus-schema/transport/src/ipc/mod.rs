@@ -19,7 +19,9 @@
 //! cores the frames an agent waits for are mostly published by the processes runnable at
 //! that moment: after the yield it finds them without having slept, so their publishers'
 //! notifications find it awake and wake nobody. Waking a sleeping process is most of
-//! what a notification costs. With nothing else runnable the yield returns at once.
+//! what a notification costs. With nothing else runnable the yield returns at once; with
+//! others runnable it may take a scheduler slice, by which a receive can outlast its
+//! timeout once.
 //!
 //! Sizing: the **creator of a service fixes its QoS**, and an opener that explicitly asks
 //! for more fails. Every process of a swarm must therefore use the same [`IpcConfig`]
@@ -43,7 +45,8 @@
 //!
 //! Its files on disk (the prefix rule, the config, dead nodes' and a prefix's leftovers)
 //! are in `ipc/files.rs`, the wake-up rules (which event service and id a topic wakes,
-//! reading a listener, yielding) in `ipc/wake.rs`, both re-exported here.
+//! reading a listener, yielding) in `ipc/wake.rs`; their public items are re-exported
+//! here.
 //!
 //! Why one long file: one backend, whose services, listeners and wake-up sweep share its
 //! private state (about 750 lines, a fifth of them docs; the tests are in `ipc/tests.rs`).

@@ -31,7 +31,7 @@ pub fn wake_family(topic: &Topic) -> &str {
 
 /// The topic's own event service, for the topics an endpoint may hear only a few of: a
 /// robot's (`cvt/lab/robot/7`) and a tile's (`cvt/lab/tile/1/2`). Their publishers
-/// notify it too; an endpoint with [`IpcConfig::wake_per_topic`] listens to it, so it
+/// notify it too; an endpoint with [`IpcConfig::wake_per_topic`](super::IpcConfig::wake_per_topic) listens to it, so it
 /// is woken only by the robots and tiles it hears.
 #[must_use]
 pub fn own_wake(topic: &Topic) -> Option<&str> {

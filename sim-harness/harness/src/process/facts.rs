@@ -109,6 +109,10 @@ pub struct RunFacts {
     /// (`None`: not an iceoryx2 run, or it cannot be told).
     #[serde(default)]
     pub ipc_dir_on_tmpfs: Option<bool>,
+    /// iceoryx2 runs: whether every process yields the CPU once before a receive sleeps
+    /// (`IpcConfig::yield_before_blocking`; false with `--ipc-no-yield`).
+    #[serde(default)]
+    pub ipc_yield_before_blocking: Option<bool>,
     /// Why the observation stopped.
     pub stop: String,
 }

@@ -739,6 +739,7 @@ pub fn run(
         stale_files_removed,
         ipc_dir,
         ipc_dir_on_tmpfs,
+        ipc_yield_before_blocking: (opts.backend == TransportKind::Ipc).then_some(opts.ipc_yield),
         stop: stop_reason,
     };
     write_atomically(&out.join("multiprocess.json"), &serde_json::to_vec_pretty(&facts)?)?;

@@ -115,11 +115,12 @@ impl Roster {
     }
 }
 
-/// Per-round timings seen by the observer (sync): for round `k >= 1`, from the first
-/// `Round(k)` pose to the last robot's `Round(k + 1)` pose, seconds, over rounds every
-/// robot completed (`robots(k)` of them in round `k`). Round 0 is left out: its span is
-/// the start-up of every process; so are rounds with a pose carried by the next frame
-/// (its arrival time is not its own).
+/// Per-round timings seen by the observer (sync): for round `k >=`
+/// [`FIRST_MEASURED_ROUND`], from the first `Round(k)` pose to the last robot's
+/// `Round(k + 1)` pose, seconds, over rounds every robot completed (`robots(k)` of them
+/// in round `k`). Rounds 0 and 1 are left out: their spans are the start-up of every
+/// process; so are rounds with a pose carried by the next frame (its arrival time is
+/// not its own).
 pub fn sync_round_latencies(robots: impl Fn(u64) -> usize, poses: &[ObservedPose]) -> Vec<f64> {
     let mut first: BTreeMap<u64, f64> = BTreeMap::new();
     let mut last: BTreeMap<u64, (usize, f64)> = BTreeMap::new();
@@ -132,7 +133,7 @@ pub fn sync_round_latencies(robots: impl Fn(u64) -> usize, poses: &[ObservedPose
     }
     first
         .iter()
-        .filter(|(k, _)| **k >= 1)
+        .filter(|(k, _)| **k >= FIRST_MEASURED_ROUND)
         .filter_map(|(k, &t0)| {
             let &(n, t1) = last.get(&(k + 1))?;
             (n >= robots(k + 1)).then_some(t1 - t0)

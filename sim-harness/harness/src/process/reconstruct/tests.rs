@@ -84,11 +84,14 @@ fn incomplete_rounds_are_not_snapshots_and_latency_spans_two_rounds() {
     let r = reconstruct(&scenario, Mode::Sync, &obs).unwrap();
     assert_eq!(r.rounds.len(), 1, "round 1 is the final state, round 2 is incomplete");
     assert_eq!(r.final_positions[3], Point::new(0.74, 0.74));
-    // Round 0 (start-up) is not measured; round 1 has no complete round 2.
+    // Rounds 0 and 1 (the start-up) are not measured, and round 2 is incomplete.
     assert!(sync_round_latencies(|_| 4, &obs.poses).is_empty());
     let mut more = obs.poses.clone();
     more.extend((1..4).map(|r| pose(r, 2, 0.2, 0.2, 0.9)));
+    assert!(sync_round_latencies(|_| 4, &more).is_empty(), "round 1 to 2 is the start-up");
+    more.extend((0..4).map(|r| pose(r, 3, 0.2, 0.2, 1.0 + 0.1 * f64::from(r))));
     let lat = sync_round_latencies(|_| 4, &more);
+    // Round 2: first pose at 0.7 s, the last round-3 pose at 1.3 s.
     assert_eq!(lat.len(), 1);
     assert!((lat[0] - 0.6).abs() < 1e-12, "{lat:?}");
     assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.5), Some(2.0));
