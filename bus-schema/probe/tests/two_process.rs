@@ -96,6 +96,41 @@ fn poses_cross_zenoh_clients_through_a_router_process() {
     assert!(router.0.wait().expect("wait router").success());
 }
 
+/// A robot restarted after its process was killed gets its topic's one publisher port
+/// back: its advertise finds the port held by the dead node, removes the dead nodes and
+/// tries again. A new endpoint removes nothing before something is in its way (listing
+/// the nodes at every process's start made a swarm's start O(N^2)).
+#[test]
+fn a_restarted_robot_removes_the_dead_node_holding_its_port_when_it_advertises() {
+    use bus_transport::ipc::{IpcConfig, IpcTransport, iceoryx2_config, remove_dead_nodes};
+    use bus_transport::transport::Transport;
+    let name = unique("restart");
+    let prefix = format!("{name}_");
+    let swarm = bus_schema::SwarmName::new(&name).unwrap();
+    let topic = bus_schema::Topic::robot(&swarm, 1);
+    let mut c = IpcConfig::new(16);
+    c.prefix = Some(prefix.clone());
+    let mut listener = IpcTransport::new(c.clone()).unwrap();
+    listener.subscribe(&topic).unwrap();
+    let common = strings(&["--transport", "ipc", "--swarm", &name, "--ipc-prefix", &prefix, "--swarm-size", "16"]);
+    let mut robot =
+        spawn(&[common, strings(&["publish", "--robot-id", "1", "--count", "100000", "--rate-hz", "100"])].concat());
+    // Its first pose proves it holds the port (a receive returns once it has frames).
+    let mut got = Vec::new();
+    listener.receive(std::time::Duration::from_secs(20), &mut got).unwrap();
+    assert!(!got.is_empty(), "no pose from the robot's process within 20 s");
+    robot.0.kill().expect("SIGKILL"); // no chance to clean up
+    robot.0.wait().expect("reap");
+    let mut restarted = IpcTransport::new(c).unwrap();
+    assert_eq!(restarted.dead_nodes_removed(), 0, "nothing was in the way yet");
+    restarted.advertise(&topic).expect("the dead node's port is taken back");
+    assert_eq!(restarted.dead_nodes_removed(), 1);
+    let cfg = iceoryx2_config(Some(&prefix), None).unwrap();
+    assert_eq!(remove_dead_nodes(&cfg).unwrap(), 0, "nothing is left to remove");
+    drop((restarted, listener));
+    let _ = bus_transport::ipc::remove_prefix_leftovers(&prefix);
+}
+
 #[test]
 fn a_killed_iceoryx2_process_is_cleaned_up_by_the_next_one() {
     use bus_transport::ipc::{IpcConfig, IpcTransport, iceoryx2_config, remove_dead_nodes};

@@ -110,8 +110,9 @@ pub fn iceoryx2_config(prefix: Option<&str>, root: Option<&Path>) -> Result<iceo
     // service is opened and when a node or port goes away, to clean up after dead ones:
     // O(N) per subscription, O(N^2) to start a swarm (an agent opens a service per robot
     // it hears), and a 200-agent harness spent 12 minutes tearing down its transport.
-    // This backend cleans up once, when its node is created (`remove_dead_nodes`), and
-    // the harness removes a run's leftovers by its prefix.
+    // This backend removes dead nodes when they are in its way (`remove_dead_nodes` when
+    // a service or port cannot be opened), and the harness removes a run's leftovers by
+    // its prefix.
     cfg.global.service.cleanup_dead_nodes_on_open = false;
     cfg.global.node.cleanup_dead_nodes_on_creation = false;
     cfg.global.node.cleanup_dead_nodes_on_destruction = false;

@@ -36,9 +36,12 @@
 //! connections, which this backend does on every `publish`, `receive` and
 //! `has_subscribers` call, notifying new subscribers so they wake.
 //!
-//! Crash leftovers: [`IpcTransport::new`] removes the resources of dead nodes (processes
-//! that died without cleaning up) before it creates its own node. Children must be reaped
-//! (`wait`ed) or their lock files keep them alive.
+//! Crash leftovers: the resources of dead nodes (processes that died without cleaning up)
+//! are removed when they are in the way: when opening a service or creating a port
+//! fails, the endpoint removes every dead node and, if there was one, tries once more (a
+//! restarted robot so gets its topic's one publisher port back). Listing the nodes reads
+//! every node of the prefix, so doing it in every process at its start made starting a
+//! swarm O(N^2). Children must be reaped (`wait`ed) or their lock files keep them alive.
 //!
 //! Signals: the node is created with `SignalHandlingMode::Disabled`; the
 //! process handles SIGINT/SIGTERM itself.
@@ -251,6 +254,8 @@ pub struct IpcTransport {
     notifications_pending: bool,
     /// See [`IpcTransport::wakeups_missed`].
     wakeups_missed: u64,
+    /// See [`IpcTransport::dead_nodes_removed`].
+    dead_nodes_removed: usize,
     /// When the polled topics were last looked at.
     polled_at: Option<Instant>,
     stats: TransportStats,
@@ -269,17 +274,14 @@ fn io_err(op: &'static str, reason: impl std::fmt::Debug) -> TransportError {
 }
 
 impl IpcTransport {
-    /// Cleans up dead nodes and creates this process's node.
+    /// Creates this process's node (dead nodes are removed later, if they are in the way:
+    /// see the module docs).
     ///
     /// # Errors
     /// [`TransportError::Start`] for a bad prefix or node name, or if iceoryx2 cannot
     /// create its node (permissions on `/tmp/iceoryx2`, `/dev/shm` full).
     pub fn new(config: IpcConfig) -> Result<Self, TransportError> {
         let iox_config = iceoryx2_config(config.prefix.as_deref(), config.root.as_deref())?;
-        let removed = remove_dead_nodes(&iox_config)?;
-        if removed > 0 {
-            tracing::info!(removed, "removed stale iceoryx2 nodes");
-        }
         let name = NodeName::new(&config.node_name).map_err(start_err)?;
         let node = NodeBuilder::new()
             .name(&name)
@@ -297,6 +299,7 @@ impl IpcTransport {
             by_event: HashMap::new(),
             notifications_pending: false,
             wakeups_missed: 0,
+            dead_nodes_removed: 0,
             polled_at: None,
             stats: TransportStats::default(),
         })
@@ -349,6 +352,45 @@ impl IpcTransport {
             ));
         }
         Ok(service)
+    }
+
+    /// [`Transport::advertise`], once: see [`Self::open_removing_dead_nodes`].
+    fn advertise_now(&mut self, topic: &Topic) -> Result<(), TransportError> {
+        if self.publishers.contains_key(topic) {
+            return Ok(());
+        }
+        let family = self.family_index(wake_family(topic));
+        let pubsub = self.open_pubsub(topic)?;
+        let publisher = pubsub
+            .publisher_builder()
+            .initial_max_slice_len(self.config.max_frame_len)
+            .allocation_strategy(AllocationStrategy::Static)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| open_err(topic, e))?;
+        if self.families[family].notifier.is_none() {
+            let notifier =
+                self.open_event(wake_family(topic))?.notifier_builder().create().map_err(|e| open_err(topic, e))?;
+            self.families[family].notifier = Some(notifier);
+        }
+        let own = match own_wake(topic) {
+            Some(name) => {
+                let own = self.family_index(name);
+                if self.families[own].notifier.is_none() {
+                    let notifier =
+                        self.open_event(name)?.notifier_builder().create().map_err(|e| open_err(topic, e))?;
+                    self.families[own].notifier = Some(notifier);
+                }
+                Some(own)
+            }
+            None => None,
+        };
+        let event_id = EventId::new(wake_event_id(topic, self.config.max_event_id()));
+        self.publishers.insert(
+            topic.clone(),
+            IpcPublisher { pubsub, publisher, sequence: 0, family, own, event_id, subscribers_seen: 0 },
+        );
+        Ok(())
     }
 
     fn open_event(
@@ -519,6 +561,32 @@ impl IpcTransport {
         self.wakeups_missed
     }
 
+    /// Dead nodes this endpoint removed because a service or port could not be opened.
+    pub fn dead_nodes_removed(&self) -> usize {
+        self.dead_nodes_removed
+    }
+
+    /// Runs `open`; if it fails to open a service or port, removes the dead nodes (whose
+    /// ports and node slots may be what is missing) and, if it removed any, runs `open`
+    /// once more. `open` must leave nothing half made that a second run would trip on.
+    fn open_removing_dead_nodes(
+        &mut self,
+        open: impl Fn(&mut Self) -> Result<(), TransportError>,
+    ) -> Result<(), TransportError> {
+        match open(self) {
+            Err(e @ TransportError::Open { .. }) => {
+                let removed = remove_dead_nodes(&self.iox_config)?;
+                if removed == 0 {
+                    return Err(e);
+                }
+                tracing::info!(removed, error = %e, "removed dead iceoryx2 nodes in the way");
+                self.dead_nodes_removed += removed;
+                open(self)
+            }
+            other => other,
+        }
+    }
+
     /// Takes every available sample from shared memory: no system call.
     fn take_samples(&mut self, out: &mut Vec<ReceivedFrame>) -> Result<usize, TransportError> {
         let before = out.len();
@@ -599,41 +667,7 @@ impl IpcTransport {
 
 impl Transport for IpcTransport {
     fn advertise(&mut self, topic: &Topic) -> Result<(), TransportError> {
-        if self.publishers.contains_key(topic) {
-            return Ok(());
-        }
-        let family = self.family_index(wake_family(topic));
-        let pubsub = self.open_pubsub(topic)?;
-        let publisher = pubsub
-            .publisher_builder()
-            .initial_max_slice_len(self.config.max_frame_len)
-            .allocation_strategy(AllocationStrategy::Static)
-            .max_loaned_samples(1)
-            .create()
-            .map_err(|e| open_err(topic, e))?;
-        if self.families[family].notifier.is_none() {
-            let notifier =
-                self.open_event(wake_family(topic))?.notifier_builder().create().map_err(|e| open_err(topic, e))?;
-            self.families[family].notifier = Some(notifier);
-        }
-        let own = match own_wake(topic) {
-            Some(name) => {
-                let own = self.family_index(name);
-                if self.families[own].notifier.is_none() {
-                    let notifier =
-                        self.open_event(name)?.notifier_builder().create().map_err(|e| open_err(topic, e))?;
-                    self.families[own].notifier = Some(notifier);
-                }
-                Some(own)
-            }
-            None => None,
-        };
-        let event_id = EventId::new(wake_event_id(topic, self.config.max_event_id()));
-        self.publishers.insert(
-            topic.clone(),
-            IpcPublisher { pubsub, publisher, sequence: 0, family, own, event_id, subscribers_seen: 0 },
-        );
-        Ok(())
+        self.open_removing_dead_nodes(|t| t.advertise_now(topic))
     }
 
     fn publish(&mut self, topic: &Topic, frame: &[u8]) -> Result<(), TransportError> {
@@ -664,11 +698,11 @@ impl Transport for IpcTransport {
     }
 
     fn subscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {
-        self.subscribe_as(topic, false)
+        self.open_removing_dead_nodes(|t| t.subscribe_as(topic, false))
     }
 
     fn subscribe_polled(&mut self, topic: &Topic) -> Result<(), TransportError> {
-        self.subscribe_as(topic, true)
+        self.open_removing_dead_nodes(|t| t.subscribe_as(topic, true))
     }
 
     fn unsubscribe(&mut self, topic: &Topic) -> Result<(), TransportError> {

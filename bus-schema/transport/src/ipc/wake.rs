@@ -41,7 +41,7 @@ pub fn own_wake(topic: &Topic) -> Option<&str> {
 /// Whether `topic` has one speaker (a robot's, a sensor's, the light's, see
 /// `Topic::speakers`): its service allows exactly one publisher, the owner's port, so no
 /// other process on the host can speak on it while the owner lives (a restarted owner
-/// gets the port back: dead nodes are cleaned up before a node is created). It also keeps
+/// gets the port back: its advertise removes the dead node holding it). It also keeps
 /// a subscriber's look at a topic short: every receive walks all publisher slots.
 #[must_use]
 pub fn owned_by_one(topic: &Topic) -> bool {
