@@ -98,8 +98,7 @@ fn poses_cross_zenoh_clients_through_a_router_process() {
 
 /// A robot restarted after its process was killed gets its topic's one publisher port
 /// back: its advertise finds the port held by the dead node, removes the dead nodes and
-/// tries again. A new endpoint removes nothing before something is in its way (listing
-/// the nodes at every process's start made a swarm's start O(N^2)).
+/// tries again, and the robot's subscriber, alive throughout, hears the restarted one.
 #[test]
 fn a_restarted_robot_removes_the_dead_node_holding_its_port_when_it_advertises() {
     use bus_transport::ipc::{IpcConfig, IpcTransport, iceoryx2_config, remove_dead_nodes};
@@ -122,17 +121,28 @@ fn a_restarted_robot_removes_the_dead_node_holding_its_port_when_it_advertises()
     robot.0.kill().expect("SIGKILL"); // no chance to clean up
     robot.0.wait().expect("reap");
     let mut restarted = IpcTransport::new(c).unwrap();
-    assert_eq!(restarted.dead_nodes_removed(), 0, "nothing was in the way yet");
     restarted.advertise(&topic).expect("the dead node's port is taken back");
     assert_eq!(restarted.dead_nodes_removed(), 1);
     let cfg = iceoryx2_config(Some(&prefix), None).unwrap();
     assert_eq!(remove_dead_nodes(&cfg).unwrap(), 0, "nothing is left to remove");
+    let join = bus_schema::Message::Join(bus_schema::JoinMsg { robot_id: 1, round: 7, timestamp_ns: 0 });
+    restarted.publish(&topic, &bus_schema::encode(&join)).unwrap();
+    // Frames the killed robot sent before it died may come first.
+    let end = std::time::Duration::from_secs(10);
+    let mut got = Vec::new();
+    while !got
+        .iter()
+        .any(|f: &bus_transport::transport::ReceivedFrame| bus_schema::decode(&f.payload).ok() == Some(join.clone()))
+    {
+        got.clear();
+        assert!(listener.receive(end, &mut got).unwrap() > 0, "the restarted robot's Join did not arrive");
+    }
     drop((restarted, listener));
     let _ = bus_transport::ipc::remove_prefix_leftovers(&prefix);
 }
 
 #[test]
-fn a_killed_iceoryx2_process_is_cleaned_up_by_the_next_one() {
+fn a_killed_iceoryx2_process_is_found_dead_and_its_topic_works_again() {
     use bus_transport::ipc::{IpcConfig, IpcTransport, iceoryx2_config, remove_dead_nodes};
     use bus_transport::transport::Transport;
     let name = unique("kill");

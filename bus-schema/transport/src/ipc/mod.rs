@@ -40,8 +40,9 @@
 //! are removed when they are in the way: when opening a service or creating a port
 //! fails, the endpoint removes every dead node and, if there was one, tries once more (a
 //! restarted robot so gets its topic's one publisher port back). Listing the nodes reads
-//! every node of the prefix, so doing it in every process at its start made starting a
-//! swarm O(N^2). Children must be reaped (`wait`ed) or their lock files keep them alive.
+//! every node of the prefix. Until a dead node is in the way its ports stay: its
+//! subscribers count in `has_subscribers` and receive frames. Children must be reaped
+//! (`wait`ed) or their lock files keep them alive.
 //!
 //! Signals: the node is created with `SignalHandlingMode::Disabled`; the
 //! process handles SIGINT/SIGTERM itself.
@@ -456,11 +457,17 @@ impl IpcTransport {
         let wake = own_wake(topic).filter(|_| self.config.wake_per_topic).unwrap_or_else(|| wake_family(topic));
         let family = self.family_index(wake);
         let event_id = wake_event_id(topic, self.config.max_event_id());
-        if !polled && self.families[family].listener.is_none() {
-            let listener = self.open_event(wake)?.listener_builder().create().map_err(|e| open_err(topic, e))?;
-            self.families[family].listener = Some(listener);
-        }
+        // Made before the subscriber, so it hears the first frame's notification; kept
+        // only once the subscription is made.
+        let listener = if !polled && self.families[family].listener.is_none() {
+            Some(self.open_event(wake)?.listener_builder().create().map_err(|e| open_err(topic, e))?)
+        } else {
+            None
+        };
         if let Some(s) = self.subscribers.get_mut(topic) {
+            if listener.is_some() {
+                self.families[family].listener = listener;
+            }
             if s.polled && !polled {
                 s.polled = false;
                 self.by_event.entry((family, event_id)).or_default().push(topic.clone());
@@ -474,6 +481,9 @@ impl IpcTransport {
             .history_request(1)
             .create()
             .map_err(|e| open_err(topic, e))?;
+        if listener.is_some() {
+            self.families[family].listener = listener;
+        }
         self.subscribers
             .insert(topic.clone(), IpcSubscriber { subscriber, last: HashMap::new(), family, event_id, polled });
         if !polled {
@@ -567,20 +577,25 @@ impl IpcTransport {
     }
 
     /// Runs `open`; if it fails to open a service or port, removes the dead nodes (whose
-    /// ports and node slots may be what is missing) and, if it removed any, runs `open`
-    /// once more. `open` must leave nothing half made that a second run would trip on.
+    /// ports and node slots may be what is missing) and runs `open` once more, also when
+    /// another process removed them first. A failure to list the nodes is logged and the
+    /// first error returned. `open` stores nothing until it has made what it opens.
     fn open_removing_dead_nodes(
         &mut self,
         open: impl Fn(&mut Self) -> Result<(), TransportError>,
     ) -> Result<(), TransportError> {
         match open(self) {
             Err(e @ TransportError::Open { .. }) => {
-                let removed = remove_dead_nodes(&self.iox_config)?;
-                if removed == 0 {
-                    return Err(e);
+                match remove_dead_nodes(&self.iox_config) {
+                    Ok(removed) => {
+                        tracing::info!(removed, error = %e, "removed dead iceoryx2 nodes, opening again");
+                        self.dead_nodes_removed += removed;
+                    }
+                    Err(list) => {
+                        tracing::warn!(error = %list, "could not list the iceoryx2 nodes");
+                        return Err(e);
+                    }
                 }
-                tracing::info!(removed, error = %e, "removed dead iceoryx2 nodes in the way");
-                self.dead_nodes_removed += removed;
                 open(self)
             }
             other => other,
