@@ -52,6 +52,16 @@ fn wait_for_subscriber(publisher: &mut impl Transport, topic: &Topic) {
     }
 }
 
+/// A publisher of `topic` and a subscriber to it, connected.
+fn connected_pair<B: Backend>(b: &mut B, topic: &Topic) -> (B::T, B::T) {
+    let mut publisher = b.endpoint();
+    let mut subscriber = b.endpoint();
+    publisher.advertise(topic).unwrap();
+    subscriber.subscribe(topic).unwrap();
+    wait_for_subscriber(&mut publisher, topic);
+    (publisher, subscriber)
+}
+
 /// Receives until `done` holds for everything received so far, or panics at the deadline.
 fn collect_until(sub: &mut impl Transport, mut done: impl FnMut(&[ReceivedFrame]) -> bool) -> Vec<ReceivedFrame> {
     let end = Instant::now() + DEADLINE;
@@ -83,11 +93,7 @@ pub fn delivers_a_frame_to_a_subscriber<B: Backend>(mut b: B) {
 
 pub fn frames_of_one_publisher_arrive_in_order_without_duplicates<B: Backend>(mut b: B) {
     let topic = Topic::robot(b.swarm(), 2);
-    let mut a = b.endpoint();
-    let mut s = b.endpoint();
-    a.advertise(&topic).unwrap();
-    s.subscribe(&topic).unwrap();
-    wait_for_subscriber(&mut a, &topic);
+    let (mut a, mut s) = connected_pair(&mut b, &topic);
     const N: u64 = 100;
     for seq in 1..=N {
         a.publish(&topic, &frame(2, seq)).unwrap();
@@ -291,11 +297,7 @@ pub fn unsubscribed_topic_delivers_nothing_more<B: Backend>(mut b: B) {
 /// samples on its sockets until the next call.
 pub fn zero_timeout_polls_and_blocking_receive_still_wakes<B: Backend>(mut b: B) {
     let topic = Topic::robot(b.swarm(), 3);
-    let mut a = b.endpoint();
-    let mut s = b.endpoint();
-    a.advertise(&topic).unwrap();
-    s.subscribe(&topic).unwrap();
-    wait_for_subscriber(&mut a, &topic);
+    let (mut a, mut s) = connected_pair(&mut b, &topic);
     let mut got = Vec::new();
     assert_eq!(s.receive(Duration::ZERO, &mut got).unwrap(), 0, "nothing published yet");
     let end = Instant::now() + DEADLINE;
@@ -520,11 +522,7 @@ conformance!(ipc_no_yield, IpcBackend::without_yield());
 fn a_blocking_receive_yields_the_cpu_once_before_it_sleeps_over_iceoryx2() {
     for (mut b, yields) in [(IpcBackend::new(), 1), (IpcBackend::without_yield(), 0)] {
         let topic = Topic::robot(b.swarm(), 1);
-        let mut publisher = b.endpoint();
-        let mut subscriber = b.endpoint();
-        publisher.advertise(&topic).unwrap();
-        subscriber.subscribe(&topic).unwrap();
-        wait_for_subscriber(&mut publisher, &topic);
+        let (mut publisher, mut subscriber) = connected_pair(&mut b, &topic);
         let mut got = Vec::new();
         // Nobody publishes: the receive looks, yields, looks, sleeps until its timeout.
         assert_eq!(subscriber.receive(Duration::from_millis(20), &mut got).unwrap(), 0);

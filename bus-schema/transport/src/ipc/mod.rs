@@ -49,11 +49,11 @@
 //!
 //! Its files on disk (the prefix rule, the config, dead nodes' and a prefix's leftovers)
 //! are in `ipc/files.rs`, the wake-up rules (which event service and id a topic wakes,
-//! reading a listener, yielding) in `ipc/wake.rs`; their public items are re-exported
-//! here.
+//! reading a listener, sleeping in `ppoll`, yielding) in `ipc/wake.rs`; their public
+//! items are re-exported here.
 //!
 //! Why one long file: one backend, whose services, listeners and wake-up sweep share its
-//! private state (about 750 lines, a fifth of them docs; the tests are in `ipc/tests.rs`).
+//! private state (about 760 lines, a fifth of them docs; the tests are in `ipc/tests.rs`).
 
 use std::collections::{BTreeMap, HashMap};
 use std::time::{Duration, Instant};
@@ -77,7 +77,7 @@ pub use files::{
     iceoryx2_config, leftover_file_names, remove_dead_nodes, remove_prefix_leftovers, remove_prefix_leftovers_with,
     root_dir, root_dir_on_tmpfs, validate_prefix, validate_root,
 };
-use wake::{WakeFamily, take_notifications, yield_cpu};
+use wake::{WakeFamily, take_notifications, wait_for_events, yield_cpu};
 pub use wake::{own_wake, owned_by_one, wake_event_id, wake_family};
 
 use crate::transport::POLLED_EVERY;
@@ -492,7 +492,7 @@ impl IpcTransport {
         Ok(())
     }
 
-    /// Listener sockets in family order (the order of `ready` in [`Self::wait_for_events`]).
+    /// Listener sockets in family order (the order of `ready` in [`wait_for_events`]).
     fn listeners(&self) -> impl Iterator<Item = (usize, &Listener<ipc::Service>)> {
         self.families.iter().enumerate().filter_map(|(i, f)| f.listener.as_ref().map(|l| (i, l)))
     }
@@ -628,7 +628,7 @@ impl IpcTransport {
         self.update_publishers()?;
         if self.subscribers.len() > SCAN_SUBSCRIPTIONS {
             let mut ready = Vec::with_capacity(self.families.len());
-            self.wait_for_events(Duration::ZERO, &mut ready)?;
+            wait_for_events(self.listeners().map(|(_, l)| l), Duration::ZERO, &mut ready)?;
             let polled = self.polled_due();
             return self.drain_ready(&ready, polled, out);
         }
@@ -641,42 +641,6 @@ impl IpcTransport {
         let n = self.take_samples(out)?;
         self.notifications_pending = n > 0;
         Ok(n)
-    }
-
-    /// Blocks in `ppoll(2)` on the families' listener sockets until one is readable or
-    /// `timeout` passes (a zero `timeout` only looks), and marks in `ready` which ones are,
-    /// in family order. (An iceoryx2 WaitSet does the same with epoll, but its guards
-    /// borrow the listeners, so it would have to be rebuilt on every call: one `ppoll` is
-    /// cheaper.)
-    fn wait_for_events(&self, timeout: Duration, ready: &mut Vec<bool>) -> Result<(), TransportError> {
-        let mut fds: Vec<libc::pollfd> = self
-            .listeners()
-            .map(|(_, listener)| libc::pollfd {
-                // SAFETY: the descriptor is only used by the `ppoll` below, while its
-                // owner `listener` is alive and borrowed; it is never stored or closed.
-                fd: unsafe { listener.file_descriptor().native_handle() },
-                events: libc::POLLIN,
-                revents: 0,
-            })
-            .collect();
-        let ts = libc::timespec {
-            tv_sec: libc::time_t::try_from(timeout.as_secs()).unwrap_or(libc::time_t::MAX),
-            tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
-        };
-        // SAFETY: `fds` points to `fds.len()` initialised pollfd entries, `ts` is a valid
-        // timespec, and a null signal mask keeps the current one.
-        let rc = unsafe { libc::ppoll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, &ts, std::ptr::null()) };
-        ready.clear();
-        if rc < 0 {
-            let e = std::io::Error::last_os_error();
-            if e.kind() != std::io::ErrorKind::Interrupted {
-                return Err(io_err("receive", e));
-            }
-            ready.resize(fds.len(), false);
-            return Ok(());
-        }
-        ready.extend(fds.iter().map(|f| f.revents != 0));
-        Ok(())
     }
 }
 
@@ -761,7 +725,7 @@ impl Transport for IpcTransport {
         let mut after_yield = false;
         let mut ready = Vec::with_capacity(self.families.len());
         loop {
-            self.wait_for_events(left, &mut ready)?;
+            wait_for_events(self.listeners().map(|(_, l)| l), left, &mut ready)?;
             let polled = self.polled_due();
             let n = self.drain_ready(&ready, polled, out)?;
             if n > 0 {

@@ -1,6 +1,8 @@
 //! The wake-up rules of the iceoryx2 backend: which event service and event id a topic
-//! wakes its hearers with, how a listener is read without losing a notification, and
-//! the yield before a receive sleeps (see the module docs of `ipc`).
+//! wakes its hearers with, how a listener is read without losing a notification, the
+//! `ppoll` a receive sleeps in and the yield before it (see the module docs of `ipc`).
+
+use std::time::Duration;
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -90,4 +92,42 @@ pub(super) fn yield_cpu() {
     let rc = unsafe { libc::sched_yield() };
     // It fails on no Linux; a failed yield only means the next look comes sooner.
     debug_assert_eq!(rc, 0);
+}
+
+/// Blocks in `ppoll(2)` on the `listeners`' sockets until one is readable or `timeout`
+/// passes (a zero `timeout` only looks), and marks in `ready` which ones are, in the
+/// order given. (An iceoryx2 WaitSet does the same with epoll, but its guards borrow the
+/// listeners, so it would have to be rebuilt on every call: one `ppoll` is cheaper.)
+pub(super) fn wait_for_events<'a>(
+    listeners: impl Iterator<Item = &'a Listener<ipc::Service>>,
+    timeout: Duration,
+    ready: &mut Vec<bool>,
+) -> Result<(), TransportError> {
+    let mut fds: Vec<libc::pollfd> = listeners
+        .map(|listener| libc::pollfd {
+            // SAFETY: the descriptor is only used by the `ppoll` below, while its owner
+            // `listener` is alive and borrowed; it is never stored or closed.
+            fd: unsafe { listener.file_descriptor().native_handle() },
+            events: libc::POLLIN,
+            revents: 0,
+        })
+        .collect();
+    let ts = libc::timespec {
+        tv_sec: libc::time_t::try_from(timeout.as_secs()).unwrap_or(libc::time_t::MAX),
+        tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+    };
+    // SAFETY: `fds` points to `fds.len()` initialised pollfd entries, `ts` is a valid
+    // timespec, and a null signal mask keeps the current one.
+    let rc = unsafe { libc::ppoll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, &ts, std::ptr::null()) };
+    ready.clear();
+    if rc < 0 {
+        let e = std::io::Error::last_os_error();
+        if e.kind() != std::io::ErrorKind::Interrupted {
+            return Err(io_err("receive", e));
+        }
+        ready.resize(fds.len(), false);
+        return Ok(());
+    }
+    ready.extend(fds.iter().map(|f| f.revents != 0));
+    Ok(())
 }
